@@ -1,0 +1,64 @@
+"""Plain data passed between the geometry pipeline and the placement optimiser.
+
+Raster convention (used by every module of the core): a raster ``R`` of shape ``(H, W)`` has
+pixel ``R[i, j]`` centred at frame coordinates ``x = origin_mm[0] + j * pitch_mm``,
+``y = origin_mm[1] + i * pitch_mm`` (PCA frame of the part, mm, origin at the centre of mass,
+z = grip direction).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: The surface-class vocabulary of MODEL.md §1, in code order. Code -1 = ungraspable.
+SURFACE_CLASSES: tuple[str, ...] = (
+    "plane", "gable", "convex_dome", "concave_dome", "convex_arc", "concave_arc",
+)
+UNGRASPABLE = -1
+
+
+@dataclass(frozen=True)
+class RasterFrame:
+    """Where a raster sits in the PCA frame."""
+
+    origin_mm: tuple[float, float]
+    pitch_mm: float
+    shape: tuple[int, int]
+
+    def to_index(self, xy_mm: np.ndarray) -> np.ndarray:
+        """(..., 2) frame mm -> (..., 2) integer (i, j), nearest pixel, clipped to the raster."""
+        xy = np.asarray(xy_mm, dtype=float)
+        j = np.rint((xy[..., 0] - self.origin_mm[0]) / self.pitch_mm).astype(np.int64)
+        i = np.rint((xy[..., 1] - self.origin_mm[1]) / self.pitch_mm).astype(np.int64)
+        np.clip(i, 0, self.shape[0] - 1, out=i)
+        np.clip(j, 0, self.shape[1] - 1, out=j)
+        return np.stack([i, j], axis=-1)
+
+    def to_xy(self, ij: np.ndarray) -> np.ndarray:
+        """(..., 2) integer (i, j) -> (..., 2) frame mm of the pixel centres."""
+        ij = np.asarray(ij)
+        x = self.origin_mm[0] + ij[..., 1] * self.pitch_mm
+        y = self.origin_mm[1] + ij[..., 0] * self.pitch_mm
+        return np.stack([x, y], axis=-1)
+
+
+@dataclass(frozen=True)
+class PlacementGrid:
+    """What the placement optimiser needs to know about a part for one cup diameter.
+
+    feasible : (H, W) bool   pixel centre is an admissible cup centre for this diameter
+                             (graspable area eroded by d/2 + tolerance, MODEL.md §6.5)
+    ngoi     : (H, W) float  nGOI of this gripper on the surface class under a cup centred
+                             there (0 where ungraspable or no nGOI row exists)
+    surface_class : (H, W) int8  code into ``SURFACE_CLASSES``; -1 ungraspable
+    """
+
+    frame: RasterFrame
+    feasible: np.ndarray
+    ngoi: np.ndarray
+    surface_class: np.ndarray
+    diameter_mm: float
+    center_of_mass_xy_mm: tuple[float, float] = (0.0, 0.0)
+    extra: dict = field(default_factory=dict)

@@ -1,0 +1,1 @@
+"""HTTP layer only: routers, request/response schemas, dependencies, error handlers."""

@@ -1,0 +1,24 @@
+"""Shared request/response base classes.
+
+Inputs are strict (no ``true`` for a float, no ``"1.5"``), reject unknown fields and reject
+non-finite numbers. Outputs are checked for finiteness too: an overflow must not serialise as
+``null`` behind the client's back.
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict
+
+
+class StrictInput(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
+
+
+class Output(BaseModel):
+    model_config = ConfigDict(allow_inf_nan=False, from_attributes=True)
+
+
+class Page(Output):
+    total: int
+    limit: int
+    offset: int
