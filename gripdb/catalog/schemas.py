@@ -1,0 +1,175 @@
+"""Row schemas of the data tables, shared by the REST API, CSV import and the CLI.
+
+Inputs are strict: unknown fields rejected, no ``true`` for a float, no ``"1.5"`` in JSON,
+no non-finite numbers. Units are in the names.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Name = Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9][A-Za-z0-9 _.\-/+]*$")]
+Text = Annotated[str, Field(max_length=4000)]
+SurfaceClassName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[a-z][a-z0-9_]*$")]
+PositiveMm = Annotated[float, Field(gt=0, le=2000)]
+
+
+class _In(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(from_attributes=True, allow_inf_nan=False)
+    id: int
+    version: int
+    created_at: dt.datetime | None = None
+    updated_at: dt.datetime | None = None
+
+
+# --- grippers ---------------------------------------------------------------------------------
+
+class GripperFields(_In):
+    name: Name
+    family: Annotated[str, Field(max_length=64)] = ""
+    shape: Literal["circular"] = "circular"
+    diameter_mm: PositiveMm
+    effective_area_mm2: Annotated[float, Field(gt=0, le=4e6)] | None = Field(
+        default=None, description="Effective suction area; default π·d²/4")
+    internal_volume_cm3: Annotated[float, Field(ge=0, le=10000)]
+    material: Annotated[str, Field(max_length=64)] = ""
+    notes: Text = ""
+
+
+class GripperPatch(_In):
+    name: Name | None = None
+    family: Annotated[str, Field(max_length=64)] | None = None
+    shape: Literal["circular"] | None = None
+    diameter_mm: PositiveMm | None = None
+    effective_area_mm2: Annotated[float, Field(gt=0, le=4e6)] | None = None
+    internal_volume_cm3: Annotated[float, Field(ge=0, le=10000)] | None = None
+    material: Annotated[str, Field(max_length=64)] | None = None
+    notes: Text | None = None
+
+
+class GripperOut(_Out):
+    name: str
+    family: str
+    shape: str
+    diameter_mm: float
+    effective_area_mm2: float | None
+    internal_volume_cm3: float
+    material: str
+    notes: str
+
+
+# --- surface classes ---------------------------------------------------------------------------
+
+class SurfaceClassFields(_In):
+    name: SurfaceClassName
+    description: Text = ""
+
+
+class SurfaceClassPatch(_In):
+    name: SurfaceClassName | None = None
+    description: Text | None = None
+
+
+class SurfaceClassOut(_Out):
+    name: str
+    description: str
+
+
+# --- holding factors (nGOI) ----------------------------------------------------------------------
+
+class HoldingFactorFields(_In):
+    gripper_id: Annotated[int, Field(ge=1)]
+    surface_class: SurfaceClassName
+    ngoi: Annotated[float, Field(gt=0, le=1.5, description="force on this geometry / manufacturer's force")]
+    sample_count: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
+    std_dev: Annotated[float, Field(ge=0, le=10)] | None = None
+    source: Text = ""
+
+
+class HoldingFactorPatch(_In):
+    gripper_id: Annotated[int, Field(ge=1)] | None = None
+    surface_class: SurfaceClassName | None = None
+    ngoi: Annotated[float, Field(gt=0, le=1.5)] | None = None
+    sample_count: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
+    std_dev: Annotated[float, Field(ge=0, le=10)] | None = None
+    source: Text | None = None
+
+
+class HoldingFactorOut(_Out):
+    gripper_id: int
+    surface_class: str
+    ngoi: float
+    sample_count: int | None
+    std_dev: float | None
+    source: str
+
+
+# --- leakage rates -------------------------------------------------------------------------------
+
+class _RzRange:
+    @model_validator(mode="after")
+    def _range(self):
+        lo, hi = getattr(self, "rz_min_um"), getattr(self, "rz_max_um")
+        if lo is not None and hi is not None and not hi > lo:
+            raise ValueError(f"rz_max_um ({hi}) must exceed rz_min_um ({lo})")
+        return self
+
+
+class LeakageRateFields(_RzRange, _In):
+    gripper_id: Annotated[int, Field(ge=1)]
+    rz_min_um: Annotated[float, Field(ge=0, le=1000)]
+    rz_max_um: Annotated[float, Field(gt=0, le=1000)]
+    leak_rate_mbar_s: Annotated[float, Field(ge=0, le=10000)]
+    reference_volume_cm3: Annotated[float, Field(gt=0, le=100000)] = 85.0
+    source: Text = ""
+
+
+class LeakageRatePatch(_RzRange, _In):
+    gripper_id: Annotated[int, Field(ge=1)] | None = None
+    rz_min_um: Annotated[float, Field(ge=0, le=1000)] | None = None
+    rz_max_um: Annotated[float, Field(gt=0, le=1000)] | None = None
+    leak_rate_mbar_s: Annotated[float, Field(ge=0, le=10000)] | None = None
+    reference_volume_cm3: Annotated[float, Field(gt=0, le=100000)] | None = None
+    source: Text | None = None
+
+
+class LeakageRateOut(_Out):
+    gripper_id: int
+    rz_min_um: float
+    rz_max_um: float
+    leak_rate_mbar_s: float
+    reference_volume_cm3: float
+    source: str
+
+
+# --- ejectors ------------------------------------------------------------------------------------
+
+class EjectorFields(_In):
+    name: Name
+    suction_flow_l_min: Annotated[float, Field(gt=0, le=100000)]
+    air_consumption_l_min: Annotated[float, Field(gt=0, le=100000)]
+    max_vacuum_mbar: Annotated[float, Field(gt=0, lt=1013.25)]
+    source: Text = ""
+
+
+class EjectorPatch(_In):
+    name: Name | None = None
+    suction_flow_l_min: Annotated[float, Field(gt=0, le=100000)] | None = None
+    air_consumption_l_min: Annotated[float, Field(gt=0, le=100000)] | None = None
+    max_vacuum_mbar: Annotated[float, Field(gt=0, lt=1013.25)] | None = None
+    source: Text | None = None
+
+
+class EjectorOut(_Out):
+    name: str
+    suction_flow_l_min: float
+    air_consumption_l_min: float
+    max_vacuum_mbar: float
+    source: str

@@ -1,0 +1,365 @@
+"""The versioned write path of the data tables, CSV import/export and the data-set version.
+
+Services only ``flush()``; the caller (the request's session dependency, the CLI) owns the
+transaction, so an import that fails on row 37 leaves nothing of rows 1–36 behind.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+from typing import Any, Iterable
+
+from pydantic import ValidationError
+from sqlalchemy import func, select, update
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+from sqlalchemy.orm.exc import StaleDataError
+
+from gripdb.catalog.tables import BY_NAME, TABLES, TableSpec
+from gripdb.errors import Conflict, InvalidInput, NotFound, PreconditionFailed
+from gripdb.models import DatasetState, Gripper, LeakageRate, RowRevision, SurfaceClass
+from gripdb.models.base import utcnow
+
+MAX_CSV_ROWS = 100_000
+
+
+def spec_for(table: str) -> TableSpec:
+    try:
+        return BY_NAME[table]
+    except KeyError:
+        raise NotFound(f"unknown table {table!r}; known: {', '.join(t.name for t in TABLES)}",
+                       errors=[{"field": "table", "value": table}]) from None
+
+
+def row_content(spec: TableSpec, row: Any) -> dict[str, Any]:
+    """The row's data fields (no timestamps) as JSON-able values."""
+    return {"id": row.id, "version": row.version, **{f: getattr(row, f) for f in spec.field_names}}
+
+
+# --- data-set version ----------------------------------------------------------------------------
+
+def bump_dataset_version(session: Session) -> int:
+    """Increment the data set's version in this transaction and return the new value.
+
+    The UPDATE takes a row lock on PostgreSQL, so concurrent writers serialise here and every
+    change gets its own data-set version."""
+    result = session.execute(update(DatasetState).where(DatasetState.id == 1)
+                             .values(version=DatasetState.version + 1))
+    if result.rowcount == 0:
+        session.add(DatasetState(id=1, version=1))
+        session.flush()
+        return 1
+    return session.execute(select(DatasetState.version).where(DatasetState.id == 1)).scalar_one()
+
+
+def dataset_version(session: Session) -> int:
+    return session.execute(select(DatasetState.version).where(DatasetState.id == 1)).scalar() or 0
+
+
+def dataset_info(session: Session) -> dict[str, Any]:
+    """Version counter, content hash and per-table row versions of the whole data set."""
+    digest = hashlib.sha256()
+    tables: dict[str, Any] = {}
+    for spec in TABLES:
+        rows = session.execute(select(spec.model).order_by(spec.model.id)).scalars().all()
+        contents = [row_content(spec, r) for r in rows]
+        digest.update(spec.table.encode())
+        digest.update(json.dumps(contents, sort_keys=True, default=str).encode())
+        tables[spec.table] = {"rows": len(rows), "row_versions": {str(r.id): r.version for r in rows}}
+    return {"version": dataset_version(session), "content_sha256": digest.hexdigest(), "tables": tables}
+
+
+def _record(session: Session, spec: TableSpec, row: Any, operation: str, ds_version: int) -> None:
+    session.add(RowRevision(table_name=spec.table, row_id=row.id, version=row.version, operation=operation,
+                            content=row_content(spec, row), dataset_version=ds_version))
+
+
+# --- reads -----------------------------------------------------------------------------------------
+
+def list_rows(session: Session, spec: TableSpec, filters: dict[str, Any], limit: int, offset: int):
+    stmt = select(spec.model)
+    for key, value in filters.items():
+        if value is not None:
+            stmt = stmt.where(getattr(spec.model, key) == value)
+    total = session.execute(select(func.count()).select_from(stmt.subquery())).scalar_one()
+    rows = session.execute(stmt.order_by(spec.model.id).limit(limit).offset(offset)).scalars().all()
+    return rows, total
+
+
+def get_row(session: Session, spec: TableSpec, row_id: int) -> Any:
+    row = session.get(spec.model, row_id)
+    if row is None:
+        raise NotFound(f"{spec.singular} {row_id} does not exist", errors=[{"field": "id", "value": row_id}])
+    return row
+
+
+def history(session: Session, spec: TableSpec, row_id: int) -> list[RowRevision]:
+    revs = session.execute(select(RowRevision).where(RowRevision.table_name == spec.table,
+                                                     RowRevision.row_id == row_id)
+                           .order_by(RowRevision.id)).scalars().all()
+    if not revs:
+        raise NotFound(f"{spec.singular} {row_id} has no history", errors=[{"field": "id", "value": row_id}])
+    return list(revs)
+
+
+# --- checks ---------------------------------------------------------------------------------------
+
+def _check_references(session: Session, spec: TableSpec, data: dict[str, Any], row_label: str = "") -> None:
+    where = f" ({row_label})" if row_label else ""
+    if spec.has_gripper and session.get(Gripper, data["gripper_id"]) is None:
+        raise InvalidInput(f"gripper_id {data['gripper_id']} does not exist{where}",
+                           errors=[{"field": "gripper_id", "value": data["gripper_id"],
+                                    "problem": "no such gripper"}])
+    if "surface_class" in data and spec.model is not SurfaceClass:
+        exists = session.execute(select(SurfaceClass.id).where(SurfaceClass.name == data["surface_class"])).first()
+        if exists is None:
+            raise InvalidInput(f"surface class {data['surface_class']!r} does not exist{where}",
+                               errors=[{"field": "surface_class", "value": data["surface_class"],
+                                        "problem": "no such surface class"}])
+
+
+def _check_unique(session: Session, spec: TableSpec, data: dict[str, Any], self_id: int | None) -> None:
+    stmt = select(spec.model.id)
+    for key in spec.natural_key:
+        stmt = stmt.where(getattr(spec.model, key) == data[key])
+    if self_id is not None:
+        stmt = stmt.where(spec.model.id != self_id)
+    other = session.execute(stmt).scalar()
+    if other is not None:
+        key = {k: data[k] for k in spec.natural_key}
+        raise Conflict(f"a {spec.singular} with {key} already exists (id {other})",
+                       errors=[{"field": k, "value": data[k], "problem": f"duplicate of id {other}"}
+                               for k in spec.natural_key])
+
+
+def _check_leak_overlap(session: Session, data: dict[str, Any], self_id: int | None) -> None:
+    stmt = select(LeakageRate).where(LeakageRate.gripper_id == data["gripper_id"],
+                                     LeakageRate.rz_min_um < data["rz_max_um"],
+                                     LeakageRate.rz_max_um > data["rz_min_um"])
+    if self_id is not None:
+        stmt = stmt.where(LeakageRate.id != self_id)
+    other = session.execute(stmt).scalars().first()
+    if other is not None:
+        raise Conflict(
+            f"roughness range [{data['rz_min_um']}, {data['rz_max_um']}) µm overlaps leakage rate {other.id} "
+            f"[{other.rz_min_um}, {other.rz_max_um}) µm of gripper {data['gripper_id']}",
+            errors=[{"field": "rz_min_um", "value": data["rz_min_um"], "problem": f"overlaps id {other.id}"},
+                    {"field": "rz_max_um", "value": data["rz_max_um"], "problem": f"overlaps id {other.id}"}])
+
+
+def _referencing(session: Session, spec: TableSpec, row: Any) -> list[tuple[Any, int]]:
+    found = []
+    for ref in spec.referenced_by:
+        target = getattr(row, ref.target_column)
+        count = session.execute(select(func.count()).select_from(ref.model)
+                                .where(getattr(ref.model, ref.column) == target)).scalar_one()
+        if count:
+            found.append((ref, count))
+    return found
+
+
+def _validate_all(session: Session, spec: TableSpec, data: dict[str, Any], self_id: int | None,
+                  row_label: str = "") -> None:
+    _check_references(session, spec, data, row_label)
+    _check_unique(session, spec, data, self_id)
+    if spec.model is LeakageRate:
+        _check_leak_overlap(session, data, self_id)
+
+
+def _flush(session: Session, spec: TableSpec) -> None:
+    try:
+        session.flush()
+    except StaleDataError:
+        raise PreconditionFailed(f"the {spec.singular} was changed by another writer; re-read it and retry") from None
+    except IntegrityError as exc:
+        raise Conflict(f"the change to {spec.table} violates a database constraint: {exc.orig}") from None
+
+
+# --- writes ------------------------------------------------------------------------------------------
+
+def check_version(spec: TableSpec, row: Any, expected_version: int | None) -> None:
+    if expected_version is not None and expected_version != row.version:
+        raise PreconditionFailed(
+            f"{spec.singular} {row.id} is at version {row.version}, not {expected_version}; re-read it and retry",
+            errors=[{"field": "If-Match", "value": expected_version, "problem": f"current version is {row.version}"}])
+
+
+def create_row(session: Session, spec: TableSpec, data: dict[str, Any]) -> Any:
+    _validate_all(session, spec, data, None)
+    row = spec.model(**data)
+    session.add(row)
+    _flush(session, spec)
+    _record(session, spec, row, "create", bump_dataset_version(session))
+    return row
+
+
+def update_row(session: Session, spec: TableSpec, row: Any, changes: dict[str, Any],
+               expected_version: int | None) -> Any:
+    """Apply ``changes`` (already validated field values) to ``row`` if it is still at
+    ``expected_version``. A change that leaves the content as it was still counts as a write."""
+    check_version(spec, row, expected_version)
+    merged = {f: getattr(row, f) for f in spec.field_names} | changes
+    spec.fields.model_validate(merged)  # whole-row invariants (e.g. rz_max > rz_min) after a patch
+    for key in spec.immutable_when_referenced:
+        if key in changes and changes[key] != getattr(row, key) and _referencing(session, spec, row):
+            raise Conflict(f"{spec.singular} {row.id}'s {key} cannot change while other rows reference it",
+                           errors=[{"field": key, "value": changes[key], "problem": "referenced"}])
+    _validate_all(session, spec, merged, row.id)
+    for key, value in changes.items():
+        setattr(row, key, value)
+    # touch the row so an UPDATE (and so a version bump) is emitted even when no column changed:
+    # an explicit re-save is a write the caller asked for
+    row.updated_at = utcnow()
+    _flush(session, spec)
+    _record(session, spec, row, "update", bump_dataset_version(session))
+    return row
+
+
+def delete_row(session: Session, spec: TableSpec, row: Any, expected_version: int | None,
+               cascade: bool = False) -> None:
+    check_version(spec, row, expected_version)
+    refs = _referencing(session, spec, row)
+    if refs and not cascade:
+        what = ", ".join(f"{count} {ref.model.__tablename__}" for ref, count in refs)
+        raise Conflict(f"{spec.singular} {row.id} is referenced by {what}; delete those first or pass cascade=true",
+                       errors=[{"field": "id", "value": row.id, "problem": f"referenced by {what}"}])
+    ds_version = bump_dataset_version(session)
+    for ref, _count in refs:
+        dep_spec = BY_NAME[ref.model.__tablename__]
+        deps = session.execute(select(ref.model).where(
+            getattr(ref.model, ref.column) == getattr(row, ref.target_column))).scalars().all()
+        for dep in deps:
+            _record(session, dep_spec, dep, "delete", ds_version)
+            session.delete(dep)
+    _record(session, spec, row, "delete", ds_version)
+    session.delete(row)
+    _flush(session, spec)
+
+
+# --- CSV ---------------------------------------------------------------------------------------------
+
+def csv_columns(spec: TableSpec) -> list[str]:
+    cols = ["id", "version"] + spec.field_names
+    if spec.has_gripper:
+        cols.insert(cols.index("gripper_id") + 1, "gripper")
+    return cols
+
+
+def export_csv(session: Session, spec: TableSpec, rows: Iterable[Any] | None = None) -> str:
+    if rows is None:
+        rows = session.execute(select(spec.model).order_by(spec.model.id)).scalars().all()
+    names = dict(session.execute(select(Gripper.id, Gripper.name)).all()) if spec.has_gripper else {}
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=csv_columns(spec), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        content = row_content(spec, row)
+        if spec.has_gripper:
+            content["gripper"] = names.get(row.gripper_id, "")
+        writer.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v)
+                         for k, v in content.items()})
+    return buf.getvalue()
+
+
+def _csv_error(row_number: int, column: str, value: Any, problem: str) -> InvalidInput:
+    return InvalidInput(f"CSV row {row_number}, column {column!r}: {problem}; nothing was imported",
+                        errors=[{"row": row_number, "column": column, "value": value, "problem": problem}])
+
+
+def parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, dict[str, Any]]]:
+    """Parse and validate every row; raise on the first bad one with its row number (the header
+    is row 1, so data rows start at 2, as a spreadsheet shows them)."""
+    reader = csv.DictReader(io.StringIO(text))
+    if reader.fieldnames is None:
+        raise InvalidInput("the CSV is empty: a header row is required",
+                           errors=[{"row": 1, "column": None, "problem": "no header"}])
+    header = [h.strip() for h in reader.fieldnames]
+    allowed = set(csv_columns(spec))
+    for col in header:
+        if col not in allowed:
+            raise _csv_error(1, col, col, f"unknown column; allowed: {', '.join(csv_columns(spec))}")
+    gripper_ids = dict(session.execute(select(Gripper.name, Gripper.id)).all()) if spec.has_gripper else {}
+    parsed: list[tuple[int, dict[str, Any]]] = []
+    for n, raw in enumerate(reader, start=2):
+        if n - 1 > MAX_CSV_ROWS:
+            raise _csv_error(n, "", None, f"more than {MAX_CSV_ROWS} rows")
+        if None in raw:  # more cells than header columns
+            raise _csv_error(n, "", raw[None], "more cells than header columns")
+        row = {k.strip(): (v.strip() if isinstance(v, str) else v) for k, v in raw.items()}
+        row.pop("id", None)
+        row.pop("version", None)
+        if spec.has_gripper:
+            name = row.pop("gripper", "") or ""
+            if not row.get("gripper_id"):
+                if not name:
+                    raise _csv_error(n, "gripper_id", "", "give gripper_id or gripper (name)")
+                if name not in gripper_ids:
+                    raise _csv_error(n, "gripper", name, "no gripper of that name")
+                row["gripper_id"] = str(gripper_ids[name])
+        data = {k: v for k, v in row.items() if v not in ("", None)}
+        for key, value in data.items():
+            if isinstance(value, str) and value.lower() in {"nan", "inf", "+inf", "-inf", "infinity", "-infinity"}:
+                raise _csv_error(n, key, value, "non-finite number")
+        try:
+            model = spec.fields.model_validate(data, strict=False)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            column = ".".join(str(p) for p in err.get("loc", ())) or "(row)"
+            raise _csv_error(n, column, data.get(column, None), err["msg"]) from None
+        values = model.model_dump()
+        for key, value in values.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise _csv_error(n, key, value, "non-finite number")
+        parsed.append((n, values))
+    return parsed
+
+
+def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert") -> dict[str, int]:
+    """Import rows atomically. ``upsert``: rows matching a natural key are updated, others created.
+    ``replace``: additionally, rows absent from the file are deleted (refused while referenced)."""
+    if mode not in ("upsert", "replace"):
+        raise InvalidInput(f"mode must be 'upsert' or 'replace', not {mode!r}",
+                           errors=[{"field": "mode", "value": mode}])
+    parsed = parse_csv(session, spec, text)
+    seen_keys: dict[tuple, int] = {}
+    created = updated = unchanged = deleted = 0
+    kept_ids: set[int] = set()
+    for n, values in parsed:
+        key = tuple(values[k] for k in spec.natural_key)
+        if key in seen_keys:
+            raise _csv_error(n, ",".join(spec.natural_key), list(key), f"duplicate of row {seen_keys[key]}")
+        seen_keys[key] = n
+        stmt = select(spec.model)
+        for k in spec.natural_key:
+            stmt = stmt.where(getattr(spec.model, k) == values[k])
+        existing = session.execute(stmt).scalars().first()
+        try:
+            if existing is None:
+                row = create_row(session, spec, values)
+                created += 1
+            else:
+                row = existing
+                if {f: getattr(existing, f) for f in spec.field_names} == values:
+                    unchanged += 1
+                else:
+                    update_row(session, spec, existing, values, None)
+                    updated += 1
+        except (InvalidInput, Conflict) as exc:
+            first = exc.errors[0] if exc.errors else {}
+            raise _csv_error(n, first.get("field", ""), first.get("value"), exc.detail) from None
+        kept_ids.add(row.id)
+    if mode == "replace":
+        others = session.execute(select(spec.model).where(spec.model.id.not_in(kept_ids or {-1}))).scalars().all()
+        for row in others:
+            try:
+                delete_row(session, spec, row, None)
+            except Conflict as exc:
+                raise InvalidInput(f"replace would delete {spec.singular} {row.id}, but: {exc.detail}; "
+                                   "nothing was imported", errors=exc.errors) from None
+            deleted += 1
+    return {"created": created, "updated": updated, "unchanged": unchanged, "deleted": deleted,
+            "rows": len(parsed)}

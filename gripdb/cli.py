@@ -1,0 +1,204 @@
+"""The ``gripdb`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from gripdb import __version__
+
+
+def _settings(args) -> "Settings":  # noqa: F821 - imported lazily to keep --help fast
+    from gripdb.settings import Settings, get_settings
+
+    if getattr(args, "data_dir", None):
+        os.environ["GRIPDB_DATA_DIR"] = str(args.data_dir)
+        get_settings.cache_clear()
+    settings = get_settings()
+    Path(settings.data_dir).mkdir(parents=True, exist_ok=True)
+    return settings
+
+
+def _session(settings):
+    from gripdb.db import make_engine, make_session_factory
+
+    engine = make_engine(settings.resolved_database_url)
+    return engine, make_session_factory(engine)
+
+
+def prepare_database(settings, *, seed: bool = True, quiet: bool = False) -> None:
+    """Migrate to head and, when the catalogue is empty, load the default data set (and let
+    later issues' hooks add the example part)."""
+    from gripdb import migrate
+    from gripdb.catalog import defaults
+
+    migrate.upgrade(settings.resolved_database_url)
+    if not seed:
+        return
+    engine, factory = _session(settings)
+    try:
+        with factory() as session, session.begin():
+            if defaults.is_empty(session):
+                counts = defaults.load_defaults(session)
+                if not quiet:
+                    print(f"gripdb: loaded the illustrative default data set {counts}")
+        for hook in _seed_hooks():
+            hook(settings, factory, quiet=quiet)
+    finally:
+        engine.dispose()
+
+
+def _seed_hooks():
+    """Further seeding steps (e.g. the example part) registered by optional modules."""
+    hooks = []
+    try:
+        from gripdb.parts.seed import seed_example_part
+    except ModuleNotFoundError:
+        pass
+    else:
+        hooks.append(seed_example_part)
+    return hooks
+
+
+def cmd_serve(args) -> int:
+    import uvicorn
+
+    settings = _settings(args)
+    prepare_database(settings)
+    from service.app import create_app
+
+    print(f"gripdb {__version__}: database {settings.resolved_database_url}")
+    print(f"gripdb: API docs at http://{args.host}:{args.port}/docs")
+    # one process only: the embedded Dask cluster must not be started once per worker (ENGINEERING.md)
+    uvicorn.run(create_app(settings), host=args.host, port=args.port, workers=1, log_level=args.log_level)
+    return 0
+
+
+def cmd_db_upgrade(args) -> int:
+    from gripdb import migrate
+
+    settings = _settings(args)
+    migrate.upgrade(settings.resolved_database_url, args.revision)
+    print(f"gripdb: database at {args.revision}: {settings.resolved_database_url}")
+    return 0
+
+
+def cmd_load_defaults(args) -> int:
+    from gripdb.catalog import defaults
+    from gripdb import migrate
+
+    settings = _settings(args)
+    migrate.upgrade(settings.resolved_database_url)
+    engine, factory = _session(settings)
+    with factory() as session, session.begin():
+        if not defaults.is_empty(session):
+            print("gripdb: the catalogue is not empty; defaults not loaded (delete the rows or import "
+                  "with --mode replace)", file=sys.stderr)
+            return 1
+        print(f"gripdb: loaded {defaults.load_defaults(session)}")
+    engine.dispose()
+    return 0
+
+
+def cmd_export(args) -> int:
+    from gripdb.catalog import service
+
+    settings = _settings(args)
+    spec = service.spec_for(args.table)
+    engine, factory = _session(settings)
+    with factory() as session:
+        text = service.export_csv(session, spec)
+    engine.dispose()
+    if args.file in (None, "-"):
+        sys.stdout.write(text)
+    else:
+        Path(args.file).write_text(text)
+    return 0
+
+
+def cmd_import(args) -> int:
+    from gripdb.catalog import service
+    from gripdb.errors import GripdbError
+
+    settings = _settings(args)
+    spec = service.spec_for(args.table)
+    text = sys.stdin.read() if args.file == "-" else Path(args.file).read_text(encoding="utf-8-sig")
+    engine, factory = _session(settings)
+    try:
+        with factory() as session, session.begin():
+            summary = service.import_csv(session, spec, text, args.mode)
+    except GripdbError as exc:
+        print(f"gripdb: import failed, nothing changed: {exc.detail}", file=sys.stderr)
+        return 2
+    finally:
+        engine.dispose()
+    print(f"gripdb: imported {spec.name}: {summary}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="gripdb", description="Dimension energy-efficient vacuum grippers")
+    parser.add_argument("--version", action="version", version=f"gripdb {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def data_dir(p):
+        p.add_argument("--data-dir", type=Path, default=None,
+                       help="data directory (default $GRIPDB_DATA_DIR or ./gripdb-data)")
+
+    p = sub.add_parser("serve", help="migrate, seed an empty database, serve the API")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--log-level", default="info")
+    data_dir(p)
+    p.set_defaults(func=cmd_serve)
+
+    db = sub.add_parser("db", help="database maintenance").add_subparsers(dest="db_command", required=True)
+    p = db.add_parser("upgrade", help="apply the migrations")
+    p.add_argument("revision", nargs="?", default="head")
+    data_dir(p)
+    p.set_defaults(func=cmd_db_upgrade)
+
+    data = sub.add_parser("data", help="the measured-data tables").add_subparsers(dest="data_command",
+                                                                                  required=True)
+    p = data.add_parser("load-defaults", help="load the illustrative default data set into an empty database")
+    data_dir(p)
+    p.set_defaults(func=cmd_load_defaults)
+    p = data.add_parser("export", help="write a table as CSV")
+    p.add_argument("table", help="grippers, surface-classes, holding-factors, leakage-rates, ejectors")
+    p.add_argument("file", nargs="?", default=None)
+    data_dir(p)
+    p.set_defaults(func=cmd_export)
+    p = data.add_parser("import", help="import a CSV atomically (one bad row and nothing changes)")
+    p.add_argument("table")
+    p.add_argument("file", help="CSV file or - for standard input")
+    p.add_argument("--mode", choices=["upsert", "replace"], default="upsert")
+    data_dir(p)
+    p.set_defaults(func=cmd_import)
+
+    for extra in _extra_commands():
+        extra(sub)
+    return parser
+
+
+def _extra_commands():
+    found = []
+    for module_name in ("gripdb.jobs.cli",):
+        try:
+            module = __import__(module_name, fromlist=["register"])
+        except ModuleNotFoundError as exc:
+            if exc.name and module_name.startswith(exc.name):
+                continue
+            raise
+        found.append(module.register)
+    return found
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args) or 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,349 @@
+"""Holding force: what one cup can hold, what the part needs, and how the load is shared.
+
+MODEL.md §1. Units throughout: pressure differences Δp in mbar (vacuum below ambient), areas in
+mm², lengths in mm, forces in N, mass in kg, accelerations in m/s², angles in degrees.
+
+``1 mbar = 100 Pa`` and ``1 mm² = 1e-6 m²``, hence ``F[N] = Δp[mbar] · A[mm²] · 1e-4`` and the
+inverse ``Δp[mbar] = F[N] · 1e4 / A[mm²]``.
+
+Functions are free functions on arrays (numpy broadcasting) unless a docstring says otherwise.
+Physically impossible input raises :class:`gripdb.errors.InvalidInput` naming the argument, so
+the service can pass the error straight to the client.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from gripdb.errors import InvalidInput
+
+#: Standard gravity used by the vendors' load-case formulas (Schmalz uses 9.81 m/s²).
+STANDARD_GRAVITY_M_S2 = 9.81
+#: Acceleration to assume when nothing better is known: emergency stop (Seegräber, seed 000 §3.1).
+DEFAULT_ACCELERATION_M_S2 = 25.0
+#: mbar·mm² → N.
+MBAR_MM2_TO_N = 1e-4
+
+LoadCase = Literal["I", "II", "III"]
+LOAD_CASES: tuple[str, ...] = ("I", "II", "III")
+Distribution = Literal["sum", "rigid"]
+
+# Relative tolerance below which an eigenvalue of the area second-moment matrix counts as zero,
+# i.e. the cups are (numerically) collinear or coincident in that direction.
+_SINGULAR_RTOL = 1e-9
+# A cup share more negative than this fraction of the total counts as "pushed".
+_PUSHED_RTOL = 1e-9
+
+
+# --------------------------------------------------------------------------------------------
+# Forces of a cup
+# --------------------------------------------------------------------------------------------
+
+def cup_area_mm2(diameter_mm):
+    """Nominal suction area ``A = π d² / 4`` of a round cup.
+
+    diameter_mm : float or (...) array, mm  ->  same shape, mm².
+    """
+    d = np.asarray(diameter_mm, dtype=float)
+    return np.pi * d * d / 4.0
+
+
+def theoretical_force_n(vacuum_mbar, area_mm2):
+    """Theoretical holding force ``F_th = Δp · A`` (MODEL.md §1), in N.
+
+    vacuum_mbar : float or array, mbar;  area_mm2 : float or array, mm²  (broadcast together).
+    Check: 600 mbar on d = 60 mm (2827.4 mm²) gives 169.6 N.
+    """
+    return np.asarray(vacuum_mbar, dtype=float) * np.asarray(area_mm2, dtype=float) * MBAR_MM2_TO_N
+
+
+def achievable_force_n(vacuum_mbar, area_mm2, ngoi):
+    """Achievable force on the real object ``F = nGOI · Δp · A`` (MODEL.md §1), in N.
+
+    ngoi : dimensionless gripper-object interaction factor (1 = manufacturer's value).
+    All arguments broadcast together.
+    """
+    return np.asarray(ngoi, dtype=float) * theoretical_force_n(vacuum_mbar, area_mm2)
+
+
+# --------------------------------------------------------------------------------------------
+# Required force, load mode
+# --------------------------------------------------------------------------------------------
+
+def _require_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        raise InvalidInput(
+            f"{name} must be {'non-negative' if allow_zero else 'positive'} and finite",
+            errors=[{"field": name, "value": value, "limit": {"ge" if allow_zero else "gt": 0}}],
+        )
+    return value
+
+
+def required_force_load_case_n(mass_kg: float, *, load_case: LoadCase,
+                               acceleration_m_s2: float = DEFAULT_ACCELERATION_M_S2,
+                               safety_factor: float = 1.5,
+                               friction_coefficient: float = 0.5,
+                               gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
+    """Required holding force from the vendors' (Schmalz) load cases, in N.
+
+    - ``"I"``   cup horizontal, load vertical:   ``F = m·(g + a)·S``
+    - ``"II"``  cup horizontal, load horizontal: ``F = m·(g + a/μ)·S``
+    - ``"III"`` cup vertical, load vertical:     ``F = (m/μ)·(g + a)·S``
+
+    ``friction_coefficient`` μ is used by cases II and III only (0.5 dry metal, 0.1–0.3 oiled,
+    0.6 rough). ``safety_factor`` S ≥ 1.5 for smooth dense parts, ≥ 2 for rough, oily or
+    critical ones; values below 1 are rejected (they would under-dimension by design).
+    Check: 61.33 kg, a = 5 m/s², S = 1.5, case I → 61.33·14.81·1.5 = 1362.4 N (Schmalz: 1363 N).
+    """
+    m = _require_positive("mass_kg", mass_kg)
+    a = _require_positive("acceleration_m_s2", acceleration_m_s2, allow_zero=True)
+    g = _require_positive("gravity_m_s2", gravity_m_s2)
+    s = _require_positive("safety_factor", safety_factor)
+    if s < 1.0:
+        raise InvalidInput("safety_factor below 1 under-dimensions the gripper",
+                           errors=[{"field": "safety_factor", "value": s, "limit": {"ge": 1}}])
+    if load_case == "I":
+        return m * (g + a) * s
+    mu = _require_positive("friction_coefficient", friction_coefficient)
+    if load_case == "II":
+        return m * (g + a / mu) * s
+    if load_case == "III":
+        return (m / mu) * (g + a) * s
+    raise InvalidInput(f"unknown load case {load_case!r}",
+                       errors=[{"field": "load_case", "value": load_case,
+                                "problem": f"one of {', '.join(LOAD_CASES)}"}])
+
+
+def required_force_general_n(mass_kg: float, *, acceleration_m_s2: float = DEFAULT_ACCELERATION_M_S2,
+                             safety_falling_off: float = 1.5, safety_sliding: float = 2.0,
+                             load_angle_deg: float = 0.0, friction_coefficient: float = 0.5,
+                             gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
+    """Required holding force after Monkman (seed 000 Eq. 1), in N.
+
+    ``F_req = F_res · (S1·cos β + S2·sin β / μ)``, ``F_res = m·|g + a|`` with the acceleration
+    taken along gravity (the worst case the scalar form can express). β = ``load_angle_deg`` is
+    the angle between the resultant load and the cup normal (0° = pure pull-off, 90° = pure
+    shear), S1 = ``safety_falling_off``, S2 = ``safety_sliding`` (S2 > S1 in the source; not
+    enforced, a caller may have reasons), μ = ``friction_coefficient``. seed 000 writes the left
+    side as ``Δp·A·η``; here the efficiency η is carried per cup by nGOI instead.
+    """
+    m = _require_positive("mass_kg", mass_kg)
+    a = float(acceleration_m_s2)
+    if not math.isfinite(a):
+        raise InvalidInput("acceleration_m_s2 must be finite",
+                           errors=[{"field": "acceleration_m_s2", "value": a, "problem": "not finite"}])
+    g = _require_positive("gravity_m_s2", gravity_m_s2)
+    s1 = _require_positive("safety_falling_off", safety_falling_off)
+    s2 = _require_positive("safety_sliding", safety_sliding)
+    mu = _require_positive("friction_coefficient", friction_coefficient)
+    beta = float(load_angle_deg)
+    if not (math.isfinite(beta) and 0.0 <= beta <= 90.0):
+        raise InvalidInput("load_angle_deg must lie in [0, 90] degrees",
+                           errors=[{"field": "load_angle_deg", "value": beta, "limit": {"ge": 0, "le": 90}}])
+    beta_rad = math.radians(beta)
+    resultant_n = m * abs(g + a)
+    return resultant_n * (s1 * math.cos(beta_rad) + s2 * math.sin(beta_rad) / mu)
+
+
+# --------------------------------------------------------------------------------------------
+# Reference mode
+# --------------------------------------------------------------------------------------------
+
+def reference_required_force_n(reference_vacuum_mbar: float, reference_ngoi, reference_area_mm2) -> float:
+    """Force the reference configuration holds at Δp_ref: ``F_req = Δp_ref · Σ_ref nGOI·A0`` (N).
+
+    reference_ngoi, reference_area_mm2 : (n0,) arrays or scalars broadcast to the reference cups.
+    """
+    capacity = np.sum(np.asarray(reference_ngoi, float) * np.asarray(reference_area_mm2, float))
+    return float(reference_vacuum_mbar) * float(capacity) * MBAR_MM2_TO_N
+
+
+def oversizing_factor(ngoi, area_mm2, reference_ngoi, reference_area_mm2) -> float:
+    """Oversizing factor ``k = Σ nGOI_i·A_i / Σ_ref nGOI·A0`` (MODEL.md §1, a Decision).
+
+    ngoi, area_mm2 : (n,) per cup of the configuration (or scalars, broadcast);
+    reference_ngoi, reference_area_mm2 : (n0,) per cup of the reference (or scalars).
+    Doubling the cup count at equal nGOI and area gives k = 2, as the paper says.
+    """
+    capacity = float(np.sum(np.asarray(ngoi, float) * np.asarray(area_mm2, float)))
+    reference = float(np.sum(np.asarray(reference_ngoi, float) * np.asarray(reference_area_mm2, float)))
+    if not (math.isfinite(reference) and reference > 0):
+        raise InvalidInput("the reference configuration holds nothing (Σ nGOI·A ≤ 0)",
+                           errors=[{"field": "reference", "value": reference, "limit": {"gt": 0}}])
+    return capacity / reference
+
+
+def reference_required_vacuum_mbar(reference_vacuum_mbar, oversizing):
+    """Lowest admissible vacuum in reference mode: ``Δp_req = Δp_ref / k`` (mbar).
+
+    Broadcasts over arrays of oversizing factors (one per configuration).
+    """
+    k = np.asarray(oversizing, dtype=float)
+    with np.errstate(divide="ignore"):
+        return np.where(k > 0, np.asarray(reference_vacuum_mbar, float) / np.where(k > 0, k, 1.0), np.inf)
+
+
+# --------------------------------------------------------------------------------------------
+# Load distribution and the required vacuum
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LoadShare:
+    """How the required force is shared among the cups and which vacuum that needs.
+
+    cup_forces_n : (n,) float           normal load on each cup, N (sum = required force)
+    cup_required_vacuum_mbar : (n,)     vacuum at which cup i just holds its share, mbar
+                                        (negative where the cup is pushed, see ``pushed``)
+    required_vacuum_mbar : float        ``Δp_req = max_i`` of the above, mbar
+    governing_cup : int                 index of the cup that sets Δp_req
+    pushed : (n,) bool                  cups whose share is negative: the rigid body presses them
+                                        onto the part instead of pulling; they hold nothing and
+                                        the configuration relies on the others (reported, not an error)
+    unbalanced_moment_nmm : float       magnitude of the part of the load moment the cups cannot
+                                        carry by normal forces (collinear or single cups with the
+                                        load point off their line), N·mm; 0 for a well-posed layout
+    distribution : "sum" | "rigid"
+    """
+
+    cup_forces_n: np.ndarray
+    cup_required_vacuum_mbar: np.ndarray
+    required_vacuum_mbar: float
+    governing_cup: int
+    pushed: np.ndarray
+    unbalanced_moment_nmm: float
+    distribution: str
+
+
+def _cup_arrays(area_mm2, ngoi, n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    area = np.atleast_1d(np.asarray(area_mm2, dtype=float))
+    g = np.atleast_1d(np.asarray(ngoi, dtype=float))
+    if n is None:
+        n = max(area.size, g.size)
+    try:
+        area = np.broadcast_to(area, (n,)).astype(float)
+        g = np.broadcast_to(g, (n,)).astype(float)
+    except ValueError:
+        raise InvalidInput("per-cup arrays disagree in length",
+                           errors=[{"field": "cups", "value": [int(area.size), int(g.size)],
+                                    "problem": "area and nGOI need one value per cup"}]) from None
+    if n == 0:
+        raise InvalidInput("a configuration needs at least one cup",
+                           errors=[{"field": "cups", "value": 0, "limit": {"ge": 1}}])
+    if not np.all(np.isfinite(area)) or np.any(area <= 0):
+        raise InvalidInput("cup areas must be positive and finite",
+                           errors=[{"field": "area_mm2", "value": area.tolist(), "limit": {"gt": 0}}])
+    if not np.all(np.isfinite(g)) or np.any(g <= 0):
+        # A cup with nGOI 0 holds nothing on this surface: the configuration is ungraspable there.
+        raise InvalidInput("nGOI must be positive and finite for every cup (0 = not graspable)",
+                           errors=[{"field": "ngoi", "value": g.tolist(), "limit": {"gt": 0}}])
+    return area, g
+
+
+def rigid_load_distribution_n(required_force_n: float, area_mm2, positions_mm, load_point_mm=(0.0, 0.0)
+                              ) -> tuple[np.ndarray, float]:
+    """Normal load per cup for a rigid gripper body on cups of stiffness ∝ area (MODEL.md §1).
+
+    ``F_i = A_i·(α + β·(p_i − p̄))`` with ``p̄ = Σ A_i p_i / Σ A_i`` the area centroid of the cups.
+    In that frame the force balance decouples from the moments:
+
+    - force:   ``Σ F_i = F``                          →  ``α = F / Σ A_i``
+    - moments about the load point ``c``: ``Σ F_i (p_i − c) = 0``  →  ``J β = F (c − p̄)``,
+      with ``J = Σ A_i (p_i − p̄)(p_i − p̄)ᵀ`` the 2×2 area second moment of the cup layout.
+
+    (Equivalent to the ``α + β_x x_i + β_y y_i`` form of MODEL.md with the origin moved.)
+    **Singular layouts** (one cup, coincident cups: rank J = 0; cups on a line: rank 1) are solved
+    with the pseudo-inverse ``β = J⁺ F (c − p̄)``: the force balance still holds exactly, the moment
+    component the layout can carry is balanced, and the component about an axis the cups cannot
+    react (the load point off the line of collinear cups, or off a single cup) is returned as
+    ``unbalanced_moment_nmm`` instead of being silently spread. A non-zero value means the part
+    would tilt on the cups' lips; the caller reports it.
+
+    required_force_n : float, N
+    area_mm2 : (n,) mm² (or scalar, broadcast)
+    positions_mm : (n, 2) or (n, 3) cup centres, mm; only x, y (the grip plane) are used
+    load_point_mm : (2,) or (3,) the centre of mass projected into the grip plane, mm
+    Returns ``(cup_forces_n (n,), unbalanced_moment_nmm)``.
+    """
+    positions = np.asarray(positions_mm, dtype=float)
+    if positions.ndim != 2 or positions.shape[1] not in (2, 3) or positions.shape[0] == 0:
+        raise InvalidInput("cup positions must be an (n, 2) or (n, 3) array with n ≥ 1",
+                           errors=[{"field": "positions_mm", "value": list(positions.shape),
+                                    "problem": "shape (n, 2) or (n, 3)"}])
+    if not np.all(np.isfinite(positions)):
+        raise InvalidInput("cup positions must be finite",
+                           errors=[{"field": "positions_mm", "problem": "not finite"}])
+    xy = positions[:, :2]
+    area = np.broadcast_to(np.asarray(area_mm2, dtype=float), (xy.shape[0],))
+    load_point = np.asarray(load_point_mm, dtype=float).reshape(-1)[:2]
+    if load_point.shape != (2,) or not np.all(np.isfinite(load_point)):
+        raise InvalidInput("the load point must be a finite (x, y) or (x, y, z)",
+                           errors=[{"field": "center_of_mass_mm", "problem": "finite 2 or 3 vector"}])
+    force = float(required_force_n)
+
+    total_area = float(area.sum())
+    centroid = (area[:, None] * xy).sum(axis=0) / total_area
+    u = xy - centroid                                     # (n, 2) offsets from the area centroid
+    second_moment = (area[:, None, None] * u[:, :, None] * u[:, None, :]).sum(axis=0)  # (2, 2)
+    lever = load_point - centroid                         # where the load sits relative to the cups
+    moment_needed = force * lever                         # (2,) the right side J β must match
+
+    # Pseudo-inverse by eigen-decomposition, so "singular" is judged on the layout's own scale
+    # (a 1 mm offset on 1 m gripper is collinear enough) rather than by an absolute threshold.
+    eigval, eigvec = np.linalg.eigh(second_moment)
+    scale = max(float(eigval.max()), 0.0)
+    carried = eigval > _SINGULAR_RTOL * scale if scale > 0 else np.zeros(2, bool)
+    coords = eigvec.T @ moment_needed                     # moment in the layout's principal axes
+    beta = eigvec @ np.where(carried, coords / np.where(carried, eigval, 1.0), 0.0)
+    # Moment about the axes the layout cannot react: its size in N·mm.
+    unbalanced = float(np.linalg.norm(np.where(carried, 0.0, coords)))
+
+    alpha = force / total_area
+    forces = area * (alpha + u @ beta)
+    return forces, unbalanced
+
+
+def load_share(required_force_n: float, area_mm2, ngoi, *, distribution: Distribution = "rigid",
+               positions_mm=None, load_point_mm=(0.0, 0.0)) -> LoadShare:
+    """Share ``required_force_n`` among the cups and derive the required vacuum Δp_req (MODEL.md §1).
+
+    - ``"sum"``: every cup at the same vacuum, ``Δp_req = F_req / Σ nGOI_i·A_i`` (paper's rule);
+      cup i then carries ``F_req · nGOI_i A_i / Σ nGOI·A``.
+    - ``"rigid"``: :func:`rigid_load_distribution_n`, then ``Δp_req = max_i F_i / (nGOI_i·A_i)``
+      (every cup must hold its own share: ``F_i ≤ nGOI_i·Δp·A_i``). Needs ``positions_mm``.
+      With the load at the centroid of identical cups it reduces to the sum rule.
+
+    required_force_n : float, N (> 0)
+    area_mm2, ngoi : (n,) per cup, or scalars broadcast to the n cups of ``positions_mm``
+    positions_mm : (n, 2) or (n, 3), mm — required for ``"rigid"``
+    load_point_mm : (2,) or (3,) centre of mass projected into the grip plane, mm (default origin:
+                    the PCA frame's origin is the centre of mass)
+    """
+    force = _require_positive("required_force_n", required_force_n)
+    n = None if positions_mm is None else int(np.shape(positions_mm)[0])
+    area, g = _cup_arrays(area_mm2, ngoi, n)
+    capacity = g * area                                        # (n,) mm², nGOI-weighted area
+
+    if distribution == "sum":
+        vacuum = force / float(capacity.sum()) / MBAR_MM2_TO_N
+        forces = force * capacity / capacity.sum()
+        per_cup = np.full(area.shape, vacuum)
+        return LoadShare(forces, per_cup, float(vacuum), 0, np.zeros(area.shape, bool), 0.0, "sum")
+    if distribution != "rigid":
+        raise InvalidInput(f"unknown distribution {distribution!r}",
+                           errors=[{"field": "distribution", "value": distribution,
+                                    "problem": "one of sum, rigid"}])
+    if positions_mm is None:
+        raise InvalidInput("the rigid load distribution needs the cup positions",
+                           errors=[{"field": "positions_mm", "problem": "required for distribution 'rigid'"}])
+    forces, unbalanced = rigid_load_distribution_n(force, area, positions_mm, load_point_mm)
+    per_cup = forces / capacity / MBAR_MM2_TO_N
+    governing = int(np.argmax(per_cup))
+    # "Pushed" with a relative tolerance: a cup whose ideal share is exactly zero (the load point
+    # on the far edge of the layout) must not be flagged because of a rounding error.
+    pushed = forces < -_PUSHED_RTOL * force
+    return LoadShare(forces, per_cup, float(per_cup[governing]), governing, pushed, unbalanced, "rigid")

@@ -1,0 +1,44 @@
+"""Small HTTP helpers shared by the routers: ETags, If-Match, content negotiation."""
+
+from __future__ import annotations
+
+import re
+
+from fastapi import Request
+
+from gripdb.errors import PreconditionFailed, PreconditionRequired
+
+_ETAG = re.compile(r'^(?:W/)?"v(\d+)"$')
+
+
+def etag(version: int) -> str:
+    return f'"v{version}"'
+
+
+def expected_version(if_match: str | None, current_version: int) -> int:
+    """The version the writer says it read. A write on an existing row without If-Match is a
+    428; an If-Match naming another version (or unparsable) is a 412; ``*`` matches any."""
+    if if_match is None:
+        raise PreconditionRequired(
+            'this write changes an existing row: send If-Match with the ETag you read (e.g. If-Match: "v3")',
+            errors=[{"field": "If-Match", "problem": "missing"}])
+    tags = [t.strip() for t in if_match.split(",") if t.strip()]
+    if "*" in tags:
+        return current_version
+    versions = []
+    for tag in tags:
+        m = _ETAG.match(tag)
+        if m:
+            versions.append(int(m.group(1)))
+    if current_version in versions:
+        return current_version
+    raise PreconditionFailed(
+        f"If-Match {if_match} does not match the current version {etag(current_version)}; re-read and retry",
+        errors=[{"field": "If-Match", "value": if_match, "problem": f"current ETag is {etag(current_version)}"}])
+
+
+def wants_csv(request: Request, format_: str | None) -> bool:
+    if format_ is not None:
+        return format_ == "csv"
+    accept = request.headers.get("accept", "")
+    return "text/csv" in accept and "application/json" not in accept

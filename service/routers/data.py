@@ -1,0 +1,158 @@
+"""REST endpoints of the measured-data tables, generated from one ``TableSpec`` each so the
+five tables share one code path (list/get/create/replace/patch/delete/versions/CSV)."""
+
+import inspect
+from typing import Annotated, Any, Literal, Optional
+
+from fastapi import APIRouter, Depends, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import PlainTextResponse
+from pydantic import BaseModel, create_model
+
+from gripdb.catalog import service
+from gripdb.catalog.tables import TABLES, TableSpec
+from gripdb.errors import InvalidInput, UnsupportedMediaType
+from service.deps import IfMatch, SessionDep, WriteKey
+from service.http import etag, expected_version, wants_csv
+from service.problems import problem_responses
+from service.schemas import Output
+
+router = APIRouter()
+
+CSV_CONTENT = {"text/csv": {"schema": {"type": "string"}}}
+
+
+class Revision(Output):
+    version: int
+    operation: str
+    content: dict[str, Any]
+    dataset_version: int
+    changed_at: Any
+
+
+class ImportSummary(Output):
+    table: str
+    rows: int
+    created: int
+    updated: int
+    unchanged: int
+    deleted: int
+    dataset_version: int
+
+
+class DatasetInfo(Output):
+    version: int
+    content_sha256: str
+    tables: dict[str, Any]
+
+
+def _filter_dependency(spec: TableSpec):
+    """A dependency whose signature lists the table's natural-key filters as typed query
+    parameters, so they appear in the OpenAPI document."""
+    params = []
+    for name in spec.filters:
+        annotation = spec.out.model_fields[name].annotation
+        params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY,
+                                        default=Query(None), annotation=Optional[annotation]))
+
+    def dependency(**filters):
+        return filters
+
+    dependency.__signature__ = inspect.Signature(params)
+    return dependency
+
+
+def _add_table_routes(spec: TableSpec) -> None:
+    base = f"/v1/{spec.name}"
+    plural = spec.table
+    tag = spec.name
+    Fields, Patch, Out = spec.fields, spec.patch, spec.out
+    ListOut = create_model(f"{Out.__name__}Page", __base__=Output, items=(list[Out], ...), total=(int, ...),
+                           limit=(int, ...), offset=(int, ...))
+    filter_dep = _filter_dependency(spec)
+
+    def _one(row, response: Response) -> BaseModel:
+        response.headers["ETag"] = etag(row.version)
+        return Out.model_validate(row)
+
+    @router.get(base, operation_id=f"list_{plural}", tags=[tag], response_model=ListOut,
+                summary=f"List {spec.name}", responses={200: {"content": CSV_CONTENT}, **problem_responses(422)})
+    def list_rows(request: Request, session: SessionDep, filters: Annotated[dict, Depends(filter_dep)],
+                  limit: Annotated[int, Query(ge=1, le=1000)] = 100, offset: Annotated[int, Query(ge=0)] = 0,
+                  format: Annotated[Optional[Literal["json", "csv"]], Query()] = None):
+        rows, total = service.list_rows(session, spec, filters, limit, offset)
+        if wants_csv(request, format):
+            return PlainTextResponse(service.export_csv(session, spec, rows), media_type="text/csv",
+                                     headers={"X-Total-Count": str(total)})
+        return ListOut(items=[Out.model_validate(r) for r in rows], total=total, limit=limit, offset=offset)
+
+    @router.post(base, operation_id=f"create_{spec.singular}", tags=[tag], response_model=Out, status_code=201,
+                 dependencies=[WriteKey], responses=problem_responses(401, 403, 409, 422))
+    def create_row(body: Fields, session: SessionDep, response: Response):
+        row = service.create_row(session, spec, body.model_dump())
+        response.headers["Location"] = f"{base}/{row.id}"
+        return _one(row, response)
+
+    @router.get(base + "/{row_id}", operation_id=f"get_{spec.singular}", tags=[tag], response_model=Out,
+                responses=problem_responses(404))
+    def get_row(row_id: int, session: SessionDep, response: Response):
+        return _one(service.get_row(session, spec, row_id), response)
+
+    @router.put(base + "/{row_id}", operation_id=f"replace_{spec.singular}", tags=[tag], response_model=Out,
+                dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
+    def replace_row(row_id: int, body: Fields, session: SessionDep, response: Response, if_match: IfMatch = None):
+        row = service.get_row(session, spec, row_id)
+        version = expected_version(if_match, row.version)
+        return _one(service.update_row(session, spec, row, body.model_dump(), version), response)
+
+    @router.patch(base + "/{row_id}", operation_id=f"update_{spec.singular}", tags=[tag], response_model=Out,
+                  dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
+    def patch_row(row_id: int, body: Patch, session: SessionDep, response: Response, if_match: IfMatch = None):
+        row = service.get_row(session, spec, row_id)
+        version = expected_version(if_match, row.version)
+        changes = body.model_dump(exclude_unset=True)
+        return _one(service.update_row(session, spec, row, changes, version), response)
+
+    @router.delete(base + "/{row_id}", operation_id=f"delete_{spec.singular}", tags=[tag], status_code=204,
+                   dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 428))
+    def delete_row(row_id: int, session: SessionDep, if_match: IfMatch = None,
+                   cascade: Annotated[bool, Query(description="also delete the rows that reference this one")] = False):
+        row = service.get_row(session, spec, row_id)
+        version = expected_version(if_match, row.version)
+        service.delete_row(session, spec, row, version, cascade=cascade)
+        return Response(status_code=204)
+
+    @router.get(base + "/{row_id}/versions", operation_id=f"list_{spec.singular}_versions", tags=[tag],
+                response_model=list[Revision], responses=problem_responses(404))
+    def versions(row_id: int, session: SessionDep):
+        return [Revision.model_validate(r) for r in service.history(session, spec, row_id)]
+
+    @router.post(base + ":import", operation_id=f"import_{plural}", tags=[tag], response_model=ImportSummary,
+                 dependencies=[WriteKey], responses=problem_responses(401, 403, 413, 415, 422),
+                 openapi_extra={"requestBody": {"required": True, "content": CSV_CONTENT}},
+                 summary=f"Import {spec.name} from CSV (atomic: one bad row and nothing changes)")
+    async def import_rows(request: Request, session: SessionDep,
+                          mode: Annotated[Literal["upsert", "replace"], Query()] = "upsert"):
+        ctype = request.headers.get("content-type", "")
+        if not ctype.startswith(("text/csv", "text/plain")):
+            raise UnsupportedMediaType(f"send the CSV as text/csv, not {ctype or 'no content type'}",
+                                       errors=[{"field": "Content-Type", "value": ctype, "expected": "text/csv"}])
+        raw = await request.body()
+        try:
+            text = raw.decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            raise InvalidInput(f"the CSV is not UTF-8 (byte {exc.start})",
+                               errors=[{"field": "body", "problem": "not UTF-8"}]) from None
+        # the import is synchronous database work: keep it off the event loop
+        summary = await run_in_threadpool(service.import_csv, session, spec, text, mode)
+        return ImportSummary(table=spec.name, dataset_version=service.dataset_version(session), **summary)
+
+
+for _spec in TABLES:
+    _add_table_routes(_spec)
+
+
+@router.get("/v1/dataset", operation_id="get_dataset", tags=["dataset"], response_model=DatasetInfo,
+            summary="Version and content hash of the whole measured-data set")
+def get_dataset(session: SessionDep):
+    return DatasetInfo(**service.dataset_info(session))
