@@ -7,9 +7,10 @@ no non-finite numbers. Units are in the names.
 from __future__ import annotations
 
 import datetime as dt
+import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, computed_field, model_validator
 
 Name = Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9][A-Za-z0-9 _.\-/+]*$")]
 Text = Annotated[str, Field(max_length=4000)]
@@ -63,6 +64,16 @@ class GripperOut(_Out):
     internal_volume_cm3: float
     material: str
     notes: str
+
+    @computed_field(description="Area used in F = nGOI·Δp·A: effective_area_mm2, else π·d²/4")
+    @property
+    def suction_area_mm2(self) -> float:
+        return suction_area_mm2(self.diameter_mm, self.effective_area_mm2)
+
+
+def suction_area_mm2(diameter_mm: float, effective_area_mm2: float | None) -> float:
+    """The stored effective area, else the circle's π·d²/4 (MODEL.md §1)."""
+    return effective_area_mm2 if effective_area_mm2 is not None else math.pi * diameter_mm ** 2 / 4.0
 
 
 # --- surface classes ---------------------------------------------------------------------------

@@ -235,6 +235,9 @@ def delete_row(session: Session, spec: TableSpec, row: Any, expected_version: in
         for dep in deps:
             _record(session, dep_spec, dep, "delete", ds_version)
             session.delete(dep)
+    # no ORM relationships between the tables, so the unit of work cannot order the deletes:
+    # flush the dependents first or the foreign key refuses the parent's delete
+    _flush(session, spec)
     _record(session, spec, row, "delete", ds_version)
     session.delete(row)
     _flush(session, spec)

@@ -292,11 +292,12 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2, positions_mm, l
     lever = load_point - centroid                         # where the load sits relative to the cups
     moment_needed = force * lever                         # (2,) the right side J β must match
 
-    # Pseudo-inverse by eigen-decomposition, so "singular" is judged on the layout's own scale
-    # (a 1 mm offset on 1 m gripper is collinear enough) rather than by an absolute threshold.
+    # Pseudo-inverse by eigen-decomposition, with "zero" judged against ΣA·ℓ², ℓ the size of the
+    # coordinates: rounding in the centroid leaves eigenvalues ~ eps·ΣA·ℓ² even for exactly
+    # coincident or collinear cups, which must not be mistaken for a (tiny) lever arm.
     eigval, eigvec = np.linalg.eigh(second_moment)
-    scale = max(float(eigval.max()), 0.0)
-    carried = eigval > _SINGULAR_RTOL * scale if scale > 0 else np.zeros(2, bool)
+    length_sq = max(float((xy * xy).sum(axis=1).max()), float(load_point @ load_point))
+    carried = eigval > _SINGULAR_RTOL * total_area * length_sq
     coords = eigvec.T @ moment_needed                     # moment in the layout's principal axes
     beta = eigvec @ np.where(carried, coords / np.where(carried, eigval, 1.0), 0.0)
     # Moment about the axes the layout cannot react: its size in N·mm.

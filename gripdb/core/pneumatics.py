@@ -207,22 +207,22 @@ def _cycle_point(dead_volume_l: float, leak_rate_mbar_s: float, suction_flow_l_s
     reference the vectorised grid is tested against and the loop the benchmark times, so it does
     the same arithmetic in the same order as :func:`_grid_block`.
     """
+    above_max = target_mbar > max_vacuum_mbar
     if minimum_mbar >= target_mbar:
         code = REASON_MINIMUM_NOT_BELOW_TARGET
-    elif target_mbar > max_vacuum_mbar:
+    elif above_max:
         code = REASON_ABOVE_EJECTOR_MAX
     else:
         code = REASON_OK
     tau_s = evacuation_factor * dead_volume_l / suction_flow_l_s       # time constant k_ev·V/S
     log_target = math.log(ambient_mbar - target_mbar)
     t_e = tau_s * (math.log(ambient_mbar) - log_target)                 # Eq. 4
-    if code == REASON_ABOVE_EJECTOR_MAX:
-        return code, None, None, None, None, None, None, None
     hold_s = process_time_s - t_e
     if code == REASON_OK and hold_s <= 0.0:
         code = REASON_TARGET_NOT_REACHED
     if code != REASON_OK:
-        return code, t_e, None, None, None, None, None, None
+        # The ejector never reaches a target above its maximum: no evacuation time exists.
+        return code, None if above_max else t_e, None, None, None, None, None, None
     t_r = tau_s * (math.log(ambient_mbar - minimum_mbar) - log_target)  # one re-evacuation
     if leak_rate_mbar_s > 0.0:
         t_l = (target_mbar - minimum_mbar) * (1.0 / leak_rate_mbar_s)   # one leak phase
@@ -349,12 +349,14 @@ def _per_config(name: str, value, k: int) -> np.ndarray:
     return np.broadcast_to(arr, (k,)).astype(float)
 
 
-# Cells per block of the grid kernel: small enough that the ~8 temporaries of a block stay in the
-# L2 cache (8 × 16 k × 8 B = 1 MB), large enough that numpy's per-call overhead is amortised.
-DEFAULT_BLOCK_CELLS = 16_384
+# Cells per block of the grid kernel: small enough that the block's temporaries stay near the
+# cache, large enough that numpy's per-call overhead (~1 µs per ufunc) is amortised. Measured on
+# the 2-core EPYC of docs/benchmarks.md (100 × 100 × 100 cells): 4 k → 58, 16 k → 110,
+# 64 k → 127, 256 k → 125, unblocked → 76 M cells/s.
+DEFAULT_BLOCK_CELLS = 65_536
 
 
-def _grid_block(tau_s, inv_leak, hold_s, t_e, req_ok, log_gap_tm, hyst_tm, out_x, out_y, out_z, out_on):
+def _grid_block(tau_s, inv_leak, hold_s, t_e, log_gap_tm, hyst_tm, out_x, out_y, out_z, out_on):
     """Eqs. 6–10 on one block of shape (k, t, M) in place (float64 temporaries, no Python loop).
 
     tau_s (k,1,1) = k_ev·V/S;  inv_leak (k,1,1) = 1/L_sys (0 where L_sys = 0);  hold_s (k,t,1) =
@@ -454,7 +456,7 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
         for c0, c1, r0, r1 in blocks:
             sl = (slice(c0, c1), slice(r0, r1))
             _grid_block(tau_s[c0:c1, None, None], inv_leak[c0:c1, None, None],
-                        hold_s[sl][..., None], t_e[sl][..., None], None,
+                        hold_s[sl][..., None], t_e[sl][..., None],
                         log_gap[None, r0:r1], hyst[None, r0:r1],
                         x[sl], y[sl], z[sl], t_on[sl])
 

@@ -1,0 +1,288 @@
+"""The measured-data REST API (issue 2), against SQLite and PostgreSQL."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from tests.conftest import API_KEY, WRITE
+
+PROBLEM = "application/problem+json"
+
+NEW_GRIPPER = {"name": "FSG 80", "family": "FSG", "diameter_mm": 80.0, "internal_volume_cm3": 20.5,
+               "material": "silicone"}
+
+
+def assert_problem(resp, status: int):
+    assert resp.status_code == status, resp.text
+    assert resp.headers["content-type"].startswith(PROBLEM)
+    body = resp.json()
+    assert body["status"] == status and body["title"] and body["type"].startswith("https://")
+    return body
+
+
+def test_default_data_set_is_listed_with_totals_and_filters(client):
+    page = client.get("/v1/grippers").json()
+    assert page["total"] == 4
+    assert sorted(g["diameter_mm"] for g in page["items"]) == [30.0, 40.0, 50.0, 60.0]
+    # π·d²/4 for d = 50 mm, computed by hand: 1963.495 mm²
+    sab50 = client.get("/v1/grippers", params={"diameter_mm": 50}).json()["items"]
+    assert [g["name"] for g in sab50] == ["SAB 50"]
+    assert sab50[0]["suction_area_mm2"] == pytest.approx(1963.495, abs=1e-3)
+    assert "ILLUSTRATIVE" in sab50[0]["notes"]
+    page = client.get("/v1/grippers", params={"limit": 2, "offset": 3}).json()
+    assert page["total"] == 4 and len(page["items"]) == 1 and page["offset"] == 3
+    assert client.get("/v1/holding-factors").json()["total"] == 24
+    hf = client.get("/v1/holding-factors", params={"surface_class": "gable"}).json()
+    assert hf["total"] == 4 and {row["ngoi"] for row in hf["items"]} == {0.6}
+    leaks = client.get("/v1/leakage-rates", params={"gripper_id": sab50[0]["id"]}).json()["items"]
+    assert [(r["rz_min_um"], r["rz_max_um"], r["leak_rate_mbar_s"]) for r in leaks] == [
+        (0, 4, 7.2), (4, 9, 8.0), (9, 14, 8.8), (14, 18, 9.6)]
+    assert all("ILLUSTRATIVE" in r["source"] for r in leaks)
+    ej = client.get("/v1/ejectors", params={"name": "compact-2.5"}).json()["items"][0]
+    assert (ej["suction_flow_l_min"], ej["air_consumption_l_min"], ej["max_vacuum_mbar"]) == (116, 180, 850)
+    assert client.get("/v1/surface-classes").json()["total"] == 6
+
+
+def test_writes_need_a_valid_key(client):
+    assert_problem(client.post("/v1/grippers", json=NEW_GRIPPER), 401)
+    assert_problem(client.post("/v1/grippers", json=NEW_GRIPPER, headers={"X-API-Key": API_KEY + "x"}), 403)
+    assert client.get("/v1/grippers").json()["total"] == 4
+    resp = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE)
+    assert resp.status_code == 201, resp.text
+    body = resp.json()
+    assert resp.headers["ETag"] == '"v1"' and resp.headers["Location"] == f"/v1/grippers/{body['id']}"
+    assert body["shape"] == "circular" and body["suction_area_mm2"] == pytest.approx(math.pi * 40 ** 2)
+
+
+def test_edit_bumps_version_and_keeps_history(client):
+    gid = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE).json()["id"]
+    ds_before = client.get("/v1/dataset").json()
+    resp = client.patch(f"/v1/grippers/{gid}", json={"internal_volume_cm3": 21.0},
+                        headers=WRITE | {"If-Match": '"v1"'})
+    assert resp.status_code == 200, resp.text
+    assert resp.json()["version"] == 2 and resp.headers["ETag"] == '"v2"'
+    assert resp.json()["internal_volume_cm3"] == 21.0 and resp.json()["name"] == "FSG 80"
+    history = client.get(f"/v1/grippers/{gid}/versions").json()
+    assert [(h["version"], h["operation"], h["content"]["internal_volume_cm3"]) for h in history] == [
+        (1, "create", 20.5), (2, "update", 21.0)]
+    ds_after = client.get("/v1/dataset").json()
+    assert ds_after["version"] == ds_before["version"] + 1
+    assert ds_after["content_sha256"] != ds_before["content_sha256"]
+    assert ds_after["tables"]["grippers"]["row_versions"][str(gid)] == 2
+    # PUT replaces the whole row
+    full = NEW_GRIPPER | {"name": "FSG 80 b", "diameter_mm": 79.5}
+    resp = client.put(f"/v1/grippers/{gid}", json=full, headers=WRITE | {"If-Match": '"v2"'})
+    assert resp.status_code == 200 and resp.json()["internal_volume_cm3"] == 20.5 and resp.json()["version"] == 3
+
+
+def test_write_preconditions(client):
+    gid = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE).json()["id"]
+    assert_problem(client.patch(f"/v1/grippers/{gid}", json={"notes": "x"}, headers=WRITE), 428)
+    body = assert_problem(client.patch(f"/v1/grippers/{gid}", json={"notes": "x"},
+                                       headers=WRITE | {"If-Match": '"v7"'}), 412)
+    assert body["errors"][0]["field"] == "If-Match"
+    assert_problem(client.delete(f"/v1/grippers/{gid}", headers=WRITE), 428)
+    row = client.get(f"/v1/grippers/{gid}").json()
+    assert row["version"] == 1 and row["notes"] == ""
+
+
+def test_two_writers_one_wins_the_other_gets_412(client):
+    gid = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE).json()["id"]
+    etag = client.get(f"/v1/grippers/{gid}").headers["ETag"]
+    first = client.patch(f"/v1/grippers/{gid}", json={"notes": "writer A"}, headers=WRITE | {"If-Match": etag})
+    second = client.patch(f"/v1/grippers/{gid}", json={"notes": "writer B"}, headers=WRITE | {"If-Match": etag})
+    assert first.status_code == 200 and second.status_code == 412
+    assert client.get(f"/v1/grippers/{gid}").json()["notes"] == "writer A"
+    assert [h["content"]["notes"] for h in client.get(f"/v1/grippers/{gid}/versions").json()] == ["", "writer A"]
+
+
+def test_interleaved_sessions_race_is_caught_by_the_database(session_factory):
+    """Both writers read version 1 before either commits: the version-guarded UPDATE lets exactly
+    one through, whatever the Python-side check saw."""
+    from gripdb.catalog import service
+    from gripdb.catalog.tables import GRIPPERS
+    from gripdb.errors import PreconditionFailed
+
+    with session_factory() as s, s.begin():
+        gid = service.create_row(s, GRIPPERS, dict(NEW_GRIPPER, family="", shape="circular", notes="",
+                                                   effective_area_mm2=None)).id
+    a, b = session_factory(), session_factory()
+    row_a, row_b = service.get_row(a, GRIPPERS, gid), service.get_row(b, GRIPPERS, gid)
+    assert row_a.version == row_b.version == 1
+    service.update_row(a, GRIPPERS, row_a, {"notes": "A"}, 1)
+    a.commit()
+    with pytest.raises(PreconditionFailed):
+        service.update_row(b, GRIPPERS, row_b, {"notes": "B"}, 1)
+    b.rollback()
+    a.close(), b.close()
+    with session_factory() as s:
+        row = service.get_row(s, GRIPPERS, gid)
+        assert (row.version, row.notes) == (2, "A")
+        assert [r.content["notes"] for r in service.history(s, GRIPPERS, gid)] == ["", "A"]
+
+
+def test_leakage_ranges_must_not_overlap(client):
+    gid = client.get("/v1/grippers", params={"name": "SAB 40"}).json()["items"][0]["id"]
+    row = {"gripper_id": gid, "rz_min_um": 17.0, "rz_max_um": 25.0, "leak_rate_mbar_s": 20.0}
+    body = assert_problem(client.post("/v1/leakage-rates", json=row, headers=WRITE), 409)
+    assert {e["field"] for e in body["errors"]} == {"rz_min_um", "rz_max_um"}
+    ok = client.post("/v1/leakage-rates", json=row | {"rz_min_um": 18.0}, headers=WRITE)
+    assert ok.status_code == 201, ok.text
+    assert_problem(client.post("/v1/leakage-rates", json=row | {"rz_min_um": 30.0}, headers=WRITE), 422)
+    assert_problem(client.post("/v1/leakage-rates", json=row | {"gripper_id": 9999, "rz_min_um": 18.0},
+                               headers=WRITE), 422)
+
+
+def test_holding_factor_pairs_are_unique_and_bounded(client):
+    gid = client.get("/v1/grippers", params={"name": "SAB 40"}).json()["items"][0]["id"]
+    dup = {"gripper_id": gid, "surface_class": "plane", "ngoi": 0.95}
+    assert_problem(client.post("/v1/holding-factors", json=dup, headers=WRITE), 409)
+    body = assert_problem(client.post("/v1/holding-factors", json=dup | {"ngoi": 1.6}, headers=WRITE), 422)
+    assert body["errors"][0]["field"] == "ngoi" and body["errors"][0]["limit"] == {"le": 1.5}
+    assert_problem(client.post("/v1/holding-factors", json=dup | {"surface_class": "saddle"}, headers=WRITE), 422)
+    assert client.post("/v1/surface-classes", json={"name": "saddle"}, headers=WRITE).status_code == 201
+    assert client.post("/v1/holding-factors", json=dup | {"surface_class": "saddle", "ngoi": 0.3},
+                       headers=WRITE).status_code == 201
+
+
+def test_delete_referenced_gripper_conflicts_unless_cascade(client):
+    g = client.get("/v1/grippers", params={"name": "SAB 30"}).json()["items"][0]
+    body = assert_problem(client.delete(f"/v1/grippers/{g['id']}", headers=WRITE | {"If-Match": '"v1"'}), 409)
+    assert "holding_factors" in body["detail"]
+    assert client.get("/v1/holding-factors", params={"gripper_id": g["id"]}).json()["total"] == 6
+    resp = client.delete(f"/v1/grippers/{g['id']}", params={"cascade": True}, headers=WRITE | {"If-Match": '"v1"'})
+    assert resp.status_code == 204
+    assert_problem(client.get(f"/v1/grippers/{g['id']}"), 404)
+    assert client.get("/v1/holding-factors", params={"gripper_id": g["id"]}).json()["total"] == 0
+    assert client.get("/v1/leakage-rates", params={"gripper_id": g["id"]}).json()["total"] == 0
+    # the deleted content stays retrievable
+    history = client.get(f"/v1/grippers/{g['id']}/versions").json()
+    assert history[-1]["operation"] == "delete" and history[-1]["content"]["name"] == "SAB 30"
+
+
+def test_csv_export_import_round_trip(client):
+    exported = client.get("/v1/grippers", params={"format": "csv"})
+    assert exported.status_code == 200 and exported.headers["content-type"].startswith("text/csv")
+    assert client.get("/v1/grippers", headers={"Accept": "text/csv"}).text == exported.text
+    lines = exported.text.strip().splitlines()
+    assert lines[0].split(",")[:4] == ["id", "version", "name", "family"]
+    assert len(lines) == 5
+    edited = exported.text.replace("SAB,circular,40.0,,4.4", "SAB,circular,40.0,,4.6")
+    assert edited != exported.text
+    resp = client.post("/v1/grippers:import", content=edited, headers=WRITE | {"Content-Type": "text/csv"})
+    assert resp.status_code == 200, resp.text
+    assert resp.json() | {"dataset_version": 0} == {"table": "grippers", "rows": 4, "created": 0, "updated": 1,
+                                                    "unchanged": 3, "deleted": 0, "dataset_version": 0}
+    sab40 = client.get("/v1/grippers", params={"name": "SAB 40"}).json()["items"][0]
+    assert sab40["internal_volume_cm3"] == 4.6 and sab40["version"] == 2
+
+
+def test_csv_with_gripper_names_and_replace_mode(client):
+    csv_text = ("gripper,surface_class,ngoi,source\n"
+                "SAB 30,plane,0.97,lab 2026\n"
+                "SAB 30,gable,0.55,lab 2026\n")
+    resp = client.post("/v1/holding-factors:import", params={"mode": "replace"}, content=csv_text,
+                       headers=WRITE | {"Content-Type": "text/csv"})
+    assert resp.status_code == 200, resp.text
+    assert resp.json()["updated"] == 2 and resp.json()["deleted"] == 22
+    rows = client.get("/v1/holding-factors").json()["items"]
+    assert sorted((r["surface_class"], r["ngoi"]) for r in rows) == [("gable", 0.55), ("plane", 0.97)]
+
+
+@pytest.mark.parametrize("bad_cell, column", [("abc", "internal_volume_cm3"), ("nan", "internal_volume_cm3"),
+                                              ("-3", "internal_volume_cm3")])
+def test_bad_csv_row_changes_nothing(client, bad_cell, column):
+    before = client.get("/v1/grippers", params={"format": "csv"}).text
+    ds_before = client.get("/v1/dataset").json()["version"]
+    csv_text = ("name,family,diameter_mm,internal_volume_cm3\n"
+                "NEW 20,X,20.0,1.0\n"
+                "SAB 30,SAB,30.0,2.5\n"
+                f"NEW 25,X,25.0,{bad_cell}\n")
+    body = assert_problem(client.post("/v1/grippers:import", content=csv_text,
+                                      headers=WRITE | {"Content-Type": "text/csv"}), 422)
+    assert body["errors"][0]["row"] == 4 and body["errors"][0]["column"] == column
+    assert "row 4" in body["detail"]
+    assert client.get("/v1/grippers", params={"format": "csv"}).text == before
+    assert client.get("/v1/dataset").json()["version"] == ds_before
+
+
+def test_csv_import_rejects_unknown_columns_and_wrong_type(client):
+    body = assert_problem(client.post("/v1/ejectors:import", content="name,colour\nx,red\n",
+                                      headers=WRITE | {"Content-Type": "text/csv"}), 422)
+    assert body["errors"][0]["column"] == "colour"
+    assert_problem(client.post("/v1/ejectors:import", content="name\nx\n",
+                               headers=WRITE | {"Content-Type": "application/json"}), 415)
+    assert_problem(client.post("/v1/ejectors:import", content="name\nx\n", headers={"Content-Type": "text/csv"}), 401)
+
+
+@pytest.mark.parametrize("raw, field", [
+    ('{"name": "X", "diameter_mm": NaN, "internal_volume_cm3": 1}', "diameter_mm"),
+    ('{"name": "X", "diameter_mm": Infinity, "internal_volume_cm3": 1}', "diameter_mm"),
+    ('{"name": "X", "diameter_mm": -Infinity, "internal_volume_cm3": 1}', "diameter_mm"),
+    ('{"name": "X", "diameter_mm": 1e309, "internal_volume_cm3": 1}', "diameter_mm"),
+    ('{"name": "X", "diameter_mm": true, "internal_volume_cm3": 1}', "diameter_mm"),
+    ('{"name": "X", "diameter_mm": "1.5", "internal_volume_cm3": 1}', "diameter_mm"),
+    ('{"name": "X", "diameter_mm": 30, "internal_volume_cm3": 1, "colour": "red"}', "colour"),
+    ('{"name": "X", "diameter_mm": 0, "internal_volume_cm3": 1}', "diameter_mm"),
+    ('{"name": "X", "internal_volume_cm3": 1}', "diameter_mm"),
+    ('{"name": "X", "diameter_mm": 30, "internal_volume_cm3": 1, "shape": "oval"}', "shape"),
+])
+def test_bad_json_is_a_422_problem_naming_the_field(client, raw, field):
+    resp = client.post("/v1/grippers", content=raw, headers=WRITE | {"Content-Type": "application/json"})
+    body = assert_problem(resp, 422)
+    assert field in {e["field"] for e in body["errors"]}
+    assert client.get("/v1/grippers").json()["total"] == 4
+
+
+def test_malformed_json_and_oversized_body(client):
+    body = assert_problem(client.post("/v1/grippers", content="{not json", headers=WRITE | {
+        "Content-Type": "application/json"}), 422)
+    assert body["errors"]
+    huge = '{"name": "X", "notes": "' + "a" * 2_000_000 + '", "diameter_mm": 30, "internal_volume_cm3": 1}'
+    body = assert_problem(client.post("/v1/grippers", content=huge, headers=WRITE | {
+        "Content-Type": "application/json"}), 413)
+    assert body["errors"][0]["limit"]["max_bytes"] == 1_000_000
+
+
+def test_unknown_row_and_route_are_problems(client):
+    assert_problem(client.get("/v1/ejectors/9999"), 404)
+    assert_problem(client.get("/v1/nothing-here"), 404)
+    assert_problem(client.get("/v1/ejectors", params={"limit": 0}), 422)
+
+
+def test_health_and_readiness(client, backend):
+    assert client.get("/healthz").json()["status"] == "ok"
+    ready = client.get("/readyz").json()
+    assert ready["status"] == "ready" and ready["database"] == backend
+
+
+def test_openapi_has_stable_unique_operation_ids(client):
+    spec = client.get("/openapi.json").json()
+    ids = [op["operationId"] for path in spec["paths"].values() for op in path.values()]
+    assert len(ids) == len(set(ids))
+    for expected in ["list_grippers", "get_gripper", "create_gripper", "replace_gripper", "update_gripper",
+                     "delete_gripper", "import_grippers", "list_leakage_rates", "create_holding_factor",
+                     "get_dataset", "get_health", "get_readiness"]:
+        assert expected in ids
+    assert client.get("/docs").status_code == 200
+
+
+def test_restart_keeps_the_data(database_url, settings, session_factory):
+    from fastapi.testclient import TestClient
+
+    from gripdb.db import make_engine
+    from service.app import create_app
+
+    for attempt in range(2):
+        engine = make_engine(database_url)
+        with TestClient(create_app(settings, engine=engine)) as c:
+            if attempt == 0:
+                assert c.post("/v1/ejectors", json={"name": "big-one", "suction_flow_l_min": 200.0,
+                                                    "air_consumption_l_min": 300.0, "max_vacuum_mbar": 900.0},
+                              headers=WRITE).status_code == 201
+            else:
+                rows = c.get("/v1/ejectors", params={"name": "big-one"}).json()["items"]
+                assert [r["suction_flow_l_min"] for r in rows] == [200.0]
+        engine.dispose()
