@@ -3,6 +3,9 @@
 from gripdb.models.base import Base
 from gripdb.models.data import (DatasetState, Ejector, Gripper, HoldingFactor, LeakageRate, RowRevision,
                                 SurfaceClass)
+from gripdb.models.jobs import Dimensioning, DimensioningResult, DimensioningTask, Recalculation
+from gripdb.models.parts import GeometryCache, Part, PartFile
 
 __all__ = ["Base", "DatasetState", "Ejector", "Gripper", "HoldingFactor", "LeakageRate", "RowRevision",
-           "SurfaceClass"]
+           "SurfaceClass", "Part", "PartFile", "GeometryCache",
+           "Dimensioning", "DimensioningResult", "DimensioningTask", "Recalculation"]

@@ -1,0 +1,77 @@
+"""Dimensioning jobs (MODEL.md §5), their per-configuration tasks, every computed result
+revision, and recalculation runs. Job state lives here, not in the Dask scheduler: queued work
+dies with the scheduler, so a job is resumable from these rows alone."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any
+
+from sqlalchemy import JSON, DateTime, Float, ForeignKey, Integer, String, Text, UniqueConstraint
+from sqlalchemy.orm import Mapped, mapped_column
+
+from gripdb.models.base import Base, utcnow
+
+JOB_STATUSES = ("queued", "running", "succeeded", "failed")
+
+
+class Dimensioning(Base):
+    __tablename__ = "dimensionings"
+
+    id: Mapped[str] = mapped_column(String(36), primary_key=True)
+    part_id: Mapped[int] = mapped_column(ForeignKey("parts.id", ondelete="RESTRICT"), index=True)
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    request: Mapped[dict[str, Any]] = mapped_column(JSON)
+    request_sha256: Mapped[str] = mapped_column(String(64))
+    idempotency_key: Mapped[str | None] = mapped_column(String(200), unique=True, nullable=True)
+    revision: Mapped[int] = mapped_column(Integer, default=1)
+    progress_done: Mapped[int] = mapped_column(Integer, default=0)
+    progress_total: Mapped[int] = mapped_column(Integer, default=0)
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    started_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+    finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+
+
+class DimensioningTask(Base):
+    """One (n, gripper) configuration of one revision of a job; ``result`` once computed."""
+
+    __tablename__ = "dimensioning_tasks"
+    __table_args__ = (UniqueConstraint("dimensioning_id", "revision", "cup_count", "gripper_id", "role",
+                                       name="uq_dimensioning_tasks_key"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    dimensioning_id: Mapped[str] = mapped_column(ForeignKey("dimensionings.id", ondelete="CASCADE"), index=True)
+    revision: Mapped[int] = mapped_column(Integer)
+    role: Mapped[str] = mapped_column(String(16), default="candidate")
+    cup_count: Mapped[int] = mapped_column(Integer)
+    gripper_id: Mapped[int] = mapped_column(Integer)
+    status: Mapped[str] = mapped_column(String(16), default="pending")
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    seconds: Mapped[float | None] = mapped_column(Float, nullable=True)
+
+
+class DimensioningResult(Base):
+    """A computed result; recalculation adds a revision and keeps the earlier ones."""
+
+    __tablename__ = "dimensioning_results"
+    __table_args__ = (UniqueConstraint("dimensioning_id", "revision", name="uq_dimensioning_results_key"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    dimensioning_id: Mapped[str] = mapped_column(ForeignKey("dimensionings.id", ondelete="CASCADE"), index=True)
+    revision: Mapped[int] = mapped_column(Integer)
+    result: Mapped[dict[str, Any]] = mapped_column(JSON)
+    provenance: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class Recalculation(Base):
+    __tablename__ = "recalculations"
+
+    id: Mapped[str] = mapped_column(String(36), primary_key=True)
+    scope: Mapped[str] = mapped_column(String(8))
+    status: Mapped[str] = mapped_column(String(16))
+    job_ids: Mapped[list[str]] = mapped_column(JSON, default=list)
+    created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)

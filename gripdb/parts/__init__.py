@@ -1,0 +1,1 @@
+"""Parts: upload, storage and the cached geometry of part meshes."""

@@ -1,0 +1,108 @@
+"""Storing parts and serving their derived geometry.
+
+The upload is parsed in a child process with a memory cap (one hostile file cannot take the
+API down); the original bytes and the parsed mesh (compressed npz) are stored; derived
+geometry is cached per (part, geometry parameters, code version)."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import pickle
+from typing import Any
+
+import numpy as np
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from gripdb import __version__
+from gripdb.core.geometry import mesh_io
+from gripdb.errors import Conflict, InvalidInput, NotFound
+from gripdb.models import GeometryCache, Part, PartFile
+
+GRIP_SIDES = ("auto", "+z", "-z")
+
+
+def mesh_to_npz(vertices: np.ndarray, faces: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.savez_compressed(buf, vertices=np.asarray(vertices, dtype=np.float64),
+                        faces=np.asarray(faces, dtype=np.int32 if len(vertices) < 2**31 else np.int64))
+    return buf.getvalue()
+
+
+def mesh_from_npz(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    with np.load(io.BytesIO(data)) as npz:
+        return npz["vertices"], npz["faces"].astype(np.int64)
+
+
+def find_by_sha(session: Session, sha256: str) -> Part | None:
+    return session.execute(select(Part).where(Part.sha256 == sha256)).scalars().first()
+
+
+def create_part(session: Session, *, data: bytes, file_type: str, name: str, units: str,
+                roughness_rz_um: float | None = None, mass_kg: float | None = None,
+                center_of_mass_mm: list[float] | None = None, grip_side: str = "auto",
+                max_faces: int = 4_000_000, in_subprocess: bool = True) -> tuple[Part, bool]:
+    """Store a part; returns (part, created). The same bytes again return the stored part."""
+    if grip_side not in GRIP_SIDES:
+        raise InvalidInput(f"grip_side must be one of {GRIP_SIDES}",
+                           errors=[{"field": "grip_side", "value": grip_side, "problem": f"one of {GRIP_SIDES}"}])
+    sha = mesh_io.sha256_hex(data)
+    existing = find_by_sha(session, sha)
+    if existing is not None:
+        return existing, False
+    ft = mesh_io.normalise_file_type(file_type)
+    loader = mesh_io.load_mesh_in_subprocess if in_subprocess else mesh_io.load_mesh
+    vertices, faces = loader(data, ft, units, max_faces)
+    part = Part(name=name, sha256=sha, file_type=ft, units=units, size_bytes=len(data),
+                face_count=int(len(faces)), vertex_count=int(len(vertices)), roughness_rz_um=roughness_rz_um,
+                mass_kg=mass_kg, center_of_mass_mm=center_of_mass_mm, grip_side=grip_side, summary={})
+    session.add(part)
+    session.flush()
+    session.add(PartFile(part_id=part.id, data=bytes(data), mesh_npz=mesh_to_npz(vertices, faces)))
+    session.flush()
+    return part, True
+
+
+def list_parts(session: Session, limit: int, offset: int) -> tuple[list[Part], int]:
+    total = session.execute(select(func.count()).select_from(Part)).scalar_one()
+    rows = session.execute(select(Part).order_by(Part.id).limit(limit).offset(offset)).scalars().all()
+    return list(rows), total
+
+
+def get_part(session: Session, part_id: int, *, field: str = "part_id") -> Part:
+    part = session.get(Part, part_id)
+    if part is None:
+        raise NotFound(f"part {part_id} does not exist", errors=[{"field": field, "value": part_id}])
+    return part
+
+
+def delete_part(session: Session, part: Part) -> None:
+    from gripdb.models import Base
+
+    jobs = Base.metadata.tables.get("dimensionings")
+    if jobs is not None:
+        count = session.execute(select(func.count()).select_from(jobs).where(jobs.c.part_id == part.id)).scalar_one()
+        if count:
+            raise Conflict(f"part {part.id} has {count} dimensioning job(s); their results refer to it",
+                           errors=[{"field": "part_id", "value": part.id, "problem": f"{count} dimensionings"}])
+    session.execute(GeometryCache.__table__.delete().where(GeometryCache.part_id == part.id))
+    session.execute(PartFile.__table__.delete().where(PartFile.part_id == part.id))
+    session.delete(part)
+    session.flush()
+
+
+def load_mesh(session: Session, part: Part) -> tuple[np.ndarray, np.ndarray]:
+    blob = session.execute(select(PartFile.mesh_npz).where(PartFile.part_id == part.id)).scalar_one()
+    return mesh_from_npz(blob)
+
+
+def original_bytes(session: Session, part: Part) -> bytes:
+    return session.execute(select(PartFile.data).where(PartFile.part_id == part.id)).scalar_one()
+
+
+def params_key(params_dict: dict[str, Any]) -> str:
+    """Cache key of derived geometry: the parameters and the code version."""
+    blob = json.dumps({"params": params_dict, "code": __version__}, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()
