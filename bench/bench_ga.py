@@ -68,10 +68,12 @@ def synthetic_door(diameter_mm: float, pitch_mm: float = 2.0):
     return grid, mass
 
 
-def segment(grid: PlacementGrid, mass_xy_mm: np.ndarray, n_cups: int, n_variants: int = 1):
+def segment(grid: PlacementGrid, mass_xy_mm: np.ndarray, n_cups: int, n_variants: int = 1,
+            r_max_factor: float = 0.5):
     """A plain rendering of MODEL.md §6.7 for the benchmark: equal-count polar sectors about the
     centre of mass (a central disc first when the centre of mass is feasible). Returns
-    ``(P_I (V, N, 2), r_max (V, N))`` with r_max = half the radius of a disc of segment area."""
+    ``(P_I (V, N, 2), r_max (V, N))`` with r_max = ``r_max_factor`` × the radius of a disc of
+    segment area (MODEL.md's default factor: 0.5)."""
     from gripdb.core.placement import RasterLookup
 
     com = np.asarray(grid.center_of_mass_xy_mm)
@@ -79,7 +81,7 @@ def segment(grid: PlacementGrid, mass_xy_mm: np.ndarray, n_cups: int, n_variants
     m = len(mass_xy_mm)
     per = m // n_cups
     seg_area = per * grid.frame.pitch_mm ** 2
-    r_max = 0.5 * np.sqrt(seg_area / np.pi)
+    r_max = r_max_factor * np.sqrt(seg_area / np.pi)
     central = bool(RasterLookup.from_grid(grid).is_feasible(com))
     out = []
     for v in range(n_variants):
@@ -113,11 +115,22 @@ def door_problems(diameter_mm: float, counts):
         except Exception as exc:  # pragma: no cover - depends on another module's API
             print(f"(example part unusable: {exc!r}; using the synthetic door)")
     grid, mass = synthetic_door(diameter_mm)
+    from gripdb.core.placement import RasterLookup
+
+    lookup = RasterLookup.from_grid(grid)
     probs = {}
     for n in counts:
-        p_i, r_max = segment(grid, mass, n)
-        probs[n] = (grid, p_i[0], r_max[0])
-    return "synthetic door raster 1000 × 800 mm, 2 mm pitch", probs
+        # With MODEL's default r_max (half the segment-disc radius) the sector centroids next to
+        # the window have no feasible centre within reach from n = 7 on, and an impossible
+        # problem benchmarks nothing: use the full segment-disc radius, and the first of four
+        # variants in which every cup can reach the feasible set.
+        p_i, r_max = segment(grid, mass, n, n_variants=4, r_max_factor=1.0)
+        ok = [PlacementProblem(grid, p_i[v], r_max[v], lookup=lookup).has_admissible.all()
+              for v in range(len(p_i))]
+        v = ok.index(True) if any(ok) else 0
+        probs[n] = (grid, p_i[v], r_max[v])
+    return ("synthetic door raster 1000 × 800 mm at 2 mm pitch (window cut-out, 5 holes, "
+            "4 surface classes); r_max = segment-disc radius"), probs
 
 
 def _example_part_problems(example_part, placement_grid, diameter_mm, counts):  # pragma: no cover

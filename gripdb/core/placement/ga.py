@@ -66,14 +66,6 @@ class GAResult:
     message: str
 
 
-def _rank(fitness: np.ndarray, violation: np.ndarray) -> np.ndarray:
-    """(pop,) rank, 0 = best, by Deb's feasibility rules (see module docstring)."""
-    order = np.lexsort((fitness, violation))
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    return rank
-
-
 def initial_population(problem: PlacementProblem, population: int,
                        rng: np.random.Generator) -> np.ndarray:
     """(population, N, 2) mm: repaired ``P_I`` first, then repaired Gaussian perturbations of it
@@ -92,9 +84,9 @@ def minimize_ga(
     generations: int = DEFAULT_GENERATIONS,
     stall_generations: int | None = DEFAULT_STALL_GENERATIONS,
     crossover_rate: float = 0.9,
-    blend_alpha: float = 0.3,
-    mutation_rate: float = 0.2,
-    mutation_sigma_min: float = 0.01,
+    blend_alpha: float = 0.1,
+    mutation_rate: float = 0.5,
+    mutation_sigma_min: float = 0.001,
     mutation_sigma_max: float = 0.3,
     rng: np.random.Generator | None = None,
     x0: np.ndarray | None = None,
@@ -127,10 +119,12 @@ def minimize_ga(
 
     X = initial_population(problem, pop, rng) if x0 is None else problem.repair(x0)
     ev = problem.evaluate(X)
-    fit, vio = ev.fitness, ev.violation
+    # Keep the population sorted by Deb rank (best first) throughout: then an individual's
+    # index *is* its rank, and a tournament is a min() of indices.
+    order = np.lexsort((ev.fitness, ev.violation))
+    X, fit, vio = X[order], ev.fitness[order], ev.violation[order]
     evaluations = pop
-    best = int(np.lexsort((fit, vio))[0])
-    best_key = (vio[best], fit[best])
+    best_key = (vio[0], fit[0])
     stall = 0
     gen = 0
     message = f"reached the generation cap ({generations})"
@@ -138,10 +132,8 @@ def minimize_ga(
     log_lo, log_hi = np.log(mutation_sigma_min), np.log(mutation_sigma_max)
 
     for gen in range(1, generations + 1):
-        # 1. Binary tournaments on the Deb rank: 2 parents per pair of children.
-        rank = _rank(fit, vio)
-        cand = rng.integers(pop, size=(2, 2 * n_pairs))
-        parents = np.where(rank[cand[0]] < rank[cand[1]], cand[0], cand[1])
+        # 1. Binary tournaments on the Deb rank (= index, see above): 2 parents per pair.
+        parents = rng.integers(pop, size=(2, 2 * n_pairs)).min(axis=0)
         pa, pb = X[parents[:n_pairs]], X[parents[n_pairs:]]           # (pairs, N, 2)
 
         # 2. Cup-wise uniform crossover + BLX-alpha blending.
@@ -172,7 +164,7 @@ def minimize_ga(
         keep = np.lexsort((fit_all, vio_all))[:pop]
         X, fit, vio = X_all[keep], fit_all[keep], vio_all[keep]
 
-        # Stall detection on the best individual (keep[0] after the sort).
+        # Stall detection on the best individual (index 0 after the sort).
         new_key = (vio[0], fit[0])
         improved = (new_key[0] < best_key[0] - 1e-12) or (
             new_key[0] == best_key[0]
@@ -186,8 +178,7 @@ def minimize_ga(
                 message = f"no improvement for {stall_generations} generations"
                 break
 
-    best = int(np.lexsort((fit, vio))[0])
-    x = X[best]
+    x = X[0]
     ev_best = problem.evaluate(x)
     return GAResult(
         x=x.copy(),

@@ -130,6 +130,7 @@ class PlacementProblem:
         # with r_max = 0 do not divide by zero.
         self._f2_den = max(float(r_max.mean()), self.lookup.pitch_mm)
 
+        self._ngoi_flat = self.lookup.ngoi.ravel()
         self._build_admissible_windows()
 
     # ------------------------------------------------------------------ precomputation
@@ -196,7 +197,7 @@ class PlacementProblem:
         p_i = self.initial_points_mm
         r_max = self.r_max_mm
         delta = X - p_i
-        r = np.linalg.norm(delta, axis=-1)                              # (pop, N)
+        r = np.hypot(delta[..., 0], delta[..., 1])                      # (pop, N)
         outside = r > r_max
         # Shrink by a hair so rounding never leaves the projected point outside the circle.
         scale = np.where(outside, r_max * (1.0 - 1e-12) / np.where(r > 0, r, 1.0), 1.0)
@@ -233,15 +234,23 @@ class PlacementProblem:
         n = self.n_cups
 
         # Pair distances of the moved points, (pop, n_pairs).
-        d_moved = np.linalg.norm(X[:, self._pair_a] - X[:, self._pair_b], axis=-1)
+        # (take + square + sqrt on the x and y planes is ~4x faster than fancy-indexing the
+        # (pop, N, 2) array and calling hypot; this is the hot loop of the GA.)
+        xs, ys = X[..., 0], X[..., 1]
+        a, b = self._pair_a, self._pair_b
+        d_moved = np.sqrt(np.square(xs.take(a, axis=1) - xs.take(b, axis=1))
+                          + np.square(ys.take(a, axis=1) - ys.take(b, axis=1)))
         f1 = np.sum((self._pair_dist_init - d_moved) ** 2, axis=-1) / self._f1_den       # Eq. 1
-        f2 = np.linalg.norm(X.mean(axis=1) - self.center_of_mass_mm, axis=-1) / self._f2_den  # Eq. 2
-        ngoi = lk.ngoi_at(X)                                                              # (pop, N)
+        dc = X.mean(axis=1) - self.center_of_mass_mm
+        f2 = np.hypot(dc[:, 0], dc[:, 1]) / self._f2_den                                  # Eq. 2
+        flat, inside = lk.locate(X)                                                       # (pop, N)
+        ngoi = np.where(inside, self._ngoi_flat[flat], 0.0)
         ngoi_sum = ngoi.sum(axis=-1)
         f3 = n / np.maximum(ngoi_sum, n * F3_NGOI_FLOOR)                                   # Eq. 3
 
-        v_area = lk.area_violation_mm(X)                                                  # (pop, N)
-        r = np.linalg.norm(X - self.initial_points_mm, axis=-1)
+        v_area = lk.area_violation_mm(X, flat, inside)                                    # (pop, N)
+        di = X - self.initial_points_mm
+        r = np.hypot(di[..., 0], di[..., 1])
         v_conf = np.maximum(r - self.r_max_mm - CONSTRAINT_TOL_MM, 0.0)                   # (pop, N)
         v_overlap = np.maximum(self.min_spacing_mm - CONSTRAINT_TOL_MM - d_moved, 0.0)    # (pop, pairs)
         v_hold = (ngoi_sum <= 0).astype(float)                                            # (pop,)

@@ -77,7 +77,8 @@ class RasterLookup:
 
     def pixel_index(self, xy_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(..., 2) mm -> ``(i, j, inside)``; ``i, j`` (...) int64 clipped to the raster,
-        ``inside`` (...) bool, False where the unclipped nearest pixel is off the raster."""
+        ``inside`` (...) bool, False where the unclipped nearest pixel is off the raster
+        (or the point is not finite)."""
         xy = np.asarray(xy_mm, dtype=float)
         x0, y0 = self.frame.origin_mm
         p = self.pitch_mm
@@ -85,9 +86,18 @@ class RasterLookup:
         j = np.rint((xy[..., 0] - x0) / p)
         i = np.rint((xy[..., 1] - y0) / p)
         inside = (i >= 0) & (i < H) & (j >= 0) & (j < W)  # NaN compares False -> outside
-        i = np.clip(np.nan_to_num(i, nan=0.0), 0, H - 1).astype(np.int64)
-        j = np.clip(np.nan_to_num(j, nan=0.0), 0, W - 1).astype(np.int64)
+        # fmin/fmax skip NaN, so a non-finite point lands on a valid (clipped) pixel instead of
+        # an undefined integer; it is flagged outside anyway.
+        i = np.fmax(np.fmin(i, H - 1), 0).astype(np.int64)
+        j = np.fmax(np.fmin(j, W - 1), 0).astype(np.int64)
         return i, j, inside
+
+    def locate(self, xy_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(..., 2) mm -> ``(flat, inside)``: flat index of the (clipped) nearest pixel and
+        whether the point is on the raster. The look-ups below and the optimiser's evaluation
+        gather everything from this one index."""
+        i, j, inside = self.pixel_index(xy_mm)
+        return i * self.frame.shape[1] + j, inside
 
     def flat_to_xy(self, flat: np.ndarray) -> np.ndarray:
         """(...) flat pixel index -> (..., 2) mm of the pixel centre."""
@@ -98,41 +108,47 @@ class RasterLookup:
     # ------------------------------------------------------------------ look-ups
     def is_feasible(self, xy_mm: np.ndarray) -> np.ndarray:
         """(..., 2) mm -> (...) bool: the point is an admissible cup centre (§6.5)."""
-        i, j, inside = self.pixel_index(xy_mm)
-        return inside & self.feasible[i, j]
+        flat, inside = self.locate(xy_mm)
+        return inside & self.feasible.ravel()[flat]
 
     def ngoi_at(self, xy_mm: np.ndarray) -> np.ndarray:
         """(..., 2) mm -> (...) float nGOI of the pixel, 0 off the raster."""
-        i, j, inside = self.pixel_index(xy_mm)
-        return np.where(inside, self.ngoi[i, j], 0.0)
+        flat, inside = self.locate(xy_mm)
+        return np.where(inside, self.ngoi.ravel()[flat], 0.0)
 
     def surface_class_at(self, xy_mm: np.ndarray) -> np.ndarray:
         """(..., 2) mm -> (...) int8 surface-class code, -1 (ungraspable) off the raster."""
-        i, j, inside = self.pixel_index(xy_mm)
-        return np.where(inside, self.surface_class[i, j], UNGRASPABLE).astype(np.int8)
+        flat, inside = self.locate(xy_mm)
+        return np.where(inside, self.surface_class.ravel()[flat], UNGRASPABLE).astype(np.int8)
 
-    def area_violation_mm(self, xy_mm: np.ndarray) -> np.ndarray:
+    def area_violation_mm(self, xy_mm: np.ndarray, flat: np.ndarray | None = None,
+                          inside: np.ndarray | None = None) -> np.ndarray:
         """(..., 2) mm -> (...) mm: 0 for a feasible point, else a distance to the feasible set.
 
         Off the raster: distance to the clipped edge pixel plus that pixel's distance to the
         feasible set (an upper bound, enough to rank infeasible points by how far off they are).
+        ``flat, inside`` from :meth:`locate` may be passed to skip recomputing them.
         """
         xy = np.asarray(xy_mm, dtype=float)
-        i, j, inside = self.pixel_index(xy)
-        ok = inside & self.feasible[i, j]
-        edge_xy = self.frame.to_xy(np.stack([i, j], axis=-1))
-        off = np.where(inside, 0.0, np.linalg.norm(xy - edge_xy, axis=-1))
-        return np.where(ok, 0.0, self.distance_to_feasible_mm[i, j] + off)
+        if flat is None or inside is None:
+            flat, inside = self.locate(xy)
+        dist = self.distance_to_feasible_mm.ravel()[flat]   # 0 on feasible pixels
+        if inside.all():
+            return dist
+        edge = self.flat_to_xy(flat)
+        off = np.where(inside, 0.0, np.hypot(xy[..., 0] - edge[..., 0], xy[..., 1] - edge[..., 1]))
+        # An off-raster point is infeasible even when its clipped pixel is feasible (dist 0).
+        return np.where(inside, dist, dist + np.maximum(off, self.pitch_mm / 2))
 
     def nearest_feasible_xy(self, xy_mm: np.ndarray) -> np.ndarray:
         """(..., 2) mm -> (..., 2) mm: the point itself if feasible, else the centre of the
         nearest feasible pixel (of the clipped pixel when off the raster). Unchanged when the
         raster has no feasible pixel at all."""
         xy = np.asarray(xy_mm, dtype=float)
-        i, j, inside = self.pixel_index(xy)
-        ok = inside & self.feasible[i, j]
-        flat = self.nearest_feasible_flat[i, j]
-        snapped = np.where((flat >= 0)[..., None], self.flat_to_xy(np.maximum(flat, 0)), xy)
+        flat, inside = self.locate(xy)
+        ok = inside & self.feasible.ravel()[flat]
+        near = self.nearest_feasible_flat.ravel()[flat]
+        snapped = np.where((near >= 0)[..., None], self.flat_to_xy(np.maximum(near, 0)), xy)
         return np.where(ok[..., None], xy, snapped)
 
     def feasible_area_mm2(self) -> float:
