@@ -96,7 +96,10 @@ class PlacementProblem:
         if not np.all(np.isfinite(p_i)):
             raise InvalidInput("initial points must be finite")
         n = p_i.shape[0]
-        r_max = np.broadcast_to(np.asarray(r_max_mm, dtype=float), (n,)).copy()
+        r_max = np.asarray(r_max_mm, dtype=float)
+        if r_max.shape not in ((), (n,)):
+            raise InvalidInput(f"r_max_mm must be a scalar or ({n},), got shape {r_max.shape}")
+        r_max = np.broadcast_to(r_max, (n,)).copy()
         if not np.all(np.isfinite(r_max)) or np.any(r_max < 0):
             raise InvalidInput("r_max_mm must be finite and >= 0 for every cup")
         w = np.asarray(weights, dtype=float)
