@@ -93,9 +93,12 @@ def delete_part(session: Session, part: Part) -> None:
     session.flush()
 
 
+def stored_mesh_npz(session: Session, part: Part) -> bytes:
+    return session.execute(select(PartFile.mesh_npz).where(PartFile.part_id == part.id)).scalar_one()
+
+
 def load_mesh(session: Session, part: Part) -> tuple[np.ndarray, np.ndarray]:
-    blob = session.execute(select(PartFile.mesh_npz).where(PartFile.part_id == part.id)).scalar_one()
-    return mesh_from_npz(blob)
+    return mesh_from_npz(stored_mesh_npz(session, part))
 
 
 def original_bytes(session: Session, part: Part) -> bytes:

@@ -1,0 +1,292 @@
+"""The dimensioning computation as pure functions (no database, no HTTP): what a Dask task runs.
+
+- :func:`analyse` — mesh (npz bytes) → part geometry (MODEL.md §6.1–6.5), once per job;
+- :func:`place_configuration` — one (n, gripper): placement by the GA over the segmentation
+  variants (§6.7–6.8), dead volume (§2), system leak rate (§3), robustness samples (§6.9);
+- :func:`assemble` — all configurations × ejectors × (Δp, Δp_min): the requirement (§1), the
+  grid (§4–5), the choice and the savings.
+
+Everything returned is JSON-able (floats finite or None), so it is stored as it is.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from gripdb.core import holding, pneumatics, volume
+from gripdb.core.geometry import pipeline
+from gripdb.core.geometry.params import GeometryParams
+from gripdb.core.placement import place_cups, placement_robustness
+from gripdb.core.placement.raster import RasterLookup
+from gripdb.core.types import SURFACE_CLASSES
+
+
+def _f(value) -> float | None:
+    """A finite float or None (JSON has no NaN/Inf)."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def analyse(mesh_npz: bytes, geometry_params: dict[str, Any]):
+    """(npz bytes of vertices/faces, GeometryParams as dict) → PartGeometry."""
+    from gripdb.parts.service import mesh_from_npz
+
+    vertices, faces = mesh_from_npz(mesh_npz)
+    return pipeline.analyse_part(vertices, faces, GeometryParams.from_dict(geometry_params))
+
+
+def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
+    """Place ``spec["cup_count"]`` cups of ``spec["gripper"]`` on the part and derive V and L_sys.
+
+    spec keys: cup_count, gripper {id, diameter_mm, area_mm2, internal_volume_cm3, ngoi_by_class,
+    leak_rate_mbar_s, leak_reference_volume_cm3}, ga {population, generations, stall_generations,
+    weights, clearance_mm, r_max_mm}, hose {...}, seed, variants, leak_scaling, robustness_samples,
+    placement_tolerance_mm.
+    """
+    gripper = spec["gripper"]
+    n = int(spec["cup_count"])
+    d = float(gripper["diameter_mm"])
+    ga = spec["ga"]
+    grid = pipeline.placement_grid(geometry, d, gripper["ngoi_by_class"])
+    variants = pipeline.segment_part(geometry, grid, n, int(spec["variants"]))
+    initial = np.stack([v.grasp_points_mm for v in variants])              # (V, N, 2)
+    r_max = ga.get("r_max_mm") or np.stack([v.r_max_mm for v in variants])  # (V, N)
+    placement = place_cups(grid, initial, r_max, clearance_mm=ga["clearance_mm"],
+                           weights=tuple(ga["weights"]), population=ga["population"],
+                           generations=ga["generations"], stall_generations=ga["stall_generations"],
+                           seed=int(spec["seed"]))
+    cups_xy = np.asarray(placement.cups_xy_mm, dtype=float)
+    area = float(gripper["area_mm2"])
+    result: dict[str, Any] = {
+        "cup_count": n, "gripper_id": gripper["id"], "diameter_mm": d,
+        "feasible": bool(placement.feasible), "reason": placement.reason,
+        "placement": placement_summary(geometry, placement, grid),
+    }
+    if not placement.feasible:
+        return result
+    hose = spec["hose"]
+    dead_volume = float(volume.dead_volume_cm3(
+        cups_xy, gripper["internal_volume_cm3"], distributor_position_mm=(0.0, 0.0),
+        hose_inner_diameter_mm=hose["inner_diameter_mm"], extra_hose_length_mm=hose["extra_length_mm"],
+        distributor_volume_cm3=hose["distributor_volume_cm3"], fitting_volume_cm3=hose["fitting_volume_cm3"]))
+    leak = float(pneumatics.system_leak_rate_mbar_s(
+        float(gripper["leak_rate_mbar_s"]), dead_volume, cup_count=n,
+        reference_volume_cm3=gripper["leak_reference_volume_cm3"], scaling=spec["leak_scaling"]))
+    ngoi = np.asarray(placement.ngoi, dtype=float)
+    samples = int(spec.get("robustness_samples", 0))
+    robustness = None
+    if samples:
+        captured: dict[str, np.ndarray] = {}
+
+        def capture(positions, ngoi_samples):
+            # keep the perturbed layouts: holding is judged later, once Δp_min is chosen
+            captured["positions"], captured["ngoi"] = positions, ngoi_samples
+            return np.ones(positions.shape[0], dtype=bool)
+
+        robust = placement_robustness(grid, cups_xy, tolerance_mm=float(spec["placement_tolerance_mm"]),
+                                      samples=samples, holds=capture, seed=int(spec["seed"]))
+        lookup = RasterLookup.from_grid(grid)
+        robustness = {"samples": samples, "tolerance_mm": float(spec["placement_tolerance_mm"]),
+                      "feasible_share": robust.feasible_share,
+                      "sample_feasible": lookup.is_feasible(captured["positions"]).all(axis=1).tolist(),
+                      "sample_capacity_mm2": (captured["ngoi"] * area).sum(axis=-1).tolist()}
+    result.update({
+        "dead_volume_cm3": dead_volume,
+        "system_leak_rate_mbar_s": leak,
+        "capacity_mm2": float(np.sum(ngoi * area)),
+        "area_mm2": area,
+        "robustness_samples": robustness,
+    })
+    return result
+
+
+def placement_summary(geometry, placement, grid) -> dict[str, Any]:
+    """The placement as returned by the API (MODEL.md §6.10)."""
+    cups_xy = np.asarray(placement.cups_xy_mm, dtype=float)
+    cups = []
+    if len(cups_xy):
+        points, normals = pipeline.to_original(geometry, cups_xy)
+        for i in range(len(cups_xy)):
+            code = int(placement.surface_class[i])
+            cups.append({
+                "frame_xy_mm": [float(cups_xy[i, 0]), float(cups_xy[i, 1])],
+                "position_mm": [float(v) for v in points[i]],
+                "normal": [float(v) for v in normals[i]],
+                "surface_class": SURFACE_CLASSES[code] if code >= 0 else None,
+                "ngoi": float(placement.ngoi[i]),
+            })
+    return {"cups": cups, "f1": _f(placement.f1), "f2": _f(placement.f2), "f3": _f(placement.f3),
+            "fitness": _f(placement.fitness), "feasible": bool(placement.feasible), "reason": placement.reason,
+            "variant": int(placement.variant), "evaluations": int(placement.evaluations),
+            "generations": int(placement.generations), "diameter_mm": float(placement.diameter_mm),
+            "clearance_mm": float(placement.clearance_mm)}
+
+
+# ---------------------------------------------------------------------------------------------
+# assembling the answer
+# ---------------------------------------------------------------------------------------------
+
+def required_force_n(load: dict[str, Any], mass_kg: float) -> float:
+    if load.get("load_case"):
+        return holding.required_force_load_case_n(
+            mass_kg, load_case=load["load_case"], acceleration_m_s2=load["acceleration_m_s2"],
+            safety_factor=load["safety_factor"], friction_coefficient=load["friction_coefficient"])
+    return holding.required_force_general_n(
+        mass_kg, acceleration_m_s2=load["acceleration_m_s2"], safety_falling_off=load["safety_falling_off"],
+        safety_sliding=load["safety_sliding"], load_angle_deg=load["load_angle_deg"],
+        friction_coefficient=load["friction_coefficient"])
+
+
+def _required_minimum_mbar(config: dict, mode: str, *, reference_capacity: float | None,
+                           reference_target_mbar: float | None, force_n: float | None,
+                           distribution: str) -> tuple[float, float | None]:
+    """(Δp_req, oversizing factor k) of one placed configuration."""
+    k = None
+    if reference_capacity:
+        k = config["capacity_mm2"] / reference_capacity
+    if mode == "reference":
+        return float(holding.reference_required_vacuum_mbar(reference_target_mbar, k)), k
+    cups = config["placement"]["cups"]
+    share = holding.load_share(force_n, config["area_mm2"], [c["ngoi"] for c in cups], distribution=distribution,
+                               positions_mm=np.array([c["frame_xy_mm"] for c in cups]), load_point_mm=(0.0, 0.0))
+    return float(share.required_vacuum_mbar), k
+
+
+def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: list[dict[str, Any]],
+             reference: dict[str, Any] | None, *, mass_kg: float | None) -> dict[str, Any]:
+    """The job's answer from the placed configurations (MODEL.md §5).
+
+    configs : results of :func:`place_configuration` for every (n, gripper) candidate
+    reference : the same for the reference configuration, or None (load mode without reference)
+    ejectors : [{id, name, suction_flow_l_min, air_consumption_l_min, max_vacuum_mbar}]
+    """
+    load = request.get("load")
+    ref_spec = request.get("reference")
+    mode = "load" if load else "reference"
+    distribution = (load or {}).get("distribution", "sum")
+    force = None
+    if load:
+        if mass_kg is None:
+            from gripdb.errors import InvalidInput
+            raise InvalidInput("load mode needs load.mass_kg or the part's mass_kg",
+                               errors=[{"field": "load.mass_kg", "problem": "missing"}])
+        force = required_force_n(load, mass_kg)
+    ref_capacity = reference["capacity_mm2"] if reference and reference.get("feasible") else None
+    if mode == "reference" and not ref_capacity:
+        reason = (reference or {}).get("reason") or "reference not placeable"
+        return {"mode": mode, "best": None, "configurations": [], "reference": None,
+                "savings": {"vs_reference_percent": None, "vs_continuous_percent": None},
+                "warnings": [f"the reference configuration could not be placed: {reason}"],
+                "required_force_n": None}
+    if mode == "reference":
+        force = holding.reference_required_force_n(ref_spec["target_mbar"], 1.0, ref_capacity)
+
+    grid_spec = request["pressure_grid"]
+    targets = pneumatics.pressure_axis_mbar(**grid_spec["target_mbar"])
+    minima = pneumatics.pressure_axis_mbar(**grid_spec["minimum_mbar"])
+    all_configs = [("candidate", c) for c in configs] + ([("reference", reference)] if reference else [])
+    rows = []  # (role, config, ejector, Δp_req, k)
+    out_configs = []
+    for role, config in all_configs:
+        if not config.get("feasible"):
+            if role == "candidate":
+                out_configs.append({"cup_count": config["cup_count"], "gripper_id": config["gripper_id"],
+                                    "diameter_mm": config["diameter_mm"], "ejector_id": None, "feasible": False,
+                                    "reason": config.get("reason"), "placement": config["placement"]})
+            continue
+        dp_req, k = _required_minimum_mbar(config, mode, reference_capacity=ref_capacity,
+                                           reference_target_mbar=(ref_spec or {}).get("target_mbar"),
+                                           force_n=force, distribution=distribution)
+        for ej in ejectors:
+            rows.append((role, config, ej, dp_req, k))
+    if not rows:
+        return {"mode": mode, "best": None, "configurations": out_configs, "reference": None,
+                "savings": {"vs_reference_percent": None, "vs_continuous_percent": None},
+                "warnings": ["no configuration could be placed"], "required_force_n": _f(force)}
+    grid = pneumatics.evaluate_grid(
+        dead_volume_cm3=np.array([r[1]["dead_volume_cm3"] for r in rows]),
+        system_leak_rate_mbar_s=np.array([r[1]["system_leak_rate_mbar_s"] for r in rows]),
+        suction_flow_l_min=np.array([r[2]["suction_flow_l_min"] for r in rows]),
+        air_consumption_l_min=np.array([r[2]["air_consumption_l_min"] for r in rows]),
+        max_vacuum_mbar=np.array([r[2]["max_vacuum_mbar"] for r in rows]),
+        required_minimum_mbar=np.array([min(r[3], 1e9) for r in rows]),
+        target_mbar=targets, minimum_mbar=minima, process_time_s=request["process_time_s"],
+        ambient_mbar=request["ambient_mbar"], evacuation_factor=request["evacuation_factor"])
+    candidates = [i for i, r in enumerate(rows) if r[0] == "candidate"]
+    ref_rows = [i for i, r in enumerate(rows) if r[0] == "reference"]
+    choice = pneumatics.choose_best(grid, reference_configuration=None, candidate_configurations=candidates)
+    best = choice.best
+    ref_best = pneumatics.best_cell(grid, ref_rows) if ref_rows else None
+    reasons = pneumatics.REASONS
+    entries = []
+    for i, (role, config, ej, dp_req, k) in enumerate(rows):
+        air = grid.air_consumption_l[i]
+        feasible = grid.feasible[i]
+        entry = {
+            "role": role, "cup_count": config["cup_count"], "gripper_id": config["gripper_id"],
+            "diameter_mm": config["diameter_mm"], "ejector_id": ej["id"], "feasible": True,
+            "oversizing_factor": _f(k), "required_minimum_mbar": _f(dp_req),
+            "dead_volume_cm3": config["dead_volume_cm3"], "system_leak_rate_mbar_s": config["system_leak_rate_mbar_s"],
+            "placement": config["placement"],
+            "continuous_air_consumption_l": _f(grid.continuous_air_consumption_l[i]),
+            "grid": {
+                "target_mbar": [float(t) for t in targets], "minimum_mbar": [float(m) for m in minima],
+                "air_consumption_l": [[_f(v) if f else None for v, f in zip(ra, rf)] for ra, rf in zip(air, feasible)],
+                "ejector_on_time_s": [[_f(v) if f else None for v, f in zip(ra, rf)]
+                                      for ra, rf in zip(grid.ejector_on_time_s[i], feasible)],
+                "feasible": feasible.tolist(),
+                "reason": [[reasons[int(c)] for c in row] for row in grid.reason[i]],
+            },
+        }
+        cell = pneumatics.best_cell(grid, [i])
+        entry["best_cell"] = None if cell is None else {"target_mbar": cell.target_mbar, "minimum_mbar": cell.minimum_mbar,
+                                                        "air_consumption_l": cell.air_consumption_l,
+                                                        "ejector_on_time_s": cell.ejector_on_time_s}
+        entry["robustness"] = _robustness(config, cell, dp_req)
+        entries.append(entry)
+
+    def describe(cell):
+        if cell is None:
+            return None
+        role, config, ej, dp_req, k = rows[cell.configuration]
+        return {"cup_count": config["cup_count"], "gripper_id": config["gripper_id"],
+                "diameter_mm": config["diameter_mm"], "ejector_id": ej["id"], "ejector_name": ej["name"],
+                "target_mbar": cell.target_mbar, "minimum_mbar": cell.minimum_mbar,
+                "air_consumption_l": cell.air_consumption_l, "ejector_on_time_s": cell.ejector_on_time_s,
+                "continuous_air_consumption_l": cell.continuous_air_consumption_l,
+                "required_minimum_mbar": _f(dp_req), "oversizing_factor": _f(k),
+                "robustness": entries[cell.configuration]["robustness"]}
+
+    vs_ref = pneumatics.savings_fraction(best.air_consumption_l, ref_best.air_consumption_l) if best and ref_best else None
+    vs_cont = pneumatics.savings_fraction(best.air_consumption_l, best.continuous_air_consumption_l) if best else None
+    warnings = []
+    if best is None:
+        warnings.append("no feasible cell: no configuration holds the part within the pressure grid")
+    return {
+        "mode": mode, "required_force_n": _f(force),
+        "best": describe(best), "reference": describe(ref_best),
+        "configurations": [e for e in entries if e["role"] == "candidate"] + out_configs,
+        "reference_configurations": [e for e in entries if e["role"] == "reference"],
+        "savings": {"vs_reference_percent": None if vs_ref is None else 100.0 * vs_ref,
+                    "vs_continuous_percent": None if vs_cont is None else 100.0 * vs_cont},
+        "warnings": warnings,
+    }
+
+
+def _robustness(config: dict, cell, required_minimum_mbar: float) -> dict | None:
+    """Share of perturbed placements that stay feasible and still hold at the cell's Δp_min
+    (MODEL.md §6.9). A perturbed layout holds when its Σ nGOI·A still meets the force the
+    nominal layout needs at Δp_req, i.e. capacity_s · Δp_min ≥ capacity · Δp_req."""
+    samples = config.get("robustness_samples")
+    if not samples or cell is None:
+        return None
+    feasible = np.asarray(samples["sample_feasible"], dtype=bool)
+    capacity = np.asarray(samples["sample_capacity_mm2"], dtype=float)
+    holds = capacity * cell.minimum_mbar >= config["capacity_mm2"] * required_minimum_mbar * (1 - 1e-12)
+    return {"share": float((feasible & holds).mean()), "feasible_share": float(feasible.mean()),
+            "samples": int(samples["samples"]), "tolerance_mm": samples["tolerance_mm"]}

@@ -1,0 +1,171 @@
+"""The job engine on Dask distributed.
+
+``Client()`` with no address starts an in-process ``LocalCluster`` (the embedded default);
+``GRIPDB_DASK_ADDRESS=tcp://host:8786`` points the same code at a cluster. The coordinator of a
+job runs in the API process (an asyncio task); the heavy work runs on the workers: one task for
+the part's geometry, one per (n, gripper) configuration. Job state lives in the database, so a
+job whose tasks are lost (worker killed, API restarted) is resumed from its rows: finished
+configurations are kept, unfinished ones are submitted again (tasks are pure and idempotent).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import os
+import time
+import traceback
+from typing import Any
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from gripdb.jobs import compute, service
+from gripdb.jobs.schemas import DimensioningRequest
+from gripdb.models.base import utcnow
+from gripdb.parts import service as parts
+
+log = logging.getLogger("gripdb.jobs")
+
+
+def _analyse_task(mesh_npz: bytes, geometry_params: dict[str, Any]):
+    return compute.analyse(mesh_npz, geometry_params)
+
+
+def _configuration_task(geometry, spec: dict[str, Any]) -> dict[str, Any]:
+    started = time.perf_counter()
+    result = compute.place_configuration(geometry, spec)
+    result["seconds"] = time.perf_counter() - started
+    return result
+
+
+class JobEngine:
+    """Runs dimensioning jobs on a Dask cluster; one coordinator coroutine per job."""
+
+    def __init__(self, session_factory: sessionmaker[Session], *, address: str | None = None,
+                 n_workers: int | None = None, processes: bool = True) -> None:
+        self.session_factory = session_factory
+        self.address = address
+        self.n_workers = n_workers or os.cpu_count() or 1
+        self.processes = processes
+        self.client = None
+        self.cluster = None
+        self._running: dict[str, asyncio.Task] = {}
+
+    async def start(self) -> None:
+        from distributed import Client, LocalCluster
+
+        if self.address:
+            self.client = await Client(self.address, asynchronous=True)
+        else:
+            self.cluster = await LocalCluster(n_workers=self.n_workers, threads_per_worker=1,
+                                              processes=self.processes, asynchronous=True,
+                                              dashboard_address=None)
+            self.client = await Client(self.cluster, asynchronous=True)
+        # jobs that were queued or running when the previous process stopped
+        for job_id in await asyncio.to_thread(self._unfinished):
+            self.submit(job_id)
+
+    async def stop(self) -> None:
+        for task in list(self._running.values()):
+            task.cancel()
+        for task in list(self._running.values()):
+            try:
+                await task
+            except BaseException:  # cancelled coordinators; their jobs resume at the next start
+                pass
+        if self.client is not None:
+            await self.client.close()
+        if self.cluster is not None:
+            await self.cluster.close()
+
+    def _unfinished(self) -> list[str]:
+        with self.session_factory() as session:
+            return service.unfinished_jobs(session)
+
+    def submit(self, job_id: str) -> None:
+        """Start (or resume) the job's coordinator unless one is already running."""
+        if job_id in self._running and not self._running[job_id].done():
+            return
+        task = asyncio.get_running_loop().create_task(self._run(job_id), name=f"dimensioning-{job_id}")
+        self._running[job_id] = task
+        task.add_done_callback(lambda t, j=job_id: self._running.pop(j, None) if self._running.get(j) is t else None)
+
+    async def wait(self, job_id: str) -> None:
+        task = self._running.get(job_id)
+        if task is not None:
+            await asyncio.shield(task)
+
+    # --- the coordinator ------------------------------------------------------------------------
+    def _prepare(self, job_id: str):
+        with self.session_factory() as session, session.begin():
+            job = service.get_job(session, job_id)
+            request = DimensioningRequest.model_validate(job.request)
+            snapshot = service.validate_request(session, request)
+            tasks = service.ensure_tasks(session, job, snapshot)
+            done = [t for t in tasks if t.status == "done"]
+            service.mark(session, job, status="running", started_at=job.started_at or utcnow(),
+                         attempts=job.attempts + 1, progress_done=len(done))
+            mesh_npz = parts.stored_mesh_npz(session, parts.get_part(session, job.part_id))
+            pending = [(t.id, service.task_spec(job.request, snapshot, t)) for t in tasks if t.status != "done"]
+            return job.request, snapshot, mesh_npz, pending
+
+    def _store_task(self, task_id: int, result: dict[str, Any]) -> None:
+        from gripdb.models import DimensioningTask
+
+        with self.session_factory() as session, session.begin():
+            task = session.get(DimensioningTask, task_id)
+            task.result, task.status, task.seconds = result, "done", result.get("seconds")
+            job = service.get_job(session, task.dimensioning_id)
+            job.progress_done = min(job.progress_total, job.progress_done + 1)
+
+    def _finish(self, job_id: str, snapshot: dict[str, Any], started: float) -> None:
+        from sqlalchemy import select
+
+        from gripdb.models import DimensioningTask
+
+        with self.session_factory() as session, session.begin():
+            job = service.get_job(session, job_id)
+            tasks = list(session.execute(select(DimensioningTask).where(
+                DimensioningTask.dimensioning_id == job.id, DimensioningTask.revision == job.revision)
+                .order_by(DimensioningTask.id)).scalars())
+            configs = [t.result for t in tasks if t.role == "candidate"]
+            reference = next((t.result for t in tasks if t.role == "reference"), None)
+            load = job.request.get("load")
+            mass = (load or {}).get("mass_kg") or snapshot["part"]["mass_kg"]
+            t0 = time.perf_counter()
+            result = compute.assemble(job.request, snapshot["ejectors"], configs, reference, mass_kg=mass)
+            result["timings"] = {"total_s": time.perf_counter() - started,
+                                 "assemble_s": time.perf_counter() - t0,
+                                 "configuration_s": {f"{t.role}:{t.cup_count}x{t.gripper_id}": t.seconds
+                                                     for t in tasks}}
+            service.store_result(session, job, result, service.provenance(snapshot, job))
+            service.mark(session, job, status="succeeded", finished_at=utcnow(), progress_done=job.progress_total)
+
+    def _fail(self, job_id: str, message: str) -> None:
+        with self.session_factory() as session, session.begin():
+            job = service.get_job(session, job_id)
+            service.mark(session, job, status="failed", error=message[:4000], finished_at=utcnow())
+
+    async def _run(self, job_id: str) -> None:
+        started = time.perf_counter()
+        try:
+            request, snapshot, mesh_npz, pending = await asyncio.to_thread(self._prepare, job_id)
+            if pending:
+                from distributed import as_completed
+
+                mesh_future = await self.client.scatter(mesh_npz, broadcast=True)
+                geometry = self.client.submit(_analyse_task, mesh_future, snapshot["geometry_params"],
+                                              key=f"geometry-{job_id}-{time.time_ns()}", retries=2)
+                futures = {self.client.submit(_configuration_task, geometry, spec, retries=2,
+                                              key=f"config-{job_id}-{task_id}-{time.time_ns()}"): task_id
+                           for task_id, spec in pending}
+                async for future in as_completed(list(futures)):
+                    result = await future
+                    await asyncio.to_thread(self._store_task, futures[future], result)
+            await asyncio.to_thread(self._finish, job_id, snapshot, started)
+        except asyncio.CancelledError:
+            raise  # shutting down: the job stays running/queued and resumes at the next start
+        except Exception as exc:  # a task that raises marks the job failed with the reason
+            detail = getattr(exc, "detail", None) or f"{type(exc).__name__}: {exc}"
+            log.error("dimensioning %s failed: %s\n%s", job_id, detail, traceback.format_exc())
+            await asyncio.to_thread(self._fail, job_id, detail)

@@ -1,0 +1,289 @@
+"""Dimensioning jobs in the database: creation (with idempotency keys), the data snapshot and
+provenance a run computes from, task bookkeeping, results and staleness."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import uuid
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from gripdb import __version__
+from gripdb.catalog.defaults import ILLUSTRATIVE
+from gripdb.catalog.schemas import suction_area_mm2
+from gripdb.catalog.service import dataset_version
+from gripdb.core.geometry.params import GeometryParams
+from gripdb.errors import InvalidInput, NotFound
+from gripdb.jobs.schemas import DimensioningRequest
+from gripdb.models import (Dimensioning, DimensioningResult, DimensioningTask, Ejector, Gripper, HoldingFactor,
+                           LeakageRate, Part)
+from gripdb.models.base import utcnow
+from gripdb.parts import service as parts
+from gripdb.repositories import data as repo
+
+
+def request_hash(body: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(body, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def geometry_params_for(part: Part, request: DimensioningRequest) -> GeometryParams:
+    """The part's geometry parameters with the request's overrides."""
+    overrides = {k: v for k, v in request.geometry.model_dump().items() if v is not None}
+    overrides.setdefault("grip_side", part.grip_side)
+    if part.center_of_mass_mm is not None:
+        overrides.setdefault("center_of_mass_mm", tuple(part.center_of_mass_mm))
+    return GeometryParams(**overrides)
+
+
+def _grippers(session: Session, request: DimensioningRequest) -> list[Gripper]:
+    if request.gripper_ids is not None:
+        return [repo.get_gripper(session, gid, field=f"gripper_ids[{i}]") for i, gid in enumerate(request.gripper_ids)]
+    return [repo.get_gripper_by_diameter(session, d, field=f"diameters_mm[{i}]")
+            for i, d in enumerate(request.diameters_mm or [])]
+
+
+def _reference_gripper(session: Session, request: DimensioningRequest) -> Gripper | None:
+    ref = request.reference
+    if ref is None:
+        return None
+    if ref.gripper_id is not None:
+        return repo.get_gripper(session, ref.gripper_id, field="reference.gripper_id")
+    return repo.get_gripper_by_diameter(session, ref.diameter_mm, field="reference.diameter_mm")
+
+
+def validate_request(session: Session, request: DimensioningRequest) -> dict[str, Any]:
+    """Everything that makes a request impossible is found here, before a job exists (422 now,
+    not a failed job later). Returns the data snapshot the job computes from."""
+    part = parts.get_part(session, request.part_id)
+    roughness = request.roughness_rz_um if request.roughness_rz_um is not None else part.roughness_rz_um
+    if roughness is None:
+        raise InvalidInput("the part has no roughness_rz_um and the request gives none; the leakage table is "
+                           "keyed by roughness", errors=[{"field": "roughness_rz_um", "problem": "missing"}])
+    if request.load is not None and request.load.mass_kg is None and part.mass_kg is None:
+        raise InvalidInput("load mode needs load.mass_kg or the part's mass_kg",
+                           errors=[{"field": "load.mass_kg", "problem": "missing"}])
+    grid = request.pressure_grid
+    if grid.minimum_mbar.start >= grid.target_mbar.stop:
+        raise InvalidInput("every minimum_mbar is at or above every target_mbar: the grid has no cell",
+                           errors=[{"field": "pressure_grid.minimum_mbar.start", "value": grid.minimum_mbar.start,
+                                    "limit": {"lt": grid.target_mbar.stop}}])
+    if request.reference and request.reference.target_mbar >= request.ambient_mbar:
+        raise InvalidInput("reference.target_mbar must be below ambient_mbar",
+                           errors=[{"field": "reference.target_mbar", "value": request.reference.target_mbar,
+                                    "limit": {"lt": request.ambient_mbar}}])
+    grippers = _grippers(session, request)
+    ref_gripper = _reference_gripper(session, request)
+    if request.ejector_ids is not None:
+        ejectors = [repo.get_ejector(session, eid, field=f"ejector_ids[{i}]") for i, eid in enumerate(request.ejector_ids)]
+    else:
+        ejectors = repo.list_ejectors(session)
+        if not ejectors:
+            raise InvalidInput("the ejector table is empty", errors=[{"field": "ejector_ids", "problem": "no ejectors"}])
+    all_grippers = {g.id: g for g in grippers + ([ref_gripper] if ref_gripper else [])}
+    gripper_data, versions = {}, {"grippers": {}, "holding_factors": {}, "leakage_rates": {}, "ejectors": {}}
+    for g in all_grippers.values():
+        leak = repo.find_leakage_rate(session, g.id, roughness)
+        factors = repo.holding_factors_by_class(session, g.id)
+        gripper_data[g.id] = {
+            "id": g.id, "name": g.name, "diameter_mm": g.diameter_mm,
+            "area_mm2": suction_area_mm2(g.diameter_mm, g.effective_area_mm2),
+            "internal_volume_cm3": g.internal_volume_cm3,
+            "ngoi_by_class": {name: row.ngoi for name, row in factors.items()},
+            "leak_rate_mbar_s": leak.leak_rate_mbar_s, "leak_reference_volume_cm3": leak.reference_volume_cm3,
+        }
+        versions["grippers"][str(g.id)] = g.version
+        # every nGOI and leakage row of the gripper: a row added or changed can change the answer
+        for row in factors.values():
+            versions["holding_factors"][str(row.id)] = row.version
+        for row in session.execute(select(LeakageRate).where(LeakageRate.gripper_id == g.id)).scalars():
+            versions["leakage_rates"][str(row.id)] = row.version
+    for e in ejectors:
+        versions["ejectors"][str(e.id)] = e.version
+    geometry = geometry_params_for(part, request)
+    return {
+        "part": {"id": part.id, "sha256": part.sha256, "mass_kg": part.mass_kg},
+        "roughness_rz_um": roughness,
+        "grippers": gripper_data,
+        "candidate_gripper_ids": [g.id for g in grippers],
+        "reference_gripper_id": ref_gripper.id if ref_gripper else None,
+        "ejectors": [{"id": e.id, "name": e.name, "suction_flow_l_min": e.suction_flow_l_min,
+                      "air_consumption_l_min": e.air_consumption_l_min, "max_vacuum_mbar": e.max_vacuum_mbar}
+                     for e in ejectors],
+        "geometry_params": geometry.to_dict(),
+        "data_versions": versions,
+        "dataset_version": dataset_version(session),
+        "illustrative_data": any(ILLUSTRATIVE in (g.notes or "") for g in all_grippers.values()),
+    }
+
+
+def create_job(session: Session, request: DimensioningRequest, idempotency_key: str | None) -> tuple[Dimensioning, bool]:
+    """(job, created). The same idempotency key and body return the existing job; the same key
+    with another body is a 422."""
+    body = request.model_dump(mode="json")
+    digest = request_hash(body)
+    if idempotency_key is not None:
+        existing = session.execute(select(Dimensioning).where(Dimensioning.idempotency_key == idempotency_key)
+                                   ).scalars().first()
+        if existing is not None:
+            if existing.request_sha256 != digest:
+                raise InvalidInput("this Idempotency-Key was used with another request body",
+                                   errors=[{"field": "Idempotency-Key", "value": idempotency_key,
+                                            "problem": "reused with a different body"}])
+            return existing, False
+    validate_request(session, request)
+    job = Dimensioning(id=str(uuid.uuid4()), part_id=request.part_id, status="queued", request=body,
+                       request_sha256=digest, idempotency_key=idempotency_key, revision=1)
+    session.add(job)
+    session.flush()
+    return job, True
+
+
+def get_job(session: Session, job_id: str) -> Dimensioning:
+    job = session.get(Dimensioning, job_id)
+    if job is None:
+        raise NotFound(f"dimensioning {job_id} does not exist", errors=[{"field": "id", "value": job_id}])
+    return job
+
+
+def current_result(session: Session, job: Dimensioning) -> DimensioningResult | None:
+    return session.execute(select(DimensioningResult).where(DimensioningResult.dimensioning_id == job.id)
+                           .order_by(DimensioningResult.revision.desc())).scalars().first()
+
+
+def results(session: Session, job: Dimensioning) -> list[DimensioningResult]:
+    return list(session.execute(select(DimensioningResult).where(DimensioningResult.dimensioning_id == job.id)
+                                .order_by(DimensioningResult.revision)).scalars())
+
+
+def current_versions(session: Session) -> dict[str, dict[str, int]]:
+    out: dict[str, dict[str, int]] = {}
+    for name, model in (("grippers", Gripper), ("holding_factors", HoldingFactor),
+                        ("leakage_rates", LeakageRate), ("ejectors", Ejector)):
+        out[name] = {str(i): v for i, v in session.execute(select(model.id, model.version))}
+    return out
+
+
+def stale_reasons(provenance: dict[str, Any], current: dict[str, dict[str, int]],
+                  current_gripper_rows: dict[str, dict[str, set[str]]] | None = None) -> list[str]:
+    """Why a stored result no longer matches the data and code it would be computed from now."""
+    reasons = []
+    if provenance.get("code_version") != __version__:
+        reasons.append(f"code version {provenance.get('code_version')} → {__version__}")
+    for table, rows in provenance.get("data_versions", {}).items():
+        for row_id, version in rows.items():
+            now = current.get(table, {}).get(row_id)
+            if now is None:
+                reasons.append(f"{table} row {row_id} was deleted")
+            elif now != version:
+                reasons.append(f"{table} row {row_id} changed (v{version} → v{now})")
+    if current_gripper_rows:
+        for table, per_gripper in current_gripper_rows.items():
+            recorded = set(provenance.get("data_versions", {}).get(table, {}))
+            for gid, ids in per_gripper.items():
+                if gid in provenance.get("data_versions", {}).get("grippers", {}):
+                    added = ids - recorded
+                    if added:
+                        reasons.append(f"{table} rows {sorted(added)} added for gripper {gid}")
+    return reasons
+
+
+def gripper_rows(session: Session) -> dict[str, dict[str, set[str]]]:
+    out: dict[str, dict[str, set[str]]] = {"holding_factors": {}, "leakage_rates": {}}
+    for table, model in (("holding_factors", HoldingFactor), ("leakage_rates", LeakageRate)):
+        for row_id, gid in session.execute(select(model.id, model.gripper_id)):
+            out[table].setdefault(str(gid), set()).add(str(row_id))
+    return out
+
+
+def job_staleness(session: Session, jobs: list[Dimensioning]) -> dict[str, list[str]]:
+    current, rows = current_versions(session), gripper_rows(session)
+    out = {}
+    for job in jobs:
+        res = current_result(session, job)
+        out[job.id] = [] if res is None else stale_reasons(res.provenance, current, rows)
+    return out
+
+
+def start_revision(session: Session, job: Dimensioning) -> None:
+    """Queue a new computation of a finished job (recalculation); its earlier results stay."""
+    if job.status in ("queued", "running"):
+        return
+    job.revision += 1
+    job.status = "queued"
+    job.error = None
+    job.progress_done = 0
+    job.finished_at = None
+    session.flush()
+
+
+def mark(session: Session, job: Dimensioning, **fields) -> None:
+    for k, v in fields.items():
+        setattr(job, k, v)
+    session.flush()
+
+
+def ensure_tasks(session: Session, job: Dimensioning, snapshot: dict[str, Any]) -> list[DimensioningTask]:
+    """The task rows of the job's current revision (created on first call, kept across restarts)."""
+    tasks = list(session.execute(select(DimensioningTask).where(DimensioningTask.dimensioning_id == job.id,
+                                                                DimensioningTask.revision == job.revision)).scalars())
+    if tasks:
+        return tasks
+    request = job.request
+    for gid in snapshot["candidate_gripper_ids"]:
+        for n in request["cup_counts"]:
+            tasks.append(DimensioningTask(dimensioning_id=job.id, revision=job.revision, role="candidate",
+                                          cup_count=n, gripper_id=gid, status="pending"))
+    if request.get("reference"):
+        tasks.append(DimensioningTask(dimensioning_id=job.id, revision=job.revision, role="reference",
+                                      cup_count=request["reference"]["cup_count"],
+                                      gripper_id=snapshot["reference_gripper_id"], status="pending"))
+    session.add_all(tasks)
+    job.progress_total = len(tasks)
+    session.flush()
+    return tasks
+
+
+def task_spec(job_request: dict[str, Any], snapshot: dict[str, Any], task: DimensioningTask) -> dict[str, Any]:
+    return {"cup_count": task.cup_count, "gripper": snapshot["grippers"][task.gripper_id]
+            if task.gripper_id in snapshot["grippers"] else snapshot["grippers"][str(task.gripper_id)],
+            "ga": job_request["ga"], "hose": job_request["hose"], "seed": job_request["seed"],
+            "variants": job_request["segmentation_variants"], "leak_scaling": job_request["leak_scaling"],
+            "robustness_samples": job_request["robustness_samples"],
+            "placement_tolerance_mm": job_request["placement_tolerance_mm"]}
+
+
+def provenance(snapshot: dict[str, Any], job: Dimensioning) -> dict[str, Any]:
+    return {
+        "code_version": __version__,
+        "mesh_sha256": snapshot["part"]["sha256"],
+        "data_versions": snapshot["data_versions"],
+        "dataset_version": snapshot["dataset_version"],
+        "parameters": job.request,
+        "geometry_parameters": snapshot["geometry_params"],
+        "roughness_rz_um": snapshot["roughness_rz_um"],
+        "seed": job.request["seed"],
+        "illustrative_data": snapshot["illustrative_data"],
+        "data_note": ILLUSTRATIVE if snapshot["illustrative_data"] else None,
+        "revision": job.revision,
+        "computed_at": utcnow().isoformat(),
+    }
+
+
+def store_result(session: Session, job: Dimensioning, result: dict[str, Any], prov: dict[str, Any]) -> None:
+    existing = session.execute(select(DimensioningResult).where(DimensioningResult.dimensioning_id == job.id,
+                                                                DimensioningResult.revision == job.revision)
+                               ).scalars().first()
+    if existing is not None:  # a re-run of a revision already stored (idempotent tasks): keep one
+        existing.result, existing.provenance = result, prov
+    else:
+        session.add(DimensioningResult(dimensioning_id=job.id, revision=job.revision, result=result, provenance=prov))
+    session.flush()
+
+
+def unfinished_jobs(session: Session) -> list[str]:
+    return list(session.execute(select(Dimensioning.id).where(Dimensioning.status.in_(("queued", "running")))
+                                .order_by(Dimensioning.created_at)).scalars())
+

@@ -1,0 +1,110 @@
+"""Derived geometry of stored parts, cached per (part, parameters, code version), and the
+synchronous placement of one (n, d) for the placements endpoint."""
+
+from __future__ import annotations
+
+import pickle
+from typing import Any
+
+import numpy as np
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from gripdb import __version__
+from gripdb.core.geometry import pipeline
+from gripdb.core.geometry.params import GeometryParams
+from gripdb.errors import InvalidInput
+from gripdb.models import GeometryCache, Part
+from gripdb.parts import service as parts
+
+
+def params_for(part: Part, overrides: dict[str, Any]) -> GeometryParams:
+    """The part's stored defaults (grip side, centre of mass) with the caller's overrides."""
+    values = {k: v for k, v in overrides.items() if v is not None}
+    values.setdefault("grip_side", part.grip_side)
+    if part.center_of_mass_mm is not None:
+        values.setdefault("center_of_mass_mm", tuple(part.center_of_mass_mm))
+    return GeometryParams(**values)
+
+
+def analysed(session: Session, part: Part, params: GeometryParams) -> pipeline.PartGeometry:
+    """The part's geometry under ``params``, from the cache or computed and cached."""
+    key = parts.params_key(params.to_dict())
+    row = session.execute(select(GeometryCache).where(GeometryCache.part_id == part.id,
+                                                      GeometryCache.params_key == key)).scalars().first()
+    if row is not None and row.code_version == __version__:
+        return pickle.loads(row.data)  # our own bytes, written below
+    vertices, faces = parts.load_mesh(session, part)
+    geometry = pipeline.analyse_part(vertices, faces, params)
+    blob = pickle.dumps(geometry, protocol=pickle.HIGHEST_PROTOCOL)
+    try:
+        with session.begin_nested():
+            if row is not None:
+                row.data, row.code_version = blob, __version__
+            else:
+                session.add(GeometryCache(part_id=part.id, params_key=key, code_version=__version__, data=blob))
+    except IntegrityError:  # a concurrent request cached the same key first: theirs is as good
+        pass
+    return geometry
+
+
+def require_graspable(grid, diameter_mm: float) -> None:
+    if not grid.feasible.any():
+        raise InvalidInput(
+            f"the part has no feasible cup centre for diameter {diameter_mm:g} mm "
+            f"(graspable area eroded by d/2 + tolerance zone is empty)",
+            errors=[{"field": "diameter_mm", "value": diameter_mm, "problem": "no graspable area for this diameter"}])
+
+
+def geometry_document(geometry: pipeline.PartGeometry, diameter_mm: float | None,
+                      ngoi_by_class: dict[str, float] | None = None) -> dict[str, Any]:
+    """The JSON of ``GET /v1/parts/{id}/geometry``."""
+    summary = geometry.summary()
+    doc = {
+        "frame": {"origin_mm": [float(v) for v in geometry.frame.origin_mm],
+                  "axes": [[float(v) for v in row] for row in geometry.frame.axes]},
+        "grip_side": geometry.grip_side,
+        "surface_area_mm2": geometry.surface_area_mm2,
+        "center_of_mass_mm": [float(v) for v in geometry.center_of_mass_mm],
+        "projected_area_mm2": summary["projected_area_mm2"],
+        "graspable_area_mm2": summary["graspable_area_mm2"],
+        "holes": summary["holes"],
+        "pitch_mm": geometry.pitch_mm,
+        "outline": pipeline.outline_geojson(geometry),
+        "graspable": pipeline.graspable_geojson(geometry, diameter_mm),
+        "parameters": geometry.params.to_dict(),
+        "summary": summary,
+    }
+    if diameter_mm is not None:
+        areas = pipeline.surface_class_areas(geometry, diameter_mm)
+        doc["diameter_mm"] = diameter_mm
+        doc["surface_classes"] = areas
+        doc["feasible_area_mm2"] = float(sum(v for k, v in areas.items() if k != "ungraspable"))
+        if doc["feasible_area_mm2"] <= 0:
+            raise InvalidInput(
+                f"the part has no graspable area for a cup of diameter {diameter_mm:g} mm",
+                errors=[{"field": "diameter_mm", "value": diameter_mm,
+                         "problem": "no feasible centre with a graspable surface class"}])
+    return doc
+
+
+def segmentation_document(geometry, grid, cup_count: int, variants: int, start_angle_deg: float | None):
+    segs = pipeline.segment_part(geometry, grid, cup_count, variants)
+    if start_angle_deg is not None:
+        from gripdb.core.geometry.segmentation import segment_mass_points, variant_start_angles
+
+        # the caller's α shifts the standard variant angles α_k = k·2π/(N·P) (MODEL.md §6.7)
+        feasible = grid is not None and pipeline.center_of_mass_feasible(geometry, grid)
+        angles = variant_start_angles(cup_count, variants, feasible) + np.deg2rad(start_angle_deg)
+        segs = [segment_mass_points(geometry.mass_points_xy_mm.astype(np.float64), cup_count,
+                                    start_angle_rad=float(a), center_feasible=feasible,
+                                    total_area_mm2=geometry.surface_area_mm2)
+                for a in angles]
+    out = []
+    for s in segs:
+        out.append({"start_angle_deg": float(np.rad2deg(s.start_angle_rad)),
+                    "initial_points_mm": s.grasp_points_mm.tolist(), "counts": s.counts.tolist(),
+                    "areas_mm2": s.areas_mm2.tolist(), "r_max_mm": s.r_max_mm.tolist(),
+                    "center_disc": s.disc_radius_mm is not None, "disc_radius_mm": s.disc_radius_mm})
+    return out

@@ -1,0 +1,258 @@
+"""Parts: mesh upload, geometry, preview, segmentation and single (n, d) placements."""
+
+from typing import Annotated, Any, Literal, Optional
+
+from fastapi import APIRouter, Depends, File, Form, Query, Response, UploadFile
+from fastapi.concurrency import run_in_threadpool
+from pydantic import Field, model_validator
+
+from gripdb.errors import InvalidInput, PayloadTooLarge
+from gripdb.parts import geometry as part_geometry
+from gripdb.parts import service as parts
+from gripdb.repositories import data as repo
+from service.deps import SessionDep, SettingsDep, WriteKey
+from service.problems import problem_responses
+from service.schemas import Output, StrictInput
+
+router = APIRouter(tags=["parts"])
+
+Finite = dict(allow_inf_nan=False)
+
+
+class PartOut(Output):
+    id: int
+    name: str
+    sha256: str
+    file_type: str
+    units: str
+    size_bytes: int
+    face_count: int
+    vertex_count: int
+    roughness_rz_um: Optional[float]
+    mass_kg: Optional[float]
+    center_of_mass_mm: Optional[list[float]]
+    grip_side: str
+    created_at: Any = None
+
+
+class PartPage(Output):
+    items: list[PartOut]
+    total: int
+    limit: int
+    offset: int
+
+
+class GeometryQuery(StrictInput):
+    """Geometry parameters accepted by every part endpoint (MODEL.md §6)."""
+
+    grip_side: Optional[Literal["auto", "+z", "-z"]] = None
+    tilt_limit_deg: Optional[Annotated[float, Field(gt=0, lt=90)]] = None
+    edge_margin_mm: Optional[Annotated[float, Field(ge=0, le=500)]] = None
+    tolerance_zone_mm: Optional[Annotated[float, Field(ge=0, le=500)]] = None
+    pitch_mm: Optional[Annotated[float, Field(ge=0.25, le=50)]] = None
+
+
+def geometry_query(grip_side: Annotated[Optional[Literal["auto", "+z", "-z"]], Query()] = None,
+                   tilt_limit_deg: Annotated[Optional[float], Query(gt=0, lt=90, **Finite)] = None,
+                   edge_margin_mm: Annotated[Optional[float], Query(ge=0, le=500, **Finite)] = None,
+                   tolerance_zone_mm: Annotated[Optional[float], Query(ge=0, le=500, **Finite)] = None,
+                   pitch_mm: Annotated[Optional[float], Query(ge=0.25, le=50, **Finite)] = None) -> dict:
+    return {"grip_side": grip_side, "tilt_limit_deg": tilt_limit_deg, "edge_margin_mm": edge_margin_mm,
+            "tolerance_zone_mm": tolerance_zone_mm, "pitch_mm": pitch_mm}
+
+
+GeometryParamsDep = Annotated[dict, Depends(geometry_query)]
+
+
+def _parse_com(value: Optional[str]) -> Optional[list[float]]:
+    if value is None or value == "":
+        return None
+    import math
+
+    try:
+        parts_ = [float(v) for v in value.replace("[", "").replace("]", "").split(",")]
+    except ValueError:
+        parts_ = []
+    if len(parts_) != 3 or not all(math.isfinite(v) for v in parts_):
+        raise InvalidInput("center_of_mass_mm must be three finite numbers 'x,y,z' in the part's units",
+                           errors=[{"field": "center_of_mass_mm", "value": value, "problem": "expected x,y,z"}])
+    return parts_
+
+
+@router.post("/v1/parts", operation_id="create_part", status_code=201, response_model=PartOut,
+             dependencies=[WriteKey], responses={200: {"description": "the same bytes were stored before",
+                                                       "model": PartOut},
+                                                 **problem_responses(401, 403, 413, 415, 422)})
+async def create_part(
+    response: Response, session: SessionDep, settings: SettingsDep,
+    file: Annotated[UploadFile, File(description="STL (binary/ASCII), PLY, OBJ or STEP")],
+    name: Annotated[Optional[str], Form(max_length=200)] = None,
+    units: Annotated[Literal["mm", "m", "in"], Form()] = "mm",
+    file_type: Annotated[Optional[str], Form(max_length=8, description="default: the file name's extension")] = None,
+    roughness_rz_um: Annotated[Optional[float], Form(ge=0, le=1000, **Finite)] = None,
+    mass_kg: Annotated[Optional[float], Form(gt=0, le=10000, **Finite)] = None,
+    center_of_mass_mm: Annotated[Optional[str], Form(description="x,y,z in the part's units")] = None,
+    grip_side: Annotated[Literal["auto", "+z", "-z"], Form()] = "auto",
+):
+    """Upload a mesh. The bytes are stored with their sha256; the same bytes again return the
+    stored part (200). Parsing runs in a child process with a memory cap."""
+    data = await file.read(settings.max_upload_bytes + 1)
+    if len(data) > settings.max_upload_bytes:
+        raise PayloadTooLarge(f"the file exceeds {settings.max_upload_bytes} bytes",
+                              errors=[{"field": "file", "limit": {"max_bytes": settings.max_upload_bytes}}])
+    filename = file.filename or ""
+    ft = file_type or (filename.rsplit(".", 1)[-1] if "." in filename else "")
+    com = _parse_com(center_of_mass_mm)
+    if com is not None:
+        from gripdb.core.geometry.mesh_io import UNIT_TO_MM
+
+        com = [v * UNIT_TO_MM[units] for v in com]
+    part, created = await run_in_threadpool(
+        parts.create_part, session, data=data, file_type=ft, name=name or filename or "part", units=units,
+        roughness_rz_um=roughness_rz_um, mass_kg=mass_kg, center_of_mass_mm=com, grip_side=grip_side,
+        max_faces=settings.max_mesh_faces)
+    if not created:
+        response.status_code = 200
+    response.headers["Location"] = f"/v1/parts/{part.id}"
+    return PartOut.model_validate(part)
+
+
+@router.get("/v1/parts", operation_id="list_parts", response_model=PartPage)
+def list_parts(session: SessionDep, limit: Annotated[int, Query(ge=1, le=500)] = 50,
+               offset: Annotated[int, Query(ge=0)] = 0):
+    rows, total = parts.list_parts(session, limit, offset)
+    return PartPage(items=[PartOut.model_validate(p) for p in rows], total=total, limit=limit, offset=offset)
+
+
+@router.get("/v1/parts/{part_id}", operation_id="get_part", response_model=PartOut, responses=problem_responses(404))
+def get_part(part_id: int, session: SessionDep):
+    return PartOut.model_validate(parts.get_part(session, part_id))
+
+
+@router.delete("/v1/parts/{part_id}", operation_id="delete_part", status_code=204, dependencies=[WriteKey],
+               responses=problem_responses(401, 403, 404, 409))
+def delete_part(part_id: int, session: SessionDep):
+    parts.delete_part(session, parts.get_part(session, part_id))
+    return Response(status_code=204)
+
+
+def _geometry(session, part_id: int, overrides: dict):
+    part = parts.get_part(session, part_id)
+    params = part_geometry.params_for(part, overrides)
+    return part, part_geometry.analysed(session, part, params)
+
+
+@router.get("/v1/parts/{part_id}/geometry", operation_id="get_part_geometry", responses=problem_responses(404, 422))
+def get_geometry(part_id: int, session: SessionDep, geometry: GeometryParamsDep,
+                 diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None) -> dict:
+    """Frame, area, centre of mass, outline and graspable area (GeoJSON, frame coordinates, mm)
+    and, for a diameter, the area of each surface class where a cup centre may go."""
+    _, geom = _geometry(session, part_id, geometry)
+    return part_geometry.geometry_document(geom, diameter_mm)
+
+
+@router.get("/v1/parts/{part_id}/preview.svg", operation_id="get_part_preview_svg",
+            responses={200: {"content": {"image/svg+xml": {}}}, **problem_responses(404, 422)})
+def preview_svg(part_id: int, session: SessionDep, geometry: GeometryParamsDep,
+                diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None):
+    from gripdb.core.geometry import preview
+
+    _, geom = _geometry(session, part_id, geometry)
+    return Response(preview.render_preview_svg(geom, diameter_mm=diameter_mm), media_type="image/svg+xml")
+
+
+@router.get("/v1/parts/{part_id}/preview.png", operation_id="get_part_preview_png",
+            responses={200: {"content": {"image/png": {}}}, **problem_responses(404, 422)})
+def preview_png(part_id: int, session: SessionDep, geometry: GeometryParamsDep,
+                diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None):
+    from gripdb.core.geometry import preview
+
+    _, geom = _geometry(session, part_id, geometry)
+    return Response(preview.render_preview_png(geom, diameter_mm=diameter_mm), media_type="image/png")
+
+
+class SegmentationIn(StrictInput):
+    cup_count: Annotated[int, Field(ge=1, le=24)]
+    variants: Annotated[int, Field(ge=1, le=32)] = 1
+    start_angle_deg: Optional[Annotated[float, Field(ge=-360, le=360)]] = None
+    diameter_mm: Optional[Annotated[float, Field(gt=0, le=500)]] = Field(
+        default=None, description="decides whether the centre of mass is a feasible centre (the disc segment)")
+    geometry: GeometryQuery = GeometryQuery()
+
+
+@router.post("/v1/parts/{part_id}/segmentation", operation_id="segment_part", responses=problem_responses(404, 422))
+def segment(part_id: int, body: SegmentationIn, session: SessionDep) -> dict:
+    """Segments and initial grasp points P_I (MODEL.md §6.7), one entry per variant."""
+    from gripdb.core.geometry import pipeline
+
+    _, geom = _geometry(session, part_id, body.geometry.model_dump())
+    mask = None if body.diameter_mm is None else pipeline.feasible_centres(geom, body.diameter_mm)
+    return {"cup_count": body.cup_count,
+            "center_of_mass_feasible": mask is not None and pipeline.center_of_mass_feasible(geom, mask),
+            "variants": part_geometry.segmentation_document(geom, mask, body.cup_count, body.variants,
+                                                            body.start_angle_deg)}
+
+
+class PlacementIn(StrictInput):
+    cup_count: Annotated[int, Field(ge=1, le=24)]
+    gripper_id: Optional[Annotated[int, Field(ge=1)]] = None
+    diameter_mm: Optional[Annotated[float, Field(gt=0, le=500)]] = None
+    population: Annotated[int, Field(ge=4, le=1000)] = 80
+    generations: Annotated[int, Field(ge=1, le=5000)] = 150
+    stall_generations: Annotated[int, Field(ge=1, le=5000)] = 30
+    weights: Annotated[list[Annotated[float, Field(ge=0, le=1000)]], Field(min_length=3, max_length=3)] = [1.0, 1.0, 1.0]
+    r_max_mm: Optional[Annotated[float, Field(gt=0, le=5000)]] = None
+    clearance_mm: Annotated[float, Field(ge=0, le=1000)] = 5.0
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    variants: Annotated[int, Field(ge=1, le=32)] = 4
+    robustness_samples: Annotated[int, Field(ge=1, le=10000)] = 200
+    placement_tolerance_mm: Annotated[float, Field(ge=0, le=100)] = 2.0
+    geometry: GeometryQuery = GeometryQuery()
+
+    @model_validator(mode="after")
+    def _one(self):
+        if (self.gripper_id is None) == (self.diameter_mm is None):
+            raise ValueError("give exactly one of gripper_id or diameter_mm")
+        return self
+
+
+@router.post("/v1/parts/{part_id}/placements", operation_id="place_cups", responses=problem_responses(404, 422))
+def place(part_id: int, body: PlacementIn, session: SessionDep) -> dict:
+    """Place n cups of one gripper by the constrained GA (MODEL.md §6.8), synchronously."""
+    from gripdb.catalog.schemas import suction_area_mm2
+    from gripdb.jobs import compute
+
+    part, geom = _geometry(session, part_id, body.geometry.model_dump())
+    gripper = (repo.get_gripper(session, body.gripper_id) if body.gripper_id is not None
+               else repo.get_gripper_by_diameter(session, body.diameter_mm))
+    factors = {name: row.ngoi for name, row in repo.holding_factors_by_class(session, gripper.id).items()}
+    spec = {"cup_count": body.cup_count,
+            "gripper": {"id": gripper.id, "diameter_mm": gripper.diameter_mm,
+                        "area_mm2": suction_area_mm2(gripper.diameter_mm, gripper.effective_area_mm2),
+                        "internal_volume_cm3": gripper.internal_volume_cm3, "ngoi_by_class": factors,
+                        "leak_rate_mbar_s": 0.0, "leak_reference_volume_cm3": 85.0},
+            "ga": {"population": body.population, "generations": body.generations,
+                   "stall_generations": body.stall_generations, "weights": body.weights,
+                   "clearance_mm": body.clearance_mm, "r_max_mm": body.r_max_mm},
+            "hose": {"inner_diameter_mm": 6.0, "extra_length_mm": 100.0, "distributor_volume_cm3": 40.0,
+                     "fitting_volume_cm3": 0.0},
+            "seed": body.seed, "variants": body.variants, "leak_scaling": "inverse",
+            "robustness_samples": body.robustness_samples, "placement_tolerance_mm": body.placement_tolerance_mm}
+    from gripdb.core.geometry import pipeline
+
+    grid = pipeline.placement_grid(geom, gripper.diameter_mm, factors)
+    part_geometry.require_graspable(grid, gripper.diameter_mm)
+    result = compute.place_configuration(geom, spec)
+    out = dict(result["placement"])
+    out.update({"cup_count": body.cup_count, "gripper_id": gripper.id, "diameter_mm": gripper.diameter_mm,
+                "warnings": [f"surface class {c} present but has no nGOI row for gripper {gripper.id}: "
+                             "not graspable" for c in grid.extra.get("classes_without_ngoi", [])]})
+    rob = result.get("robustness_samples")
+    out["robustness"] = None if rob is None else {
+        "feasible_share": rob["feasible_share"], "samples": rob["samples"], "tolerance_mm": rob["tolerance_mm"],
+        "note": "share of perturbed layouts with every cup feasible; holding at a chosen Δp_min is judged "
+                "by the dimensioning job"}
+    if result.get("dead_volume_cm3") is not None:
+        out["dead_volume_cm3"] = result["dead_volume_cm3"]
+        out["capacity_mm2"] = result["capacity_mm2"]
+    return out

@@ -1,0 +1,117 @@
+"""Parts API (issue 4): upload, dedup, geometry, preview, segmentation, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.conftest import WRITE
+from tests.meshes import plate, stl_bytes
+
+PROBLEM = "application/problem+json"
+
+
+def upload(client, data: bytes, filename="plate.stl", **form):
+    fields = {"units": "mm", "name": "plate", **{k: str(v) for k, v in form.items()}}
+    return client.post("/v1/parts", files={"file": (filename, data, "application/octet-stream")}, data=fields,
+                       headers=WRITE)
+
+
+@pytest.fixture
+def plate_id(client):
+    resp = upload(client, stl_bytes(plate()), roughness_rz_um=2.0, mass_kg=3.0)
+    assert resp.status_code == 201, resp.text
+    return resp.json()["id"]
+
+
+def test_upload_stores_once_and_lists(client, plate_id):
+    data = stl_bytes(plate())
+    again = upload(client, data)
+    assert again.status_code == 200 and again.json()["id"] == plate_id
+    import hashlib
+
+    assert again.json()["sha256"] == hashlib.sha256(data).hexdigest()
+    assert client.get("/v1/parts").json()["total"] == 1
+    got = client.get(f"/v1/parts/{plate_id}").json()
+    assert got["face_count"] == 2 * 40 * 30 and got["roughness_rz_um"] == 2.0
+
+
+def test_upload_needs_a_key(client):
+    resp = client.post("/v1/parts", files={"file": ("p.stl", stl_bytes(plate()), "application/octet-stream")},
+                       data={"units": "mm"})
+    assert resp.status_code == 401
+
+
+def test_geometry_of_a_flat_plate(client, plate_id):
+    doc = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 40}).json()
+    # 400 × 300 mm plate: area 120 000 mm², centre of mass at the origin, frame z = ±plate normal
+    assert doc["surface_area_mm2"] == pytest.approx(120_000, rel=1e-9)
+    assert np.allclose(doc["center_of_mass_mm"], [0, 0, 0], atol=1e-6)
+    assert abs(abs(doc["frame"]["axes"][2][2]) - 1) < 1e-9
+    assert doc["holes"] == 0
+    # feasible centres of d = 40: the plate shrunk by margin + d/2 + tolerance on every side
+    e = doc["parameters"]["edge_margin_mm"] + 20 + doc["parameters"]["tolerance_zone_mm"]
+    expected = (400 - 2 * e) * (300 - 2 * e)
+    assert doc["surface_classes"]["plane"] == pytest.approx(expected, rel=0.05)
+    assert doc["outline"]["type"] == "Feature"
+
+
+def test_no_graspable_area_for_a_huge_cup(client, plate_id):
+    resp = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 400})
+    assert resp.status_code == 422 and resp.headers["content-type"].startswith(PROBLEM)
+    assert resp.json()["errors"][0]["field"] == "diameter_mm"
+
+
+def test_segmentation_and_placement_on_the_plate(client, plate_id):
+    seg = client.post(f"/v1/parts/{plate_id}/segmentation", json={"cup_count": 4, "variants": 2, "diameter_mm": 40})
+    assert seg.status_code == 200, seg.text
+    body = seg.json()
+    assert body["center_of_mass_feasible"] is True
+    assert len(body["variants"]) == 2 and body["variants"][0]["center_disc"] is True
+    counts = body["variants"][0]["counts"]
+    assert max(counts) - min(counts) <= 1
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3})
+    assert resp.status_code == 200, resp.text
+    placed = resp.json()
+    assert placed["feasible"] is True and len(placed["cups"]) == 4
+    xy = np.array([c["frame_xy_mm"] for c in placed["cups"]])
+    limit = np.array([200, 150]) - (5 + 20 + 2) + 2.0  # feasible region + one raster pixel
+    assert (np.abs(xy) <= limit).all()
+    dist = np.linalg.norm(xy[:, None] - xy[None], axis=-1)[np.triu_indices(4, 1)]
+    assert dist.min() >= 40 + 5 - 1e-6
+    for cup in placed["cups"]:
+        assert cup["surface_class"] == "plane" and cup["ngoi"] == 1.0
+        assert abs(cup["position_mm"][2]) < 1e-6 and math.isclose(abs(cup["normal"][2]), 1.0, abs_tol=1e-6)
+    again = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3})
+    assert again.json()["cups"] == placed["cups"]
+
+
+@pytest.mark.parametrize("data, filename, status", [
+    (b"", "empty.stl", 422),
+    (b"\x00\x01garbage" * 50, "random.ply", 422),
+    (b"solid x\nendsolid x\n", "nothing.stl", 422),
+    (b"hello", "part.docx", 415),
+])
+def test_bad_uploads_are_problems_and_store_nothing(client, data, filename, status):
+    resp = upload(client, data, filename=filename)
+    assert resp.status_code == status, resp.text
+    assert resp.headers["content-type"].startswith(PROBLEM)
+    assert client.get("/v1/parts").json()["total"] == 0
+
+
+def test_lying_stl_header_is_rejected(client):
+    data = bytearray(stl_bytes(plate()))
+    data[80:84] = (10_000_000).to_bytes(4, "little")
+    resp = upload(client, bytes(data))
+    assert resp.status_code in (413, 422) and resp.headers["content-type"].startswith(PROBLEM)
+    assert client.get("/v1/parts").json()["total"] == 0
+
+
+def test_bad_form_values(client):
+    data = stl_bytes(plate())
+    assert upload(client, data, roughness_rz_um="nan").status_code == 422
+    assert upload(client, data, units="furlong").status_code == 422
+    assert upload(client, data, center_of_mass_mm="1,2").status_code == 422
+    assert client.get("/v1/parts").json()["total"] == 0
