@@ -25,6 +25,7 @@ class Settings(BaseSettings):
     api_keys: str = ""
     dask_address: str | None = None
     dask_workers: int | None = None
+    dask_processes: bool = True
     max_body_bytes: int = 1_000_000
     max_upload_bytes: int = 200_000_000
     max_mesh_faces: int = 4_000_000

@@ -88,7 +88,9 @@ def session_factory(engine):
 
 @pytest.fixture
 def settings(tmp_path) -> Settings:
-    return Settings(data_dir=tmp_path / "data", api_keys=API_KEY, database_url="sqlite://")
+    # threads instead of worker processes keep the suite fast; the fault tests use real processes
+    return Settings(data_dir=tmp_path / "data", api_keys=API_KEY, database_url="sqlite://", dask_processes=False,
+                    dask_workers=2)
 
 
 @pytest.fixture

@@ -50,20 +50,28 @@ class JobEngine:
         self.client = None
         self.cluster = None
         self._running: dict[str, asyncio.Task] = {}
+        self._client_lock: asyncio.Lock | None = None
 
     async def start(self) -> None:
-        from distributed import Client, LocalCluster
-
-        if self.address:
-            self.client = await Client(self.address, asynchronous=True)
-        else:
-            self.cluster = await LocalCluster(n_workers=self.n_workers, threads_per_worker=1,
-                                              processes=self.processes, asynchronous=True,
-                                              dashboard_address=None)
-            self.client = await Client(self.cluster, asynchronous=True)
-        # jobs that were queued or running when the previous process stopped
+        """Resume the jobs that were queued or running when the previous process stopped. The
+        cluster itself starts with the first job, so a process that serves only data costs nothing."""
+        self._client_lock = asyncio.Lock()
         for job_id in await asyncio.to_thread(self._unfinished):
             self.submit(job_id)
+
+    async def ensure_client(self):
+        from distributed import Client, LocalCluster
+
+        async with self._client_lock:
+            if self.client is None:
+                if self.address:
+                    self.client = await Client(self.address, asynchronous=True)
+                else:
+                    self.cluster = await LocalCluster(n_workers=self.n_workers, threads_per_worker=1,
+                                                      processes=self.processes, asynchronous=True,
+                                                      dashboard_address=None)
+                    self.client = await Client(self.cluster, asynchronous=True)
+        return self.client
 
     async def stop(self) -> None:
         for task in list(self._running.values()):
@@ -153,10 +161,11 @@ class JobEngine:
             if pending:
                 from distributed import as_completed
 
-                mesh_future = await self.client.scatter(mesh_npz, broadcast=True)
-                geometry = self.client.submit(_analyse_task, mesh_future, snapshot["geometry_params"],
+                client = await self.ensure_client()
+                mesh_future = await client.scatter(mesh_npz, broadcast=True)
+                geometry = client.submit(_analyse_task, mesh_future, snapshot["geometry_params"],
                                               key=f"geometry-{job_id}-{time.time_ns()}", retries=2)
-                futures = {self.client.submit(_configuration_task, geometry, spec, retries=2,
+                futures = {client.submit(_configuration_task, geometry, spec, retries=2,
                                               key=f"config-{job_id}-{task_id}-{time.time_ns()}"): task_id
                            for task_id, spec in pending}
                 async for future in as_completed(list(futures)):

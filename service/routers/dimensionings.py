@@ -181,10 +181,8 @@ def install(app: FastAPI) -> None:
 
     async def start(app: FastAPI) -> None:
         settings = app.state.settings
-        engine = getattr(app.state, "job_engine_factory", None)
-        app.state.job_engine = (engine(app) if engine else
-                                JobEngine(app.state.session_factory, address=settings.dask_address,
-                                          n_workers=settings.dask_workers))
+        app.state.job_engine = JobEngine(app.state.session_factory, address=settings.dask_address,
+                                         n_workers=settings.dask_workers, processes=settings.dask_processes)
         await app.state.job_engine.start()
 
     async def stop(app: FastAPI) -> None:

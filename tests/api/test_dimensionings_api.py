@@ -1,0 +1,184 @@
+"""Dimensioning jobs end to end (issue 6) on a flat plate: fast, with answers checked from the
+returned grids and from the paper's equations written out here."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from tests.api.test_parts_api import upload
+from tests.conftest import WRITE
+from tests.meshes import plate, stl_bytes
+
+SMALL_GA = {"population": 24, "generations": 30, "stall_generations": 10}
+
+
+def job_body(part_id, **over):
+    body = {"part_id": part_id, "cup_counts": [3, 4], "diameters_mm": [30.0, 40.0],
+            "reference": {"cup_count": 3, "diameter_mm": 30.0, "target_mbar": 600.0},
+            "pressure_grid": {"target_mbar": {"start": 300, "stop": 800, "step": 50},
+                              "minimum_mbar": {"start": 100, "stop": 750, "step": 50}},
+            "process_time_s": 5.0, "ga": SMALL_GA, "segmentation_variants": 2, "robustness_samples": 50}
+    body.update(over)
+    return body
+
+
+def wait_done(client, job_id, timeout_s=180):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        job = client.get(f"/v1/dimensionings/{job_id}").json()
+        if job["status"] in ("succeeded", "failed"):
+            return job
+        time.sleep(0.2)
+    raise AssertionError(f"job {job_id} did not finish: {job}")
+
+
+@pytest.fixture
+def plate_part(client):
+    resp = upload(client, stl_bytes(plate()), roughness_rz_um=2.0, mass_kg=3.0)
+    assert resp.status_code == 201
+    return resp.json()["id"]
+
+
+def cycle_air_l(V_cm3, L, S_l_min, C_l_min, dp, dp_min, tP, pa=1013.25, k=1.3):
+    """Eqs. 4–10 of the paper, written out independently of gripdb.core."""
+    V = V_cm3 / 1000.0
+    S = S_l_min / 60.0
+    tE = k * V * math.log(pa / (pa - dp)) / S
+    tR = k * V * math.log((pa - dp_min) / (pa - dp)) / S
+    tL = (dp - dp_min) / L
+    x = math.floor((tP - tE) / (tL + tR))
+    dt = (tP - tE) - x * (tL + tR)
+    z = 0.0 if dt < tL else (dt - tL) / tR
+    return C_l_min / 60.0 * (tE + (x + z) * tR)
+
+
+def test_job_end_to_end(client, plate_part):
+    resp = client.post("/v1/dimensionings", json=job_body(plate_part), headers=WRITE)
+    assert resp.status_code == 202, resp.text
+    assert resp.headers["Location"] == f"/v1/dimensionings/{resp.json()['id']}"
+    job = wait_done(client, resp.json()["id"])
+    assert job["status"] == "succeeded", job["error"]
+    assert job["progress"] == {"done": 5, "total": 5}
+    result = job["result"]
+    best = result["best"]
+    # the best is the least air consumption over every feasible cell of every returned grid
+    cells = []
+    for cfg in result["configurations"]:
+        if not cfg["feasible"]:
+            continue
+        g = cfg["grid"]
+        for ti, t in enumerate(g["target_mbar"]):
+            for mi, m in enumerate(g["minimum_mbar"]):
+                if g["feasible"][ti][mi]:
+                    assert m < t and m >= cfg["required_minimum_mbar"] - 1e-9
+                    cells.append((g["air_consumption_l"][ti][mi], cfg, t, m))
+                else:
+                    assert g["air_consumption_l"][ti][mi] is None and g["reason"][ti][mi] != "ok"
+    assert cells
+    least = min(c[0] for c in cells)
+    assert best["air_consumption_l"] == pytest.approx(least, rel=1e-12)
+    chosen = [c for c in cells if c[0] == least][0]
+    cfg = chosen[1]
+    assert (best["cup_count"], best["diameter_mm"], best["target_mbar"], best["minimum_mbar"]) == (
+        cfg["cup_count"], cfg["diameter_mm"], chosen[2], chosen[3])
+    # the same cell from the paper's equations, from the returned V and L_sys and the ejector table
+    ej = client.get(f"/v1/ejectors/{best['ejector_id']}").json()
+    expected = cycle_air_l(cfg["dead_volume_cm3"], cfg["system_leak_rate_mbar_s"], ej["suction_flow_l_min"],
+                           ej["air_consumption_l_min"], best["target_mbar"], best["minimum_mbar"], 5.0)
+    assert best["air_consumption_l"] == pytest.approx(expected, rel=1e-9)
+    # savings are consistent with the returned numbers
+    ref = result["reference"]
+    assert result["savings"]["vs_reference_percent"] == pytest.approx(
+        100 * (1 - best["air_consumption_l"] / ref["air_consumption_l"]))
+    assert result["savings"]["vs_continuous_percent"] == pytest.approx(
+        100 * (1 - best["air_consumption_l"] / (ej["air_consumption_l_min"] / 60 * 5.0)))
+    # reference mode: k = Σ nGOI·A / Σ_ref nGOI·A0 on a plane (nGOI 1): n d² / (3 · 30²)
+    k_expected = cfg["cup_count"] * cfg["diameter_mm"] ** 2 / (3 * 30.0 ** 2)
+    assert cfg["oversizing_factor"] == pytest.approx(k_expected, rel=1e-9)
+    assert cfg["required_minimum_mbar"] == pytest.approx(600.0 / k_expected, rel=1e-9)
+    # every cup of the best layout lies on the plate, inside the margins
+    geometry = client.get(f"/v1/parts/{plate_part}/geometry", params={"diameter_mm": best["diameter_mm"]}).json()
+    e = geometry["parameters"]["edge_margin_mm"] + best["diameter_mm"] / 2 + geometry["parameters"]["tolerance_zone_mm"]
+    for cup in cfg["placement"]["cups"]:
+        x, y = cup["frame_xy_mm"]
+        assert abs(x) <= 200 - e + 2 and abs(y) <= 150 - e + 2
+    # provenance says what the result was computed from
+    prov = job["provenance"]
+    assert prov["mesh_sha256"] == client.get(f"/v1/parts/{plate_part}").json()["sha256"]
+    assert prov["illustrative_data"] is True and "ILLUSTRATIVE" in prov["data_note"]
+    assert set(prov["data_versions"]) == {"grippers", "holding_factors", "leakage_rates", "ejectors"}
+    assert prov["code_version"] and prov["seed"] == 0
+    assert job["stale"] is False
+
+
+def test_idempotency_key(client, plate_part):
+    body = job_body(plate_part, cup_counts=[3], diameters_mm=[40.0])
+    headers = WRITE | {"Idempotency-Key": "door-42"}
+    first = client.post("/v1/dimensionings", json=body, headers=headers)
+    second = client.post("/v1/dimensionings", json=body, headers=headers)
+    assert first.status_code == second.status_code == 202
+    assert first.json()["id"] == second.json()["id"]
+    other = client.post("/v1/dimensionings", json=body | {"process_time_s": 9.0}, headers=headers)
+    assert other.status_code == 422 and other.json()["errors"][0]["field"] == "Idempotency-Key"
+    assert client.get("/v1/dimensionings").json()["total"] == 1
+    wait_done(client, first.json()["id"])
+
+
+@pytest.mark.parametrize("over, field", [
+    ({"roughness_rz_um": 50.0}, "roughness_rz_um"),
+    ({"diameters_mm": [33.0]}, "diameters_mm[0]"),
+    ({"ejector_ids": [999]}, "ejector_ids[0]"),
+    ({"part_id": 999}, "part_id"),
+    ({"reference": None, "load": None}, "body"),
+    ({"load": {"load_case": "I"}, "reference": None, "part_id": "PART_WITHOUT_MASS"}, "load.mass_kg"),
+    ({"pressure_grid": {"target_mbar": {"start": 300, "stop": 400, "step": 50},
+                        "minimum_mbar": {"start": 500, "stop": 600, "step": 50}}}, "pressure_grid.minimum_mbar.start"),
+    ({"process_time_s": float("inf")}, "process_time_s"),
+])
+def test_impossible_requests_are_422_now(client, plate_part, over, field):
+    import json as _json
+
+    if over.get("part_id") == "PART_WITHOUT_MASS":
+        resp = upload(client, stl_bytes(plate(200, 200)), roughness_rz_um=2.0)
+        over = over | {"part_id": resp.json()["id"]}
+    raw = _json.dumps(job_body(plate_part) | over).replace("Infinity", "1e309")
+    resp = client.post("/v1/dimensionings", content=raw, headers=WRITE | {"Content-Type": "application/json"})
+    assert resp.status_code in (404, 422), resp.text
+    assert resp.headers["content-type"].startswith("application/problem+json")
+    fields = {e.get("field") for e in resp.json().get("errors", [])}
+    assert field in fields or any(f and f.startswith(field) for f in fields), fields
+    assert client.get("/v1/dimensionings").json()["total"] == 0
+
+
+def test_stale_after_leakage_change_and_recalculation_keeps_old(client, plate_part):
+    body = job_body(plate_part, cup_counts=[3], diameters_mm=[40.0])
+    job_id = client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"]
+    first = wait_done(client, job_id)
+    assert first["status"] == "succeeded" and first["stale"] is False
+    assert client.get("/v1/dimensionings", params={"stale": True}).json()["total"] == 0
+    sab40 = client.get("/v1/grippers", params={"name": "SAB 40"}).json()["items"][0]["id"]
+    leak = client.get("/v1/leakage-rates", params={"gripper_id": sab40}).json()["items"][0]
+    resp = client.patch(f"/v1/leakage-rates/{leak['id']}", json={"leak_rate_mbar_s": 28.0},
+                        headers=WRITE | {"If-Match": f'"v{leak["version"]}"'})
+    assert resp.status_code == 200
+    stale = client.get("/v1/dimensionings", params={"stale": True}).json()
+    assert [j["id"] for j in stale["items"]] == [job_id]
+    assert any("leakage_rates" in r for r in stale["items"][0]["stale_reasons"])
+    rec = client.post("/v1/recalculations", json={"scope": "stale"}, headers=WRITE)
+    assert rec.status_code == 202 and rec.json()["job_ids"] == [job_id]
+    second = wait_done(client, job_id)
+    assert second["status"] == "succeeded" and second["revision"] == 2 and second["stale"] is False
+    history = client.get(f"/v1/dimensionings/{job_id}/results").json()
+    assert [h["revision"] for h in history] == [1, 2]
+    old_cfg = history[0]["result"]["configurations"][0]
+    new_cfg = history[1]["result"]["configurations"][0]
+    # inverse scaling: L_sys = n · L_ref · V_ref / V — the new leak is 28 / 12.6 times the old
+    assert new_cfg["system_leak_rate_mbar_s"] / old_cfg["system_leak_rate_mbar_s"] == pytest.approx(28.0 / 12.6)
+    # idempotent: nothing is stale now, a second recalculation does no work
+    again = client.post("/v1/recalculations", json={"scope": "stale"}, headers=WRITE).json()
+    assert again["job_ids"] == [] and again["status"] == "succeeded"
+    assert client.get(f"/v1/dimensionings/{job_id}").json()["revision"] == 2
