@@ -28,6 +28,7 @@ ROUTER_MODULES = (
     "service.routers.calculations",
     "service.routers.parts",
     "service.routers.dimensionings",
+    "service.routers.reports",
 )
 
 TAGS = [
