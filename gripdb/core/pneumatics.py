@@ -27,8 +27,9 @@ with a "no" answer:
 code   reason                                meaning
 =====  ====================================  ==============================================
 0      ``ok``                                feasible
-1      ``minimum_not_below_target``          Δp_min ≥ Δp: no hysteresis, not a cell of the
-                                             grid (continuous suction is the separate baseline)
+1      ``minimum_not_below_target``          Δp_min ≥ Δp (to 1e-6 mbar): no hysteresis, not a
+                                             cell of the grid (continuous suction is the
+                                             separate baseline)
 2      ``above_ejector_max``                 Δp above the ejector's maximum vacuum
 3      ``target_not_reached_in_process_time``  t_P ≤ t_E: the target is never reached
 4      ``below_required_minimum``            Δp_min < Δp_req: the part is not held safely
@@ -49,6 +50,7 @@ raises :class:`gripdb.errors.InvalidInput` naming the argument, which uses the A
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Literal
 
@@ -63,6 +65,12 @@ DEFAULT_EVACUATION_FACTOR = 1.3
 DEFAULT_LEAK_REFERENCE_VOLUME_CM3 = 85.0
 CM3_PER_L = 1000.0
 S_PER_MIN = 60.0
+#: Leak rates below this count as leak-free. The floor keeps t_L = (Δp − Δp_min)/L finite
+#: (≤ 1013 mbar / 1e-12 mbar/s ≈ 3·10⁷ years), so no inf·0 can appear in Eq. 7.
+MIN_LEAK_RATE_MBAR_S = 1e-12
+#: A hysteresis Δp − Δp_min below this is zero hysteresis (reason ``minimum_not_below_target``):
+#: far below any gauge's resolution, and it keeps t_L, t_R and the cycle count x finite.
+PRESSURE_RESOLUTION_MBAR = 1e-6
 
 LeakScaling = Literal["inverse", "linear"]
 
@@ -109,6 +117,13 @@ def _limit(name: str, value, *, gt: float | None = None, ge: float | None = None
                                errors=[{"field": name, "value": float(np.ravel(bad)[0]),
                                         "limit": {key: float(bound)}}])
     return arr
+
+
+def _unresolvable() -> InvalidInput:
+    # Reached only for absurd scales (t_R < 1e-300·t_P): a dead volume of ~0 against a huge flow.
+    return InvalidInput(
+        "dead volume and suction flow give a re-evacuation time too short to count the cycles",
+        errors=[{"field": "dead_volume_cm3", "problem": "too small relative to suction_flow_l_min to resolve"}])
 
 
 def _check_ambient_and_factor(ambient_mbar, evacuation_factor) -> tuple[float, float]:
@@ -208,29 +223,37 @@ def _cycle_point(dead_volume_l: float, leak_rate_mbar_s: float, suction_flow_l_s
     the same arithmetic in the same order as :func:`_grid_block`.
     """
     above_max = target_mbar > max_vacuum_mbar
-    if minimum_mbar >= target_mbar:
+    hysteresis_mbar = target_mbar - minimum_mbar
+    if hysteresis_mbar < PRESSURE_RESOLUTION_MBAR:
         code = REASON_MINIMUM_NOT_BELOW_TARGET
     elif above_max:
         code = REASON_ABOVE_EJECTOR_MAX
     else:
         code = REASON_OK
     tau_s = evacuation_factor * dead_volume_l / suction_flow_l_s       # time constant k_ev·V/S
-    log_target = math.log(ambient_mbar - target_mbar)
-    t_e = tau_s * (math.log(ambient_mbar) - log_target)                 # Eq. 4
+    # ln(p_a/(p_a − Δp)) = log1p(Δp/(p_a − Δp)): no cancellation for small Δp.
+    absolute_mbar = ambient_mbar - target_mbar                          # p_e, absolute pressure
+    t_e = tau_s * math.log1p(target_mbar / absolute_mbar)               # Eq. 4
     hold_s = process_time_s - t_e
     if code == REASON_OK and hold_s <= 0.0:
         code = REASON_TARGET_NOT_REACHED
     if code != REASON_OK:
         # The ejector never reaches a target above its maximum: no evacuation time exists.
         return code, None if above_max else t_e, None, None, None, None, None, None
-    t_r = tau_s * (math.log(ambient_mbar - minimum_mbar) - log_target)  # one re-evacuation
-    if leak_rate_mbar_s > 0.0:
-        t_l = (target_mbar - minimum_mbar) * (1.0 / leak_rate_mbar_s)   # one leak phase
+    # ln((p_a − Δp_min)/(p_a − Δp)) = log1p((Δp − Δp_min)/(p_a − Δp)): stays > 0 for any
+    # hysteresis > 0, where a difference of two logarithms of ~p_a can round to 0.
+    t_r = tau_s * math.log1p(hysteresis_mbar / absolute_mbar)          # one re-evacuation
+    if t_r <= 0.0 or not math.isfinite(hold_s / t_r):
+        raise _unresolvable()
+    if leak_rate_mbar_s >= MIN_LEAK_RATE_MBAR_S:
+        t_l = hysteresis_mbar * (1.0 / leak_rate_mbar_s)                # one leak phase
         period_s = t_l + t_r
         x = math.floor(hold_s / period_s)                               # Eq. 7
         dt = hold_s - x * period_s
-        y = min(dt / t_l, 1.0)                                          # Eqs. 8/9 in one line each:
-        z = max(dt - t_l, 0.0) / t_r                                    # y < 1 ⇔ z = 0
+        # Eqs. 8/9 in one line each (y < 1 ⇔ z = 0). The clamps only matter when x is so large
+        # (≳ 1e15 cycles) that Δt is lost to rounding; they keep y, z in [0, 1].
+        y = min(max(dt / t_l, 0.0), 1.0)
+        z = min(max(dt - t_l, 0.0) / t_r, 1.0)
     else:
         t_l, x, y, z = None, 0, 0.0, 0.0                                # no leak: hold forever
     t_on = t_e + (x + z) * t_r                                          # Eq. 10 / C_EJ
@@ -351,49 +374,108 @@ def _per_config(name: str, value, k: int) -> np.ndarray:
 
 # Cells per block of the grid kernel: small enough that the block's temporaries stay near the
 # cache, large enough that numpy's per-call overhead (~1 µs per ufunc) is amortised. Measured on
-# the 2-core EPYC of docs/benchmarks.md (100 × 100 × 100 cells): 4 k → 58, 16 k → 110,
-# 64 k → 127, 256 k → 125, unblocked → 76 M cells/s.
+# the 2-core EPYC of docs/benchmarks.md (100 × 100 × 100 cells, before the work skipping):
+# 4 k → 58, 16 k → 110, 64 k → 127, 256 k → 125, unblocked → 76 M cells/s.
 DEFAULT_BLOCK_CELLS = 65_536
 
 
-def _grid_block(tau_s, inv_leak, hold_s, t_e, log_gap_tm, hyst_tm, out_x, out_y, out_z, out_on):
-    """Eqs. 6–10 on one block of shape (k, t, M) in place (float64 temporaries, no Python loop).
+# Reason priority as a "severity" so that one np.maximum over the low-dimensional masks picks
+# the winning reason: severity 4 ↔ code 1, 3 ↔ 2, 2 ↔ 3, 1 ↔ 4, 0 ↔ ok (lowest code > 0 wins).
+_SEVERITY_TO_CODE = np.array([REASON_OK, REASON_BELOW_REQUIRED_MINIMUM, REASON_TARGET_NOT_REACHED,
+                              REASON_ABOVE_EJECTOR_MAX, REASON_MINIMUM_NOT_BELOW_TARGET], dtype=np.int8)
+_SEVERITY_UNDEFINED = 2        # severities ≥ this leave the cycle undefined (codes 1–3)
 
-    tau_s (k,1,1) = k_ev·V/S;  inv_leak (k,1,1) = 1/L_sys (0 where L_sys = 0);  hold_s (k,t,1) =
-    t_P − t_E;  t_e (k,t,1);  log_gap_tm (1,t,M) = ln(p_a − Δp_min) − ln(p_a − Δp);
-    hyst_tm (1,t,M) = Δp − Δp_min. Writes x, y, z and t_on = t_E + (x+z)·t_R into the outputs.
-    Garbage (incl. NaN from 0/0) appears only in cells the caller masks as undefined.
+
+class _Scratch:
+    """Temporaries for one block, allocated once per grid and reused (no per-block malloc)."""
+
+    def __init__(self, cells: int) -> None:
+        self.t_r, self.t_l, self.period = (np.empty(cells) for _ in range(3))
+        self.undefined = np.empty(cells, dtype=bool)
+
+    def views(self, shape: tuple[int, ...]):
+        n = math.prod(shape)
+        return (self.t_r[:n].reshape(shape), self.t_l[:n].reshape(shape), self.period[:n].reshape(shape),
+                self.undefined[:n].reshape(shape))
+
+
+def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, t_e, log_gap_tm, hyst_tm,
+                severity, x, y, z, t_on, air_l) -> None:
+    """Eqs. 6–10 and the masking on one block of shape (k, t, m), in place.
+
+    Per configuration (k,1,1): tau_s = k_ev·V/S, inv_leak = 1/L_sys (0 = leak-free),
+    consumption_l_s = C_EJ.  Per (configuration, target) (k,t,1): hold_s = t_P − t_E, t_e.
+    Per (target, minimum) (1,t,m): log_gap_tm = ln((p_a − Δp_min)/(p_a − Δp)), hyst_tm = Δp − Δp_min.
+    severity (k,t,m) int8, see ``_SEVERITY_TO_CODE``. Outputs (k,t,m) views: x, y, z, t_on, air_l.
+    The block stays in cache between the steps; garbage from cells without a cycle
+    (Δp_min ≥ Δp, 0/0...) is overwritten by NaN at the end.
     """
-    t_r = tau_s * log_gap_tm                     # one re-evacuation, (k,t,M)
-    t_l = inv_leak * hyst_tm                     # one leak phase
-    period = t_l + t_r
-    np.divide(hold_s, period, out=out_x)
-    np.floor(out_x, out=out_x)                   # x, Eq. 7
-    np.multiply(out_x, period, out=period)
-    np.subtract(hold_s, period, out=period)      # Δt = hold − x·period, Eq. 7 (same as the scalar)
-    np.divide(period, t_l, out=out_y)
-    np.minimum(out_y, 1.0, out=out_y)            # y, Eqs. 8/9
-    np.subtract(period, t_l, out=out_z)
-    np.maximum(out_z, 0.0, out=out_z)
-    np.divide(out_z, t_r, out=out_z)             # z, Eqs. 8/9
-    np.add(out_x, out_z, out=out_on)
-    np.multiply(out_on, t_r, out=out_on)
-    np.add(out_on, t_e, out=out_on)              # t_on = t_E + (x + z)·t_R, Eq. 10 / C_EJ
-    # No leak: the first leak phase never ends; x = y = z = 0 and t_on = t_E.
+    t_r, t_l, period, undefined = scratch.views(x.shape)
+    np.multiply(tau_s, log_gap_tm, out=t_r)      # one re-evacuation
+    np.multiply(inv_leak, hyst_tm, out=t_l)      # one leak phase
+    np.add(t_l, t_r, out=period)
+    np.divide(hold_s, period, out=x)
+    np.floor(x, out=x)                           # x, Eq. 7
+    np.multiply(x, period, out=period)
+    np.subtract(hold_s, period, out=period)      # Δt = hold − x·period, Eq. 7 (as the scalar)
+    np.divide(period, t_l, out=y)
+    np.clip(y, 0.0, 1.0, out=y)                  # y, Eqs. 8/9 (clamped as in the scalar)
+    np.subtract(period, t_l, out=z)
+    np.maximum(z, 0.0, out=z)
+    np.divide(z, t_r, out=z)
+    np.minimum(z, 1.0, out=z)                    # z, Eqs. 8/9
+    np.add(x, z, out=t_on)
+    np.multiply(t_on, t_r, out=t_on)
+    np.add(t_on, t_e, out=t_on)                  # t_on = t_E + (x + z)·t_R, Eq. 10 / C_EJ
     no_leak = inv_leak == 0.0
-    if no_leak.any():
-        no_leak = np.broadcast_to(no_leak, out_x.shape)
-        out_x[no_leak] = 0.0
-        out_y[no_leak] = 0.0
-        out_z[no_leak] = 0.0
-        np.copyto(out_on, np.broadcast_to(t_e, out_on.shape), where=no_leak)
+    if no_leak.any():                            # the first leak phase never ends: x = y = z = 0
+        mask = np.broadcast_to(no_leak, x.shape)
+        for arr in (x, y, z):
+            np.copyto(arr, 0.0, where=mask)
+        np.copyto(t_on, np.broadcast_to(t_e, t_on.shape), where=mask)
+    np.greater_equal(severity, _SEVERITY_UNDEFINED, out=undefined)
+    for arr in (x, y, z, t_on):
+        np.copyto(arr, np.nan, where=undefined)
+    np.multiply(t_on, consumption_l_s, out=air_l)  # C, Eq. 10 (NaN follows t_on)
+
+
+def _extent(mask: np.ndarray) -> np.ndarray:
+    """(A, B) bool -> (A,) int: one past the last True of each row (0 for a row without any).
+
+    Everything at or beyond the extent is False, whatever the order of the axis: the extents
+    bound the work without assuming sorted axes (sorted ones just make them tight).
+    """
+    last = mask.shape[1] - np.argmax(mask[:, ::-1], axis=1)
+    return np.where(mask.any(axis=1), last, 0)
+
+
+def _blocks(row_extent: np.ndarray, col_extent: np.ndarray, n_t: int, n_m: int, block_cells: int):
+    """Cover the defined region with blocks ``(c0, c1, r0, r_hi, r1, m_hi)``.
+
+    Row bands [r0, r1) of the target axis; within a band only minima [0, m_hi) can have a
+    cycle (``col_extent``) and configurations c0:c1 only rows [r0, r_hi) (``row_extent``). A
+    band is at most 1/8 of the axis, so a triangular region (ascending axes: Δp_min < Δp) is
+    covered by a staircase that wastes about 1/16 of it.
+    """
+    k = row_extent.size
+    band = max(1, min(-(-n_t // 8), block_cells // max(n_m, 1)))
+    out = []
+    for r0 in range(0, n_t, band):
+        r1 = min(r0 + band, n_t)
+        m_hi = int(col_extent[r0:r1].max(initial=0))
+        per = max(1, block_cells // max((r1 - r0) * max(m_hi, 1), 1))
+        for c0 in range(0, k, per):
+            c1 = min(c0 + per, k)
+            r_hi = min(r1, max(r0, int(row_extent[c0:c1].max(initial=0))))
+            out.append((c0, c1, r0, r_hi, r1, m_hi))
+    return out
 
 
 def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_min, air_consumption_l_min,
                   target_mbar, minimum_mbar, process_time_s, max_vacuum_mbar=math.inf,
                   required_minimum_mbar=0.0, ambient_mbar: float = DEFAULT_AMBIENT_MBAR,
                   evacuation_factor: float = DEFAULT_EVACUATION_FACTOR,
-                  block_cells: int = DEFAULT_BLOCK_CELLS) -> CycleGrid:
+                  block_cells: int = DEFAULT_BLOCK_CELLS, workers: int = 1) -> CycleGrid:
     """Evaluate the cycle for K configurations × T targets × M minima at once (Eqs. 4–10).
 
     Per configuration, scalar or (K,): ``dead_volume_cm3`` (cm³), ``system_leak_rate_mbar_s``
@@ -403,10 +485,15 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     ``target_mbar`` (T,) and ``minimum_mbar`` (M,): the Δp and Δp_min axes, mbar.
     ``ambient_mbar``, ``evacuation_factor``: scalars.
 
-    Everything is numpy broadcasting: terms depending on one axis only (the logarithms, t_E, the
-    masks) are computed on that axis, the (K, T, M) work runs block by block (``block_cells``
-    cells, whole configurations or target rows) so temporaries stay in cache. There is no Python
-    loop over cells. A cell agrees with :func:`evaluate_cycle` at the same point to rounding.
+    Everything is numpy broadcasting: terms depending on one or two axes (the logarithms, t_E,
+    the masks) are computed on those axes; the (K, T, M) arithmetic runs block by block
+    (``block_cells`` cells) so the temporaries stay in cache, and only where a cycle can exist:
+    rows past a configuration's last reachable target and minima past the last one below each
+    target are left NaN without being computed (for ascending axes, about half of a square grid).
+    There is no Python loop over cells. ``workers`` > 1 evaluates disjoint ranges of
+    configurations in that many threads (numpy releases the GIL in its loops); the default 1 suits
+    callers that are themselves parallel (API worker threads, Dask tasks).
+    A cell agrees with :func:`evaluate_cycle` at the same point to rounding.
     Feasible: Δp_min < Δp, Δp ≤ max vacuum, t_P > t_E, Δp_min ≥ Δp_req (MODEL.md §5).
     Returns a :class:`CycleGrid`.
     """
@@ -428,50 +515,80 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
 
     # --- terms on one axis only -------------------------------------------------------------
     tau_s = kev * (cfg["dead_volume_cm3"] / CM3_PER_L) / (cfg["suction_flow_l_min"] / S_PER_MIN)   # (K,)
-    log_target = np.log(pa - target)                                                           # (T,)
-    t_e = tau_s[:, None] * (math.log(pa) - log_target)[None, :]                                # (K,T) Eq. 4
+    absolute = pa - target                                                                     # (T,) p_e
+    t_e = tau_s[:, None] * np.log1p(target / absolute)[None, :]                                # (K,T) Eq. 4
     hold_s = cfg["process_time_s"][:, None] - t_e                                              # (K,T)
     leak = cfg["system_leak_rate_mbar_s"]
     # 1/L with 0 marking "no leak" (handled in the kernel); the scalar does (Δp−Δp_min)·(1/L) too.
-    inv_leak = np.divide(1.0, leak, out=np.zeros(k), where=leak > 0)
-    log_gap = np.log(pa - minimum)[None, :] - log_target[:, None]                              # (T,M)
+    inv_leak = np.divide(1.0, leak, out=np.zeros(k), where=leak >= MIN_LEAK_RATE_MBAR_S)
     hyst = target[:, None] - minimum[None, :]                                                  # (T,M)
-    not_below = minimum[None, :] >= target[:, None]                                            # (T,M)
+    not_below = hyst < PRESSURE_RESOLUTION_MBAR                                                # (T,M)
+    with np.errstate(invalid="ignore"):     # log1p(< −1) where Δp_min > Δp: masked, never used
+        log_gap = np.log1p(hyst / absolute[:, None])                                           # (T,M)
+    # t_R = τ·log_gap must be > 0 and hold/t_R finite in every cell with hysteresis (Eq. 7
+    # divides by the period, Eq. 9 by t_R); checked once with the extremes (conservative).
+    if not not_below.all():
+        shortest_t_r = float(tau_s.min()) * float(log_gap[~not_below].min())
+        with np.errstate(divide="ignore", over="ignore"):
+            if shortest_t_r <= 0.0 or not math.isfinite(max(float(hold_s.max()), 0.0) / shortest_t_r):
+                raise _unresolvable()
     above_max = target[None, :] > cfg["max_vacuum_mbar"][:, None]                              # (K,T)
     not_reached = hold_s <= 0.0                                                                # (K,T)
     req_ok = minimum[None, :] >= cfg["required_minimum_mbar"][:, None]                         # (K,M)
 
+    consumption_l_s = cfg["air_consumption_l_min"] / S_PER_MIN                                 # (K,)
     shape = (k, n_t, n_m)
-    x, y, z, t_on = (np.empty(shape) for _ in range(4))
+    severity_tm = np.where(not_below, np.int8(4), np.int8(0))                                  # (T,M)
+    severity_kt = np.where(above_max, np.int8(3), np.where(not_reached, np.int8(2), np.int8(0)))  # (K,T)
+    severity_km = np.where(req_ok, np.int8(0), np.int8(1))                                     # (K,M)
+    row_extent = _extent(~(above_max | not_reached))     # (K,) rows beyond have no cycle
+    col_extent = _extent(~not_below)                      # (T,) minima beyond have no cycle
 
-    # --- the (K,T,M) kernel, block by block ------------------------------------------------------
-    cells_per_config = n_t * n_m
-    if cells_per_config >= block_cells:
-        rows = max(1, block_cells // max(n_m, 1))           # split one configuration into target rows
-        blocks = [(c, c + 1, r, min(r + rows, n_t)) for c in range(k) for r in range(0, n_t, rows)]
+    # Outputs are allocated untouched; whoever evaluates a range of configurations writes it first.
+    x, y, z, t_on, air_l = (np.empty(shape) for _ in range(5))
+    severity = np.empty(shape, dtype=np.int8)
+    reason = np.empty(shape, dtype=np.int8)
+    feasible = np.empty(shape, dtype=bool)
+
+    def evaluate_configurations(lo: int, hi: int) -> None:
+        """Configurations lo:hi — reasons, NaN default, then Eqs. 6–10 where a cycle can exist."""
+        sev = severity[lo:hi]
+        np.maximum(severity_tm[None, :, :], severity_kt[lo:hi, :, None], out=sev)
+        np.maximum(sev, severity_km[lo:hi, None, :], out=sev)
+        np.take(_SEVERITY_TO_CODE, sev, out=reason[lo:hi])
+        np.equal(sev, 0, out=feasible[lo:hi])
+        # NaN first: one contiguous write per array (and the first touch of its pages), cheaper
+        # than filling the parts of every block the extents leave out.
+        for arr in (x, y, z, t_on, air_l):
+            arr[lo:hi] = np.nan
+        blocks = [(c0 + lo, c1 + lo, r0, r_hi, r1, m_hi) for c0, c1, r0, r_hi, r1, m_hi
+                  in _blocks(row_extent[lo:hi], col_extent, n_t, n_m, block_cells)]
+        scratch = _Scratch(max([(c1 - c0) * (r_hi - r0) * m_hi for c0, c1, r0, r_hi, _, m_hi in blocks] or [0]))
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for c0, c1, r0, r_hi, _, m_hi in blocks:
+                if r_hi == r0 or m_hi == 0:
+                    continue
+                c = slice(c0, c1)
+                kt, cell = (c, slice(r0, r_hi)), (c, slice(r0, r_hi), slice(0, m_hi))
+                tm = (None, slice(r0, r_hi), slice(0, m_hi))
+                _grid_block(scratch, tau_s=tau_s[c, None, None], inv_leak=inv_leak[c, None, None],
+                            consumption_l_s=consumption_l_s[c, None, None],
+                            hold_s=hold_s[kt][..., None], t_e=t_e[kt][..., None],
+                            log_gap_tm=log_gap[tm], hyst_tm=hyst[tm], severity=severity[cell],
+                            x=x[cell], y=y[cell], z=z[cell], t_on=t_on[cell], air_l=air_l[cell])
+
+    # Threads over disjoint ranges of configurations: numpy releases the GIL inside each ufunc,
+    # so on n cores the (K,T,M) work runs up to n-fold in parallel. No two threads touch a cell.
+    workers = max(1, min(int(workers), k))
+    if workers == 1:
+        evaluate_configurations(0, k)
     else:
-        per = max(1, block_cells // max(cells_per_config, 1))
-        blocks = [(c, min(c + per, k), 0, n_t) for c in range(0, k, per)]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for c0, c1, r0, r1 in blocks:
-            sl = (slice(c0, c1), slice(r0, r1))
-            _grid_block(tau_s[c0:c1, None, None], inv_leak[c0:c1, None, None],
-                        hold_s[sl][..., None], t_e[sl][..., None],
-                        log_gap[None, r0:r1], hyst[None, r0:r1],
-                        x[sl], y[sl], z[sl], t_on[sl])
+        bounds = np.linspace(0, k, workers + 1).round().astype(int)
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for future in [pool.submit(evaluate_configurations, int(lo), int(hi))
+                           for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]:
+                future.result()
 
-    # --- reasons: assigned lowest priority first, so the highest-priority reason wins ------------
-    reason = np.zeros(shape, dtype=np.int8)
-    np.copyto(reason, np.int8(REASON_TARGET_NOT_REACHED), where=not_reached[:, :, None])
-    np.copyto(reason, np.int8(REASON_ABOVE_EJECTOR_MAX), where=above_max[:, :, None])
-    np.copyto(reason, np.int8(REASON_MINIMUM_NOT_BELOW_TARGET), where=not_below[None, :, :])
-    undefined = reason != REASON_OK
-    np.copyto(reason, np.int8(REASON_BELOW_REQUIRED_MINIMUM), where=~undefined & ~req_ok[:, None, :])
-    feasible = reason == REASON_OK
-    for arr in (x, y, z, t_on):
-        np.copyto(arr, np.nan, where=undefined)
-
-    air_l = t_on * (cfg["air_consumption_l_min"] / S_PER_MIN)[:, None, None]                 # Eq. 10
     t_e_out = np.where(above_max, np.nan, t_e)
     continuous_l = cfg["air_consumption_l_min"] / S_PER_MIN * cfg["process_time_s"]
     return CycleGrid(target_mbar=target, minimum_mbar=minimum, air_consumption_l=air_l,
