@@ -185,12 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _extra_commands():
     found = []
     for module_name in ("gripdb.jobs.cli",):
-        try:
-            module = __import__(module_name, fromlist=["register"])
-        except ModuleNotFoundError as exc:
-            if exc.name and module_name.startswith(exc.name):
-                continue
-            raise
+        module = __import__(module_name, fromlist=["register"])
         found.append(module.register)
     return found
 

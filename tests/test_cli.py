@@ -31,3 +31,31 @@ def test_upgrade_load_export_import(tmp_path):
     assert failed.returncode == 2 and "row 2" in failed.stderr
     assert "bad" not in run(["data", "export", "ejectors"], data).stdout
     assert (data / "gripdb.sqlite3").exists()
+
+
+def test_dimension_and_recalculate_from_the_command_line(tmp_path):
+    import json
+
+    from tests.meshes import plate, stl_bytes
+
+    data = tmp_path / "data"
+    part = tmp_path / "plate.stl"
+    part.write_bytes(stl_bytes(plate()))
+    out = run(["dimension", str(part), "--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:50",
+               "--minimum-mbar", "100:750:50", "--process-time-s", "5", "--variants", "1", "--json",
+               "--parallel", "1"], data)
+    assert out.returncode == 0, out.stderr[-2000:]
+    job = json.loads(out.stdout)
+    assert job["status"] == "succeeded" and job["result"]["best"]["diameter_mm"] == 40.0
+    assert "configurations" in out.stderr  # the progress bar
+    nothing = run(["recalculate", "--stale"], data)
+    assert nothing.returncode == 0 and "nothing to recalculate" in nothing.stdout
+    # change the leakage rows of SAB 40 through a CSV import: the result becomes stale
+    leak_csv = tmp_path / "leak.csv"
+    leak_csv.write_text("gripper,rz_min_um,rz_max_um,leak_rate_mbar_s,reference_volume_cm3,source\n"
+                        "SAB 40,0,4,13.0,85,lab\n")
+    assert run(["data", "import", "leakage-rates", str(leak_csv)], data).returncode == 0
+    redone = run(["recalculate", "--stale", "--parallel", "1"], data)
+    assert redone.returncode == 0, redone.stderr[-2000:]
+    assert "recalculated 1 job(s)" in redone.stdout and "1 succeeded" in redone.stdout
+    assert "nothing to recalculate" in run(["recalculate", "--stale"], data).stdout
