@@ -1,0 +1,134 @@
+"""The part's PCA frame (MODEL.md §6.3).
+
+Origin at the centre of mass, axes the principal axes of the mass distribution, z the axis of
+least variance (the sheet normal). Eigenvectors carry no sign, so the signs are fixed by
+moments of the part itself, which a rotated and translated copy shares:
+
+* **z**: the part bulges towards +z: the sign that makes E[z·(x² + y²)] < 0 (points far from
+  the axis lie lower, as on a dome or arc seen from outside, or a gable's ridge). If that
+  moment vanishes (flat or symmetric parts): positive skew, E[z³] > 0.
+* **x** (largest variance): positive skew, E[x³] > 0; if it vanishes, E[x·y²] > 0.
+* **y** = z × x (right-handed).
+
+Each moment counts as vanishing below 1e-9 of the part's size cubed (numerical noise of a
+rotated copy is ~1e-14). Where every rule vanishes (a part symmetric under the flip) the
+largest component of the axis, in original coordinates, is made positive: deterministic, but
+then a rotated copy may come out mirrored. That only happens when the mirror image is the same
+part, so frame-invariant answers (areas, classes, counts) do not change.
+
+The grip frame: for grip side ``-z`` the frame is turned 180° about x, axes (x, −y, −z), so
+z always points from the part towards the gripper and stays right-handed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gripdb.core.geometry.mass import third_moment
+
+_VANISH = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """A right-handed orthonormal frame in original coordinates.
+
+    origin_mm : (3,) float   frame origin (the centre of mass) in original coordinates
+    axes : (3, 3) float      rows = the frame's x, y, z unit vectors in original coordinates
+    """
+
+    origin_mm: np.ndarray
+    axes: np.ndarray
+
+    def to_frame(self, points_mm: np.ndarray) -> np.ndarray:
+        """(..., 3) original -> (..., 3) frame coordinates: R (p - o)."""
+        return (np.asarray(points_mm, dtype=float) - self.origin_mm) @ self.axes.T
+
+    def to_original(self, points_frame_mm: np.ndarray) -> np.ndarray:
+        """(..., 3) frame -> (..., 3) original coordinates: o + Rᵀ q."""
+        return np.asarray(points_frame_mm, dtype=float) @ self.axes + self.origin_mm
+
+    def vectors_to_original(self, vectors: np.ndarray) -> np.ndarray:
+        """(..., 3) frame directions -> original directions (no translation)."""
+        return np.asarray(vectors, dtype=float) @ self.axes
+
+    def flipped(self) -> "Frame":
+        """The same origin turned 180° about x: axes (x, −y, −z) (grip side −z)."""
+        return Frame(self.origin_mm.copy(), self.axes * np.array([[1.0], [-1.0], [-1.0]]))
+
+
+def principal_axes(covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigen-decomposition ordered by decreasing variance.
+
+    Returns (variances (3,), axes (3, 3) rows e1, e2, e3 with e3 the least variance), signs
+    not yet fixed.
+    """
+    values, vectors = np.linalg.eigh(np.asarray(covariance, dtype=float))
+    order = np.argsort(values)[::-1]
+    return values[order], vectors[:, order].T.copy()
+
+
+def fix_signs(axes: np.ndarray, moment: "callable", size_mm: float) -> np.ndarray:
+    """Apply the sign rules of the module docstring.
+
+    axes : (3, 3) rows e1, e2, e3 (any signs); ``moment(fa, fb, fc)`` returns the mean of the
+    product of three coordinates along the given unit vectors, about the centroid.
+    """
+    e1, _, e3 = axes
+    scale = max(size_mm, 1e-300) ** 3
+    tol = _VANISH * scale
+
+    def decide(candidates: list[float], axis: np.ndarray) -> float:
+        for value in candidates:
+            if abs(value) > tol:
+                return 1.0 if value > 0 else -1.0
+        k = int(np.argmax(np.abs(axis)))
+        return 1.0 if axis[k] > 0 else -1.0
+
+    e2 = axes[1]
+    # z: -E[z (x² + y²)] > 0, else E[z³] > 0
+    m_zrr = moment(e3, e1, e1) + moment(e3, e2, e2)
+    e3 = e3 * decide([-m_zrr, moment(e3, e3, e3)], e3)
+    # x: E[x³] > 0, else E[x y²] > 0
+    e1 = e1 * decide([moment(e1, e1, e1), moment(e1, e2, e2)], e1)
+    e2 = np.cross(e3, e1)
+    out = np.stack([e1, e2 / np.linalg.norm(e2), e3])
+    return out
+
+
+def pca_frame_from_triangles(tri: np.ndarray, areas: np.ndarray, centroid: np.ndarray, covariance: np.ndarray,
+                             origin_mm: np.ndarray | None = None) -> tuple[Frame, np.ndarray]:
+    """PCA frame of a uniform-thickness sheet given as triangles (MODEL.md §6.3).
+
+    tri (F, 3, 3) mm, areas (F,), centroid (3,), covariance (3, 3) from
+    :func:`~gripdb.core.geometry.mass.surface_moments`. The sign moments are exact triangle
+    integrals. ``origin_mm`` overrides the origin (caller's centre of mass).
+    Returns (frame, variances (3,) mm² in decreasing order).
+    """
+    variances, axes = principal_axes(covariance)
+    rel = tri - centroid
+    w = areas / areas.sum()
+
+    def moment(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+        return third_moment(rel @ a, rel @ b, rel @ c, w)
+
+    axes = fix_signs(axes, moment, float(np.sqrt(max(variances[0], 0.0))))
+    origin = centroid if origin_mm is None else np.asarray(origin_mm, dtype=float)
+    return Frame(np.asarray(origin, dtype=float).copy(), axes), variances
+
+
+def pca_frame_from_points(points: np.ndarray, origin_mm: np.ndarray | None = None) -> tuple[Frame, np.ndarray]:
+    """PCA frame of equal-mass points (the paper's vertex model): (K, 3) mm."""
+    centroid = points.mean(axis=0)
+    rel = points - centroid
+    cov = rel.T @ rel / len(points)
+    variances, axes = principal_axes(cov)
+
+    def moment(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+        return float(np.mean((rel @ a) * (rel @ b) * (rel @ c)))
+
+    axes = fix_signs(axes, moment, float(np.sqrt(max(variances[0], 0.0))))
+    origin = centroid if origin_mm is None else np.asarray(origin_mm, dtype=float)
+    return Frame(np.asarray(origin, dtype=float).copy(), axes), variances

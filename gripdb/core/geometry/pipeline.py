@@ -1,0 +1,390 @@
+"""The geometry pipeline's entry points (MODEL.md §6.1–§6.7, §6.10).
+
+::
+
+    geometry = analyse_part(vertices, faces, GeometryParams())       # once per (part, params)
+    grid = placement_grid(geometry, 40.0, {"plane": 0.95, "gable": 0.7})  # per diameter
+    variants = segment_part(geometry, grid, n_segments=4, n_variants=3)
+    points, normals = to_original(geometry, cups_xy_mm)
+
+Everything here is array-in / array-out; :class:`PartGeometry` is a picklable bundle of a few
+rasters (≈ 25 bytes per pixel) that can be cached per (part, params) and sent to workers.
+Frame coordinates are those of the grip frame: origin at the centre of mass, z towards the
+gripper (MODEL.md §6.3), raster convention of :mod:`gripdb.core.types`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from shapely.geometry import MultiPolygon
+
+from gripdb.core.geometry import classify as _classify
+from gripdb.core.geometry.frame import Frame, pca_frame_from_points, pca_frame_from_triangles
+from gripdb.core.geometry.mass import distinct_vertices, sample_surface, surface_moments, triangle_areas
+from gripdb.core.geometry.mesh_io import validate_mesh_arrays
+from gripdb.core.geometry.outline import mask_to_polygons, polygons_to_geojson, ring_counts
+from gripdb.core.geometry.params import GeometryParams
+from gripdb.core.geometry.raster import choose_raster, zbuffer
+from gripdb.core.geometry.segmentation import Segmentation, segmentation_variants
+from gripdb.core.geometry.surface import EXCLUSION_NAMES, SideView, side_view
+from gripdb.core.types import SURFACE_CLASSES, UNGRASPABLE, PlacementGrid, RasterFrame
+from gripdb.errors import InvalidInput
+
+
+@dataclass(frozen=True, eq=False)
+class PartGeometry:
+    """Derived geometry of one part under one :class:`GeometryParams` (MODEL.md §6.1–§6.5).
+
+    params : GeometryParams             what produced it
+    frame : Frame                       grip frame (origin = centre of mass, z towards the gripper)
+    pca_frame : Frame                   the PCA frame before the grip-side choice (z = +z side)
+    grip_side : str                     ``"+z"`` or ``"-z"`` of the PCA frame (resolved from ``auto``)
+    side_graspable_area_mm2 : dict      graspable area seen from each side evaluated
+    surface_area_mm2 : float            3D surface area of the mesh
+    centroid_mm : (3,) float            area centroid, original coordinates
+    center_of_mass_mm : (3,) float      centre of mass used (centroid or the caller's override)
+    principal_variances_mm2 : (3,)      variances along the frame axes (decreasing)
+    n_faces, n_degenerate_faces : int   input faces; zero-area faces ignored
+    view : SideView                     height map, normals, exclusions, boundary distance
+    outline : MultiPolygon              projected outline with holes (frame xy, mm)
+    mass_points_xy_mm : (M, 2) float32  equal-mass points projected to the frame xy
+    """
+
+    params: GeometryParams
+    frame: Frame
+    pca_frame: Frame
+    grip_side: str
+    side_graspable_area_mm2: dict[str, float]
+    surface_area_mm2: float
+    centroid_mm: np.ndarray
+    center_of_mass_mm: np.ndarray
+    principal_variances_mm2: np.ndarray
+    n_faces: int
+    n_degenerate_faces: int
+    view: SideView
+    outline: MultiPolygon
+    mass_points_xy_mm: np.ndarray
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ shortcuts
+    @property
+    def raster(self) -> RasterFrame:
+        return self.view.raster
+
+    @property
+    def pitch_mm(self) -> float:
+        return float(self.view.raster.pitch_mm)
+
+    @property
+    def graspable(self) -> np.ndarray:
+        """(H, W) bool graspable area (MODEL.md §6.5) at the params' edge margin."""
+        return self.view.graspable(self.params.edge_margin_mm)
+
+    @property
+    def projected_area_mm2(self) -> float:
+        """Area of the covered raster (projection into the grip plane)."""
+        return float(self.view.covered.sum()) * self.pitch_mm**2
+
+    @property
+    def outline_area_mm2(self) -> float:
+        return float(self.outline.area)
+
+    @property
+    def graspable_area_mm2(self) -> float:
+        return float(self.graspable.sum()) * self.pitch_mm**2
+
+    @property
+    def hole_count(self) -> int:
+        return ring_counts(self.outline)[1]
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-able numbers of the analysis (for an API response / provenance)."""
+        ex = self.view.exclusion
+        p2 = self.pitch_mm**2
+        return {
+            "surface_area_mm2": self.surface_area_mm2,
+            "projected_area_mm2": self.projected_area_mm2,
+            "outline_area_mm2": self.outline_area_mm2,
+            "graspable_area_mm2": self.graspable_area_mm2,
+            "center_of_mass_mm": [float(v) for v in self.center_of_mass_mm],
+            "centroid_mm": [float(v) for v in self.centroid_mm],
+            "frame_axes": [[float(v) for v in row] for row in self.frame.axes],
+            "grip_side": self.grip_side,
+            "side_graspable_area_mm2": dict(self.side_graspable_area_mm2),
+            "pitch_mm": self.pitch_mm,
+            "raster_shape": list(self.raster.shape),
+            "outer_boundaries": ring_counts(self.outline)[0],
+            "holes": self.hole_count,
+            "n_faces": self.n_faces,
+            "n_degenerate_faces": self.n_degenerate_faces,
+            "gable_crease_angle_deg": self.view.crease_angle_deg,
+            "excluded_area_mm2": {name: float((ex == code).sum()) * p2
+                                  for code, name in EXCLUSION_NAMES.items() if name != "uncovered"},
+        }
+
+
+# ---------------------------------------------------------------------------------- analysis
+def analyse_part(vertices: np.ndarray, faces: np.ndarray, params: GeometryParams | None = None) -> PartGeometry:
+    """Run MODEL.md §6.2–§6.5 on a mesh.
+
+    vertices : (V, 3) float mm (original coordinates); faces : (F, 3) int indices.
+    Returns a :class:`PartGeometry`. Raises :class:`InvalidInput` for meshes
+    :func:`~gripdb.core.geometry.mesh_io.validate_mesh_arrays` rejects.
+    """
+    params = params or GeometryParams()
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces)
+    validate_mesh_arrays(vertices, faces)
+    faces = faces.astype(np.int64, copy=False)
+    tri = vertices[faces]                                        # (F, 3, 3)
+    areas = triangle_areas(tri)
+    extent = float(np.ptp(vertices, axis=0).max())
+    good = areas > (1e-12 * extent) ** 2
+    n_degenerate = int((~good).sum())
+    if n_degenerate:
+        tri, areas = tri[good], areas[good]
+
+    # §6.2 mass and §6.3 frame
+    moments = surface_moments(tri, areas)
+    override = None if params.center_of_mass_mm is None else np.asarray(params.center_of_mass_mm, dtype=float)
+    if params.mass_model == "vertices":
+        pts3 = distinct_vertices(vertices, faces[good] if n_degenerate else faces)
+        pca, variances = pca_frame_from_points(pts3, origin_mm=override)
+        centroid = pts3.mean(axis=0)
+        mass_pts = pts3
+    else:
+        pca, variances = pca_frame_from_triangles(tri, areas, moments.centroid_mm, moments.covariance_mm2,
+                                                  origin_mm=override)
+        centroid = moments.centroid_mm
+        mass_pts = sample_surface(tri, areas, params.mass_points, params.seed)
+    com = pca.origin_mm.copy()
+
+    # §6.4 projection: one two-sided z-buffer in the PCA frame
+    tri_f = pca.to_frame(tri.reshape(-1, 3)).reshape(-1, 3, 3)
+    del tri
+    raster = choose_raster(tri_f[:, :, :2].reshape(-1, 2).min(0), tri_f[:, :, :2].reshape(-1, 2).max(0),
+                           params.pitch_mm, params.max_raster_pixels)
+    zbuf = zbuffer(tri_f, raster)
+    fn = np.cross(tri_f[:, 1] - tri_f[:, 0], tri_f[:, 2] - tri_f[:, 0])
+    fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+    del tri_f
+
+    sides = ("+z", "-z") if params.grip_side == "auto" else (params.grip_side,)
+    views = {s: side_view(zbuf, fn, raster, s, params) for s in sides}
+    areas_by_side = {s: float(v.graspable(params.edge_margin_mm).sum()) * raster.pitch_mm**2
+                     for s, v in views.items()}
+    if params.grip_side == "auto":
+        a_plus, a_minus = areas_by_side["+z"], areas_by_side["-z"]
+        tie = params.auto_side_tie_rel * max(a_plus, a_minus)
+        side = "-z" if a_minus > a_plus + tie else "+z"
+    else:
+        side = params.grip_side
+    view = views[side]
+    frame = pca if side == "+z" else pca.flipped()
+
+    outline = mask_to_polygons(view.covered, view.raster, simplify_mm=params.outline_simplify_mm,
+                               min_ring_area_mm2=params.min_ring_area_mm2)
+    mass_xy = frame.to_frame(mass_pts)[:, :2].astype(np.float32)
+    return PartGeometry(
+        params=params, frame=frame, pca_frame=pca, grip_side=side, side_graspable_area_mm2=areas_by_side,
+        surface_area_mm2=moments.area_mm2, centroid_mm=np.asarray(centroid, dtype=float), center_of_mass_mm=com,
+        principal_variances_mm2=np.asarray(variances, dtype=float), n_faces=int(len(faces)),
+        n_degenerate_faces=n_degenerate, view=view, outline=outline, mass_points_xy_mm=mass_xy,
+    )
+
+
+# ------------------------------------------------------------------------- per diameter
+def _check_diameter(diameter_mm: float) -> float:
+    try:
+        d = float(diameter_mm)
+    except (TypeError, ValueError):
+        d = float("nan")
+    if not (np.isfinite(d) and d > 0):
+        raise InvalidInput("diameter_mm must be a finite number > 0",
+                           errors=[{"field": "diameter_mm", "value": repr(diameter_mm), "problem": "must be > 0"}])
+    return d
+
+
+def feasible_centres(geometry: PartGeometry, diameter_mm: float, params: GeometryParams | None = None) -> np.ndarray:
+    """(H, W) bool: centres where a cup of ``diameter_mm`` fits the graspable area
+    (eroded by d/2 + tolerance zone, MODEL.md §6.5), regardless of surface class."""
+    params = params or geometry.params
+    return geometry.view.feasible(params.feasible_clearance_mm(_check_diameter(diameter_mm)))
+
+
+def surface_class_map(geometry: PartGeometry, diameter_mm: float, params: GeometryParams | None = None,
+                      where: np.ndarray | None = None) -> np.ndarray:
+    """(H, W) int8 class code (``SURFACE_CLASSES`` index, -1 ungraspable) of a cup of
+    ``diameter_mm`` centred at each pixel of ``where`` (default: the feasible centres). §6.6."""
+    params = params or geometry.params
+    d = _check_diameter(diameter_mm)
+    if where is None:
+        where = feasible_centres(geometry, d, params)
+    v = geometry.view
+    return _classify.classify_surface(v.height_mm, v.covered, v.gable_line, geometry.pitch_mm, d, params, where=where)
+
+
+def surface_class_areas(geometry: PartGeometry, diameter_mm: float, params: GeometryParams | None = None,
+                        class_map: np.ndarray | None = None) -> dict[str, float]:
+    """Area (mm², projected) of the feasible centres of ``diameter_mm`` in each surface class,
+    plus ``"ungraspable"`` for feasible-by-size centres of class -1 (MODEL.md §6.6)."""
+    params = params or geometry.params
+    feas = feasible_centres(geometry, diameter_mm, params)
+    cls = surface_class_map(geometry, diameter_mm, params, where=feas) if class_map is None else class_map
+    p2 = geometry.pitch_mm**2
+    out = {name: float(((cls == k) & feas).sum()) * p2 for k, name in enumerate(SURFACE_CLASSES)}
+    out["ungraspable"] = float(((cls == UNGRASPABLE) & feas).sum()) * p2
+    return out
+
+
+def placement_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: dict[str, float],
+                   params: GeometryParams | None = None) -> PlacementGrid:
+    """The GA's view of the part for one cup diameter (MODEL.md §6.5–§6.6, §1).
+
+    ngoi_by_class : nGOI of the gripper per surface class name; a class without an entry (or
+    with nGOI 0) is not graspable for this gripper (MODEL.md §1).
+    params : per-diameter parameters (tolerance zone, curvature and gable settings); the
+    raster-level ones are those the geometry was analysed with. Default ``geometry.params``.
+
+    Returns a :class:`~gripdb.core.types.PlacementGrid` whose ``feasible`` = fits by size AND
+    has a graspable class AND that class has nGOI > 0. ``extra`` holds
+    ``class_areas_mm2`` (by size-feasible centres), ``classes_without_ngoi`` (classes present
+    but missing from ``ngoi_by_class``) and ``size_feasible_area_mm2``.
+    """
+    params = params or geometry.params
+    d = _check_diameter(diameter_mm)
+    bad = [k for k in ngoi_by_class if k not in SURFACE_CLASSES]
+    if bad:
+        raise InvalidInput("unknown surface classes: " + ", ".join(map(str, bad)),
+                           errors=[{"field": "ngoi_by_class", "value": str(k),
+                                    "problem": f"not one of {list(SURFACE_CLASSES)}"} for k in bad])
+    table = np.zeros(len(SURFACE_CLASSES) + 1)        # last slot: class -1
+    for k, name in enumerate(SURFACE_CLASSES):
+        value = ngoi_by_class.get(name)
+        if value is None:
+            continue
+        value = float(value)
+        if not (np.isfinite(value) and value >= 0):
+            raise InvalidInput(f"nGOI of {name} must be finite and >= 0",
+                               errors=[{"field": f"ngoi_by_class.{name}", "value": repr(value), "problem": ">= 0"}])
+        table[k] = value
+    feas_size = feasible_centres(geometry, d, params)
+    cls = surface_class_map(geometry, d, params, where=feas_size)
+    ngoi = table[np.where(cls >= 0, cls, len(SURFACE_CLASSES))]
+    ngoi = np.where(feas_size, ngoi, 0.0)
+    feasible = feas_size & (cls >= 0) & (ngoi > 0)
+    areas = surface_class_areas(geometry, d, params, class_map=cls)
+    missing = [name for name in SURFACE_CLASSES if areas[name] > 0 and name not in ngoi_by_class]
+    return PlacementGrid(
+        frame=geometry.raster, feasible=feasible, ngoi=ngoi, surface_class=cls, diameter_mm=d,
+        center_of_mass_xy_mm=(0.0, 0.0),
+        extra={"class_areas_mm2": areas, "classes_without_ngoi": missing,
+               "size_feasible_area_mm2": float(feas_size.sum()) * geometry.pitch_mm**2,
+               "feasible_area_mm2": float(feasible.sum()) * geometry.pitch_mm**2},
+    )
+
+
+def center_of_mass_feasible(geometry: PartGeometry, grid_or_mask: PlacementGrid | np.ndarray) -> bool:
+    """Whether the centre of mass (frame origin) is a feasible centre of ``grid`` (§6.7)."""
+    mask = grid_or_mask.feasible if isinstance(grid_or_mask, PlacementGrid) else np.asarray(grid_or_mask, bool)
+    raster = geometry.raster
+    ij = np.rint((0.0 - np.asarray(raster.origin_mm)) / raster.pitch_mm).astype(int)[::-1]
+    if not (0 <= ij[0] < raster.shape[0] and 0 <= ij[1] < raster.shape[1]):
+        return False
+    return bool(mask[ij[0], ij[1]])
+
+
+def segment_part(geometry: PartGeometry, grid_or_mask: PlacementGrid | np.ndarray | None, n_segments: int,
+                 n_variants: int = 1) -> list[Segmentation]:
+    """MODEL.md §6.7 on the part's mass points; the centre disc is used when the centre of
+    mass is feasible in ``grid_or_mask`` (None: never)."""
+    feasible = False if grid_or_mask is None else center_of_mass_feasible(geometry, grid_or_mask)
+    return segmentation_variants(geometry.mass_points_xy_mm.astype(np.float64), n_segments, n_variants,
+                                 center_xy_mm=(0.0, 0.0), center_feasible=feasible,
+                                 total_area_mm2=geometry.surface_area_mm2)
+
+
+# ---------------------------------------------------------------------------- back to the part
+def to_original(geometry: PartGeometry, frame_xy_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Surface points and normals under frame xy positions, in original coordinates (§6.10).
+
+    frame_xy_mm : (n, 2) cup centres in the grip frame.
+    Returns points (n, 3) on the touched surface (bilinear height of the surrounding covered
+    pixels) and unit normals (n, 3) pointing from the part towards the gripper, both in the
+    caller's original coordinates. A position off the covered area takes the nearest covered
+    pixel's height and normal.
+    """
+    xy = np.asarray(frame_xy_mm, dtype=np.float64).reshape(-1, 2)
+    v = geometry.view
+    raster = v.raster
+    h, w = raster.shape
+    fx = (xy[:, 0] - raster.origin_mm[0]) / raster.pitch_mm
+    fy = (xy[:, 1] - raster.origin_mm[1]) / raster.pitch_mm
+    j0 = np.clip(np.floor(fx).astype(int), 0, w - 2)
+    i0 = np.clip(np.floor(fy).astype(int), 0, h - 2)
+    tx = np.clip(fx - j0, 0.0, 1.0)
+    ty = np.clip(fy - i0, 0.0, 1.0)
+    covered = v.covered
+    height = np.nan_to_num(v.height_mm.astype(np.float64))
+    normal = v.normal.astype(np.float64)
+    z = np.zeros(len(xy))
+    nrm = np.zeros((len(xy), 3))
+    wsum = np.zeros(len(xy))
+    for di, dj, wt in ((0, 0, (1 - tx) * (1 - ty)), (0, 1, tx * (1 - ty)), (1, 0, (1 - tx) * ty), (1, 1, tx * ty)):
+        ii, jj = i0 + di, j0 + dj
+        c = covered[ii, jj] * wt
+        z += c * height[ii, jj]
+        nrm += c[:, None] * normal[ii, jj]
+        wsum += c
+    missing = wsum <= 1e-12
+    if missing.any():
+        from scipy import ndimage
+
+        _, (ni, nj) = ndimage.distance_transform_edt(~covered, return_indices=True)
+        ij = raster.to_index(xy[missing])
+        si, sj = ni[ij[:, 0], ij[:, 1]], nj[ij[:, 0], ij[:, 1]]
+        z[missing] = height[si, sj]
+        nrm[missing] = normal[si, sj]
+        wsum[missing] = 1.0
+    z /= wsum
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    pts = geometry.frame.to_original(np.column_stack([xy, z]))
+    normals = geometry.frame.vectors_to_original(nrm)
+    return pts, normals
+
+
+# ------------------------------------------------------------------------------------ GeoJSON
+def outline_geojson(geometry: PartGeometry) -> dict[str, Any]:
+    """GeoJSON Feature of the projected outline with holes (grip frame xy, mm)."""
+    outer, holes = ring_counts(geometry.outline)
+    return polygons_to_geojson(geometry.outline, {"kind": "outline", "frame": "grip", "units": "mm",
+                                                  "area_mm2": geometry.outline_area_mm2,
+                                                  "outer_boundaries": outer, "holes": holes})
+
+
+def graspable_geojson(geometry: PartGeometry, diameter_mm: float | None = None,
+                      params: GeometryParams | None = None) -> dict[str, Any]:
+    """GeoJSON FeatureCollection (grip frame xy, mm): the graspable area and, for a diameter,
+    the feasible centres in each surface class (MODEL.md §6.5–§6.6)."""
+    params = params or geometry.params
+    feats = [polygons_to_geojson(mask_to_polygons(geometry.graspable, geometry.raster,
+                                                  simplify_mm=params.outline_simplify_mm),
+                                 {"kind": "graspable", "area_mm2": geometry.graspable_area_mm2,
+                                  "edge_margin_mm": params.edge_margin_mm})]
+    if diameter_mm is not None:
+        d = _check_diameter(diameter_mm)
+        feas = feasible_centres(geometry, d, params)
+        cls = surface_class_map(geometry, d, params, where=feas)
+        p2 = geometry.pitch_mm**2
+        for k, name in [(k, n) for k, n in enumerate(SURFACE_CLASSES)] + [(UNGRASPABLE, "ungraspable")]:
+            m = feas & (cls == k)
+            if m.any():
+                feats.append(polygons_to_geojson(
+                    mask_to_polygons(m, geometry.raster, simplify_mm=params.outline_simplify_mm),
+                    {"kind": "feasible_centres", "surface_class": name, "diameter_mm": d,
+                     "area_mm2": float(m.sum()) * p2}))
+    return {"type": "FeatureCollection", "features": feats,
+            "properties": {"frame": "grip", "units": "mm"}}
