@@ -182,3 +182,68 @@ def test_stale_after_leakage_change_and_recalculation_keeps_old(client, plate_pa
     again = client.post("/v1/recalculations", json={"scope": "stale"}, headers=WRITE).json()
     assert again["job_ids"] == [] and again["status"] == "succeeded"
     assert client.get(f"/v1/dimensionings/{job_id}").json()["revision"] == 2
+
+
+def rigid_required_mbar(cups, area_mm2, force_n):
+    """MODEL.md §1 rigid distribution, solved here independently: F_i = A(α + βx·x_i + βy·y_i)
+    with ΣF_i = F and Σ F_i x_i = Σ F_i y_i = 0 (load at the centre of mass, the frame origin)."""
+    xy = np.array([c["frame_xy_mm"] for c in cups])
+    ngoi = np.array([c["ngoi"] for c in cups])
+    basis = np.column_stack([np.ones(len(xy)), xy])            # (n, 3): 1, x, y
+    system = area_mm2 * basis.T @ basis                        # rows: Σ F, Σ F x, Σ F y
+    coef = np.linalg.solve(system, np.array([force_n, 0.0, 0.0]))
+    forces = area_mm2 * basis @ coef
+    assert forces.sum() == pytest.approx(force_n)
+    return float(np.max(forces / (ngoi * area_mm2)) * 1e4)     # N/mm² → mbar
+
+
+def test_load_mode_with_rigid_distribution(client, plate_part):
+    # 4 and 5 cups: layouts spread in both directions (3 cups on this plate come out almost on a
+    # line through the centre of mass, where the rigid model is ill-conditioned)
+    body = job_body(plate_part, cup_counts=[4, 5], diameters_mm=[40.0], reference=None,
+                    load={"mass_kg": 3.0, "acceleration_m_s2": 5.0, "load_case": "I", "safety_factor": 1.5})
+    job = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])
+    assert job["status"] == "succeeded", job["error"]
+    result = job["result"]
+    # load case I: F = m (g + a) S = 3 · 14.81 · 1.5 = 66.645 N
+    assert result["required_force_n"] == pytest.approx(66.645)
+    area = math.pi * 40.0 ** 2 / 4
+    for cfg in result["configurations"]:
+        assert cfg["required_minimum_mbar"] == pytest.approx(
+            rigid_required_mbar(cfg["placement"]["cups"], area, 66.645), rel=1e-6)
+    assert result["reference"] is None and result["savings"]["vs_reference_percent"] is None
+    assert result["best"]["minimum_mbar"] >= result["best"]["required_minimum_mbar"]
+
+
+def test_example_part_with_the_default_data(client, settings):
+    """The issue's end-to-end check on the shipped example part (car-door-like panel)."""
+    from gripdb.parts.seed import seed_example_part
+
+    seed_example_part(settings, client.app.state.session_factory, quiet=True)
+    part = client.get("/v1/parts").json()["items"][0]
+    body = job_body(part["id"], cup_counts=[3, 4, 5], diameters_mm=[30.0, 40.0, 50.0], segmentation_variants=2)
+    job = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"], 600)
+    assert job["status"] == "succeeded", job["error"]
+    result = job["result"]
+    best = result["best"]
+    assert best is not None
+    feasible = [(g["air_consumption_l"][ti][mi], cfg)
+                for cfg in result["configurations"] if cfg["feasible"]
+                for g in [cfg["grid"]]
+                for ti in range(len(g["target_mbar"])) for mi in range(len(g["minimum_mbar"]))
+                if g["feasible"][ti][mi]]
+    least, cfg = min(feasible, key=lambda t: t[0])
+    assert best["air_consumption_l"] == least
+    # every cup of the best layout is a feasible centre of the graspable area for its diameter
+    from gripdb.core.geometry import pipeline
+    from gripdb.parts import geometry as part_geometry
+    from gripdb.parts import service as parts
+
+    with client.app.state.session_factory() as session:
+        stored = parts.get_part(session, part["id"])
+        geom = part_geometry.analysed(session, stored, part_geometry.params_for(stored, {}))
+    feasible_mask = pipeline.feasible_centres(geom, best["diameter_mm"])
+    ij = geom.raster.to_index(np.array([c["frame_xy_mm"] for c in cfg["placement"]["cups"]]))
+    assert feasible_mask[ij[:, 0], ij[:, 1]].all()
+    assert result["savings"]["vs_reference_percent"] == pytest.approx(
+        100 * (1 - best["air_consumption_l"] / result["reference"]["air_consumption_l"]))
