@@ -347,11 +347,8 @@ class CycleGrid:
         return self.air_consumption_l.shape
 
 
-def pressure_axis_mbar(start: float, stop: float, step: float) -> np.ndarray:
-    """Inclusive axis ``start, start+step, ..., ≤ stop`` (mbar), robust to rounding of ``step``.
-
-    ``stop`` is included when it lies on the lattice within 1e-9 of a step.
-    """
+def pressure_axis_points(start: float, stop: float, step: float) -> int:
+    """Number of points of :func:`pressure_axis_mbar` (without building it), for size limits."""
     start, stop, step = (float(v) for v in (start, stop, step))
     if not (math.isfinite(start) and math.isfinite(stop) and math.isfinite(step)) or step <= 0:
         raise InvalidInput("a pressure range needs finite start and stop and a positive step",
@@ -359,7 +356,20 @@ def pressure_axis_mbar(start: float, stop: float, step: float) -> np.ndarray:
     if stop < start:
         raise InvalidInput("a pressure range needs stop ≥ start",
                            errors=[{"field": "stop", "value": stop, "limit": {"ge": start}}])
-    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return int(math.floor((stop - start) / step + 1e-9)) + 1
+
+
+def pressure_axis_mbar(start: float, stop: float, step: float, *, max_points: int | None = None) -> np.ndarray:
+    """Inclusive axis ``start, start+step, ..., ≤ stop`` (mbar), robust to rounding of ``step``.
+
+    ``stop`` is included when it lies on the lattice within 1e-9 of a step. ``max_points``
+    bounds the length (InvalidInput naming ``step`` beyond it) before anything is allocated.
+    """
+    count = pressure_axis_points(start, stop, step)
+    if max_points is not None and count > max_points:
+        raise InvalidInput(f"the pressure range has {count} points, more than {max_points}",
+                           errors=[{"field": "step", "value": float(step), "limit": {"max_points": max_points}}])
+    start, step = float(start), float(step)
     # start + i·step rather than cumulative addition: no drift over long axes.
     return start + step * np.arange(count, dtype=float)
 
