@@ -133,7 +133,8 @@ def validate_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, *, max_faces: 
                            errors=[{"field": "vertices", "value": bad, "problem": "non-finite coordinates"}])
     fmin, fmax = int(faces.min()), int(faces.max())
     if fmin < 0 or fmax >= vertices.shape[0]:
-        raise InvalidInput(f"face indices must lie in [0, {vertices.shape[0] - 1}], found [{fmin}, {fmax}]",
+        raise InvalidInput(f"face indices out of range: must lie in [0, {vertices.shape[0] - 1}], "
+                           f"found [{fmin}, {fmax}]",
                            errors=[{"field": "faces", "value": [fmin, fmax], "limit": vertices.shape[0] - 1,
                                     "problem": "index out of range"}])
     areas = face_areas(vertices, faces)
