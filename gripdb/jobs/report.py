@@ -1,0 +1,478 @@
+"""Reports of a finished dimensioning (MODEL.md §5–§6): a three-panel figure and the layout as a 3D model.
+
+- :func:`render_report_svg` / :func:`render_report_png` — one matplotlib figure, two encodings:
+
+  (a) the chosen layout on the part's projected outline (grip frame, mm): holes, one circle of
+      diameter d per cup at its ``frame_xy_mm``, coloured by surface class, the centre of mass
+      (the frame origin), the mean of the cup centres (paper Eq. 2) and a scale bar;
+  (b) the paper's Fig. 11 for the chosen configuration: air consumption C per cycle over
+      (Δp, Δp − Δp_min), the inadmissible cells greyed out by reason, the line Δp_min = Δp_req
+      and the best cell;
+  (c) the least C of every (n, d) at the best's ejector (each configuration's ``best_cell``).
+
+  SVG elements carry ids a client can address: ``part-outline``, ``hole-<k>``, ``cup-<i>``
+  (1-based, in the order of ``placement.cups``), ``center-of-mass``, ``best-cell``,
+  ``air-consumption``, ``inadmissible-<reason>``, ``bar-<n>x<d>``.
+
+- :func:`layout_mesh` / :func:`layout_stl` / :func:`layout_glb` — the part in its original
+  coordinates plus one cylinder per cup standing on the touched surface point, axis along the
+  cup normal (from the part towards the gripper).
+
+Pure functions of the stored result (no web framework, no ORM); deterministic: the same input
+gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import threading
+from typing import Any
+
+import numpy as np
+
+#: fill colour per surface class (MODEL.md §1); ``None`` = class unknown/ungraspable
+SURFACE_CLASS_COLOURS: dict[str | None, str] = {
+    "plane": "#4C72B0", "gable": "#DD8452", "convex_dome": "#55A868", "concave_dome": "#C44E52",
+    "convex_arc": "#8172B3", "concave_arc": "#937860", None: "#7f7f7f",
+}
+#: grey per reason a cell of the grid is inadmissible (gripdb.core.pneumatics.REASONS)
+REASON_GREYS: dict[str, tuple[str, str]] = {
+    "above_ejector_max": ("#8c8c8c", "Δp above the ejector's maximum"),
+    "target_not_reached_in_process_time": ("#b4b4b4", "t_E ≥ t_P (Δp not reached in time)"),
+    "below_required_minimum": ("#d9d9d9", "Δp_min < Δp_req (part not held)"),
+}
+_PART_RGBA = (190, 190, 190, 255)
+_FIGSIZE_IN = (19.0, 6.6)
+_PNG_DPI = 100
+# rcParams are process-global; the SVG id salt must be fixed while a figure is saved
+_RC_LOCK = threading.Lock()
+_RC = {"svg.hashsalt": "gripdb-report", "svg.fonttype": "none", "font.size": 9.0}
+
+
+# ---------------------------------------------------------------------------------- selection
+def best_configuration(result: dict[str, Any]) -> dict[str, Any] | None:
+    """The entry of ``result["configurations"]`` the result's ``best`` was chosen from, or None."""
+    best = result.get("best")
+    if not best:
+        return None
+    for cfg in result.get("configurations") or []:
+        if (cfg.get("feasible") and cfg.get("cup_count") == best["cup_count"]
+                and cfg.get("gripper_id") == best["gripper_id"] and cfg.get("diameter_mm") == best["diameter_mm"]
+                and cfg.get("ejector_id") == best["ejector_id"]):
+            return cfg
+    return None
+
+
+def least_per_configuration(result: dict[str, Any]) -> list[dict[str, Any]]:
+    """The least C of every (n, gripper) at the best's ejector, sorted by (d, n).
+
+    Returns [{cup_count, gripper_id, diameter_mm, air_consumption_l (None: no feasible cell),
+    placed (bool), chosen (bool)}]. Without a best (nothing feasible) the least over all ejectors.
+    """
+    best = result.get("best")
+    ejector = best["ejector_id"] if best else None
+    rows: dict[tuple[int, Any], dict[str, Any]] = {}
+    for cfg in result.get("configurations") or []:
+        key = (cfg["cup_count"], cfg["gripper_id"])
+        row = rows.setdefault(key, {"cup_count": cfg["cup_count"], "gripper_id": cfg["gripper_id"],
+                                    "diameter_mm": cfg["diameter_mm"], "air_consumption_l": None,
+                                    "placed": False, "chosen": False})
+        if not cfg.get("feasible"):           # the placement failed: no ejector, no grid
+            continue
+        if ejector is not None and cfg.get("ejector_id") != ejector:
+            continue
+        row["placed"] = True
+        air = (cfg.get("best_cell") or {}).get("air_consumption_l")
+        if air is not None and (row["air_consumption_l"] is None or air < row["air_consumption_l"]):
+            row["air_consumption_l"] = float(air)
+        if best and key == (best["cup_count"], best["gripper_id"]):
+            row["chosen"] = True
+    return sorted(rows.values(), key=lambda r: (r["diameter_mm"], r["cup_count"], str(r["gripper_id"])))
+
+
+# ------------------------------------------------------------------------------------ figure
+def render_report_svg(result: dict[str, Any], outline, *, title: str, footnote: str | None = None) -> str:
+    """The report figure as an SVG document (text kept as ``<text>``, ids as in the module doc).
+
+    result : a job result (``gripdb.jobs.compute.assemble``)
+    outline : shapely (Multi)Polygon of the part's projection, grip frame, mm (``PartGeometry.outline``)
+    """
+    return _save(_figure(result, outline, title=title, footnote=footnote), "svg").decode("utf-8")
+
+
+def render_report_png(result: dict[str, Any], outline, *, title: str, footnote: str | None = None,
+                      dpi: int = _PNG_DPI) -> bytes:
+    """The same figure as :func:`render_report_svg`, PNG (1900 × 660 px at the default dpi)."""
+    return _save(_figure(result, outline, title=title, footnote=footnote), "png", dpi=dpi)
+
+
+def _save(fig, fmt: str, dpi: int = _PNG_DPI) -> bytes:
+    import matplotlib
+
+    buf = io.BytesIO()
+    with _RC_LOCK, matplotlib.rc_context(_RC):
+        # no date / software version in the file: the same result gives the same bytes
+        metadata = {"Date": None} if fmt == "svg" else {"Software": None}
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=metadata)
+    return buf.getvalue()
+
+
+def _figure(result: dict[str, Any], outline, *, title: str, footnote: str | None):
+    import matplotlib
+
+    # Figure + Agg canvas directly, never pyplot: no global figure manager, safe in worker threads
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    with _RC_LOCK, matplotlib.rc_context(_RC):
+        fig = Figure(figsize=_FIGSIZE_IN, layout="constrained")
+        FigureCanvasAgg(fig)
+        ax_layout, ax_grid, ax_bars = fig.subplots(1, 3, width_ratios=[1.0, 1.15, 0.95])
+        best = result.get("best")
+        config = best_configuration(result)
+        _panel_layout(ax_layout, outline, best, config)
+        _panel_grid(fig, ax_grid, best, config)
+        _panel_bars(ax_bars, result)
+        fig.suptitle(title + "\n" + _summary_line(result), fontsize=11)
+        notes = [n for n in [footnote, *(result.get("warnings") or [])] if n]
+        if notes:
+            fig.get_layout_engine().set(rect=(0, 0.05, 1, 0.95))
+            fig.text(0.005, 0.005, "\n".join(notes), fontsize=7.5, color="#444444", va="bottom", ha="left",
+                     wrap=True)
+    return fig
+
+
+def _summary_line(result: dict[str, Any]) -> str:
+    best = result.get("best")
+    if not best:
+        return "No feasible configuration: no (n, d, Δp, Δp_min) holds the part within the pressure grid."
+    parts = [f"best: n = {best['cup_count']} × d = {best['diameter_mm']:g} mm, "
+             f"ejector {best.get('ejector_name') or ''} (id {best['ejector_id']})",
+             f"Δp = {best['target_mbar']:g} mbar, Δp_min = {best['minimum_mbar']:g} mbar",
+             f"C = {best['air_consumption_l']:.4g} l per cycle, ejector on {best['ejector_on_time_s']:.3g} s"]
+    savings = result.get("savings") or {}
+    for key, against in (("vs_reference_percent", "the reference"), ("vs_continuous_percent", "continuous suction")):
+        pct = savings.get(key)
+        if pct is not None:  # the reference is not a candidate, so the best may use more than it
+            parts.append(f"{abs(pct):.0f} % {'less' if pct >= 0 else 'more'} than {against}")
+    return "; ".join(parts)
+
+
+def _no_data(ax, text: str, *, blank: bool = False) -> None:
+    if blank:  # nothing plotted: no meaningless 0…1 ticks
+        ax.set_xticks([])
+        ax.set_yticks([])
+    ax.text(0.5, 0.5 if blank else 0.8, text, transform=ax.transAxes, ha="center", va="center", fontsize=11,
+            color="#a00000", wrap=True, gid="no-data")
+
+
+# --- (a) layout -----------------------------------------------------------------------------
+def _polygons(outline) -> list:
+    if outline is None or outline.is_empty:
+        return []
+    return list(outline.geoms) if hasattr(outline, "geoms") else [outline]
+
+
+def _ring_path(polygon):
+    """A compound matplotlib Path of a polygon with holes (exterior CCW, holes CW → holes stay empty)."""
+    from matplotlib.path import Path
+    from shapely.geometry.polygon import orient
+
+    polygon = orient(polygon, 1.0)
+    verts, codes = [], []
+    for ring in [polygon.exterior, *polygon.interiors]:
+        xy = np.asarray(ring.coords)[:, :2]
+        verts.extend(xy.tolist())
+        codes.extend([Path.MOVETO] + [Path.LINETO] * (len(xy) - 2) + [Path.CLOSEPOLY])
+    return Path(np.asarray(verts), codes)
+
+
+def _nice_length(span: float) -> float:
+    """1, 2 or 5 × 10^k, about a quarter of ``span``."""
+    target = max(span, 1e-9) / 4
+    exp = 10 ** math.floor(math.log10(target))
+    return max(m * exp for m in (1, 2, 5) if m * exp <= target)
+
+
+def _panel_layout(ax, outline, best, config) -> None:
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Patch, PathPatch
+    from matplotlib.patches import Polygon as PolygonPatch
+
+    hole = 0
+    polygons = _polygons(outline)
+    for k, poly in enumerate(polygons):
+        ax.add_patch(PathPatch(_ring_path(poly), facecolor="#e9e9e9", edgecolor="#404040", lw=1.0,
+                               gid="part-outline" if k == 0 else f"part-outline-{k + 1}"))
+        for ring in poly.interiors:
+            hole += 1
+            ax.add_patch(PolygonPatch(np.asarray(ring.coords)[:, :2], closed=True, facecolor="white",
+                                      edgecolor="#404040", lw=0.8, hatch="//", gid=f"hole-{hole}"))
+    cups = (config or {}).get("placement", {}).get("cups", []) if config else []
+    d = float(best["diameter_mm"]) if best else 0.0
+    classes_seen: list[str | None] = []
+    for i, cup in enumerate(cups, start=1):
+        x, y = cup["frame_xy_mm"]
+        cls = cup.get("surface_class")
+        if cls not in classes_seen:
+            classes_seen.append(cls)
+        ax.add_patch(Circle((x, y), d / 2, facecolor=SURFACE_CLASS_COLOURS.get(cls, "#7f7f7f"), alpha=0.85,
+                            edgecolor="black", lw=1.0, gid=f"cup-{i}"))
+        ax.text(x, y, str(i), ha="center", va="center", fontsize=8, color="white", fontweight="bold")
+    ax.plot([0.0], [0.0], marker="P", ms=11, color="black", mec="white", ls="none", gid="center-of-mass")
+    handles = [Patch(facecolor=SURFACE_CLASS_COLOURS.get(c, "#7f7f7f"), edgecolor="black",
+                     label=f"cup on {c or 'unclassified'} surface") for c in classes_seen]
+    handles.append(Line2D([], [], marker="P", ms=9, color="black", mec="white", ls="none", label="centre of mass"))
+    if cups:
+        xy = np.array([c["frame_xy_mm"] for c in cups], dtype=float)
+        mx, my = xy.mean(axis=0)
+        ax.plot([mx], [my], marker="x", ms=8, mew=1.6, color="#c00000", ls="none", gid="cup-centre")
+        handles.append(Line2D([], [], marker="x", ms=7, mew=1.6, color="#c00000", ls="none",
+                              label="mean of cup centres (Eq. 2)"))
+
+    # limits: the outline and every cup, with a margin
+    bounds = [p.bounds for p in polygons]
+    bounds += [(c["frame_xy_mm"][0] - d / 2, c["frame_xy_mm"][1] - d / 2,
+                c["frame_xy_mm"][0] + d / 2, c["frame_xy_mm"][1] + d / 2) for c in cups]
+    if bounds:
+        b = np.array(bounds)
+        x0, y0, x1, y1 = b[:, 0].min(), b[:, 1].min(), b[:, 2].max(), b[:, 3].max()
+    else:
+        x0 = y0 = -100.0
+        x1 = y1 = 100.0
+    span = max(x1 - x0, y1 - y0, 1.0)
+    pad = 0.06 * span
+    ax.set_xlim(x0 - pad, x1 + pad)
+    ax.set_ylim(y0 - 2.2 * pad, y1 + pad)  # room for the scale bar below the part
+    ax.set_aspect("equal", adjustable="box")
+    # scale bar, bottom left
+    length = _nice_length(x1 - x0)
+    sx, sy = x0, y0 - 1.4 * pad
+    ax.plot([sx, sx + length], [sy, sy], color="black", lw=3, solid_capstyle="butt", gid="scale-bar")
+    ax.text(sx + length / 2, sy + 0.25 * pad, f"{length:g} mm", ha="center", va="bottom", fontsize=8)
+    ax.set_xlabel("x, grip frame / mm")
+    ax.set_ylabel("y, grip frame / mm")
+    ax.grid(True, color="#f0f0f0", lw=0.6)
+    ax.set_axisbelow(True)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=7.5,
+              frameon=False)
+    if best:
+        ax.set_title(f"(a) Layout: {len(cups)} cups × Ø{d:g} mm on the part (seen from the gripper)")
+    else:
+        ax.set_title("(a) Part outline (seen from the gripper)")
+        _no_data(ax, "no feasible configuration:\nno layout to show")
+
+
+# --- (b) the paper's Fig. 11 ----------------------------------------------------------------
+def _edges(axis: np.ndarray) -> np.ndarray:
+    """(K + 1,) cell edges around the (K,) cell centres ``axis`` (midpoints, ends mirrored)."""
+    axis = np.asarray(axis, dtype=float)
+    if len(axis) == 1:
+        return np.array([axis[0] - 25.0, axis[0] + 25.0])
+    mid = (axis[:-1] + axis[1:]) / 2
+    return np.concatenate([[2 * axis[0] - mid[0]], mid, [2 * axis[-1] - mid[-1]]])
+
+
+def _panel_grid(fig, ax, best, config) -> None:
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import Normalize
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    ax.set_xlabel("Δp (target vacuum) / mbar")
+    ax.set_ylabel("Δp − Δp_min (hysteresis) / mbar")
+    if not best or config is None:
+        ax.set_title("(b) Air consumption over (Δp, Δp − Δp_min)")
+        _no_data(ax, "no feasible configuration:\nevery cell of every grid is inadmissible", blank=True)
+        return
+    g = config["grid"]
+    target = np.asarray(g["target_mbar"], dtype=float)                      # (T,)
+    minimum = np.asarray(g["minimum_mbar"], dtype=float)                    # (M,)
+    air = np.array([[np.nan if v is None else v for v in row] for row in g["air_consumption_l"]], dtype=float)
+    feasible = np.asarray(g["feasible"], dtype=bool)                        # (T, M)
+    reason = np.asarray(g["reason"], dtype=object)                          # (T, M)
+    # cell (i, j) is drawn as the rectangle Δt_i × Δm_j centred on (Δp_i, Δp_i − Δp_min,j): with equal
+    # steps on both axes (the usual grid) these tile the (Δp, hysteresis) plane exactly
+    te, me = _edges(target), _edges(minimum)
+    height = np.diff(me)                                                    # (M,)
+    hyst = target[:, None] - minimum[None, :]                               # (T, M)
+    in_design_space = hyst > 0                                              # Δp_min < Δp (else: not a cycle)
+
+    def rectangles(mask):
+        ii, jj = np.nonzero(mask)
+        x0, x1 = te[ii], te[ii + 1]
+        y0, y1 = hyst[ii, jj] - height[jj] / 2, hyst[ii, jj] + height[jj] / 2
+        return np.stack([np.stack([x0, y0], -1), np.stack([x1, y0], -1), np.stack([x1, y1], -1),
+                         np.stack([x0, y1], -1)], axis=1), (ii, jj)          # (K, 4, 2)
+
+    handles = []
+    named = np.isin(reason, list(REASON_GREYS))
+    for name, (grey, label) in [*REASON_GREYS.items(), ("other", ("#a0a0a0", "other"))]:
+        mask = in_design_space & ~feasible & ((reason == name) if name != "other" else ~named)
+        if mask.any():
+            verts, _ = rectangles(mask)
+            ax.add_collection(PolyCollection(verts, facecolors=grey, edgecolors=grey, linewidths=0.4,
+                                             gid=f"inadmissible-{name}"))
+            handles.append(Patch(facecolor=grey, label=f"inadmissible: {label}"))
+    ok = feasible & np.isfinite(air)
+    if not ok.any():  # cannot happen for the configuration the best came from; say so rather than fail
+        _no_data(ax, "the chosen configuration has no feasible cell")
+        return
+    vmin, vmax = float(air[ok].min()), float(air[ok].max())
+    if vmax <= vmin:
+        vmax = vmin * 1.001 + 1e-12
+    verts, (ii, jj) = rectangles(ok)
+    cells = PolyCollection(verts, array=air[ii, jj], cmap="viridis", norm=Normalize(vmin, vmax),
+                           edgecolors="face", linewidths=0.4, gid="air-consumption")
+    ax.add_collection(cells)
+    fig.colorbar(cells, ax=ax, label="air consumption C per cycle / l", pad=0.01)
+    h_low = (hyst - height[None, :] / 2)[in_design_space]
+    h_top = (hyst + height[None, :] / 2)[in_design_space]
+    req = config.get("required_minimum_mbar")
+    if req is not None and math.isfinite(req):
+        xs = np.array([te[0], te[-1]])
+        ax.plot(xs, xs - req, ls="--", color="black", lw=1.1, gid="required-minimum")
+        handles.append(Line2D([], [], ls="--", color="black", label=f"Δp_min = Δp_req = {req:.4g} mbar"))
+    bt, bm = float(best["target_mbar"]), float(best["minimum_mbar"])
+    ax.plot([bt], [bt - bm], marker="*", ms=17, color="#e41a1c", mec="white", mew=1.2, ls="none", gid="best-cell")
+    ax.annotate(f"C = {best['air_consumption_l']:.4g} l", (bt, bt - bm), xytext=(12, 10), textcoords="offset points",
+                fontsize=8.5, color="#b00000", fontweight="bold",
+                bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none", "alpha": 0.85})
+    handles.append(Line2D([], [], marker="*", ms=12, color="#e41a1c", mec="white", ls="none",
+                          label=f"best: Δp = {bt:g}, Δp_min = {bm:g} mbar"))
+    ax.set_xlim(te[0], te[-1])
+    ax.set_ylim(max(0.0, float(h_low.min())), float(h_top.max()))
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=7.5, frameon=False)
+    ax.set_title(f"(b) C over (Δp, Δp − Δp_min): n = {best['cup_count']}, d = {best['diameter_mm']:g} mm, "
+                 f"{best.get('ejector_name') or 'ejector ' + str(best['ejector_id'])}")
+
+
+# --- (c) least C per (n, d) -----------------------------------------------------------------
+def _panel_bars(ax, result: dict[str, Any]) -> None:
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    best = result.get("best")
+    rows = least_per_configuration(result)
+    ejector = (best.get("ejector_name") or f"ejector {best['ejector_id']}") if best else "any ejector"
+    ax.set_title(f"(c) Least C per (n, d), {ejector}")
+    ax.set_xlabel("configuration: n cups × diameter d / mm")
+    ax.set_ylabel("least air consumption C per cycle / l")
+    if not rows:
+        _no_data(ax, "no configurations", blank=True)
+        return
+    x = np.arange(len(rows))
+    heights = np.array([r["air_consumption_l"] or 0.0 for r in rows])
+    top = max(float(heights.max()), float((result.get("reference") or {}).get("air_consumption_l") or 0.0), 1e-9)
+    for i, r in enumerate(rows):
+        colour = "#e41a1c" if r["chosen"] else "#4C72B0"
+        ax.bar([i], [heights[i]], width=0.7, color=colour, edgecolor="black", lw=0.6,
+               gid=f"bar-{r['cup_count']}x{r['diameter_mm']:g}")
+        if r["air_consumption_l"] is not None:
+            ax.text(i, heights[i] + 0.01 * top, f"{r['air_consumption_l']:.3g}", ha="center", va="bottom", fontsize=8)
+        else:
+            ax.text(i, 0.02 * top, "not placeable" if not r["placed"] else "no feasible cell", ha="center",
+                    va="bottom", rotation=90, fontsize=8, color="#a00000")
+    ax.set_xticks(x, [f"{r['cup_count']} × {r['diameter_mm']:g}" for r in rows])
+    handles = [Patch(facecolor="#e41a1c", edgecolor="black", label="chosen"),
+               Patch(facecolor="#4C72B0", edgecolor="black", label="candidate")]
+    ref = result.get("reference")
+    if ref and ref.get("air_consumption_l") is not None:
+        ax.axhline(ref["air_consumption_l"], ls="--", color="#555555", lw=1.1, gid="reference")
+        handles.append(Line2D([], [], ls="--", color="#555555",
+                              label=f"reference {ref['cup_count']} × {ref['diameter_mm']:g} mm: "
+                                    f"{ref['air_consumption_l']:.3g} l"))
+    ax.set_ylim(0, 1.15 * top)
+    ax.set_xlim(-0.6, len(rows) - 0.4)
+    ax.grid(True, axis="y", color="#e6e6e6", lw=0.6)
+    ax.set_axisbelow(True)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=7.5, frameon=False)
+    if not best:
+        _no_data(ax, "no feasible configuration")
+
+
+# ----------------------------------------------------------------------------------- 3D layout
+def _unit(vector) -> np.ndarray:
+    v = np.asarray(vector, dtype=float).reshape(3)
+    norm = float(np.linalg.norm(v))
+    if not (np.isfinite(norm) and norm > 0):
+        raise ValueError(f"cup normal {vector!r} is not a finite non-zero vector")
+    return v / norm
+
+
+def cup_cylinder(position_mm, normal, diameter_mm: float, *, height_mm: float = 20.0, sections: int = 48):
+    """A closed cylinder of ``diameter_mm`` whose base disc is centred on ``position_mm`` (3,) and
+    whose axis points along ``normal`` (3,) for ``height_mm`` — a cup standing on the surface.
+    ``4 · sections`` faces (side quads as two triangles, two fan caps)."""
+    import trimesh
+
+    if not (math.isfinite(diameter_mm) and diameter_mm > 0 and math.isfinite(height_mm) and height_mm > 0):
+        raise ValueError("cup diameter and height must be finite and > 0")
+    p = np.asarray(position_mm, dtype=float).reshape(3)
+    if not np.isfinite(p).all():
+        raise ValueError(f"cup position {position_mm!r} is not finite")
+    # trimesh's cylinder is centred on the origin along +z: lift it by h/2, turn +z onto the normal, move it
+    lift = trimesh.transformations.translation_matrix([0.0, 0.0, height_mm / 2])
+    turn = trimesh.geometry.align_vectors([0.0, 0.0, 1.0], _unit(normal))
+    move = trimesh.transformations.translation_matrix(p)
+    return trimesh.creation.cylinder(radius=diameter_mm / 2, height=height_mm, sections=sections,
+                                     transform=move @ turn @ lift)
+
+
+def _colour(cls: str | None) -> tuple[int, int, int, int]:
+    hexa = SURFACE_CLASS_COLOURS.get(cls, SURFACE_CLASS_COLOURS[None]).lstrip("#")
+    return tuple(int(hexa[k:k + 2], 16) for k in (0, 2, 4)) + (255,)
+
+
+def _layout_parts(vertices, faces, cups, diameter_mm, cup_height_mm, sections):
+    import trimesh
+
+    part = trimesh.Trimesh(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64), process=False)
+    part.visual.face_colors = _PART_RGBA
+    pieces = [("part", part)]
+    for i, cup in enumerate(cups, start=1):
+        cyl = cup_cylinder(cup["position_mm"], cup["normal"], float(diameter_mm), height_mm=cup_height_mm,
+                           sections=sections)
+        cyl.visual.face_colors = _colour(cup.get("surface_class"))
+        pieces.append((f"cup-{i}", cyl))
+    return pieces
+
+
+def layout_mesh(vertices, faces, cups: list[dict[str, Any]], diameter_mm: float, *, cup_height_mm: float = 20.0,
+                sections: int = 48):
+    """The part plus one cylinder per cup, as one ``trimesh.Trimesh`` in the part's original coordinates (mm).
+
+    vertices : (V, 3) float mm; faces : (F, 3) int — the stored mesh, unchanged
+    cups : ``placement.cups`` entries ({position_mm (3,), normal (3,) from the part towards the
+    gripper, surface_class}); diameter_mm : the cups' diameter.
+    Faces: the F part faces first (same order), then ``4 · sections`` per cup in the order of ``cups``.
+    Face colours: the part grey, each cup its surface-class colour.
+    """
+    import trimesh
+
+    pieces = _layout_parts(vertices, faces, cups, diameter_mm, cup_height_mm, sections)
+    return trimesh.util.concatenate([mesh for _, mesh in pieces])
+
+
+def layout_stl(vertices, faces, cups: list[dict[str, Any]], diameter_mm: float, *, cup_height_mm: float = 20.0,
+               sections: int = 48) -> bytes:
+    """:func:`layout_mesh` as binary STL (mm, original coordinates)."""
+    mesh = layout_mesh(vertices, faces, cups, diameter_mm, cup_height_mm=cup_height_mm, sections=sections)
+    return mesh.export(file_type="stl")
+
+
+def layout_glb(vertices, faces, cups: list[dict[str, Any]], diameter_mm: float, *, cup_height_mm: float = 20.0,
+               sections: int = 48) -> bytes:
+    """The layout as binary glTF: one node ``part`` and one node ``cup-<i>`` per cup.
+
+    The vertex buffers hold the original coordinates in mm; every node carries the scale 0.001,
+    because glTF's unit is the metre (a viewer shows the part at its real size).
+    """
+    import trimesh
+
+    scene = trimesh.Scene()
+    to_metres = np.diag([1e-3, 1e-3, 1e-3, 1.0])
+    for name, mesh in _layout_parts(vertices, faces, cups, diameter_mm, cup_height_mm, sections):
+        scene.add_geometry(mesh, geom_name=name, node_name=name, transform=to_metres)
+    return scene.export(file_type="glb")

@@ -1,0 +1,105 @@
+"""Reports of a finished dimensioning: the figure (SVG, PNG) and the cup layout as a 3D model (GLB, STL).
+
+Each is drawn from the job's current result, on the part and geometry parameters that result
+was computed with (its provenance), so a report always shows what the numbers came from."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, Response
+
+from gripdb.core.geometry.params import GeometryParams
+from gripdb.errors import Conflict
+from gripdb.jobs import report
+from gripdb.jobs import service as jobs
+from gripdb.parts import geometry as part_geometry
+from gripdb.parts import service as parts
+from service.deps import SessionDep
+from service.problems import problem_responses
+
+router = APIRouter(tags=["dimensionings"])
+
+
+def _finished(session, job_id: str):
+    """(job, current result row); 404 for an unknown job, 409 while it has no result."""
+    job = jobs.get_job(session, job_id)
+    row = jobs.current_result(session, job)
+    if row is None:
+        detail = f"dimensioning {job_id} is not finished (status {job.status}); a report needs its result"
+        if job.status == "failed":
+            detail = f"dimensioning {job_id} failed without a result: {job.error or 'no error recorded'}"
+        raise Conflict(detail, errors=[{"field": "job_id", "value": job_id, "problem": f"status {job.status}"}])
+    return job, row
+
+
+def _best_layout(job_id: str, result: dict[str, Any]) -> tuple[list[dict[str, Any]], float]:
+    config = report.best_configuration(result)
+    if config is None:
+        raise Conflict(f"dimensioning {job_id} found no feasible configuration: there is no layout to export",
+                       errors=[{"field": "job_id", "value": job_id, "problem": "result.best is null"}])
+    return config["placement"]["cups"], float(result["best"]["diameter_mm"])
+
+
+def _figure_inputs(session, job_id: str) -> tuple[dict[str, Any], Any, str, str | None]:
+    job, row = _finished(session, job_id)
+    part = parts.get_part(session, job.part_id)
+    params = GeometryParams.from_dict(row.provenance["geometry_parameters"])
+    geometry = part_geometry.analysed(session, part, params)
+    title = f"Dimensioning {job.id} (revision {row.revision}) — part {part.name!s} (id {part.id})"
+    prov = row.provenance
+    notes = [f"gripdb {prov.get('code_version')}, data set {prov.get('dataset_version')}, "
+             f"computed {prov.get('computed_at')}"]
+    if prov.get("data_note"):
+        notes.append(str(prov["data_note"]))
+    return row.result, geometry.outline, title, "\n".join(notes)
+
+
+def _mesh_inputs(session, job_id: str):
+    job, row = _finished(session, job_id)
+    cups, diameter = _best_layout(job_id, row.result)
+    vertices, faces = parts.load_mesh(session, parts.get_part(session, job.part_id))
+    return job, vertices, faces, cups, diameter
+
+
+def _image(content_type: str) -> dict:
+    return {200: {"content": {content_type: {}}, "description": "The file"}, **problem_responses(404, 409)}
+
+
+@router.get("/v1/dimensionings/{job_id}/report.svg", operation_id="get_dimensioning_report_svg",
+            response_class=Response, responses=_image("image/svg+xml"))
+def get_report_svg(job_id: str, session: SessionDep):
+    """The report figure: (a) the chosen layout on the part outline, (b) air consumption over
+    (Δp, Δp − Δp_min) for the chosen configuration (paper Fig. 11), (c) the least air consumption
+    per (n, d). 409 while the job has no result."""
+    result, outline, title, note = _figure_inputs(session, job_id)
+    return Response(report.render_report_svg(result, outline, title=title, footnote=note), media_type="image/svg+xml")
+
+
+@router.get("/v1/dimensionings/{job_id}/report.png", operation_id="get_dimensioning_report_png",
+            response_class=Response, responses=_image("image/png"))
+def get_report_png(job_id: str, session: SessionDep):
+    """The report figure of ``report.svg`` as PNG."""
+    result, outline, title, note = _figure_inputs(session, job_id)
+    return Response(report.render_report_png(result, outline, title=title, footnote=note), media_type="image/png")
+
+
+@router.get("/v1/dimensionings/{job_id}/layout.glb", operation_id="get_dimensioning_layout_glb",
+            response_class=Response, responses=_image("model/gltf-binary"))
+def get_layout_glb(job_id: str, session: SessionDep):
+    """The part with one cylinder per cup of the best configuration (binary glTF; nodes ``part``
+    and ``cup-<i>``; vertex data in the part's original mm, node scale 0.001 to glTF metres).
+    409 while the job has no result or when it found no feasible configuration."""
+    job, vertices, faces, cups, diameter = _mesh_inputs(session, job_id)
+    return Response(report.layout_glb(vertices, faces, cups, diameter), media_type="model/gltf-binary",
+                    headers={"Content-Disposition": f'attachment; filename="dimensioning-{job.id}-layout.glb"'})
+
+
+@router.get("/v1/dimensionings/{job_id}/layout.stl", operation_id="get_dimensioning_layout_stl",
+            response_class=Response, responses=_image("model/stl"))
+def get_layout_stl(job_id: str, session: SessionDep):
+    """The same layout as one binary STL in the part's original coordinates (mm): the part's faces
+    first, then the cups' cylinders. 409 as for ``layout.glb``."""
+    job, vertices, faces, cups, diameter = _mesh_inputs(session, job_id)
+    return Response(report.layout_stl(vertices, faces, cups, diameter), media_type="model/stl",
+                    headers={"Content-Disposition": f'attachment; filename="dimensioning-{job.id}-layout.stl"'})
