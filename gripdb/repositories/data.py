@@ -10,12 +10,16 @@ from gripdb.errors import InvalidInput
 from gripdb.models import Ejector, Gripper, HoldingFactor, LeakageRate
 
 
-def get_gripper(session: Session, gripper_id: int, *, field: str = "gripper_id") -> Gripper:
-    row = session.get(Gripper, gripper_id)
+def _get(session: Session, model, row_id: int, field: str, what: str):
+    row = session.get(model, row_id)
     if row is None:
-        raise InvalidInput(f"gripper {gripper_id} does not exist",
-                           errors=[{"field": field, "value": gripper_id, "problem": "no such gripper"}])
+        raise InvalidInput(f"{what} {row_id} does not exist",
+                           errors=[{"field": field, "value": row_id, "problem": f"no such {what}"}])
     return row
+
+
+def get_gripper(session: Session, gripper_id: int, *, field: str = "gripper_id") -> Gripper:
+    return _get(session, Gripper, gripper_id, field, "gripper")
 
 
 def get_gripper_by_diameter(session: Session, diameter_mm: float, *, field: str = "diameter_mm") -> Gripper:
@@ -30,11 +34,7 @@ def get_gripper_by_diameter(session: Session, diameter_mm: float, *, field: str 
 
 
 def get_ejector(session: Session, ejector_id: int, *, field: str = "ejector_id") -> Ejector:
-    row = session.get(Ejector, ejector_id)
-    if row is None:
-        raise InvalidInput(f"ejector {ejector_id} does not exist",
-                           errors=[{"field": field, "value": ejector_id, "problem": "no such ejector"}])
-    return row
+    return _get(session, Ejector, ejector_id, field, "ejector")
 
 
 def list_ejectors(session: Session) -> list[Ejector]:
