@@ -123,16 +123,20 @@ def fit_quadric(height_mm: np.ndarray, valid: np.ndarray, pitch_mm: float, radiu
     hh = correlate(spectrum(wmask * h_img * h_img), kernels[(0, 0)])
 
     n = len(hh)
-    A = np.empty((n, 6, 6))
-    for a_i, (pa, qa) in enumerate(_BASIS):
-        for b_i, (pb, qb) in enumerate(_BASIS):
-            A[:, a_i, b_i] = moments[(pa + pb, qa + qb)]
     count = moments[(0, 0)]
     cov = np.clip(count / n_disc, 0.0, 1.0)
-    # a whisper of ridge regularisation keeps half-empty footprints solvable (their
-    # coverage rules them out anyway)
-    A += (1e-9 * np.maximum(count, 1.0))[:, None, None] * np.eye(6)
-    theta = np.linalg.solve(A, rhs[..., None])[..., 0]
+    theta = np.empty((n, 6))
+    chunk = 65536                                       # bounds the (n, 6, 6) normal matrices' memory
+    for lo in range(0, n, chunk):
+        hi = min(n, lo + chunk)
+        A = np.empty((hi - lo, 6, 6))
+        for a_i, (pa, qa) in enumerate(_BASIS):
+            for b_i, (pb, qb) in enumerate(_BASIS):
+                A[:, a_i, b_i] = moments[(pa + pb, qa + qb)][lo:hi]
+        # a whisper of ridge regularisation keeps half-empty footprints solvable (their
+        # coverage rules them out anyway)
+        A += (1e-9 * np.maximum(count[lo:hi], 1.0))[:, None, None] * np.eye(6)
+        theta[lo:hi] = np.linalg.solve(A, rhs[lo:hi, :, None])[..., 0]
     rss = hh - np.einsum("nk,nk->n", theta, rhs)
     rms = np.sqrt(np.maximum(rss, 0.0) / np.maximum(count, 1.0))
 

@@ -23,6 +23,7 @@ z always points from the part towards the gripper and stays right-handed.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -70,15 +71,15 @@ def principal_axes(covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return values[order], vectors[:, order].T.copy()
 
 
-def fix_signs(axes: np.ndarray, moment: "callable", size_mm: float) -> np.ndarray:
+def fix_signs(axes: np.ndarray, moment: Callable[[int, int, int], float], size_mm: float
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Apply the sign rules of the module docstring.
 
-    axes : (3, 3) rows e1, e2, e3 (any signs); ``moment(fa, fb, fc)`` returns the mean of the
-    product of three coordinates along the given unit vectors, about the centroid.
+    axes : (3, 3) rows e1, e2, e3 (any signs); ``moment(i, j, k)`` returns the mean of the
+    product of the centred coordinates along ``axes[i]``, ``axes[j]``, ``axes[k]``.
+    Returns (fixed axes (3, 3), signs (3,) with fixed = signs[:, None] * axes).
     """
-    e1, _, e3 = axes
-    scale = max(size_mm, 1e-300) ** 3
-    tol = _VANISH * scale
+    tol = _VANISH * max(size_mm, 1e-300) ** 3
 
     def decide(candidates: list[float], axis: np.ndarray) -> float:
         for value in candidates:
@@ -87,48 +88,56 @@ def fix_signs(axes: np.ndarray, moment: "callable", size_mm: float) -> np.ndarra
         k = int(np.argmax(np.abs(axis)))
         return 1.0 if axis[k] > 0 else -1.0
 
-    e2 = axes[1]
     # z: -E[z (x² + y²)] > 0, else E[z³] > 0
-    m_zrr = moment(e3, e1, e1) + moment(e3, e2, e2)
-    e3 = e3 * decide([-m_zrr, moment(e3, e3, e3)], e3)
+    s3 = decide([-(moment(2, 0, 0) + moment(2, 1, 1)), moment(2, 2, 2)], axes[2])
     # x: E[x³] > 0, else E[x y²] > 0
-    e1 = e1 * decide([moment(e1, e1, e1), moment(e1, e2, e2)], e1)
+    s1 = decide([moment(0, 0, 0), moment(0, 1, 1)], axes[0])
+    e1, e3 = s1 * axes[0], s3 * axes[2]
     e2 = np.cross(e3, e1)
-    out = np.stack([e1, e2 / np.linalg.norm(e2), e3])
-    return out
+    e2 /= np.linalg.norm(e2)
+    s2 = 1.0 if float(e2 @ axes[1]) > 0 else -1.0
+    return np.stack([e1, e2, e3]), np.array([s1, s2, s3])
 
 
 def pca_frame_from_triangles(tri: np.ndarray, areas: np.ndarray, centroid: np.ndarray, covariance: np.ndarray,
-                             origin_mm: np.ndarray | None = None) -> tuple[Frame, np.ndarray]:
+                             origin_mm: np.ndarray | None = None) -> tuple[Frame, np.ndarray, np.ndarray]:
     """PCA frame of a uniform-thickness sheet given as triangles (MODEL.md §6.3).
 
     tri (F, 3, 3) mm, areas (F,), centroid (3,), covariance (3, 3) from
     :func:`~gripdb.core.geometry.mass.surface_moments`. The sign moments are exact triangle
     integrals. ``origin_mm`` overrides the origin (caller's centre of mass).
-    Returns (frame, variances (3,) mm² in decreasing order).
+    Returns (frame, variances (3,) mm² in decreasing order, the triangles in frame coordinates
+    (F, 3, 3): the projection the moments need is the one the rasteriser needs).
     """
     variances, axes = principal_axes(covariance)
-    rel = tri - centroid
+    q = (tri - centroid) @ axes.T                       # (F, 3, 3) coordinates along e1, e2, e3
     w = areas / areas.sum()
+    coords = [np.ascontiguousarray(q[..., i]) for i in range(3)]   # (F, 3) each, contiguous
 
-    def moment(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
-        return third_moment(rel @ a, rel @ b, rel @ c, w)
+    def moment(i: int, j: int, k: int) -> float:
+        return third_moment(coords[i], coords[j], coords[k], w)
 
-    axes = fix_signs(axes, moment, float(np.sqrt(max(variances[0], 0.0))))
+    axes, signs = fix_signs(axes, moment, float(np.sqrt(max(variances[0], 0.0))))
+    q *= signs
     origin = centroid if origin_mm is None else np.asarray(origin_mm, dtype=float)
-    return Frame(np.asarray(origin, dtype=float).copy(), axes), variances
+    shift = (centroid - origin) @ axes.T
+    if np.any(shift != 0):
+        q += shift
+    return Frame(np.asarray(origin, dtype=float).copy(), axes), variances, q
 
 
 def pca_frame_from_points(points: np.ndarray, origin_mm: np.ndarray | None = None) -> tuple[Frame, np.ndarray]:
-    """PCA frame of equal-mass points (the paper's vertex model): (K, 3) mm."""
+    """PCA frame of equal-mass points (the paper's vertex model): (K, 3) mm.
+    Returns (frame, variances (3,) mm² in decreasing order)."""
     centroid = points.mean(axis=0)
     rel = points - centroid
     cov = rel.T @ rel / len(points)
     variances, axes = principal_axes(cov)
+    q = rel @ axes.T
 
-    def moment(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
-        return float(np.mean((rel @ a) * (rel @ b) * (rel @ c)))
+    def moment(i: int, j: int, k: int) -> float:
+        return float(np.mean(q[:, i] * q[:, j] * q[:, k]))
 
-    axes = fix_signs(axes, moment, float(np.sqrt(max(variances[0], 0.0))))
+    axes, _ = fix_signs(axes, moment, float(np.sqrt(max(variances[0], 0.0))))
     origin = centroid if origin_mm is None else np.asarray(origin_mm, dtype=float)
     return Frame(np.asarray(origin, dtype=float).copy(), axes), variances

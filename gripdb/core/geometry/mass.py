@@ -46,12 +46,14 @@ def surface_moments(tri: np.ndarray, areas: np.ndarray | None = None) -> Surface
     if areas is None:
         areas = triangle_areas(tri)
     total = float(areas.sum())
-    ref = tri.reshape(-1, 3).mean(axis=0)
+    ref = tri[:, 0].mean(axis=0)
     t = tri - ref
-    s = t.sum(axis=1)                                   # (F, 3)
+    s = t[:, 0] + t[:, 1] + t[:, 2]                     # (F, 3) corner sums
     w = areas / total
-    centroid_rel = (w[:, None] * s).sum(axis=0) / 3.0
-    second = (np.einsum("f,fki,fkj->ij", w, t, t) + np.einsum("f,fi,fj->ij", w, s, s)) / 12.0
+    centroid_rel = (w @ s) / 3.0
+    # Σ_f w_f Σ_k t_fk t_fkᵀ and Σ_f w_f s_f s_fᵀ as two (3 × n)·(n × 3) products
+    flat = t.reshape(-1, 3)
+    second = (flat.T @ (flat * np.repeat(w, 3)[:, None]) + s.T @ (s * w[:, None])) / 12.0
     cov = second - np.outer(centroid_rel, centroid_rel)
     cov = 0.5 * (cov + cov.T)
     return SurfaceMoments(total, centroid_rel + ref, cov)
@@ -64,10 +66,14 @@ def third_moment(tri_f: np.ndarray, tri_g: np.ndarray, tri_h: np.ndarray, weight
     weights : (F,) area shares summing to 1. Uses
     E[fgh] = (ΣfΣgΣh + Σ(fg)·Σh + Σ(gh)·Σf + Σ(fh)·Σg + 2Σ(fgh)) / 60 per triangle.
     """
-    sf, sg, sh = tri_f.sum(1), tri_g.sum(1), tri_h.sum(1)
-    per = (sf * sg * sh + (tri_f * tri_g).sum(1) * sh + (tri_g * tri_h).sum(1) * sf
-           + (tri_f * tri_h).sum(1) * sg + 2.0 * (tri_f * tri_g * tri_h).sum(1)) / 60.0
-    return float((weights * per).sum())
+    def corner_sum(a: np.ndarray) -> np.ndarray:  # a[:, 0] + a[:, 1] + a[:, 2]: faster than a.sum(1)
+        return a[:, 0] + a[:, 1] + a[:, 2]
+
+    fg = tri_f * tri_g
+    sf, sg, sh = corner_sum(tri_f), corner_sum(tri_g), corner_sum(tri_h)
+    per = (sf * sg * sh + corner_sum(fg) * sh + corner_sum(tri_g * tri_h) * sf
+           + corner_sum(tri_f * tri_h) * sg + 2.0 * corner_sum(fg * tri_h)) / 60.0
+    return float(weights @ per)
 
 
 def sample_surface(tri: np.ndarray, areas: np.ndarray, n_points: int, seed: int) -> np.ndarray:

@@ -104,6 +104,13 @@ def validate_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, *, max_faces: 
     vertices (V, 3) finite floats; faces (F, 3) integers in [0, V); F <= max_faces; at least two
     faces of non-zero area; the non-degenerate faces span an area (not all collinear).
     """
+    checked_face_areas(vertices, faces, max_faces=max_faces)
+
+
+def checked_face_areas(vertices: np.ndarray, faces: np.ndarray, *, max_faces: int | None = None
+                       ) -> tuple[np.ndarray, float]:
+    """:func:`validate_mesh_arrays`, returning what it computed on the way:
+    (face areas (F,) float64, extent = largest bounding-box side, mm)."""
     vertices = np.asarray(vertices)
     faces = np.asarray(faces)
     if vertices.ndim != 2 or vertices.shape[1] != 3 or vertices.shape[0] == 0:
@@ -126,9 +133,8 @@ def validate_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, *, max_faces: 
     if not np.issubdtype(vertices.dtype, np.number):
         raise InvalidInput("vertex coordinates must be numbers",
                            errors=[{"field": "vertices", "value": str(vertices.dtype), "problem": "not numeric"}])
-    finite = np.isfinite(vertices).all(axis=1)
-    if not finite.all():
-        bad = int((~finite).sum())
+    if not np.isfinite(vertices).all():
+        bad = int((~np.isfinite(vertices).all(axis=1)).sum())
         raise InvalidInput(f"{bad} of {vertices.shape[0]} vertices have non-finite coordinates (NaN or Inf)",
                            errors=[{"field": "vertices", "value": bad, "problem": "non-finite coordinates"}])
     fmin, fmax = int(faces.min()), int(faces.max())
@@ -138,10 +144,9 @@ def validate_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, *, max_faces: 
                            errors=[{"field": "faces", "value": [fmin, fmax], "limit": vertices.shape[0] - 1,
                                     "problem": "index out of range"}])
     areas = face_areas(vertices, faces)
-    extent = float(np.ptp(vertices, axis=0).max())
+    extent = float((vertices.max(axis=0) - vertices.min(axis=0)).max())
     # a face counts as degenerate below (1e-12 · extent)² area: float noise of a collinear triple
-    tiny = (1e-12 * max(extent, 1e-300)) ** 2
-    good = areas > tiny
+    good = areas > degenerate_area_limit(extent)
     n_good = int(good.sum())
     if n_good == 0:
         raise InvalidInput(f"all {n_faces} triangles have zero area (degenerate or collinear vertices)",
@@ -149,9 +154,12 @@ def validate_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, *, max_faces: 
     if n_good == 1:
         raise InvalidInput("the mesh has a single non-degenerate triangle; a part needs a surface of several",
                            errors=[{"field": "faces", "value": 1, "problem": "single triangle", "limit": 2}])
-    if not extent > 0:
-        raise InvalidInput("the mesh has zero extent",
-                           errors=[{"field": "vertices", "value": 0.0, "problem": "zero extent"}])
+    return areas, extent
+
+
+def degenerate_area_limit(extent_mm: float) -> float:
+    """Area below which a face is degenerate: (1e-12 · extent)², the float noise of a collinear triple."""
+    return (1e-12 * max(float(extent_mm), 1e-300)) ** 2
 
 
 def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -160,7 +168,12 @@ def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     a = v[faces[:, 0]]
     ab = v[faces[:, 1]] - a
     ac = v[faces[:, 2]] - a
-    return 0.5 * np.linalg.norm(np.cross(ab, ac), axis=1)
+    del a
+    # the cross product by components: np.cross copies its inputs
+    cx = ab[:, 1] * ac[:, 2] - ab[:, 2] * ac[:, 1]
+    cy = ab[:, 2] * ac[:, 0] - ab[:, 0] * ac[:, 2]
+    cz = ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]
+    return 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz)
 
 
 # ---------------------------------------------------------------------------------- parsers

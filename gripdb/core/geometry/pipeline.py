@@ -23,8 +23,8 @@ from shapely.geometry import MultiPolygon
 
 from gripdb.core.geometry import classify as _classify
 from gripdb.core.geometry.frame import Frame, pca_frame_from_points, pca_frame_from_triangles
-from gripdb.core.geometry.mass import distinct_vertices, sample_surface, surface_moments, triangle_areas
-from gripdb.core.geometry.mesh_io import validate_mesh_arrays
+from gripdb.core.geometry.mass import distinct_vertices, sample_surface, surface_moments
+from gripdb.core.geometry.mesh_io import checked_face_areas, degenerate_area_limit
 from gripdb.core.geometry.outline import mask_to_polygons, polygons_to_geojson, ring_counts
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.core.geometry.raster import choose_raster, zbuffer
@@ -137,39 +137,39 @@ def analyse_part(vertices: np.ndarray, faces: np.ndarray, params: GeometryParams
     params = params or GeometryParams()
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces)
-    validate_mesh_arrays(vertices, faces)
+    areas, extent = checked_face_areas(vertices, faces)
     faces = faces.astype(np.int64, copy=False)
-    tri = vertices[faces]                                        # (F, 3, 3)
-    areas = triangle_areas(tri)
-    extent = float(np.ptp(vertices, axis=0).max())
-    good = areas > (1e-12 * extent) ** 2
+    good = areas > degenerate_area_limit(extent)
     n_degenerate = int((~good).sum())
     if n_degenerate:
-        tri, areas = tri[good], areas[good]
+        faces, areas = faces[good], areas[good]
+    tri = vertices[faces]                                        # (F, 3, 3)
 
     # §6.2 mass and §6.3 frame
     moments = surface_moments(tri, areas)
     override = None if params.center_of_mass_mm is None else np.asarray(params.center_of_mass_mm, dtype=float)
     if params.mass_model == "vertices":
-        pts3 = distinct_vertices(vertices, faces[good] if n_degenerate else faces)
+        pts3 = distinct_vertices(vertices, faces)
         pca, variances = pca_frame_from_points(pts3, origin_mm=override)
         centroid = pts3.mean(axis=0)
         mass_pts = pts3
+        tri_f = pca.to_frame(tri)
     else:
-        pca, variances = pca_frame_from_triangles(tri, areas, moments.centroid_mm, moments.covariance_mm2,
-                                                  origin_mm=override)
+        pca, variances, tri_f = pca_frame_from_triangles(tri, areas, moments.centroid_mm, moments.covariance_mm2,
+                                                         origin_mm=override)
         centroid = moments.centroid_mm
         mass_pts = sample_surface(tri, areas, params.mass_points, params.seed)
+    del tri
     com = pca.origin_mm.copy()
 
     # §6.4 projection: one two-sided z-buffer in the PCA frame
-    tri_f = pca.to_frame(tri.reshape(-1, 3)).reshape(-1, 3, 3)
-    del tri
-    raster = choose_raster(tri_f[:, :, :2].reshape(-1, 2).min(0), tri_f[:, :, :2].reshape(-1, 2).max(0),
-                           params.pitch_mm, params.max_raster_pixels)
+    lo = np.array([tri_f[..., 0].min(), tri_f[..., 1].min()])
+    hi = np.array([tri_f[..., 0].max(), tri_f[..., 1].max()])
+    raster = choose_raster(lo, hi, params.pitch_mm, params.max_raster_pixels)
     zbuf = zbuffer(tri_f, raster)
     fn = np.cross(tri_f[:, 1] - tri_f[:, 0], tri_f[:, 2] - tri_f[:, 0])
-    fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+    norm = np.linalg.norm(fn, axis=1, keepdims=True)
+    fn = np.divide(fn, norm, out=np.zeros_like(fn), where=norm > 0)   # slivers: no normal, never graspable
     del tri_f
 
     sides = ("+z", "-z") if params.grip_side == "auto" else (params.grip_side,)
@@ -191,7 +191,7 @@ def analyse_part(vertices: np.ndarray, faces: np.ndarray, params: GeometryParams
     return PartGeometry(
         params=params, frame=frame, pca_frame=pca, grip_side=side, side_graspable_area_mm2=areas_by_side,
         surface_area_mm2=moments.area_mm2, centroid_mm=np.asarray(centroid, dtype=float), center_of_mass_mm=com,
-        principal_variances_mm2=np.asarray(variances, dtype=float), n_faces=int(len(faces)),
+        principal_variances_mm2=np.asarray(variances, dtype=float), n_faces=int(len(faces)) + n_degenerate,
         n_degenerate_faces=n_degenerate, view=view, outline=outline, mass_points_xy_mm=mass_xy,
     )
 

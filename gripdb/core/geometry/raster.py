@@ -78,11 +78,16 @@ def zbuffer(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int = 1 << 2
     p = raster.pitch_mm
     x = tri[:, :, 0]
     y = tri[:, :, 1]
+    # corner-wise min/max (a reduction over an axis of length 3 is slow in numpy)
+    xmin = np.minimum(np.minimum(x[:, 0], x[:, 1]), x[:, 2])
+    xmax = np.maximum(np.maximum(x[:, 0], x[:, 1]), x[:, 2])
+    ymin = np.minimum(np.minimum(y[:, 0], y[:, 1]), y[:, 2])
+    ymax = np.maximum(np.maximum(y[:, 0], y[:, 1]), y[:, 2])
     # pixel-index ranges of each triangle's bounding box (centres inside it)
-    j0 = np.ceil((x.min(1) - ox) / p - 1e-9).astype(np.int64)
-    j1 = np.floor((x.max(1) - ox) / p + 1e-9).astype(np.int64)
-    i0 = np.ceil((y.min(1) - oy) / p - 1e-9).astype(np.int64)
-    i1 = np.floor((y.max(1) - oy) / p + 1e-9).astype(np.int64)
+    j0 = np.ceil((xmin - ox) / p - 1e-9).astype(np.int64)
+    j1 = np.floor((xmax - ox) / p + 1e-9).astype(np.int64)
+    i0 = np.ceil((ymin - oy) / p - 1e-9).astype(np.int64)
+    i1 = np.floor((ymax - oy) / p + 1e-9).astype(np.int64)
     np.clip(j0, 0, w, out=j0)
     np.clip(i0, 0, h, out=i0)
     np.clip(j1, -1, w - 1, out=j1)
@@ -91,7 +96,7 @@ def zbuffer(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int = 1 << 2
     ni = np.maximum(i1 - i0 + 1, 0)
     count = nj * ni
     den = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
-    scale = np.maximum(np.ptp(x, axis=1), np.ptp(y, axis=1))
+    scale = np.maximum(xmax - xmin, ymax - ymin)
     keep = (count > 0) & (np.abs(den) > 1e-12 * scale * scale)
     faces = np.flatnonzero(keep)
 
