@@ -1,6 +1,6 @@
 """Pneumatic grid benchmark: the vectorised evaluator against a scalar Python loop, same run.
 
-    python -m bench.bench_grid [--configs 100] [--targets 100] [--minima 100] [--repeat 7]
+    python -m bench.bench_grid [--configs 100] [--targets 100] [--minima 100] [--repeat 15]
                                [--loop-cells 50000] [--json]
 
 Both evaluate paper Eqs. 4–10 on the same cells (random but seeded configurations on a
@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--configs", type=int, default=100)
     parser.add_argument("--targets", type=int, default=100)
     parser.add_argument("--minima", type=int, default=100)
-    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--repeat", type=int, default=15)
     parser.add_argument("--loop-cells", type=int, default=50_000)
     parser.add_argument("--json", action="store_true", help="print the figures as JSON too")
     args = parser.parse_args(argv)
@@ -133,16 +133,20 @@ def main(argv: list[str] | None = None) -> dict:
     check_agreement(grid, run_loop(problem, loop_cells[:2000]), loop_cells[:2000])
 
     grid_s, grid_all = _best_of(args.repeat, lambda: pn.evaluate_grid(**problem))
-    loop_s, _ = _best_of(max(1, args.repeat // 3), lambda: run_loop(problem, loop_cells))
+    threads = os.cpu_count() or 1
+    threaded_s, _ = _best_of(args.repeat, lambda: pn.evaluate_grid(**problem, workers=threads))
+    loop_s, _ = _best_of(max(3, args.repeat // 2), lambda: run_loop(problem, loop_cells))
     public_cells = loop_cells[: max(1, len(loop_cells) // 5)]
     public_s, _ = _best_of(1, lambda: run_public_loop(problem, public_cells))
     best_s, _ = _best_of(args.repeat, lambda: pn.choose_best(grid))
 
     rate_grid = cells_total / grid_s
+    rate_threaded = cells_total / threaded_s
     rate_loop = len(loop_cells) / loop_s
     rate_public = len(public_cells) / public_s
     rows = [
         ("vectorised grid (evaluate_grid)", cells_total, grid_s, rate_grid, rate_grid / rate_loop),
+        (f"vectorised grid, workers={threads}", cells_total, threaded_s, rate_threaded, rate_threaded / rate_loop),
         ("scalar loop (_cycle_point per cell)", len(loop_cells), loop_s, rate_loop, 1.0),
         ("scalar loop (evaluate_cycle per cell)", len(public_cells), public_s, rate_public, rate_public / rate_loop),
     ]
@@ -156,8 +160,11 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"grid runs (s): {', '.join(f'{t:.4f}' for t in grid_all)}; median {statistics.median(grid_all):.4f}")
     print(f"choose_best on the grid: {best_s * 1e3:.2f} ms")
     goal = rate_grid >= 10e6 and rate_grid / rate_loop >= 100
-    print(f"goal (≥ 10 M cells/s and ≥ 100× the loop): {'met' if goal else 'NOT met'}")
-    result = {"cells": cells_total, "grid_cells_per_s": rate_grid, "loop_cells_per_s": rate_loop,
+    print(f"goal (≥ 10 M cells/s and ≥ 100× the loop, one thread): {'met' if goal else 'NOT met'}"
+          f" ({rate_grid / 1e6:.1f} M cells/s, {rate_grid / rate_loop:.0f}×;"
+          f" {threads} threads: {rate_threaded / rate_loop:.0f}×)")
+    result = {"cells": cells_total, "grid_cells_per_s": rate_grid, "grid_threaded_cells_per_s": rate_threaded,
+              "loop_cells_per_s": rate_loop,
               "public_loop_cells_per_s": rate_public, "ratio": rate_grid / rate_loop,
               "choose_best_ms": best_s * 1e3, "machine": info, "goal_met": goal}
     if args.json:

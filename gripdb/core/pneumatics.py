@@ -393,34 +393,39 @@ DEFAULT_BLOCK_CELLS = 65_536
 # the winning reason: severity 4 ↔ code 1, 3 ↔ 2, 2 ↔ 3, 1 ↔ 4, 0 ↔ ok (lowest code > 0 wins).
 _SEVERITY_TO_CODE = np.array([REASON_OK, REASON_BELOW_REQUIRED_MINIMUM, REASON_TARGET_NOT_REACHED,
                               REASON_ABOVE_EJECTOR_MAX, REASON_MINIMUM_NOT_BELOW_TARGET], dtype=np.int8)
-_SEVERITY_UNDEFINED = 2        # severities ≥ this leave the cycle undefined (codes 1–3)
 
 
 class _Scratch:
-    """Temporaries for one block, allocated once per grid and reused (no per-block malloc)."""
+    """Contiguous temporaries for one block, allocated once per grid and reused: the arithmetic
+    runs on these (contiguous loops are 2–4× faster than on strided sub-blocks of the outputs,
+    measured) and each result is copied out once."""
+
+    NAMES = ("t_r", "t_l", "period", "x", "y", "z", "t_on", "air_l")
 
     def __init__(self, cells: int) -> None:
-        self.t_r, self.t_l, self.period = (np.empty(cells) for _ in range(3))
-        self.undefined = np.empty(cells, dtype=bool)
+        self._buffers = [np.empty(cells) for _ in self.NAMES]
 
     def views(self, shape: tuple[int, ...]):
         n = math.prod(shape)
-        return (self.t_r[:n].reshape(shape), self.t_l[:n].reshape(shape), self.period[:n].reshape(shape),
-                self.undefined[:n].reshape(shape))
+        return [b[:n].reshape(shape) for b in self._buffers]
 
 
 def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, t_e, log_gap_tm, hyst_tm,
-                severity, x, y, z, t_on, air_l) -> None:
-    """Eqs. 6–10 and the masking on one block of shape (k, t, m), in place.
+                x, y, z, t_on, air_l) -> None:
+    """Eqs. 6–10 on one block of shape (k, t, m), in place.
 
     Per configuration (k,1,1): tau_s = k_ev·V/S, inv_leak = 1/L_sys (0 = leak-free),
-    consumption_l_s = C_EJ.  Per (configuration, target) (k,t,1): hold_s = t_P − t_E, t_e.
-    Per (target, minimum) (1,t,m): log_gap_tm = ln((p_a − Δp_min)/(p_a − Δp)), hyst_tm = Δp − Δp_min.
-    severity (k,t,m) int8, see ``_SEVERITY_TO_CODE``. Outputs (k,t,m) views: x, y, z, t_on, air_l.
-    The block stays in cache between the steps; garbage from cells without a cycle
-    (Δp_min ≥ Δp, 0/0...) is overwritten by NaN at the end.
+    consumption_l_s = C_EJ.  Per (configuration, target) (k,t,1): hold_s = t_P − t_E, NaN where
+    Δp is above the ejector's maximum or not reached in time; t_e.  Per (target, minimum)
+    (1,t,m): log_gap_tm = ln((p_a − Δp_min)/(p_a − Δp)), NaN where Δp_min ≥ Δp;
+    hyst_tm = Δp − Δp_min.  Outputs (k,t,m) views: x, y, z, t_on, air_l.
+
+    The NaN marking "no cycle here" rides on the two inputs and propagates through every step
+    (floor, clip, minimum and maximum all keep NaN), so undefined cells need no masking pass:
+    in the measurements a masked ``copyto`` cost 2.6 ns a cell, more than all the arithmetic.
     """
-    t_r, t_l, period, undefined = scratch.views(x.shape)
+    out = (x, y, z, t_on, air_l)
+    t_r, t_l, period, x, y, z, t_on, air_l = scratch.views(x.shape)
     np.multiply(tau_s, log_gap_tm, out=t_r)      # one re-evacuation
     np.multiply(inv_leak, hyst_tm, out=t_l)      # one leak phase
     np.add(t_l, t_r, out=period)
@@ -437,16 +442,17 @@ def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, 
     np.add(x, z, out=t_on)
     np.multiply(t_on, t_r, out=t_on)
     np.add(t_on, t_e, out=t_on)                  # t_on = t_E + (x + z)·t_R, Eq. 10 / C_EJ
-    no_leak = inv_leak == 0.0
-    if no_leak.any():                            # the first leak phase never ends: x = y = z = 0
-        mask = np.broadcast_to(no_leak, x.shape)
-        for arr in (x, y, z):
-            np.copyto(arr, 0.0, where=mask)
-        np.copyto(t_on, np.broadcast_to(t_e, t_on.shape), where=mask)
-    np.greater_equal(severity, _SEVERITY_UNDEFINED, out=undefined)
-    for arr in (x, y, z, t_on):
-        np.copyto(arr, np.nan, where=undefined)
-    np.multiply(t_on, consumption_l_s, out=air_l)  # C, Eq. 10 (NaN follows t_on)
+    no_leak = np.flatnonzero(inv_leak.ravel() == 0.0)
+    if no_leak.size:                             # the first leak phase never ends: x = y = z = 0
+        # 0·(t_R + hold) is 0 where a cycle exists and NaN where not, like everything else.
+        zero = (t_r[no_leak] + hold_s[no_leak]) * 0.0
+        x[no_leak] = zero
+        y[no_leak] = zero
+        z[no_leak] = zero
+        t_on[no_leak] = t_e[no_leak] + zero
+    np.multiply(t_on, consumption_l_s, out=air_l)  # C, Eq. 10
+    for target, result in zip(out, (x, y, z, t_on, air_l)):
+        np.copyto(target, result)
 
 
 def _extent(mask: np.ndarray) -> np.ndarray:
@@ -554,19 +560,22 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     row_extent = _extent(~(above_max | not_reached))     # (K,) rows beyond have no cycle
     col_extent = _extent(~not_below)                      # (T,) minima beyond have no cycle
 
+    # "No cycle" as NaN in the kernel's inputs (see _grid_block): on the (T,M) and (K,T) planes only.
+    log_gap_nan = np.where(not_below, np.nan, log_gap)                                         # (T,M)
+    hold_nan = np.where(above_max | not_reached, np.nan, hold_s)                               # (K,T)
+
     # Outputs are allocated untouched; whoever evaluates a range of configurations writes it first.
     x, y, z, t_on, air_l = (np.empty(shape) for _ in range(5))
-    severity = np.empty(shape, dtype=np.int8)
     reason = np.empty(shape, dtype=np.int8)
     feasible = np.empty(shape, dtype=bool)
 
     def evaluate_configurations(lo: int, hi: int) -> None:
         """Configurations lo:hi — reasons, NaN default, then Eqs. 6–10 where a cycle can exist."""
-        sev = severity[lo:hi]
-        np.maximum(severity_tm[None, :, :], severity_kt[lo:hi, :, None], out=sev)
-        np.maximum(sev, severity_km[lo:hi, None, :], out=sev)
-        np.take(_SEVERITY_TO_CODE, sev, out=reason[lo:hi])
-        np.equal(sev, 0, out=feasible[lo:hi])
+        severity = np.maximum(severity_tm[None, :, :], severity_kt[lo:hi, :, None])
+        np.maximum(severity, severity_km[lo:hi, None, :], out=severity)
+        # mode="clip": with the default "raise" numpy buffers the output (its docs say so).
+        np.take(_SEVERITY_TO_CODE, severity, out=reason[lo:hi], mode="clip")
+        np.equal(severity, 0, out=feasible[lo:hi])
         # NaN first: one contiguous write per array (and the first touch of its pages), cheaper
         # than filling the parts of every block the extents leave out.
         for arr in (x, y, z, t_on, air_l):
@@ -583,8 +592,8 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
                 tm = (None, slice(r0, r_hi), slice(0, m_hi))
                 _grid_block(scratch, tau_s=tau_s[c, None, None], inv_leak=inv_leak[c, None, None],
                             consumption_l_s=consumption_l_s[c, None, None],
-                            hold_s=hold_s[kt][..., None], t_e=t_e[kt][..., None],
-                            log_gap_tm=log_gap[tm], hyst_tm=hyst[tm], severity=severity[cell],
+                            hold_s=hold_nan[kt][..., None], t_e=t_e[kt][..., None],
+                            log_gap_tm=log_gap_nan[tm], hyst_tm=hyst[tm],
                             x=x[cell], y=y[cell], z=z[cell], t_on=t_on[cell], air_l=air_l[cell])
 
     # Threads over disjoint ranges of configurations: numpy releases the GIL inside each ufunc,

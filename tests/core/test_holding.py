@@ -219,8 +219,10 @@ def test_rigid_balances_force_and_moments(points, diameters, load, force):
     xy = np.array(points)
     area = holding.cup_area_mm2(np.array(diameters[: len(points)]))
     forces, unbalanced = holding.rigid_load_distribution_n(force, area, xy, load)
-    scale = force * (1.0 + np.abs(xy).max() + np.abs(load).max())
-    assert math.isclose(forces.sum(), force, rel_tol=1e-9)
+    # Nearly collinear layouts carry shares far larger than F in both directions; rounding then
+    # scales with Σ|F_i|, not with F.
+    gross = np.abs(forces).sum()
+    assert math.isclose(forces.sum(), force, rel_tol=1e-9, abs_tol=1e-9 * gross)
     # Moments about the load point: balanced up to the part the layout cannot carry.
     moment = ((xy - np.array(load)) * forces[:, None]).sum(axis=0)
-    assert np.linalg.norm(moment) <= unbalanced + 1e-7 * scale
+    assert np.linalg.norm(moment) <= unbalanced + 1e-7 * gross * (1.0 + np.abs(xy).max() + np.abs(load).max())
