@@ -172,6 +172,8 @@ def test_stale_after_leakage_change_and_recalculation_keeps_old(client, plate_pa
     assert rec.status_code == 202 and rec.json()["job_ids"] == [job_id]
     second = wait_done(client, job_id)
     assert second["status"] == "succeeded" and second["revision"] == 2 and second["stale"] is False
+    status = client.get(rec.headers["Location"]).json()
+    assert status["status"] == "succeeded" and status["done"] == status["total"] == 1
     history = client.get(f"/v1/dimensionings/{job_id}/results").json()
     assert [h["revision"] for h in history] == [1, 2]
     old_cfg = history[0]["result"]["configurations"][0]
@@ -247,3 +249,33 @@ def test_example_part_with_the_default_data(client, settings):
     assert feasible_mask[ij[:, 0], ij[:, 1]].all()
     assert result["savings"]["vs_reference_percent"] == pytest.approx(
         100 * (1 - best["air_consumption_l"] / result["reference"]["air_consumption_l"]))
+
+
+def test_a_task_that_raises_fails_the_job_with_the_reason(client, plate_part, monkeypatch):
+    from gripdb.jobs import compute
+
+    def broken(geometry, spec):
+        raise RuntimeError(f"placement exploded for n = {spec['cup_count']}")
+
+    # the test cluster runs its workers as threads of this process, so the patch reaches them
+    monkeypatch.setattr(compute, "place_configuration", broken)
+    job_id = client.post("/v1/dimensionings", json=job_body(plate_part, cup_counts=[3], diameters_mm=[40.0]),
+                         headers=WRITE).json()["id"]
+    job = wait_done(client, job_id)
+    assert job["status"] == "failed"
+    assert "placement exploded for n = 3" in job["error"]
+    assert job["result"] is None
+
+
+def test_a_part_with_jobs_cannot_be_deleted(client, plate_part):
+    job_id = client.post("/v1/dimensionings", json=job_body(plate_part, cup_counts=[3], diameters_mm=[40.0]),
+                         headers=WRITE).json()["id"]
+    wait_done(client, job_id)
+    resp = client.delete(f"/v1/parts/{plate_part}", headers=WRITE)
+    assert resp.status_code == 409 and resp.headers["content-type"].startswith("application/problem+json")
+    assert client.get(f"/v1/parts/{plate_part}").status_code == 200
+    assert client.get(f"/v1/dimensionings/{job_id}").json()["status"] == "succeeded"
+    other = upload(client, stl_bytes(plate(200, 100)), roughness_rz_um=1.0).json()["id"]
+    assert client.get(f"/v1/parts/{other}/geometry").status_code == 200      # fills the cache
+    assert client.delete(f"/v1/parts/{other}", headers=WRITE).status_code == 204
+    assert client.get(f"/v1/parts/{other}").status_code == 404
