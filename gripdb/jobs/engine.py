@@ -107,8 +107,11 @@ class JobEngine:
     def _prepare(self, job_id: str):
         with self.session_factory() as session, session.begin():
             job = service.get_job(session, job_id)
-            request = DimensioningRequest.model_validate(job.request)
-            snapshot = service.validate_request(session, request)
+            if job.snapshot is None or job.snapshot_revision != job.revision:
+                request = DimensioningRequest.model_validate(job.request)
+                job.snapshot = service.validate_request(session, request)
+                job.snapshot_revision = job.revision
+            snapshot = job.snapshot
             tasks = service.ensure_tasks(session, job, snapshot)
             done = [t for t in tasks if t.status == "done"]
             service.mark(session, job, status="running", started_at=job.started_at or utcnow(),

@@ -28,6 +28,10 @@ class Dimensioning(Base):
     progress_done: Mapped[int] = mapped_column(Integer, default=0)
     progress_total: Mapped[int] = mapped_column(Integer, default=0)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    #: the data the current revision computes from (row values and versions), fixed when the
+    #: revision first starts so that a resumed run finishes with what its first tasks used
+    snapshot: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    snapshot_revision: Mapped[int | None] = mapped_column(Integer, nullable=True)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     started_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
