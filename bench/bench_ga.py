@@ -1,15 +1,20 @@
 """Benchmark: gripdb's own placement GA against pymoo's GA on the same problems.
 
-    python -m bench.bench_ga [--seeds 10] [--counts 3,4,...,12] [--diameter-mm 40]
+    python -m bench.bench_ga [--seeds 10] [--counts 3,4,...,12] [--diameter-mm 40] [--synthetic]
 
-For n = 3 … 12 cups on one panel-like grid (the car-door example part when
-``gripdb.core.geometry`` provides it, else a synthetic door raster with a window cut-out,
-holes and a few surface classes), both engines get the same ``PlacementProblem`` (same fitness,
+For n = 3 … 12 cups on one panel-like grid (the car-door example part of
+``gripdb.core.geometry.example_part`` through the geometry pipeline, else a synthetic door raster
+with a window cut-out, holes and a few surface classes), both engines get the same ``PlacementProblem`` (same fitness,
 constraints and repair), the same initial population and the same evaluation budget
 (population × (generations + 1)); pymoo runs a vectorised ``Problem`` (``elementwise=False``), a
 ``Repair`` calling our repair and ``eliminate_duplicates=False``. Our GA is timed twice: with the
 full budget (no early stop) and with its default stall stop. Printed: median wall time and median
-best fitness over the seeds per n, feasible runs, and the speed ratio.
+best fitness over the seeds per n, feasible runs, and the speed ratio; then ``place_cups`` end to
+end as the service calls it (default r_max, four variants).
+
+The problems use r_max = ``R_MAX_FACTOR`` × MODEL's default and, per n, the first variant in which
+every cup can reach the feasible set, so every benchmarked problem has a feasible answer.
+``--synthetic`` forces the synthetic door even when the example part exists.
 """
 
 from __future__ import annotations
@@ -102,50 +107,64 @@ def segment(grid: PlacementGrid, mass_xy_mm: np.ndarray, n_cups: int, n_variants
     return np.array(out), np.full((n_variants, n_cups), r_max)
 
 
-def door_problems(diameter_mm: float, counts):
-    """(source name, {n: (grid, P_I (N, 2), r_max (N,))}) for variant 0 of each count."""
-    try:  # the example part of the geometry pipeline, when it exists
-        from gripdb.core.geometry import example_part  # type: ignore
-        from gripdb.core.geometry.pipeline import placement_grid  # type: ignore
-    except Exception:
-        example_part = None
-    if example_part is not None:
-        try:
-            return _example_part_problems(example_part, placement_grid, diameter_mm, counts)
-        except Exception as exc:  # pragma: no cover - depends on another module's API
-            print(f"(example part unusable: {exc!r}; using the synthetic door)")
+#: r_max used by the benchmark, as a multiple of MODEL.md's default (half the radius of a disc
+#: of the segment's area). With the default, the sector centroids next to the window have no
+#: feasible centre within reach for several n, and an impossible problem benchmarks nothing.
+R_MAX_FACTOR = 2.0
+VARIANTS = 4
+
+
+def _reachable(problems_by_variant):
+    """Index of the first variant in which every cup can reach the feasible set (else 0)."""
+    ok = [p.has_admissible.all() for p in problems_by_variant]
+    return ok.index(True) if any(ok) else 0
+
+
+def door_problems(diameter_mm: float, counts, synthetic: bool = False):
+    """(description, {n: (grid, P_I (N, 2), r_max (N,))}): per n, the first of four segmentation
+    variants in which every cup can reach the feasible set, r_max = ``R_MAX_FACTOR`` × default."""
+    if not synthetic:
+        try:  # the car-door example part of the geometry pipeline, when it exists
+            return _example_part_problems(diameter_mm, counts)
+        except ImportError as exc:
+            print(f"(no example part: {exc}; using the synthetic door)")
     grid, mass = synthetic_door(diameter_mm)
     from gripdb.core.placement import RasterLookup
 
     lookup = RasterLookup.from_grid(grid)
     probs = {}
     for n in counts:
-        # With MODEL's default r_max (half the segment-disc radius) the sector centroids next to
-        # the window have no feasible centre within reach from n = 7 on, and an impossible
-        # problem benchmarks nothing: use the full segment-disc radius, and the first of four
-        # variants in which every cup can reach the feasible set.
-        p_i, r_max = segment(grid, mass, n, n_variants=4, r_max_factor=1.0)
-        ok = [PlacementProblem(grid, p_i[v], r_max[v], lookup=lookup).has_admissible.all()
-              for v in range(len(p_i))]
-        v = ok.index(True) if any(ok) else 0
+        p_i, r_max = segment(grid, mass, n, n_variants=VARIANTS, r_max_factor=0.5 * R_MAX_FACTOR)
+        v = _reachable([PlacementProblem(grid, p_i[k], r_max[k], lookup=lookup)
+                        for k in range(len(p_i))])
         probs[n] = (grid, p_i[v], r_max[v])
     return ("synthetic door raster 1000 × 800 mm at 2 mm pitch (window cut-out, 5 holes, "
-            "4 surface classes); r_max = segment-disc radius"), probs
+            "4 surface classes)"), probs
 
 
-def _example_part_problems(example_part, placement_grid, diameter_mm, counts):  # pragma: no cover
-    """Adapter to the geometry helper's API; its exact shape is not known here, so this tries
-    the documented call ``placement_grid(part, diameter_mm, n_cups)`` returning
-    ``(grid, initial_points (V, N, 2), r_max (V, N) or (N,))``."""
-    part = example_part() if callable(example_part) else example_part
+def _example_part_problems(diameter_mm, counts):
+    """The example car door through the geometry pipeline (mesh -> PCA frame -> raster ->
+    placement grid with the default, illustrative nGOI -> segmentation)."""
+    from gripdb.catalog.defaults import NGOI
+    from gripdb.core.geometry import pipeline
+    from gripdb.core.geometry.example_part import build_car_door
+    from gripdb.core.placement import RasterLookup
+
+    vertices, faces = build_car_door()
+    geometry = pipeline.analyse_part(vertices, faces)
+    grid = pipeline.placement_grid(geometry, diameter_mm, NGOI)
+    lookup = RasterLookup.from_grid(grid)
     probs = {}
     for n in counts:
-        out = placement_grid(part, diameter_mm=diameter_mm, n_cups=n)
-        grid, p_i, r_max = out[0], np.asarray(out[1]), np.asarray(out[2])
-        p_i = p_i[0] if p_i.ndim == 3 else p_i
-        r_max = r_max[0] if r_max.ndim == 2 else r_max
-        probs[n] = (grid, p_i, r_max)
-    return "gripdb.core.geometry example part", probs
+        segs = pipeline.segment_part(geometry, grid, n, n_variants=VARIANTS)
+        p_i = [s.grasp_points_mm for s in segs]
+        r_max = [R_MAX_FACTOR * s.r_max_mm for s in segs]
+        v = _reachable([PlacementProblem(grid, p_i[k], r_max[k], lookup=lookup)
+                        for k in range(len(segs))])
+        probs[n] = (grid, p_i[v], r_max[v])
+    H, W = grid.frame.shape
+    return (f"gripdb.core.geometry.example_part car door ({W} × {H} px at "
+            f"{grid.frame.pitch_mm:g} mm, default illustrative nGOI)"), probs
 
 
 # ---------------------------------------------------------------------------- engines
@@ -196,10 +215,12 @@ def main(argv=None) -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--counts", default=",".join(str(n) for n in range(3, 13)))
     ap.add_argument("--diameter-mm", type=float, default=40.0)
+    ap.add_argument("--synthetic", action="store_true", help="use the synthetic door raster")
     args = ap.parse_args(argv)
     counts = [int(c) for c in args.counts.split(",")]
-    source, probs = door_problems(args.diameter_mm, counts)
-    print(f"problems: {source}; d = {args.diameter_mm:g} mm, clearance 5 mm, "
+    source, probs = door_problems(args.diameter_mm, counts, synthetic=args.synthetic)
+    print(f"problems: {source}; r_max = {R_MAX_FACTOR:g} × default; "
+          f"d = {args.diameter_mm:g} mm, clearance 5 mm, "
           f"population {POPULATION}, generations {GENERATIONS}, {args.seeds} seeds")
     print(f"budget: {POPULATION * (GENERATIONS + 1)} evaluations per run; own GA (stall) stops "
           f"after {STALL} generations without improvement")
@@ -223,6 +244,42 @@ def main(argv=None) -> None:
         print(f"| {n} | {f[0]:.3f} | {f[1]:.4f} | {f[2]}/{k} | {st[0]:.3f} | {st[1]:.4f} | "
               f"{st[3]:.0f} | {st[2]}/{k} | {pm[0]:.3f} | {pm[1]:.4f} | {pm[2]}/{k} | "
               f"{pm[0] / f[0]:.1f}× | {pm[0] / st[0]:.1f}× |")
+    if not args.synthetic:
+        end_to_end(args.diameter_mm, counts, min(args.seeds, 5))
+
+
+def end_to_end(diameter_mm: float, counts, seeds: int) -> None:
+    """place_cups as the service calls it: the example part (if present), MODEL's default r_max,
+    four variants, default GA settings; median wall time per call and per variant run."""
+    try:
+        from gripdb.catalog.defaults import NGOI
+        from gripdb.core.geometry import pipeline
+        from gripdb.core.geometry.example_part import build_car_door
+    except ImportError:
+        return
+    from gripdb.core.placement import RasterLookup, place_cups
+
+    geometry = pipeline.analyse_part(*build_car_door())
+    grid = pipeline.placement_grid(geometry, diameter_mm, NGOI)
+    lookup = RasterLookup.from_grid(grid)
+    print(f"\nplace_cups end to end (example door, default r_max, {VARIANTS} variants, defaults "
+          f"population/generations/stall; variants proved impossible are skipped):")
+    print("| n | time per call s | GA runs | time per run s | feasible | fitness | reason |")
+    print("|---|---|---|---|---|---|---|")
+    for n in counts:
+        segs = pipeline.segment_part(geometry, grid, n, n_variants=VARIANTS)
+        p_i = np.stack([s.grasp_points_mm for s in segs])
+        r_max = np.stack([s.r_max_mm for s in segs])
+        times = []
+        for s in range(seeds):
+            t = time.perf_counter()
+            res = place_cups(grid, p_i, r_max, seed=s, lookup=lookup)
+            times.append(time.perf_counter() - t)
+        runs = sum(v is not None for v in res.variants)
+        med = statistics.median(times)
+        per_run = f"{med / runs:.3f}" if runs else "–"
+        reason = (res.reason or "")[:60]
+        print(f"| {n} | {med:.3f} | {runs} | {per_run} | {res.feasible} | {res.fitness:.4f} | {reason} |")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,12 @@ One generation:
 3. **Mutation**: each cup moves with probability ``max(1/N, mutation_rate)`` by an isotropic
    Gaussian step whose σ is ``r_max_i`` times a log-uniform factor in
    [``mutation_sigma_min``, ``mutation_sigma_max``] — coarse steps explore the disc, fine steps
-   polish the springs of Eq. 1.
+   polish the springs of Eq. 1. Then, with probability ``rotation_rate``, the whole child is
+   rotated about its own centroid by a Gaussian angle of the same log-uniform scale (arc length
+   ≈ factor · mean r_max). Why: f1 is invariant under rigid motions and a rotation about the
+   centroid leaves f2 unchanged, so good layouts lie along curved valleys that per-cup steps
+   can only follow by many coordinated moves; on the door benchmark this turned runs stuck with
+   one cup on the wrong side of the window into good ones.
 4. **Repair** into the admissible set of every cup (``PlacementProblem.repair``).
 5. **Survival**: (μ + λ) — parents and children ranked together, the best ``population`` kept
    (elitism: the best individual is never lost).
@@ -84,10 +89,11 @@ def minimize_ga(
     generations: int = DEFAULT_GENERATIONS,
     stall_generations: int | None = DEFAULT_STALL_GENERATIONS,
     crossover_rate: float = 0.9,
-    blend_alpha: float = 0.1,
+    blend_alpha: float = 0.3,
     mutation_rate: float = 0.5,
     mutation_sigma_min: float = 0.001,
     mutation_sigma_max: float = 0.3,
+    rotation_rate: float = 0.3,
     rng: np.random.Generator | None = None,
     x0: np.ndarray | None = None,
 ) -> GAResult:
@@ -100,9 +106,10 @@ def minimize_ga(
     generations : int >= 0      generation cap; evaluations <= population · (generations + 1)
     stall_generations : int or None   stop after this many generations without improvement of
                                 the best individual; None or 0 = never stop early
-    crossover_rate, blend_alpha, mutation_rate, mutation_sigma_min, mutation_sigma_max : float
-                                operator parameters (module docstring); sigmas are fractions of
-                                each cup's r_max
+    crossover_rate, blend_alpha, mutation_rate, mutation_sigma_min, mutation_sigma_max,
+    rotation_rate : float       operator parameters (module docstring); sigmas are fractions of
+                                each cup's r_max. Defaults tuned on the benchmark's door problems
+                                (bench/bench_ga.py); the medians differ little between settings.
     rng : numpy.random.Generator   the only source of randomness (default: ``default_rng(0)``)
     x0 : (population, N, 2) float, optional   initial population instead of
                                 :func:`initial_population` (repaired before use)
@@ -130,6 +137,7 @@ def minimize_ga(
     message = f"reached the generation cap ({generations})"
     p_mut = max(1.0 / n, mutation_rate)
     log_lo, log_hi = np.log(mutation_sigma_min), np.log(mutation_sigma_max)
+    r_mean = float(r_max.mean())
 
     for gen in range(1, generations + 1):
         # 1. Binary tournaments on the Deb rank (= index, see above): 2 parents per pair.
@@ -151,6 +159,17 @@ def minimize_ga(
         sigma = np.exp(rng.uniform(log_lo, log_hi, size=(pop, n))) * r_max
         step = rng.normal(size=(pop, n, 2)) * (sigma * mutate)[..., None]
         children = children + step
+        if rotation_rate > 0 and n > 1:
+            # Rigid rotation about the child's centroid (module docstring: f1 and f2 unchanged).
+            centre = children.mean(axis=1, keepdims=True)                    # (pop, 1, 2)
+            rel = children - centre
+            radius = np.sqrt(np.square(rel).sum(-1)).mean(-1)               # (pop,) mm
+            scale = np.exp(rng.uniform(log_lo, log_hi, size=pop)) * r_mean
+            theta = rng.normal(size=pop) * scale / np.maximum(radius, 1e-9)
+            theta = np.where(rng.random(pop) < rotation_rate, theta, 0.0)[:, None]
+            cos, sin = np.cos(theta), np.sin(theta)
+            children = centre + np.stack([cos * rel[..., 0] - sin * rel[..., 1],
+                                          sin * rel[..., 0] + cos * rel[..., 1]], axis=-1)
 
         # 4. Repair, evaluate.
         children = problem.repair(children)
