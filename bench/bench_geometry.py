@@ -11,8 +11,8 @@ For every size a fresh child process (spawn) parses the STL bytes (``load_mesh``
 ``analyse_part``, ``placement_grid`` for one diameter with an nGOI for every class and
 ``segment_part`` (N = 4, P = 8), and reports the wall time of each stage and its peak resident
 memory (``ru_maxrss``, which includes the interpreter, numpy/scipy/shapely/skimage and the
-file's bytes; the baseline after imports and a warm-up on a two-triangle sheet is printed too). The STL files are generated in a
-separate child first, so generating them does not count.
+file's bytes; the baseline after imports and a warm-up on a two-triangle sheet is printed too).
+The STL files are generated in a separate child first, so generating them does not count.
 """
 
 from __future__ import annotations

@@ -41,6 +41,8 @@ from gripdb.core.geometry.pipeline import (
     surface_class_map,
     to_original,
 )
+from gripdb.core.geometry.example_part import build_car_door, example_part_stl_bytes
+from gripdb.core.geometry.preview import render_preview_png, render_preview_svg
 from gripdb.core.geometry.segmentation import (
     Segmentation,
     segment_mass_points,
@@ -55,13 +57,17 @@ __all__ = [
     "PartGeometry",
     "Segmentation",
     "analyse_part",
+    "build_car_door",
     "center_of_mass_feasible",
     "feasible_centres",
     "graspable_geojson",
+    "example_part_stl_bytes",
     "load_mesh",
     "load_mesh_in_subprocess",
     "outline_geojson",
     "placement_grid",
+    "render_preview_png",
+    "render_preview_svg",
     "segment_mass_points",
     "segment_part",
     "segmentation_variants",

@@ -110,10 +110,10 @@ def fit_quadric(height_mm: np.ndarray, valid: np.ndarray, pitch_mm: float, radiu
     fft_shape = [sfft.next_fast_len(shape[0] + 2 * rk, real=True), sfft.next_fast_len(shape[1] + 2 * rk, real=True)]
 
     def spectrum(img: np.ndarray) -> np.ndarray:
-        return sfft.rfft2(img, s=fft_shape, workers=-1)
+        return sfft.rfft2(img, s=fft_shape)
 
     def correlate(img_spec: np.ndarray, kern: np.ndarray) -> np.ndarray:
-        full = sfft.irfft2(img_spec * spectrum(kern[::-1, ::-1]), s=fft_shape, workers=-1)
+        full = sfft.irfft2(img_spec * spectrum(kern[::-1, ::-1]), s=fft_shape)
         return full[rk:rk + shape[0], rk:rk + shape[1]][where]
 
     W_spec = spectrum(wmask)

@@ -28,6 +28,10 @@ class GeometryParams:
             bounding box in the PCA frame stays within ``max_raster_pixels``.
         max_raster_pixels = 2_000_000
             Cap on H·W of the height map (memory and time bound for huge parts).
+        edge_supersample = 4
+            The distances to the outline and holes come from a coverage raster this many times
+            finer (capped at 16 M pixels), so edge margins are resolved to pitch/(2·factor)
+            instead of pitch/2; 1 = off.
     Mass (MODEL.md §6.2)
         mass_model = "surface"
             ``"surface"``: uniform sheet thickness, the centre of mass and principal axes are the
@@ -94,6 +98,7 @@ class GeometryParams:
 
     pitch_mm: float = 2.0
     max_raster_pixels: int = 2_000_000
+    edge_supersample: int = 4
     mass_model: str = "surface"
     mass_points: int = 20_000
     seed: int = 0
@@ -140,7 +145,7 @@ class GeometryParams:
                 and 0 < self.min_footprint_coverage <= 1):
             errors.append({"field": "min_footprint_coverage", "value": _jsonable(self.min_footprint_coverage),
                            "problem": "must lie in (0, 1]"})
-        for name, low in (("max_raster_pixels", 1024), ("mass_points", 16)):
+        for name, low in (("max_raster_pixels", 1024), ("mass_points", 16), ("edge_supersample", 1)):
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
                 errors.append({"field": name, "value": _jsonable(value), "limit": low,

@@ -29,9 +29,12 @@ from gripdb.core.geometry.outline import mask_to_polygons, polygons_to_geojson, 
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.core.geometry.raster import choose_raster, zbuffer
 from gripdb.core.geometry.segmentation import Segmentation, segmentation_variants
-from gripdb.core.geometry.surface import EXCLUSION_NAMES, SideView, side_view
+from gripdb.core.geometry.surface import EXCLUSION_NAMES, SideView, edge_distance, side_view
 from gripdb.core.types import SURFACE_CLASSES, UNGRASPABLE, PlacementGrid, RasterFrame
 from gripdb.errors import InvalidInput
+
+
+_MAX_FINE_PIXELS = 16_000_000   # cap of the supersampled coverage raster (edge distances)
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,13 +170,16 @@ def analyse_part(vertices: np.ndarray, faces: np.ndarray, params: GeometryParams
     hi = np.array([tri_f[..., 0].max(), tri_f[..., 1].max()])
     raster = choose_raster(lo, hi, params.pitch_mm, params.max_raster_pixels)
     zbuf = zbuffer(tri_f, raster)
+    h, w = raster.shape
+    factor = max(1, min(params.edge_supersample, int(np.sqrt(_MAX_FINE_PIXELS / (h * w)))))
+    edge = edge_distance(tri_f, raster, factor) if factor > 1 else None
     fn = np.cross(tri_f[:, 1] - tri_f[:, 0], tri_f[:, 2] - tri_f[:, 0])
     norm = np.linalg.norm(fn, axis=1, keepdims=True)
     fn = np.divide(fn, norm, out=np.zeros_like(fn), where=norm > 0)   # slivers: no normal, never graspable
     del tri_f
 
     sides = ("+z", "-z") if params.grip_side == "auto" else (params.grip_side,)
-    views = {s: side_view(zbuf, fn, raster, s, params) for s in sides}
+    views = {s: side_view(zbuf, fn, raster, s, params, edge_distance_mm=edge) for s in sides}
     areas_by_side = {s: float(v.graspable(params.edge_margin_mm).sum()) * raster.pitch_mm**2
                      for s, v in views.items()}
     if params.grip_side == "auto":

@@ -92,6 +92,7 @@ def _scene(geometry: Any, diameter_mm: float | None, cups: Sequence[Sequence[flo
         px, py = to_px(cxy[:, 0], cxy[:, 1])
         cup_list = list(zip(px, py))
     present = {name: bool((graspable & (cls == code)).any()) for name, code in zip(names, codes)}
+    present["gable crease line"] = bool(view.gable_line.any())
     axis_len = _nice(0.15 * span_x)
     bar = _nice(0.2 * span_x)
     return {
@@ -100,7 +101,8 @@ def _scene(geometry: Any, diameter_mm: float | None, cups: Sequence[Sequence[flo
         "rings": rings, "cups": cup_list, "cup_r_px": 0.5 * d_show * scale, "d_show": d_show,
         "diameter_given": diameter_mm is not None, "present": present, "axis_len": axis_len, "bar": bar,
         "com": to_px(0.0, 0.0), "x_tip": to_px(axis_len, 0.0), "y_tip": to_px(0.0, axis_len),
-        "title": (f"grip side {geometry.grip_side} · pitch {p:g} mm · surface {geometry.surface_area_mm2 / 1e6:.3f} m² · "
+        "title": (f"grip side {geometry.grip_side} · pitch {p:g} mm · "
+                  f"surface {geometry.surface_area_mm2 / 1e6:.3f} m² · "
                   f"graspable {geometry.graspable_area_mm2 / 1e6:.3f} m² · classes for d = {d_show:g} mm"),
     }
 
@@ -118,7 +120,8 @@ def _nice(x: float) -> float:
 
 def _legend_items(sc: dict[str, Any]) -> list[tuple[str, tuple[int, int, int]]]:
     items = [(name.replace("_", " "), col) for name, col in CLASS_COLORS.items() if sc["present"].get(name)]
-    items += [("gable crease line", GABLE_LINE_COLOR)]
+    if sc["present"]["gable crease line"]:
+        items.append(("gable crease line", GABLE_LINE_COLOR))
     items += list(EXCLUSION_COLORS.items())
     return items
 
@@ -160,7 +163,8 @@ def render_preview_svg(geometry: Any, diameter_mm: float | None = None,
         out.append(f'<polygon points="{pts}" fill="none" stroke="black" stroke-width="1.2"/>')
     for k, (x, y) in enumerate(sc["cups"]):
         out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="{sc["cup_r_px"]:.1f}" fill="none" stroke="#d62728" '
-                   f'stroke-width="2"/><text x="{x:.1f}" y="{y + 4:.1f}" text-anchor="middle" fill="#d62728">{k + 1}</text>')
+                   f'stroke-width="2"/><text x="{x:.1f}" y="{y + 4:.1f}" text-anchor="middle" '
+                   f'fill="#d62728">{k + 1}</text>')
     (cx, cy), (xx, xy), (yx, yy) = sc["com"], sc["x_tip"], sc["y_tip"]
     out.append(f'<line x1="{cx:.1f}" y1="{cy:.1f}" x2="{xx:.1f}" y2="{xy:.1f}" stroke="#c00000" stroke-width="2"/>'
                f'<text x="{xx + 4:.1f}" y="{xy + 4:.1f}" fill="#c00000">x</text>')

@@ -18,6 +18,12 @@ import numpy as np
 from gripdb.core.types import RasterFrame
 
 PAD_PX = 2  # empty pixels kept around the part so every contour closes and edges are boundaries
+#: pixel centres sit at (k + LATTICE_OFFSET) · pitch from the frame origin. CAD parts are
+#: dimensioned in round millimetres about a symmetric centre; a lattice through the origin would
+#: put pixel centres exactly on their edges, where coverage is a coin toss (all of an edge's
+#: pixels in, or all out: a bias of half a pixel along the whole edge). An irrational fraction
+#: keeps round-number edges off the pixel centres for every pitch.
+LATTICE_OFFSET = (2.0**0.5 - 1.0) / 2.0        # ≈ 0.207
 
 
 def choose_raster(xy_min: np.ndarray, xy_max: np.ndarray, pitch_mm: float, max_pixels: int,
@@ -25,20 +31,27 @@ def choose_raster(xy_min: np.ndarray, xy_max: np.ndarray, pitch_mm: float, max_p
     """Raster covering the box [xy_min, xy_max] (frame mm) at ``pitch_mm`` or coarser.
 
     The pitch is raised (to 3 significant digits, upwards) until H·W <= ``max_pixels``. Pixel
-    centres sit on integer multiples of the pitch, so the frame origin (the centre of mass) is
-    a pixel centre.
+    centres sit at (k + :data:`LATTICE_OFFSET`) · pitch.
     """
     pitch = float(pitch_mm)
     span = np.maximum(np.asarray(xy_max, float) - np.asarray(xy_min, float), 0.0)
+
+    def first_last(lo: float, hi: float, p: float) -> tuple[int, int]:
+        off = LATTICE_OFFSET * p
+        return math.floor((lo - off) / p), math.floor((hi - off) / p) + 1
+
     for _ in range(64):
-        w = int(math.floor(xy_max[0] / pitch) - math.floor(xy_min[0] / pitch)) + 1 + 2 * pad_px
-        h = int(math.floor(xy_max[1] / pitch) - math.floor(xy_min[1] / pitch)) + 1 + 2 * pad_px
+        kx0, kx1 = first_last(xy_min[0], xy_max[0], pitch)
+        ky0, ky1 = first_last(xy_min[1], xy_max[1], pitch)
+        w = kx1 - kx0 + 1 + 2 * pad_px
+        h = ky1 - ky0 + 1 + 2 * pad_px
         if h * w <= max_pixels:
             break
         need = math.sqrt(float(span[0] + 2 * pad_px * pitch) * float(span[1] + 2 * pad_px * pitch) / max_pixels)
         pitch = _round_up(max(need, pitch * 1.01))
-    ox = (math.floor(xy_min[0] / pitch) - pad_px) * pitch
-    oy = (math.floor(xy_min[1] / pitch) - pad_px) * pitch
+    off = LATTICE_OFFSET * pitch
+    ox = (kx0 - pad_px) * pitch + off
+    oy = (ky0 - pad_px) * pitch + off
     return RasterFrame(origin_mm=(float(ox), float(oy)), pitch_mm=pitch, shape=(h, w))
 
 
@@ -74,6 +87,55 @@ def zbuffer(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int = 1 << 2
     (zero projected area) are skipped: walls parallel to z appear as height steps.
     """
     h, w = raster.shape
+    out_idx: list[np.ndarray] = []
+    out_z: list[np.ndarray] = []
+    out_f: list[np.ndarray] = []
+    for idx, z, f in _iter_candidates(tri, raster, chunk_candidates):
+        out_idx.append(idx)
+        out_z.append(z)
+        out_f.append(f)
+    z_top = np.full((h, w), np.nan)
+    z_bot = np.full((h, w), np.nan)
+    f_top = np.full((h, w), -1, dtype=np.int64)
+    f_bot = np.full((h, w), -1, dtype=np.int64)
+    if out_idx:
+        idx = np.concatenate(out_idx)
+        z = np.concatenate(out_z)
+        f = np.concatenate(out_f)
+        if len(idx):
+            order = np.lexsort((z, idx))          # by pixel, then by height
+            idx_s = idx[order]
+            first = np.r_[0, np.flatnonzero(np.diff(idx_s)) + 1]
+            last = np.r_[first[1:] - 1, len(idx_s) - 1]
+            pix = idx_s[first]
+            top, bot = order[last], order[first]
+            z_top.ravel()[pix] = z[top]
+            f_top.ravel()[pix] = f[top]
+            z_bot.ravel()[pix] = z[bot]
+            f_bot.ravel()[pix] = f[bot]
+    return ZBuffer(z_top, f_top, z_bot, f_bot)
+
+
+def coverage(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int = 1 << 20) -> np.ndarray:
+    """(H, W) bool: pixel centres inside some triangle's projection (same test as :func:`zbuffer`)."""
+    mask = np.zeros(raster.shape, dtype=bool)
+    flat = mask.ravel()
+    for idx, _, _ in _iter_candidates(tri, raster, chunk_candidates):
+        flat[idx] = True
+    return mask
+
+
+def supersampled(raster: RasterFrame, factor: int) -> RasterFrame:
+    """The raster at ``factor`` × the resolution whose every ``factor``-th pixel centre, in both
+    directions, is a pixel centre of ``raster``: fine[i·f, j·f] = coarse[i, j]."""
+    h, w = raster.shape
+    return RasterFrame(origin_mm=raster.origin_mm, pitch_mm=raster.pitch_mm / factor,
+                       shape=((h - 1) * factor + 1, (w - 1) * factor + 1))
+
+
+def _iter_candidates(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int):
+    """Yield (flat pixel index, z, face) of pixel centres inside triangles, chunk by chunk."""
+    h, w = raster.shape
     ox, oy = raster.origin_mm
     p = raster.pitch_mm
     x = tri[:, :, 0]
@@ -99,42 +161,15 @@ def zbuffer(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int = 1 << 2
     scale = np.maximum(xmax - xmin, ymax - ymin)
     keep = (count > 0) & (np.abs(den) > 1e-12 * scale * scale)
     faces = np.flatnonzero(keep)
-
-    out_idx: list[np.ndarray] = []
-    out_z: list[np.ndarray] = []
-    out_f: list[np.ndarray] = []
-    if len(faces):
-        cum = np.cumsum(count[faces])
-        # chunk boundaries: consecutive faces whose candidates add up to <= chunk_candidates
-        cuts = np.searchsorted(cum, np.arange(chunk_candidates, cum[-1], chunk_candidates), side="right")
-        # a face larger than a chunk makes repeated cuts: unique keeps every chunk non-empty
-        starts = np.unique(np.r_[0, cuts, len(faces)])
-        for a, b in zip(starts[:-1], starts[1:]):
-            sel = faces[a:b]
-            idx, z, f = _candidates(sel, tri, i0, j0, ni, nj, den, ox, oy, p, w)
-            out_idx.append(idx)
-            out_z.append(z)
-            out_f.append(f)
-    z_top = np.full((h, w), np.nan)
-    z_bot = np.full((h, w), np.nan)
-    f_top = np.full((h, w), -1, dtype=np.int64)
-    f_bot = np.full((h, w), -1, dtype=np.int64)
-    if out_idx:
-        idx = np.concatenate(out_idx)
-        z = np.concatenate(out_z)
-        f = np.concatenate(out_f)
-        if len(idx):
-            order = np.lexsort((z, idx))          # by pixel, then by height
-            idx_s = idx[order]
-            first = np.r_[0, np.flatnonzero(np.diff(idx_s)) + 1]
-            last = np.r_[first[1:] - 1, len(idx_s) - 1]
-            pix = idx_s[first]
-            top, bot = order[last], order[first]
-            z_top.ravel()[pix] = z[top]
-            f_top.ravel()[pix] = f[top]
-            z_bot.ravel()[pix] = z[bot]
-            f_bot.ravel()[pix] = f[bot]
-    return ZBuffer(z_top, f_top, z_bot, f_bot)
+    if not len(faces):
+        return
+    cum = np.cumsum(count[faces])
+    # chunk boundaries: consecutive faces whose candidates add up to <= chunk_candidates
+    cuts = np.searchsorted(cum, np.arange(chunk_candidates, cum[-1], chunk_candidates), side="right")
+    # a face larger than a chunk makes repeated cuts: unique keeps every chunk non-empty
+    starts = np.unique(np.r_[0, cuts, len(faces)])
+    for a, b in zip(starts[:-1], starts[1:]):
+        yield _candidates(faces[a:b], tri, i0, j0, ni, nj, den, ox, oy, p, w)
 
 
 def _candidates(sel: np.ndarray, tri: np.ndarray, i0: np.ndarray, j0: np.ndarray, ni: np.ndarray,

@@ -15,7 +15,8 @@ directions; the band where the turn reaches the gable range is thinned to a one-
 for the classifier (§6.6).
 
 The boundary distance of every pixel, ``edt(graspable) · pitch − pitch / 2`` (the boundary
-lies half a pixel beyond the last graspable pixel centre), gives the graspable area
+lies half a pixel beyond the last graspable pixel centre; for the outline and holes computed on
+a supersampled coverage raster, see :func:`edge_distance`), gives the graspable area
 (``>= edge_margin_mm``) and the feasible centres of any diameter
 (``>= edge_margin_mm + d/2 + tolerance_zone_mm``) with one distance transform.
 """
@@ -33,6 +34,7 @@ from gripdb.core.types import RasterFrame
 
 #: reason codes of :attr:`SideView.exclusion`
 GRASPABLE, UNCOVERED, TILTED, STEP, SHARP_CREASE = 0, 1, 2, 3, 4
+_TIE_MM = 1e-4
 EXCLUSION_NAMES = {GRASPABLE: "graspable", UNCOVERED: "uncovered", TILTED: "tilted",
                    STEP: "step", SHARP_CREASE: "sharp_crease"}
 
@@ -65,22 +67,33 @@ class SideView:
         return self.exclusion != UNCOVERED
 
     def graspable(self, edge_margin_mm: float) -> np.ndarray:
-        """(H, W) bool graspable area: at least ``edge_margin_mm`` from every boundary."""
-        return self.boundary_distance_mm >= edge_margin_mm
+        """(H, W) bool graspable area: more than ``edge_margin_mm`` from every boundary."""
+        return self.within(edge_margin_mm)
 
     def feasible(self, clearance_mm: float) -> np.ndarray:
         """(H, W) bool centres whose disc of radius ``clearance_mm`` (= margin + d/2 + tol)
         lies in the graspable surface."""
-        return self.boundary_distance_mm >= clearance_mm
+        return self.within(clearance_mm)
+
+    def within(self, clearance_mm: float) -> np.ndarray:
+        """(H, W) bool pixels farther than ``clearance_mm`` from every boundary.
+
+        Ties go out: a boundary along a raster axis gives distances on a half-pixel grid, so a
+        clearance of an odd number of half pixels (5 mm at 2 mm pitch) is met exactly by a whole
+        row of pixels whose true distance is half a pixel either side; admitting them would
+        claim half a pixel along the whole edge that may not be there."""
+        return self.boundary_distance_mm > clearance_mm + _TIE_MM
 
 
 def side_view(zbuf: ZBuffer, face_normals: np.ndarray, raster: RasterFrame, side: str,
-              params: GeometryParams) -> SideView:
+              params: GeometryParams, edge_distance_mm: np.ndarray | None = None) -> SideView:
     """Build the :class:`SideView` of grip side ``"+z"`` or ``"-z"`` (MODEL.md §6.4–§6.5).
 
     zbuf : the two-sided z-buffer in the PCA frame; face_normals : (F, 3) unit face normals in
     the PCA frame (any winding); raster : the PCA-frame raster of ``zbuf``. For ``-z`` the
     result is expressed in the flipped frame (x, −y, −z): rows reversed, origin moved.
+    edge_distance_mm : (H, W) distance of each pixel centre to the outline/holes, PCA-frame
+    orientation, from a supersampled coverage (:func:`edge_distance`); None: from this raster.
     """
     if side == "+z":
         z = zbuf.z_top
@@ -159,11 +172,37 @@ def side_view(zbuf: ZBuffer, face_normals: np.ndarray, raster: RasterFrame, side
     exclusion[sharp_line] = SHARP_CREASE
     exclusion[~covered] = UNCOVERED
     base = exclusion == GRASPABLE
-    dist = ndimage.distance_transform_edt(base) * p - 0.5 * p
+    if edge_distance_mm is None:
+        dist = ndimage.distance_transform_edt(base) * p - 0.5 * p
+    else:
+        edge = edge_distance_mm if side == "+z" else edge_distance_mm[::-1]
+        inner = covered & ~base                 # tilted, steps, sharp creases
+        if inner.any():
+            dist = np.minimum(edge, ndimage.distance_transform_edt(~inner) * p - 0.5 * p)
+        else:
+            dist = edge
     bd = np.where(base, np.maximum(dist, 0.0), 0.0).astype(np.float32)
 
     height = np.where(covered, z, np.nan).astype(np.float32)
     return SideView(frame, height, n.astype(np.float32), exclusion, bd, gable_line, crease_deg)
+
+
+def edge_distance(tri: np.ndarray, raster: RasterFrame, factor: int) -> np.ndarray:
+    """(H, W) float distance (mm) of each pixel centre of ``raster`` to the part's projected
+    outline and holes, resolved on a raster ``factor`` × finer (coverage only).
+
+    The boundary distance of a raster is quantised to whole pixels: along an edge parallel to
+    a raster axis every pixel of a row gets the same value, half a pixel off the truth either
+    way, and a margin of an odd number of half pixels ties with the whole row. Coverage at
+    pitch/factor shrinks that to pitch/(2·factor). 0 outside the part.
+    """
+    from gripdb.core.geometry.raster import coverage, supersampled
+
+    fine = supersampled(raster, factor)
+    cov = coverage(tri, fine)
+    pf = fine.pitch_mm
+    d = ndimage.distance_transform_edt(cov) * pf - 0.5 * pf
+    return np.where(cov, np.maximum(d, 0.0), 0.0)[::factor, ::factor]
 
 
 def _shift(a: np.ndarray, di: int, dj: int, fill: float | bool) -> np.ndarray:

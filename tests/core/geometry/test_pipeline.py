@@ -90,14 +90,40 @@ def test_geometry_is_picklable_and_small(plate):
     assert json.dumps(plate.summary())
 
 
-def test_raster_convention_puts_the_centre_of_mass_on_a_pixel(plate):
+def test_raster_convention(plate):
+    from gripdb.core.geometry.raster import LATTICE_OFFSET
+
     r = plate.raster
-    ij = np.rint(-np.asarray(r.origin_mm) / r.pitch_mm)
-    np.testing.assert_allclose(np.asarray(r.origin_mm) + ij * r.pitch_mm, 0.0, atol=1e-9)
+    # pixel centres at (k + offset)·pitch from the centre of mass: round-number edges of CAD parts
+    # never fall on a pixel centre
+    k = (np.asarray(r.origin_mm) / r.pitch_mm) - LATTICE_OFFSET
+    np.testing.assert_allclose(k, np.rint(k), atol=1e-9)
     # pixel [i, j] is at x = ox + j p, y = oy + i p: the covered rows span the plate's short side
     rows = np.flatnonzero(plate.view.covered.any(axis=1))
     cols = np.flatnonzero(plate.view.covered.any(axis=0))
     assert (cols[-1] - cols[0]) > (rows[-1] - rows[0])
+
+
+def test_axis_aligned_round_number_plate_within_half_a_pixel():
+    """A 400 × 300 × 2 mm closed box (both skins, walls parallel to the grip direction): the
+    edges at round numbers are the raster's worst case (every edge pixel ties)."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=(400.0, 300.0, 2.0))
+    g = analyse_part(box.vertices, box.faces)
+    assert g.surface_area_mm2 == pytest.approx(2 * 120000 + 2 * 2 * 700)
+    assert g.projected_area_mm2 == pytest.approx(120000.0, abs=1400 * g.pitch_mm / 2)
+    m = g.params.edge_margin_mm
+    w, h = 400 - 2 * m, 300 - 2 * m
+    assert abs(g.graspable_area_mm2 - w * h) <= 2 * (w + h) * g.pitch_mm / 4
+    assert g.summary()["excluded_area_mm2"]["step"] == 0.0
+    # the supersampled coverage holds the coarse one at every coarse pixel centre
+    from gripdb.core.geometry.raster import coverage, supersampled
+
+    assert g.grip_side == "+z"                  # a tie: the raster is the PCA frame's own
+    tri = g.pca_frame.to_frame(box.vertices[box.faces])
+    fine = coverage(tri, supersampled(g.raster, 4))
+    np.testing.assert_array_equal(fine[::4, ::4], g.view.covered)
 
 
 def test_pitch_grows_for_huge_parts():

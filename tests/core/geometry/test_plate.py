@@ -2,7 +2,8 @@
 as meshed and after an arbitrary rotation + translation, evenly and very unevenly meshed.
 
 Raster tolerance: the raster resolves a boundary to ±pitch/2, so an area bounded by a curve of
-length P may be off by at most P · pitch / 2.
+length P may be off by at most P · pitch / 2. Distances to the outline and holes come from a
+4× supersampled coverage, so areas the outline and holes bound are held to P · pitch / 4.
 """
 
 from __future__ import annotations
@@ -109,7 +110,7 @@ def test_graspable_area_shrinks_by_the_margin(plates, key):
     g, _, _ = plates[key]
     m = g.params.edge_margin_mm
     area, length = shrunk_plate(m)
-    assert abs(g.graspable_area_mm2 - area) < length * g.pitch_mm / 2
+    assert abs(g.graspable_area_mm2 - area) < length * g.pitch_mm / 4
     assert g.summary()["excluded_area_mm2"] == {"graspable": pytest.approx(g.projected_area_mm2),
                                                 "tilted": 0.0, "step": 0.0, "sharp_crease": 0.0}
 
@@ -122,7 +123,7 @@ def test_feasible_centres_and_all_plane(plates, key, diameter):
     area, length = shrunk_plate(c)
     grid = placement_grid(g, diameter, {"plane": 1.0})
     p2 = g.pitch_mm**2
-    assert abs(grid.feasible.sum() * p2 - area) < length * g.pitch_mm / 2
+    assert abs(grid.feasible.sum() * p2 - area) < length * g.pitch_mm / 4
     assert grid.extra["class_areas_mm2"]["plane"] == pytest.approx(grid.feasible.sum() * p2)
     assert set(np.unique(grid.surface_class[grid.feasible])) == {0}
     assert np.all(grid.ngoi[grid.feasible] == 1.0) and np.all(grid.ngoi[~grid.feasible] == 0.0)
@@ -138,21 +139,25 @@ def test_frame_invariant_answers_agree(plates):
         assert f30 == pytest.approx(feasible_centres(ref, 30.0).sum(), rel=0.01)
 
 
-def test_finer_pitch_is_more_accurate():
+def test_finer_pitch_and_no_supersampling():
     v, f = plate_with_hole()
     g1 = analyse_part(v, f, GeometryParams(pitch_mm=1.0))
     assert g1.pitch_mm == 1.0
     area, length = shrunk_plate(g1.params.edge_margin_mm)
-    assert abs(g1.graspable_area_mm2 - area) < length * 1.0 / 2
+    assert abs(g1.graspable_area_mm2 - area) < length * 1.0 / 4
+    # without the supersampled edge distances the raster's own half-pixel bound holds
+    g0 = analyse_part(v, f, GeometryParams(edge_supersample=1))
+    assert abs(g0.graspable_area_mm2 - area) < length * g0.pitch_mm / 2
+    assert abs(g0.graspable_area_mm2 - area) > abs(analyse_part(v, f).graspable_area_mm2 - area)
 
 
 def test_margins_are_parameters():
     v, f = plate_with_hole()
     g = analyse_part(v, f, GeometryParams(edge_margin_mm=12.0, tolerance_zone_mm=0.0))
     area, length = shrunk_plate(12.0)
-    assert abs(g.graspable_area_mm2 - area) < length * g.pitch_mm / 2
+    assert abs(g.graspable_area_mm2 - area) < length * g.pitch_mm / 4
     area, length = shrunk_plate(12.0 + 20.0)
-    assert abs(feasible_centres(g, 40.0).sum() * g.pitch_mm**2 - area) < length * g.pitch_mm / 2
+    assert abs(feasible_centres(g, 40.0).sum() * g.pitch_mm**2 - area) < length * g.pitch_mm / 4
 
 
 def test_to_original_lands_on_the_plate(plates):
