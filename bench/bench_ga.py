@@ -116,7 +116,7 @@ VARIANTS = 4
 
 def _reachable(problems_by_variant):
     """Index of the first variant in which every cup can reach the feasible set (else 0)."""
-    ok = [p.has_admissible.all() for p in problems_by_variant]
+    ok = [p.has_admissible.all() for p in problems_by_variant]  # every cup has a repair target
     return ok.index(True) if any(ok) else 0
 
 

@@ -163,8 +163,8 @@ def place_cups(
                                    weights=weights, lookup=lookup)
         problems.append(problem)
         reason = global_reason
-        if reason is None and not problem.has_admissible.all():
-            bad = np.nonzero(~problem.has_admissible)[0]
+        if reason is None and not problem.can_reach.all():
+            bad = np.nonzero(~problem.can_reach)[0]
             reason = ("no feasible centre within r_max of initial point(s) "
                       + ", ".join(str(int(c)) for c in bad))
         pre_reasons.append(reason)

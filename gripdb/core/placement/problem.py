@@ -144,8 +144,11 @@ class PlacementProblem:
         ``_win_j0[c] .. _win_j0[c] + Sj - 1``: the bounding box of the largest confinement disc,
         shifted to lie inside the raster, so it always covers the cup's disc ∩ raster and memory
         stays below N·H·W int32. ``_win_nearest[c, a, b]`` is the flat raster index of the
-        admissible pixel nearest to window pixel (a, b), or -1 when cup c has no admissible pixel
-        at all (its confinement disc misses the feasible set).
+        admissible pixel nearest to window pixel (a, b), or -1 when no pixel centre of cup c's
+        disc is feasible; the repair then uses ``_fallback_xy[c]``. ``has_admissible[c]``: the
+        repair has an admissible target for cup c (a feasible pixel centre in the disc, or P_I
+        itself). ``can_reach[c]``: some point of the disc lies in a feasible pixel at all (a pixel
+        whose centre is within r_max + pitch·√2/2); False proves the problem infeasible.
         """
         lk = self.lookup
         p = lk.pitch_mm
@@ -160,6 +163,7 @@ class PlacementProblem:
         self._win_shape = (si, sj)
         nearest = np.full((self.n_cups, si, sj), -1, dtype=np.int32 if H * W < 2**31 else np.int64)
         has_admissible = np.zeros(self.n_cups, dtype=bool)
+        can_reach = np.zeros(self.n_cups, dtype=bool)
         fallback = np.empty((self.n_cups, 2))
         for c in range(self.n_cups):
             gi = self._win_i0[c] + np.arange(si)[:, None]        # (Si, 1) raster rows
@@ -168,16 +172,27 @@ class PlacementProblem:
             # inside the disc here is judged inside by evaluate() too.
             in_disc = np.hypot(x0 + gj * p - self.initial_points_mm[c, 0],
                                y0 + gi * p - self.initial_points_mm[c, 1]) <= self.r_max_mm[c]
+            d_centre = np.hypot(x0 + gj * p - self.initial_points_mm[c, 0],
+                                y0 + gi * p - self.initial_points_mm[c, 1])
+            can_reach[c] = bool(np.any(lk.feasible[gi, gj]
+                                       & (d_centre <= self.r_max_mm[c] + p * np.sqrt(0.5))))
             admissible = lk.feasible[gi, gj] & in_disc
             if admissible.any():
                 has_admissible[c] = True
                 _, (ai, aj) = ndimage.distance_transform_edt(~admissible, return_indices=True)
                 nearest[c] = (self._win_i0[c] + ai) * W + (self._win_j0[c] + aj)
-            # Fallback for an empty admissible set: the feasible pixel nearest to P_I (the least
-            # confinement violation any feasible centre can have), or P_I if nothing is feasible.
-            fallback[c] = lk.nearest_feasible_xy(self.initial_points_mm[c])
+            # Without an admissible pixel centre: P_I itself when it is feasible (a disc smaller
+            # than a pixel, r_max = 0, holds no pixel centre but P_I is admissible); else the
+            # feasible pixel nearest to P_I (the least confinement violation any feasible centre
+            # can have), or P_I if nothing at all is feasible.
+            if bool(lk.is_feasible(self.initial_points_mm[c])):
+                has_admissible[c] = can_reach[c] = True
+                fallback[c] = self.initial_points_mm[c]
+            else:
+                fallback[c] = lk.nearest_feasible_xy(self.initial_points_mm[c])
         self._win_nearest = nearest
         self.has_admissible = has_admissible
+        self.can_reach = can_reach
         self._fallback_xy = fallback
 
     # ------------------------------------------------------------------ operators
@@ -193,7 +208,8 @@ class PlacementProblem:
         step (the pull lands on a hole); the combined look-up cannot. When a cup's disc and the
         feasible set do not intersect (``has_admissible[c]`` False) the cup is put on the
         feasible pixel nearest to its initial point: feasible, but violating confinement by the
-        least possible amount; such a problem has no feasible solution and is reported so.
+        least possible amount; such a problem has (up to a sub-pixel sliver, see ``can_reach``)
+        no feasible solution and is reported so.
         Overlap is not repaired; it is left to the constraint-first ranking.
         """
         X = np.array(X, dtype=float, copy=True)
@@ -288,7 +304,7 @@ class PlacementProblem:
                        + " (outside the graspable area eroded for this diameter)")
         bad_conf = np.nonzero(v_conf[0] > 0)[0]
         if bad_conf.size:
-            no_adm = [int(c) for c in bad_conf if not self.has_admissible[c]]
+            no_adm = [int(c) for c in bad_conf if not self.can_reach[c]]
             msg = ("cup(s) " + ", ".join(str(c) for c in bad_conf)
                    + " further than r_max from the initial point")
             if no_adm:

@@ -173,3 +173,13 @@ def test_input_shapes():
         place_cups(grid, np.stack([P_I4, P_I4]), np.ones((3, 4)))
     res = place_cups(grid, np.stack([P_I4, P_I4]), np.full((2, 4), 40.0), **SMALL)
     assert res.cups_xy_mm.shape == (4, 2)
+
+
+def test_r_max_zero_or_below_a_pixel_keeps_feasible_initial_points():
+    # A disc smaller than a pixel holds no pixel centre; P_I itself is still admissible.
+    grid = plate_grid(W_MM, H_MM, pitch_mm=2.0)
+    p_i = P_I4 + 0.3                                   # off the pixel centres
+    for r_max in (0.0, 0.4):
+        res = place_cups(grid, p_i, r_max, **SMALL)
+        assert res.feasible, res.reason
+        assert np.all(np.hypot(*(res.cups_xy_mm - p_i).T) <= r_max + 1e-9)

@@ -31,7 +31,7 @@ def plates(draw):
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)
     p_i = rng.uniform([0.0, 0.0], [width, height], size=(n, 2))
-    r_max = draw(st.floats(0.0, 80.0))
+    r_max = draw(st.one_of(st.just(0.0), st.floats(0.0, 3.0), st.floats(0.0, 80.0)))
     clearance = draw(st.sampled_from([0.0, 5.0]))
     grid = plate_grid(width, height, pitch_mm=pitch, diameter_mm=diameter, holes=holes,
                       ngoi=draw(st.sampled_from([0.0, 0.7])) if n == 1 else 0.7,
