@@ -4,8 +4,8 @@
                                [--loop-cells 50000] [--json]
 
 Both evaluate paper Eqs. 4–10 on the same cells (random but seeded configurations on a
-100 × 100 (Δp, Δp_min) grid). The loop calls the core's scalar kernel ``_cycle_point`` once per
-cell, which is the arithmetic the scalar API path runs; the public ``evaluate_cycle`` (with
+100 × 100 (Δp, Δp_min) grid; the loop on a seeded sample of 50 000 of them, since it is too
+slow for all). The loop calls the core's scalar kernel ``_cycle_point`` once per cell, which is the arithmetic the scalar API path runs; the public ``evaluate_cycle`` (with
 validation and a result object per call) is timed as well for scale. Before timing, the loop's
 results are checked against the grid's on the looped cells, so the two really compute the same thing.
 Goal (issue 3): ≥ 10 M cells/s for the grid and ≥ 100× the loop.
@@ -47,9 +47,12 @@ def make_problem(configs: int, targets: int, minima: int, seed: int = 3) -> dict
     )
 
 
-def _loop_cells(problem: dict, cells: int) -> list[tuple[int, int, int]]:
+def _loop_cells(problem: dict, cells: int, seed: int = 5) -> list[tuple[int, int, int]]:
+    """A seeded sample of the grid's cells, spread over all configurations (the loop is too slow
+    for all of them; a sample keeps the grid's mix of cells with and without a cycle)."""
     k, t, m = problem["dead_volume_cm3"].size, problem["target_mbar"].size, problem["minimum_mbar"].size
-    return [np.unravel_index(i, (k, t, m)) for i in range(min(cells, k * t * m))]
+    flat = np.sort(np.random.default_rng(seed).choice(k * t * m, size=min(cells, k * t * m), replace=False))
+    return [tuple(int(v) for v in np.unravel_index(i, (k, t, m))) for i in flat]
 
 
 def run_loop(problem: dict, cells: list[tuple[int, int, int]]) -> list:

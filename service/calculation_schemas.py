@@ -112,7 +112,7 @@ class CupSpec(StrictInput):
     default nGOI 1 = the manufacturer's value); ``position_mm`` in the grip plane (needed by the
     rigid distribution)."""
 
-    diameter_mm: float | None = Field(None, gt=0.0, le=5000.0)
+    diameter_mm: float | None = Field(None, ge=0.1, le=5000.0)
     gripper_id: int | None = Field(None, ge=1)
     ngoi: float | None = Field(None, gt=0.0, le=1.5)
     surface_class: str | None = Field(None, min_length=1, max_length=64)
@@ -173,7 +173,7 @@ class GridConfiguration(StrictInput):
     name: str | None = Field(None, max_length=100)
     cup_count: int | None = Field(None, ge=1, le=MAX_CUPS)
     gripper_id: int | None = Field(None, ge=1)
-    diameter_mm: float | None = Field(None, gt=0.0, le=5000.0)
+    diameter_mm: float | None = Field(None, ge=0.1, le=5000.0)
     leak_rate_mbar_s: float | None = Field(None, ge=0.0, le=1e5)
     leak_reference_volume_cm3: float | None = Field(None, gt=0.0, le=1e7)
     cup_internal_volume_cm3: float | None = Field(None, ge=0.0, le=1e6)

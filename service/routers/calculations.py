@@ -18,7 +18,7 @@ from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 from sqlalchemy.orm import Session
 
 from gripdb.core import holding, pneumatics, volume
@@ -68,10 +68,13 @@ def _finite(name: str, value: float | None) -> float | None:
     return value
 
 
-def _nullable_grid(values: np.ndarray, keep: np.ndarray) -> list[list[float | None]]:
-    """(T, M) floats → nested lists with None where ``keep`` is False or the value is not finite."""
+def _nullable_grid(name: str, values: np.ndarray, keep: np.ndarray) -> list[list[float | None]]:
+    """(T, M) floats → nested lists, None where ``keep`` is False or the value is NaN (the core's
+    "does not exist"). An infinity would be an overflow: refused, never turned into null."""
+    if np.isinf(values).any():
+        raise _invalid(name, f"the inputs make {name} overflow", problem="not finite")
     out = values.astype(object)
-    out[~(keep & np.isfinite(values))] = None
+    out[~(keep & ~np.isnan(values))] = None
     return out.tolist()
 
 
@@ -95,6 +98,9 @@ def _ejector(session: Session, prefix: str, ejector_id: int | None, suction_flow
 def _required_force(spec: LoadSpec) -> tuple[float, float, str]:
     """(F_req N, F_res N, load model) of a load spec (MODEL.md §1)."""
     resultant_n = spec.mass_kg * abs(spec.gravity_m_s2 + spec.acceleration_m_s2)
+    if not resultant_n > 0.0:
+        raise _invalid("acceleration_m_s2", "the acceleration cancels gravity: there is no load to hold",
+                       value=spec.acceleration_m_s2, problem="g + a = 0")
     if spec.load_case is not None:
         for name in ("safety_falling_off", "safety_sliding", "load_angle_deg"):
             if getattr(spec, name) is not None:
@@ -400,7 +406,7 @@ def _cell(grid: pneumatics.CycleGrid, best: pneumatics.BestCell | None, configs:
 
 @router.post("/grid", operation_id="calculate_grid", response_model=GridResponse, responses=problem_responses(422),
              summary="Air consumption of explicit configurations over a (Δp, Δp_min) grid, and the best cell")
-def calculate_grid(body: GridRequest, session: SessionDep) -> GridResponse:
+def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
     if (body.reference is None) == (body.load is None):
         raise _invalid("reference", "give reference (reference mode) or load (load mode), exactly one")
     if body.reference is not None and body.reference_index is not None:
@@ -472,7 +478,10 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> GridResponse:
     def result(row: int) -> GridConfigurationResult:
         c, (share, distribution, k_over) = evaluated[row], requirements[row]
         feasible = grid.feasible[row]
-        return GridConfigurationResult(
+        # Built without re-validation (model_construct): every number was checked finite above
+        # and the arrays come from the core as Python floats/bools/strings; validating ~10⁵
+        # cells twice (here and as response_model) cost more than the whole computation.
+        return GridConfigurationResult.model_construct(
             index=c.index, name=c.name, cup_count=c.cup_count, dead_volume_cm3=_finite("dead_volume_cm3", c.dead_volume_cm3),
             system_leak_rate_mbar_s=_finite("system_leak_rate_mbar_s", c.system_leak_rate_mbar_s),
             required_minimum_mbar=_finite("required_minimum_mbar", share.required_vacuum_mbar),
@@ -483,12 +492,12 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> GridResponse:
             max_vacuum_mbar=c.max_vacuum_mbar,
             continuous_air_consumption_l=_finite("continuous_air_consumption_l",
                                                  grid.continuous_air_consumption_l[row]),
-            air_consumption_l=_nullable_grid(grid.air_consumption_l[row], feasible),
-            ejector_on_time_s=_nullable_grid(grid.ejector_on_time_s[row], np.ones_like(feasible)),
+            air_consumption_l=_nullable_grid("air_consumption_l", grid.air_consumption_l[row], feasible),
+            ejector_on_time_s=_nullable_grid("ejector_on_time_s", grid.ejector_on_time_s[row], np.ones_like(feasible)),
             feasible=feasible.tolist(), reason=_REASON_NAMES[grid.reason[row]].tolist(),
             best=_cell(grid, pneumatics.best_cell(grid, [row]), evaluated, body.air_specific_energy_kwh_per_m3))
 
-    return GridResponse(
+    response = GridResponse.model_construct(
         target_mbar=target.tolist(), minimum_mbar=minimum.tolist(), required_force_n=_finite("required_force_n",
                                                                                              required_force),
         configurations=[result(i) for i in range(len(configs))],
@@ -497,3 +506,5 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> GridResponse:
         reference_best=_cell(grid, choice.reference_best, evaluated, body.air_specific_energy_kwh_per_m3),
         savings_vs_reference=_finite("savings_vs_reference", choice.savings_vs_reference),
         savings_vs_continuous=_finite("savings_vs_continuous", choice.savings_vs_continuous))
+    # A Response is passed through as is; response_model above still documents the schema.
+    return Response(content=GridResponse.__pydantic_serializer__.to_json(response), media_type="application/json")

@@ -226,6 +226,8 @@ def test_holding_force_collinear_cups_report_tilt(client):
     ({"distribution": "rigid"}, "cups.0.position_mm"),
     ({"load_angle_deg": 10.0}, "load_angle_deg"),             # Eq. 1 factor with a load case
     ({"mass_kg": 0.0}, "mass_kg"),
+    ({"load_case": None, "acceleration_m_s2": -9.81}, "acceleration_m_s2"),   # g + a = 0: nothing to hold
+    ({"cups": [{"diameter_mm": 0.01}]}, "cups.0.diameter_mm"),
     ({"cups": []}, "cups"),
 ])
 def test_holding_force_422(client, over, field):
@@ -259,6 +261,9 @@ def test_grid_reference_mode_by_hand(client):
     resp = client.post(f"{URL}/grid", json=hand_grid_request(air_specific_energy_kwh_per_m3=0.1))
     assert resp.status_code == 200, resp.text
     out = resp.json()
+    # the route serialises without re-validating (speed): the body must still fit its schema
+    from service.calculation_schemas import GridResponse
+    GridResponse.model_validate(out)
     assert out["target_mbar"] == [500.0, 600.0, 700.0] and out["minimum_mbar"] == [400.0, 500.0, 600.0]
     # F_req = 500 mbar · 2 · 1256.637 mm² · 1e-4 = 125.6637 N
     assert out["required_force_n"] == pytest.approx(125.6637, rel=1e-6)
