@@ -1,8 +1,10 @@
 """A small vectorised genetic algorithm for :class:`PlacementProblem` (MODEL.md §6.8).
 
 Why our own and not pymoo: the fitness of one population costs ~0.1 ms, pymoo's per-generation
-overhead ~2.5 ms; on the same problem, budget and repair this GA is measured several times faster
-at equal fitness (``bench/bench_ga.py``, ``docs/benchmarks.md``). pymoo stays the reference.
+overhead ~2.5 ms; on the same problem, budget, initial population and repair this GA measured
+7–14× faster than pymoo's GA, at equal or better median fitness except around n = 4 where both
+land in different basins run by run (``bench/bench_ga.py``, ``docs/benchmarks.md``). pymoo stays
+the reference.
 
 One generation:
 
@@ -19,8 +21,8 @@ One generation:
    rotated about its own centroid by a Gaussian angle of the same log-uniform scale (arc length
    ≈ factor · mean r_max). Why: f1 is invariant under rigid motions and a rotation about the
    centroid leaves f2 unchanged, so good layouts lie along curved valleys that per-cup steps
-   can only follow by many coordinated moves; on the door benchmark this turned runs stuck with
-   one cup on the wrong side of the window into good ones.
+   can only follow by many coordinated moves; on the door benchmark it lowered the median
+   fitness at most n.
 4. **Repair** into the admissible set of every cup (``PlacementProblem.repair``).
 5. **Survival**: (μ + λ) — parents and children ranked together, the best ``population`` kept
    (elitism: the best individual is never lost).
