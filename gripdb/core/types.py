@@ -32,8 +32,9 @@ class RasterFrame:
         xy = np.asarray(xy_mm, dtype=float)
         j = np.rint((xy[..., 0] - self.origin_mm[0]) / self.pitch_mm).astype(np.int64)
         i = np.rint((xy[..., 1] - self.origin_mm[1]) / self.pitch_mm).astype(np.int64)
-        np.clip(i, 0, self.shape[0] - 1, out=i)
-        np.clip(j, 0, self.shape[1] - 1, out=j)
+        # no out=: a single point gives 0-d arrays, which clip cannot write into
+        i = np.clip(i, 0, self.shape[0] - 1)
+        j = np.clip(j, 0, self.shape[1] - 1)
         return np.stack([i, j], axis=-1)
 
     def to_xy(self, ij: np.ndarray) -> np.ndarray:
@@ -48,8 +49,9 @@ class RasterFrame:
 class PlacementGrid:
     """What the placement optimiser needs to know about a part for one cup diameter.
 
-    feasible : (H, W) bool   pixel centre is an admissible cup centre for this diameter
-                             (graspable area eroded by d/2 + tolerance, MODEL.md §6.5)
+    feasible : (H, W) bool   pixel centre is an admissible cup centre for this diameter:
+                             inside the graspable area eroded by d/2 + tolerance (MODEL.md §6.5)
+                             AND on a graspable surface class with an nGOI row (nGOI > 0)
     ngoi     : (H, W) float  nGOI of this gripper on the surface class under a cup centred
                              there (0 where ungraspable or no nGOI row exists)
     surface_class : (H, W) int8  code into ``SURFACE_CLASSES``; -1 ungraspable
