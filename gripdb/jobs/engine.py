@@ -67,9 +67,10 @@ class JobEngine:
                 if self.address:
                     self.client = await Client(self.address, asynchronous=True)
                 else:
+                    # dashboard on a free port: a fixed 8787 collides with any other cluster here
                     self.cluster = await LocalCluster(n_workers=self.n_workers, threads_per_worker=1,
                                                       processes=self.processes, asynchronous=True,
-                                                      dashboard_address=None)
+                                                      dashboard_address=":0")
                     self.client = await Client(self.cluster, asynchronous=True)
         return self.client
 
