@@ -9,6 +9,7 @@ from sqlalchemy.orm import Session
 
 from gripdb.jobs import service
 from gripdb.models import Dimensioning, Recalculation
+from gripdb.models.base import utcnow
 
 
 def jobs_to_recalculate(session: Session, scope: str) -> list[Dimensioning]:
@@ -30,7 +31,8 @@ def start_recalculation(session: Session, scope: str) -> Recalculation:
         service.start_revision(session, job)
     ids = [j.id for j in chosen] + [j for j in in_progress if j not in {c.id for c in chosen}
                                      and _was_recalculated(session, j)]
-    rec = Recalculation(id=str(uuid.uuid4()), scope=scope, status="running" if ids else "succeeded", job_ids=ids)
+    rec = Recalculation(id=str(uuid.uuid4()), scope=scope, status="running" if ids else "succeeded", job_ids=ids,
+                        finished_at=None if ids else utcnow())
     session.add(rec)
     session.flush()
     return rec

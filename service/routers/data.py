@@ -52,8 +52,9 @@ def _filter_dependency(spec: TableSpec):
     params = []
     for name in spec.filters:
         annotation = spec.out.model_fields[name].annotation
+        query = Query(None, allow_inf_nan=False) if annotation is float else Query(None)
         params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY,
-                                        default=Query(None), annotation=Optional[annotation]))
+                                        default=query, annotation=Optional[annotation]))
 
     def dependency(**filters):
         return filters

@@ -1,0 +1,41 @@
+"""Every write route answers malformed bodies with a 4xx problem, never a 500 (ENGINEERING.md:
+non-finite numbers and wrong types were the 500s seen with these versions)."""
+
+from __future__ import annotations
+
+import re
+
+from tests.conftest import WRITE
+
+BODIES = ['{}', '[]', '"text"', 'null', '{"cup_count": NaN}', '{"cup_count": 1e309}', '{"x": Infinity}',
+          '{"cup_count": true, "diameter_mm": "40"}', '{"' + "k" * 5000 + '": 1}', '{{{', '']
+
+
+def _concrete(path: str) -> str:
+    return re.sub(r"\{[^}]+\}", "1", path)
+
+
+def test_write_routes_answer_junk_with_4xx_problems(client):
+    spec = client.get("/openapi.json").json()
+    checked = 0
+    for path, ops in spec["paths"].items():
+        for method in ("post", "put", "patch"):
+            if method not in ops:
+                continue
+            for body in BODIES:
+                resp = client.request(method.upper(), _concrete(path), content=body,
+                                      headers=WRITE | {"Content-Type": "application/json"})
+                if body == "{}" and resp.status_code < 300:
+                    continue  # an empty object is a valid request where every field has a default
+                assert 400 <= resp.status_code < 500, (method, path, body[:40], resp.status_code, resp.text[:200])
+                assert resp.headers["content-type"].startswith("application/problem+json"), (method, path)
+                checked += 1
+    assert checked > 100
+
+
+def test_read_routes_answer_bad_query_values_with_4xx(client):
+    for url in ["/v1/grippers?limit=-1", "/v1/grippers?diameter_mm=nan", "/v1/grippers?diameter_mm=abc",
+                "/v1/parts/abc", "/v1/parts/1/geometry?diameter_mm=inf", "/v1/dimensionings?status=bogus",
+                "/v1/dimensionings/not-a-job", "/v1/ejectors?format=xml"]:
+        resp = client.get(url)
+        assert 400 <= resp.status_code < 500, (url, resp.status_code, resp.text[:200])
