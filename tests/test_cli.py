@@ -59,3 +59,29 @@ def test_dimension_and_recalculate_from_the_command_line(tmp_path):
     assert redone.returncode == 0, redone.stderr[-2000:]
     assert "recalculated 1 job(s)" in redone.stdout and "1 succeeded" in redone.stdout
     assert "nothing to recalculate" in run(["recalculate", "--stale"], data).stdout
+
+
+def test_embedded_default_creates_and_keeps_one_api_key(tmp_path, capsys):
+    from gripdb.auth import ensure_api_keys, key_matches
+    from gripdb.settings import Settings
+
+    settings = Settings(data_dir=tmp_path / "d", api_keys="")
+    first = ensure_api_keys(settings)
+    assert "created a write API key in" in capsys.readouterr().out
+    key_file = tmp_path / "d" / "api-key"
+    assert key_file.read_text().strip() == first[0] and len(first[0]) >= 32
+    assert oct(key_file.stat().st_mode & 0o777) == "0o600"
+    assert ensure_api_keys(settings) == first  # a restart keeps the key
+    assert key_matches(first[0], first) and not key_matches(first[0] + "x", first)
+    configured = Settings(data_dir=tmp_path / "e", api_keys="k" * 20 + "," + "m" * 20)
+    assert ensure_api_keys(configured) == ["k" * 20, "m" * 20]
+
+
+def test_placeholder_keys_are_refused():
+    import pytest
+    from pydantic import ValidationError
+
+    from gripdb.settings import Settings
+
+    with pytest.raises(ValidationError):
+        Settings(api_keys="changeme")

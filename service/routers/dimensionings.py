@@ -75,7 +75,7 @@ def _job_out(session, job: Dimensioning, *, with_result: bool = True, stale: lis
                   progress={"done": job.progress_done, "total": job.progress_total}, revision=job.revision,
                   error=job.error, stale=bool(stale) if has_result else None, stale_reasons=stale,
                   created_at=job.created_at, started_at=job.started_at, finished_at=job.finished_at,
-                  request=job.request, result=res.result if res else None,
+                  request=job.request, result=(res.result | {"provenance": res.provenance}) if res else None,
                   provenance=res.provenance if res else None)
 
 

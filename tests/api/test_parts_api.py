@@ -115,3 +115,47 @@ def test_bad_form_values(client):
     assert upload(client, data, units="furlong").status_code == 422
     assert upload(client, data, center_of_mass_mm="1,2").status_code == 422
     assert client.get("/v1/parts").json()["total"] == 0
+
+
+def test_preview_pictures(client, plate_id):
+    svg = client.get(f"/v1/parts/{plate_id}/preview.svg", params={"diameter_mm": 40})
+    assert svg.status_code == 200 and svg.headers["content-type"].startswith("image/svg+xml")
+    import xml.etree.ElementTree as ET
+
+    assert ET.fromstring(svg.text).tag.endswith("svg")
+    png = client.get(f"/v1/parts/{plate_id}/preview.png")
+    assert png.status_code == 200 and png.content[:8] == b"\x89PNG\r\n\x1a\n"
+    assert client.get("/v1/parts/999/preview.svg").status_code == 404
+
+
+def test_upload_over_the_size_limit_is_413(settings, engine, session_factory):
+    from fastapi.testclient import TestClient
+
+    from service.app import create_app
+
+    small = settings.model_copy(update={"max_upload_bytes": 10_000})
+    with TestClient(create_app(small, engine=engine)) as c:
+        resp = upload(c, stl_bytes(plate()))
+        assert resp.status_code == 413 and resp.headers["content-type"].startswith(PROBLEM)
+        assert c.get("/v1/parts").json()["total"] == 0
+
+
+def test_mesh_over_the_face_limit_is_413(settings, engine, session_factory):
+    from fastapi.testclient import TestClient
+
+    from service.app import create_app
+
+    few = settings.model_copy(update={"max_mesh_faces": 100})
+    with TestClient(create_app(few, engine=engine)) as c:
+        resp = upload(c, stl_bytes(plate()))
+        assert resp.status_code == 413, resp.text
+        assert c.get("/v1/parts").json()["total"] == 0
+
+
+def test_placement_that_cannot_fit_says_why(client, plate_id):
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 24, "diameter_mm": 60})
+    assert resp.status_code == 200, resp.text
+    body = resp.json()
+    assert body["feasible"] is False and body["reason"]
+    assert client.post(f"/v1/parts/{plate_id}/placements",
+                       json={"cup_count": 2, "diameter_mm": 60, "gripper_id": 1}).status_code == 422
