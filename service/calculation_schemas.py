@@ -15,10 +15,10 @@ from typing import Annotated, Literal
 from pydantic import Field
 
 from gripdb.core.pneumatics import REASONS
+from gripdb.loads import HandlingLoad, LoadCase  # noqa: F401 - LoadCase re-exported
 from service.schemas import Output, StrictInput
 
 Reason = Literal[REASONS]  # type: ignore[valid-type]
-LoadCase = Literal["I", "II", "III"]
 LeakScaling = Literal["inverse", "linear"]
 Distribution = Literal["sum", "rigid"]
 
@@ -87,24 +87,11 @@ class AirConsumptionResponse(Output):
 # Holding force
 # --------------------------------------------------------------------------------------------
 
-class LoadSpec(StrictInput):
-    """What must be held (load mode, MODEL.md §1): a Schmalz load case, or seed 000 Eq. 1.
-
-    With ``load_case``: ``safety_factor`` S and (cases II, III) ``friction_coefficient`` μ.
-    Without: ``F = m·|g + a|·(S1·cos β + S2·sin β / μ)`` with ``safety_falling_off`` S1 (1.5),
-    ``safety_sliding`` S2 (2.0), ``load_angle_deg`` β (0) and μ.
-    """
+class LoadSpec(HandlingLoad):
+    """What must be held (load mode, MODEL.md §1): the part's mass and a handling load
+    (:class:`gripdb.loads.HandlingLoad`: a Schmalz load case, or seed 000 Eq. 1)."""
 
     mass_kg: float = Field(gt=0.0, le=1e5)
-    acceleration_m_s2: float = Field(25.0, ge=-1000.0, le=1000.0,
-                                     description="along gravity; 25 m/s² = emergency stop (Seegräber)")
-    gravity_m_s2: float = Field(9.81, gt=0.0, le=100.0)
-    load_case: LoadCase | None = None
-    safety_factor: float | None = Field(None, ge=1.0, le=100.0, description="S of the load cases (default 1.5)")
-    friction_coefficient: float = Field(0.5, gt=0.0, le=5.0, description="μ")
-    safety_falling_off: float | None = Field(None, gt=0.0, le=100.0, description="S1 of Eq. 1 (default 1.5)")
-    safety_sliding: float | None = Field(None, gt=0.0, le=100.0, description="S2 of Eq. 1 (default 2.0)")
-    load_angle_deg: float | None = Field(None, ge=0.0, le=90.0, description="β of Eq. 1 (default 0)")
 
 
 class CupSpec(StrictInput):

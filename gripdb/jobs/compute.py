@@ -132,14 +132,11 @@ def placement_summary(geometry, placement, grid) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------
 
 def required_force_n(load: dict[str, Any], mass_kg: float) -> float:
-    if load.get("load_case"):
-        return holding.required_force_load_case_n(
-            mass_kg, load_case=load["load_case"], acceleration_m_s2=load["acceleration_m_s2"],
-            safety_factor=load["safety_factor"], friction_coefficient=load["friction_coefficient"])
-    return holding.required_force_general_n(
-        mass_kg, acceleration_m_s2=load["acceleration_m_s2"], safety_falling_off=load["safety_falling_off"],
-        safety_sliding=load["safety_sliding"], load_angle_deg=load["load_angle_deg"],
-        friction_coefficient=load["friction_coefficient"])
+    """F_req of the job's ``load`` (MODEL.md §1), as the calculators compute it."""
+    from gripdb.jobs.schemas import LoadSpec
+    from gripdb.loads import required_force_n as load_force
+
+    return load_force(LoadSpec.model_validate(load), mass_kg)[0]
 
 
 def _required_minimum_mbar(config: dict, mode: str, *, reference_capacity: float | None,

@@ -6,6 +6,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from gripdb.loads import HandlingLoad
+
 
 class _In(BaseModel):
     model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
@@ -47,31 +49,13 @@ class ReferenceSpec(_In):
         return self
 
 
-class LoadSpec(_In):
-    """What must be held, from the handling task (MODEL.md §1): a vendor load case or seed 000 Eq. 1."""
+class LoadSpec(HandlingLoad):
+    """What must be held, from the handling task (MODEL.md §1): a vendor load case or seed 000
+    Eq. 1, read exactly as the calculators read it (:func:`gripdb.loads.required_force_n`)."""
 
     mass_kg: Annotated[float, Field(gt=0, le=10000)] | None = Field(
         default=None, description="default: the part's mass_kg")
-    acceleration_m_s2: Annotated[float, Field(ge=0, le=1000)] = 25.0
-    load_case: Literal["I", "II", "III"] | None = "I"
-    safety_factor: Annotated[float, Field(ge=1, le=20)] = 1.5
-    friction_coefficient: Annotated[float, Field(gt=0, le=2)] = 0.5
-    safety_falling_off: Annotated[float, Field(ge=1, le=20)] | None = None
-    safety_sliding: Annotated[float, Field(ge=1, le=20)] | None = None
-    load_angle_deg: Annotated[float, Field(ge=0, le=90)] | None = None
     distribution: Literal["sum", "rigid"] = "rigid"
-
-    @model_validator(mode="after")
-    def _mode(self):
-        general = [self.safety_falling_off, self.safety_sliding, self.load_angle_deg]
-        if any(v is not None for v in general):
-            if any(v is None for v in general):
-                raise ValueError("the general load (seed 000 Eq. 1) needs safety_falling_off, safety_sliding "
-                                 "and load_angle_deg")
-            self.load_case = None
-        elif self.load_case is None:
-            raise ValueError("give load_case or safety_falling_off/safety_sliding/load_angle_deg")
-        return self
 
 
 class HoseSpec(_In):

@@ -11,7 +11,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from gripdb import __version__
+from gripdb import __version__, loads
 from gripdb.catalog.defaults import ILLUSTRATIVE
 from gripdb.catalog.schemas import suction_area_mm2
 from gripdb.catalog.service import dataset_version
@@ -62,9 +62,17 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
     if roughness is None:
         raise InvalidInput("the part has no roughness_rz_um and the request gives none; the leakage table is "
                            "keyed by roughness", errors=[{"field": "roughness_rz_um", "problem": "missing"}])
-    if request.load is not None and request.load.mass_kg is None and part.mass_kg is None:
-        raise InvalidInput("load mode needs load.mass_kg or the part's mass_kg",
-                           errors=[{"field": "load.mass_kg", "problem": "missing"}])
+    if request.load is not None:
+        mass_kg = request.load.mass_kg if request.load.mass_kg is not None else part.mass_kg
+        if mass_kg is None:
+            raise InvalidInput("load mode needs load.mass_kg or the part's mass_kg",
+                               errors=[{"field": "load.mass_kg", "problem": "missing"}])
+        try:
+            loads.required_force_n(request.load, mass_kg)  # an impossible load is a 422 now
+        except InvalidInput as exc:
+            for error in exc.errors:
+                error["field"] = "load." + str(error.get("field", ""))
+            raise
     grid = request.pressure_grid
     if grid.minimum_mbar.start >= grid.target_mbar.stop:
         raise InvalidInput("every minimum_mbar is at or above every target_mbar: the grid has no cell",

@@ -22,6 +22,7 @@ from fastapi import APIRouter, Response
 from sqlalchemy.orm import Session
 
 from gripdb.core import holding, pneumatics, volume
+from gripdb import loads
 from gripdb.errors import InvalidInput
 from gripdb.repositories import data as repo
 from service.calculation_schemas import (AirConsumptionRequest, AirConsumptionResponse, CupLoad, CupSpec,
@@ -97,29 +98,7 @@ def _ejector(session: Session, prefix: str, ejector_id: int | None, suction_flow
 
 def _required_force(spec: LoadSpec) -> tuple[float, float, str]:
     """(F_req N, F_res N, load model) of a load spec (MODEL.md §1)."""
-    resultant_n = spec.mass_kg * abs(spec.gravity_m_s2 + spec.acceleration_m_s2)
-    if not resultant_n > 0.0:
-        raise _invalid("acceleration_m_s2", "the acceleration cancels gravity: there is no load to hold",
-                       value=spec.acceleration_m_s2, problem="g + a = 0")
-    if spec.load_case is not None:
-        for name in ("safety_falling_off", "safety_sliding", "load_angle_deg"):
-            if getattr(spec, name) is not None:
-                raise _invalid(name, f"{name} belongs to Eq. 1, not to load_case {spec.load_case}")
-        force = holding.required_force_load_case_n(
-            spec.mass_kg, load_case=spec.load_case, acceleration_m_s2=spec.acceleration_m_s2,
-            safety_factor=1.5 if spec.safety_factor is None else spec.safety_factor,
-            friction_coefficient=spec.friction_coefficient, gravity_m_s2=spec.gravity_m_s2)
-        return force, resultant_n, f"load_case_{spec.load_case}"
-    if spec.safety_factor is not None:
-        raise _invalid("safety_factor", "safety_factor belongs to load_case; Eq. 1 uses safety_falling_off "
-                                        "and safety_sliding")
-    force = holding.required_force_general_n(
-        spec.mass_kg, acceleration_m_s2=spec.acceleration_m_s2,
-        safety_falling_off=1.5 if spec.safety_falling_off is None else spec.safety_falling_off,
-        safety_sliding=2.0 if spec.safety_sliding is None else spec.safety_sliding,
-        load_angle_deg=0.0 if spec.load_angle_deg is None else spec.load_angle_deg,
-        friction_coefficient=spec.friction_coefficient, gravity_m_s2=spec.gravity_m_s2)
-    return force, resultant_n, "equation_1"
+    return loads.required_force_n(spec, spec.mass_kg)
 
 
 class _Grippers:

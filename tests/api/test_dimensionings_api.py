@@ -134,6 +134,8 @@ def test_idempotency_key(client, plate_part):
     ({"ejector_ids": [999]}, "ejector_ids[0]"),
     ({"part_id": 999}, "part_id"),
     ({"reference": None, "load": None}, "body"),
+    ({"load": {"mass_kg": 3.0, "acceleration_m_s2": -9.81}}, "load.acceleration_m_s2"),
+    ({"load": {"mass_kg": 3.0, "load_case": "I", "load_angle_deg": 30.0}}, "load.load_angle_deg"),
     ({"load": {"load_case": "I"}, "reference": None, "part_id": "PART_WITHOUT_MASS"}, "load.mass_kg"),
     ({"pressure_grid": {"target_mbar": {"start": 300, "stop": 400, "step": 50},
                         "minimum_mbar": {"start": 500, "stop": 600, "step": 50}}}, "pressure_grid.minimum_mbar.start"),
