@@ -159,3 +159,25 @@ def test_placement_that_cannot_fit_says_why(client, plate_id):
     assert body["feasible"] is False and body["reason"]
     assert client.post(f"/v1/parts/{plate_id}/placements",
                        json={"cup_count": 2, "diameter_mm": 60, "gripper_id": 1}).status_code == 422
+
+
+def test_rotated_and_translated_upload_gives_the_same_answers(client, plate_id):
+    import trimesh.transformations as tf
+
+    moved = plate()
+    transform = tf.concatenate_matrices(tf.translation_matrix([250.0, -40.0, 1200.0]),
+                                        tf.rotation_matrix(0.7, [1.0, 2.0, 0.5]))
+    moved.apply_transform(transform)
+    other = upload(client, stl_bytes(moved), roughness_rz_um=2.0).json()["id"]
+    a = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 40}).json()
+    b = client.get(f"/v1/parts/{other}/geometry", params={"diameter_mm": 40}).json()
+    # binary STL stores float32 coordinates: ~1e-4 mm of rounding at 1.2 m from the origin
+    assert b["surface_area_mm2"] == pytest.approx(a["surface_area_mm2"], rel=1e-6)
+    # the centre of mass moves with the part: the plate's centre (origin) maps to the translation
+    assert np.allclose(b["center_of_mass_mm"], [250.0, -40.0, 1200.0], atol=1e-3)
+    assert np.allclose(b["frame"]["origin_mm"], b["center_of_mass_mm"], atol=1e-9)
+    # the frame's z is the moved plate normal (up to the grip side's sign)
+    normal = transform[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    assert abs(abs(np.dot(b["frame"]["axes"][2], normal)) - 1) < 1e-9
+    assert b["holes"] == a["holes"] == 0
+    assert b["surface_classes"]["plane"] == pytest.approx(a["surface_classes"]["plane"], rel=0.02)
