@@ -1,6 +1,6 @@
 """Pneumatic grid benchmark: the vectorised evaluator against a scalar Python loop, same run.
 
-    python -m bench.bench_grid [--configs 100] [--targets 100] [--minima 100] [--repeat 15]
+    python -m bench.bench_grid [--configs 100] [--targets 100] [--minima 100] [--rounds 15]
                                [--loop-cells 50000] [--json]
 
 Both evaluate paper Eqs. 4–10 on the same cells (random but seeded configurations on a
@@ -9,6 +9,12 @@ slow for all). The loop calls the core's scalar kernel ``_cycle_point`` once per
 validation and a result object per call) is timed as well for scale. Before timing, the loop's
 results are checked against the grid's on the looped cells, so the two really compute the same thing.
 Goal (issue 3): ≥ 10 M cells/s for the grid and ≥ 100× the loop.
+
+The machine is shared and noisy, so the methods are timed in interleaved rounds (one run of
+each per round, ``--rounds`` rounds) and the figures are medians over the rounds; the ratio is
+the median of the per-round ratios (grid and loop measured seconds apart). The grid is timed as
+the callers use it (fresh output arrays, x, y, z not computed) and with ``out=`` (the previous
+round's arrays reused: no fresh memory to zero).
 """
 
 from __future__ import annotations
@@ -96,13 +102,10 @@ def check_agreement(grid: pn.CycleGrid, loop: list, cells: list[tuple[int, int, 
             assert math.isclose(grid.air_consumption_l[c, t, m], air_l, rel_tol=1e-9, abs_tol=1e-12)
 
 
-def _best_of(repeat: int, fn) -> tuple[float, list[float]]:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times), times
+def _timed(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
 
 
 def machine() -> dict:
@@ -123,7 +126,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--configs", type=int, default=100)
     parser.add_argument("--targets", type=int, default=100)
     parser.add_argument("--minima", type=int, default=100)
-    parser.add_argument("--repeat", type=int, default=15)
+    parser.add_argument("--rounds", type=int, default=15)
     parser.add_argument("--loop-cells", type=int, default=50_000)
     parser.add_argument("--json", action="store_true", help="print the figures as JSON too")
     args = parser.parse_args(argv)
@@ -134,42 +137,56 @@ def main(argv: list[str] | None = None) -> dict:
 
     grid = pn.evaluate_grid(**problem)                        # warm-up, and the reference for the check
     check_agreement(grid, run_loop(problem, loop_cells[:2000]), loop_cells[:2000])
-
-    grid_s, grid_all = _best_of(args.repeat, lambda: pn.evaluate_grid(**problem))
     threads = os.cpu_count() or 1
-    threaded_s, _ = _best_of(args.repeat, lambda: pn.evaluate_grid(**problem, workers=threads))
-    loop_s, _ = _best_of(max(3, args.repeat // 2), lambda: run_loop(problem, loop_cells))
-    public_cells = loop_cells[: max(1, len(loop_cells) // 5)]
-    public_s, _ = _best_of(1, lambda: run_public_loop(problem, public_cells))
-    best_s, _ = _best_of(args.repeat, lambda: pn.choose_best(grid))
+    reused = [pn.evaluate_grid(**problem)]
 
-    rate_grid = cells_total / grid_s
-    rate_threaded = cells_total / threaded_s
-    rate_loop = len(loop_cells) / loop_s
+    def grid_reused():
+        reused[0] = pn.evaluate_grid(**problem, out=reused[0])
+
+    methods = {
+        "grid": lambda: pn.evaluate_grid(**problem),
+        "grid_out": grid_reused,
+        "grid_threads": lambda: pn.evaluate_grid(**problem, workers=threads),
+        "grid_details": lambda: pn.evaluate_grid(**problem, cycle_details=True),
+        "loop": lambda: run_loop(problem, loop_cells),
+    }
+    times = {name: [] for name in methods}
+    for _ in range(args.rounds):                              # interleaved: load shifts hit all alike
+        for name, fn in methods.items():
+            times[name].append(_timed(fn))
+    check_agreement(reused[0], run_loop(problem, loop_cells[:2000]), loop_cells[:2000])
+    public_cells = loop_cells[: max(1, len(loop_cells) // 5)]
+    public_s = _timed(lambda: run_public_loop(problem, public_cells))
+    best_s = statistics.median(_timed(lambda: pn.choose_best(grid)) for _ in range(args.rounds))
+
+    counts = {name: cells_total for name in methods} | {"loop": len(loop_cells)}
+    rate = {name: counts[name] / statistics.median(ts) for name, ts in times.items()}
+    # per-round ratio against the loop of the same round, then the median
+    ratio = {name: statistics.median((counts[name] / g) / (counts["loop"] / lp)
+                                     for g, lp in zip(times[name], times["loop"])) for name in methods}
     rate_public = len(public_cells) / public_s
-    rows = [
-        ("vectorised grid (evaluate_grid)", cells_total, grid_s, rate_grid, rate_grid / rate_loop),
-        (f"vectorised grid, workers={threads}", cells_total, threaded_s, rate_threaded, rate_threaded / rate_loop),
-        ("scalar loop (_cycle_point per cell)", len(loop_cells), loop_s, rate_loop, 1.0),
-        ("scalar loop (evaluate_cycle per cell)", len(public_cells), public_s, rate_public, rate_public / rate_loop),
-    ]
+    labels = {"grid": "vectorised grid (evaluate_grid)", "grid_out": "vectorised grid, out= reused",
+              "grid_threads": f"vectorised grid, workers={threads}",
+              "grid_details": "vectorised grid, cycle_details=True", "loop": "scalar loop (_cycle_point per cell)"}
     info = machine()
     print(f"Pneumatic grid: {args.configs} configurations × {args.targets} targets × {args.minima} minima"
           f" = {cells_total:,} cells; feasible {int(grid.feasible.sum()):,}")
-    print(f"machine: {info}")
-    print(f"{'method':40s} {'cells':>10s} {'best s':>10s} {'cells/s':>14s} {'× loop':>8s}")
-    for name, cells, secs, rate, ratio in rows:
-        print(f"{name:40s} {cells:>10,d} {secs:>10.4f} {rate:>14,.0f} {ratio:>8.1f}")
-    print(f"grid runs (s): {', '.join(f'{t:.4f}' for t in grid_all)}; median {statistics.median(grid_all):.4f}")
+    print(f"machine: {info}; load average {os.getloadavg()[0]:.2f}")
+    print(f"{args.rounds} interleaved rounds; medians")
+    print(f"{'method':40s} {'cells':>10s} {'median s':>10s} {'min s':>9s} {'cells/s':>14s} {'× loop':>8s}")
+    for name in methods:
+        print(f"{labels[name]:40s} {counts[name]:>10,d} {statistics.median(times[name]):>10.4f}"
+              f" {min(times[name]):>9.4f} {rate[name]:>14,.0f} {ratio[name]:>8.1f}")
+    print(f"{'scalar loop (evaluate_cycle per cell)':40s} {len(public_cells):>10,d} {public_s:>10.4f} {'':>9s}"
+          f" {rate_public:>14,.0f} {rate_public / rate['loop']:>8.3f}")
     print(f"choose_best on the grid: {best_s * 1e3:.2f} ms")
-    goal = rate_grid >= 10e6 and rate_grid / rate_loop >= 100
-    print(f"goal (≥ 10 M cells/s and ≥ 100× the loop, one thread): {'met' if goal else 'NOT met'}"
-          f" ({rate_grid / 1e6:.1f} M cells/s, {rate_grid / rate_loop:.0f}×;"
-          f" {threads} threads: {rate_threaded / rate_loop:.0f}×)")
-    result = {"cells": cells_total, "grid_cells_per_s": rate_grid, "grid_threaded_cells_per_s": rate_threaded,
-              "loop_cells_per_s": rate_loop,
-              "public_loop_cells_per_s": rate_public, "ratio": rate_grid / rate_loop,
-              "choose_best_ms": best_s * 1e3, "machine": info, "goal_met": goal}
+    goal = rate["grid"] >= 10e6 and ratio["grid"] >= 100
+    print(f"goal (≥ 10 M cells/s and ≥ 100× the loop, one thread, fresh outputs): {'met' if goal else 'NOT met'}"
+          f" ({rate['grid'] / 1e6:.1f} M cells/s, {ratio['grid']:.0f}×; out= reused: {ratio['grid_out']:.0f}×;"
+          f" {threads} threads: {ratio['grid_threads']:.0f}×)")
+    result = {"cells": cells_total, "rounds": args.rounds, "cells_per_s": rate, "ratio_vs_loop": ratio,
+              "public_loop_cells_per_s": rate_public, "choose_best_ms": best_s * 1e3, "machine": info,
+              "load_average": os.getloadavg(), "goal_met": goal}
     if args.json:
         print(json.dumps(result, indent=2))
     return result

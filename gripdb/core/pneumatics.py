@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import math
 from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -314,7 +315,6 @@ def evaluate_cycle(*, dead_volume_cm3: float, system_leak_rate_mbar_s: float,
 # The grid: many configurations × (Δp, Δp_min), by broadcasting (MODEL.md §5)
 # --------------------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
 class CycleGrid:
     """Eqs. 4–10 evaluated for K configurations on a T × M grid of (Δp, Δp_min).
 
@@ -328,23 +328,61 @@ class CycleGrid:
     reason : (K, T, M) int8               code into :data:`REASONS`
     evacuation_time_s : (K, T) float      t_E; NaN above the ejector's maximum
     continuous_air_consumption_l : (K,)   C_EJ·t_P
+
+    x, y, z may be given as arrays or, through ``details`` (a callable returning ``(x, y, z)``),
+    computed on first access and then kept: no caller of the dimensioning reads them, and writing
+    them with the rest made :func:`evaluate_grid` about 1.5× slower (docs/benchmarks.md). The
+    attributes are read-only, as in the frozen dataclass this class replaces.
     """
 
-    target_mbar: np.ndarray
-    minimum_mbar: np.ndarray
-    air_consumption_l: np.ndarray
-    ejector_on_time_s: np.ndarray
-    full_cycles: np.ndarray
-    leak_fraction: np.ndarray
-    reevacuation_fraction: np.ndarray
-    feasible: np.ndarray
-    reason: np.ndarray
-    evacuation_time_s: np.ndarray
-    continuous_air_consumption_l: np.ndarray
+    __slots__ = ("target_mbar", "minimum_mbar", "air_consumption_l", "ejector_on_time_s", "feasible", "reason",
+                 "evacuation_time_s", "continuous_air_consumption_l", "_xyz", "_details")
+
+    def __init__(self, *, target_mbar, minimum_mbar, air_consumption_l, ejector_on_time_s, feasible, reason,
+                 evacuation_time_s, continuous_air_consumption_l, full_cycles=None, leak_fraction=None,
+                 reevacuation_fraction=None,
+                 details: Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None) -> None:
+        given = (full_cycles, leak_fraction, reevacuation_fraction)
+        missing = [v is None for v in given]
+        if (details is None and any(missing)) or (details is not None and not all(missing)):
+            raise TypeError("give full_cycles, leak_fraction and reevacuation_fraction, or details, not both")
+        values = dict(target_mbar=target_mbar, minimum_mbar=minimum_mbar, air_consumption_l=air_consumption_l,
+                      ejector_on_time_s=ejector_on_time_s, feasible=feasible, reason=reason,
+                      evacuation_time_s=evacuation_time_s, continuous_air_consumption_l=continuous_air_consumption_l,
+                      _xyz=None if details is not None else given, _details=details)
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"CycleGrid is read-only ({name})")
+
+    def __repr__(self) -> str:
+        return f"CycleGrid(shape={self.shape}, feasible={int(np.count_nonzero(self.feasible))})"
 
     @property
     def shape(self) -> tuple[int, int, int]:
         return self.air_consumption_l.shape
+
+    def _cycle_details(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        # Two threads may both compute it on first access; they get identical arrays.
+        if self._xyz is None:
+            object.__setattr__(self, "_xyz", tuple(self._details()))
+        return self._xyz
+
+    @property
+    def full_cycles(self) -> np.ndarray:
+        """(K, T, M) float: x, Eq. 7 (NaN where the cycle is undefined)."""
+        return self._cycle_details()[0]
+
+    @property
+    def leak_fraction(self) -> np.ndarray:
+        """(K, T, M) float: y, Eqs. 8/9."""
+        return self._cycle_details()[1]
+
+    @property
+    def reevacuation_fraction(self) -> np.ndarray:
+        """(K, T, M) float: z, Eqs. 8/9."""
+        return self._cycle_details()[2]
 
 
 def pressure_axis_points(start: float, stop: float, step: float) -> int:
@@ -398,9 +436,9 @@ _SEVERITY_TO_CODE = np.array([REASON_OK, REASON_BELOW_REQUIRED_MINIMUM, REASON_T
 class _Scratch:
     """Contiguous temporaries for one block, allocated once per grid and reused: the arithmetic
     runs on these (contiguous loops are 2–4× faster than on strided sub-blocks of the outputs,
-    measured) and each result is copied out once."""
+    measured); only the last operation of each output writes into the output itself."""
 
-    NAMES = ("t_r", "t_l", "period", "x", "y", "z", "t_on", "air_l")
+    NAMES = ("t_r", "t_l", "a", "b")
 
     def __init__(self, cells: int) -> None:
         self._buffers = [np.empty(cells) for _ in self.NAMES]
@@ -411,48 +449,53 @@ class _Scratch:
 
 
 def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, t_e, log_gap_tm, hyst_tm,
-                x, y, z, t_on, air_l) -> None:
+                t_on, air_l, x=None, y=None, z=None) -> None:
     """Eqs. 6–10 on one block of shape (k, t, m), in place.
 
     Per configuration (k,1,1): tau_s = k_ev·V/S, inv_leak = 1/L_sys (0 = leak-free),
     consumption_l_s = C_EJ.  Per (configuration, target) (k,t,1): hold_s = t_P − t_E, NaN where
     Δp is above the ejector's maximum or not reached in time; t_e.  Per (target, minimum)
     (1,t,m): log_gap_tm = ln((p_a − Δp_min)/(p_a − Δp)), NaN where Δp_min ≥ Δp;
-    hyst_tm = Δp − Δp_min.  Outputs (k,t,m) views: x, y, z, t_on, air_l.
+    hyst_tm = Δp − Δp_min.  Outputs (k,t,m) views: t_on, air_l, and x, y, z when given.
 
     The NaN marking "no cycle here" rides on the two inputs and propagates through every step
-    (floor, clip, minimum and maximum all keep NaN), so undefined cells need no masking pass:
-    in the measurements a masked ``copyto`` cost 2.6 ns a cell, more than all the arithmetic.
+    (floor, minimum and maximum all keep NaN), so undefined cells need no masking pass: in the
+    measurements a masked ``copyto`` cost 2.6 ns a cell, more than all the arithmetic.
+    ``z·t_R = min(max(Δt − t_L, 0), t_R)`` is formed without dividing by t_R (Eq. 9 times t_R),
+    so ``t_on = t_E + x·t_R + z·t_R`` costs one division fewer than the scalar's
+    ``t_E + (x + z)·t_R``; the two agree to rounding. 14 passes over the block, 2 of them writes.
     """
-    out = (x, y, z, t_on, air_l)
-    t_r, t_l, period, x, y, z, t_on, air_l = scratch.views(x.shape)
+    details = x is not None
+    t_r, t_l, a, b = scratch.views(t_on.shape)
     np.multiply(tau_s, log_gap_tm, out=t_r)      # one re-evacuation
     np.multiply(inv_leak, hyst_tm, out=t_l)      # one leak phase
-    np.add(t_l, t_r, out=period)
-    np.divide(hold_s, period, out=x)
-    np.floor(x, out=x)                           # x, Eq. 7
-    np.multiply(x, period, out=period)
-    np.subtract(hold_s, period, out=period)      # Δt = hold − x·period, Eq. 7 (as the scalar)
-    np.divide(period, t_l, out=y)
-    np.clip(y, 0.0, 1.0, out=y)                  # y, Eqs. 8/9 (clamped as in the scalar)
-    np.subtract(period, t_l, out=z)
-    np.maximum(z, 0.0, out=z)
-    np.divide(z, t_r, out=z)
-    np.minimum(z, 1.0, out=z)                    # z, Eqs. 8/9
-    np.add(x, z, out=t_on)
-    np.multiply(t_on, t_r, out=t_on)
-    np.add(t_on, t_e, out=t_on)                  # t_on = t_E + (x + z)·t_R, Eq. 10 / C_EJ
+    np.add(t_l, t_r, out=a)                      # the period t_L + t_R
+    np.divide(hold_s, a, out=b)
+    np.floor(b, out=b)                           # x, Eq. 7
+    np.multiply(b, a, out=a)
+    np.subtract(hold_s, a, out=a)                # Δt = hold − x·period, Eq. 7 (as the scalar)
+    if details:
+        np.copyto(x, b)
+        np.divide(a, t_l, out=y)
+        np.clip(y, 0.0, 1.0, out=y)              # y, Eqs. 8/9 (clamped as in the scalar)
+    np.subtract(a, t_l, out=a)
+    np.maximum(a, 0.0, out=a)
+    np.minimum(a, t_r, out=a)                    # z·t_R, Eqs. 8/9
+    if details:
+        np.divide(a, t_r, out=z)
+    np.multiply(b, t_r, out=b)
+    np.add(b, a, out=b)                          # (x + z)·t_R
     no_leak = np.flatnonzero(inv_leak.ravel() == 0.0)
     if no_leak.size:                             # the first leak phase never ends: x = y = z = 0
         # 0·(t_R + hold) is 0 where a cycle exists and NaN where not, like everything else.
         zero = (t_r[no_leak] + hold_s[no_leak]) * 0.0
-        x[no_leak] = zero
-        y[no_leak] = zero
-        z[no_leak] = zero
-        t_on[no_leak] = t_e[no_leak] + zero
+        b[no_leak] = zero
+        if details:
+            x[no_leak] = zero
+            y[no_leak] = zero
+            z[no_leak] = zero
+    np.add(b, t_e, out=t_on)                     # t_on = t_E + (x + z)·t_R, Eq. 10 / C_EJ
     np.multiply(t_on, consumption_l_s, out=air_l)  # C, Eq. 10
-    for target, result in zip(out, (x, y, z, t_on, air_l)):
-        np.copyto(target, result)
 
 
 def _extent(mask: np.ndarray) -> np.ndarray:
@@ -491,7 +534,8 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
                   target_mbar, minimum_mbar, process_time_s, max_vacuum_mbar=math.inf,
                   required_minimum_mbar=0.0, ambient_mbar: float = DEFAULT_AMBIENT_MBAR,
                   evacuation_factor: float = DEFAULT_EVACUATION_FACTOR,
-                  block_cells: int = DEFAULT_BLOCK_CELLS, workers: int = 1) -> CycleGrid:
+                  block_cells: int = DEFAULT_BLOCK_CELLS, workers: int = 1,
+                  cycle_details: bool = False, out: CycleGrid | None = None) -> CycleGrid:
     """Evaluate the cycle for K configurations × T targets × M minima at once (Eqs. 4–10).
 
     Per configuration, scalar or (K,): ``dead_volume_cm3`` (cm³), ``system_leak_rate_mbar_s``
@@ -511,6 +555,13 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     callers that are themselves parallel (API worker threads, Dask tasks).
     A cell agrees with :func:`evaluate_cycle` at the same point to rounding.
     Feasible: Δp_min < Δp, Δp ≤ max vacuum, t_P > t_E, Δp_min ≥ Δp_req (MODEL.md §5).
+    ``cycle_details``: also write x, y, z in this pass; by default they are evaluated again on
+    first access to ``CycleGrid.full_cycles`` & co. (the dimensioning reads only C, t_on,
+    feasible and reason; three more (K,T,M) arrays made the grid ≈ 1.5× slower).
+    ``out``: a grid of the same (K,T,M) returned earlier whose C, t_on, feasible and reason
+    arrays are overwritten instead of allocating fresh ones (for callers evaluating many grids
+    in a row). Fresh memory is zeroed by the kernel on first touch, which measured 4–6 ms per
+    10⁶ cells, as much as the arithmetic. ``out`` is consumed: its arrays now hold this result.
     Returns a :class:`CycleGrid`.
     """
     pa, kev = _check_ambient_and_factor(ambient_mbar, evacuation_factor)
@@ -554,66 +605,107 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
 
     consumption_l_s = cfg["air_consumption_l_min"] / S_PER_MIN                                 # (K,)
     shape = (k, n_t, n_m)
-    severity_tm = np.where(not_below, np.int8(4), np.int8(0))                                  # (T,M)
-    severity_kt = np.where(above_max, np.int8(3), np.where(not_reached, np.int8(2), np.int8(0)))  # (K,T)
-    severity_km = np.where(req_ok, np.int8(0), np.int8(1))                                     # (K,M)
+    # Reason codes per plane, "no reason" as 8: the lowest code > 0 wins, so the cell's code is
+    # the minimum over the three planes (one np.minimum each), and & 7 turns 8 into 0 (ok).
+    # A lookup (np.take) instead cost 1.3 ms per 10⁶ cells, these four int8 passes 0.3 ms.
+    code_tm = np.where(not_below, np.int8(REASON_MINIMUM_NOT_BELOW_TARGET), np.int8(8))        # (T,M)
+    code_kt = np.where(above_max, np.int8(REASON_ABOVE_EJECTOR_MAX),
+                       np.where(not_reached, np.int8(REASON_TARGET_NOT_REACHED), np.int8(8)))  # (K,T)
+    code_km = np.where(req_ok, np.int8(8), np.int8(REASON_BELOW_REQUIRED_MINIMUM))            # (K,M)
     row_extent = _extent(~(above_max | not_reached))     # (K,) rows beyond have no cycle
     col_extent = _extent(~not_below)                      # (T,) minima beyond have no cycle
 
     # "No cycle" as NaN in the kernel's inputs (see _grid_block): on the (T,M) and (K,T) planes only.
     log_gap_nan = np.where(not_below, np.nan, log_gap)                                         # (T,M)
     hold_nan = np.where(above_max | not_reached, np.nan, hold_s)                               # (K,T)
-
-    # Outputs are allocated untouched; whoever evaluates a range of configurations writes it first.
-    x, y, z, t_on, air_l = (np.empty(shape) for _ in range(5))
-    reason = np.empty(shape, dtype=np.int8)
-    feasible = np.empty(shape, dtype=bool)
-
-    def evaluate_configurations(lo: int, hi: int) -> None:
-        """Configurations lo:hi — reasons, NaN default, then Eqs. 6–10 where a cycle can exist."""
-        severity = np.maximum(severity_tm[None, :, :], severity_kt[lo:hi, :, None])
-        np.maximum(severity, severity_km[lo:hi, None, :], out=severity)
-        # mode="clip": with the default "raise" numpy buffers the output (its docs say so).
-        np.take(_SEVERITY_TO_CODE, severity, out=reason[lo:hi], mode="clip")
-        np.equal(severity, 0, out=feasible[lo:hi])
-        # NaN first: one contiguous write per array (and the first touch of its pages), cheaper
-        # than filling the parts of every block the extents leave out.
-        for arr in (x, y, z, t_on, air_l):
-            arr[lo:hi] = np.nan
-        blocks = [(c0 + lo, c1 + lo, r0, r_hi, r1, m_hi) for c0, c1, r0, r_hi, r1, m_hi
-                  in _blocks(row_extent[lo:hi], col_extent, n_t, n_m, block_cells)]
-        scratch = _Scratch(max([(c1 - c0) * (r_hi - r0) * m_hi for c0, c1, r0, r_hi, _, m_hi in blocks] or [0]))
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            for c0, c1, r0, r_hi, _, m_hi in blocks:
-                if r_hi == r0 or m_hi == 0:
-                    continue
-                c = slice(c0, c1)
-                kt, cell = (c, slice(r0, r_hi)), (c, slice(r0, r_hi), slice(0, m_hi))
-                tm = (None, slice(r0, r_hi), slice(0, m_hi))
-                _grid_block(scratch, tau_s=tau_s[c, None, None], inv_leak=inv_leak[c, None, None],
-                            consumption_l_s=consumption_l_s[c, None, None],
-                            hold_s=hold_nan[kt][..., None], t_e=t_e[kt][..., None],
-                            log_gap_tm=log_gap_nan[tm], hyst_tm=hyst[tm],
-                            x=x[cell], y=y[cell], z=z[cell], t_on=t_on[cell], air_l=air_l[cell])
-
-    # Threads over disjoint ranges of configurations: numpy releases the GIL inside each ufunc,
-    # so on n cores the (K,T,M) work runs up to n-fold in parallel. No two threads touch a cell.
     workers = max(1, min(int(workers), k))
-    if workers == 1:
-        evaluate_configurations(0, k)
-    else:
-        bounds = np.linspace(0, k, workers + 1).round().astype(int)
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            for future in [pool.submit(evaluate_configurations, int(lo), int(hi))
-                           for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]:
-                future.result()
+
+    reuse = {}
+    if out is not None:
+        if not isinstance(out, CycleGrid) or out.shape != shape:
+            raise InvalidInput(f"out must be a CycleGrid of shape {shape}",
+                               errors=[{"field": "out", "problem": f"CycleGrid of shape {shape}"}])
+        reuse = {"t_on": out.ejector_on_time_s, "air_l": out.air_consumption_l, "reason": out.reason,
+                 "feasible": out.feasible}
+        wanted = {"t_on": np.float64, "air_l": np.float64, "reason": np.int8, "feasible": np.bool_}
+        if any(not (isinstance(a, np.ndarray) and a.dtype == wanted[n] and a.flags.c_contiguous and a.flags.writeable)
+               for n, a in reuse.items()):
+            raise InvalidInput("out must be a grid returned by evaluate_grid",
+                               errors=[{"field": "out", "problem": "arrays not writable in place"}])
+
+    def evaluate(details: bool, with_reason: bool, reuse: dict) -> dict[str, np.ndarray]:
+        """All (K,T,M) outputs: t_on and C always, x, y, z with ``details``, reasons with
+        ``with_reason``; taken from ``reuse`` where given, else allocated untouched. Each cell
+        is written exactly once."""
+        names = ("t_on", "air_l") + (("x", "y", "z") if details else ())
+        out = {name: reuse.get(name, None) for name in names}
+        out = {name: np.empty(shape) if arr is None else arr for name, arr in out.items()}
+        if with_reason:
+            out["reason"] = reuse.get("reason", None)
+            out["feasible"] = reuse.get("feasible", None)
+            if out["reason"] is None or out["feasible"] is None:
+                out["reason"], out["feasible"] = np.empty(shape, dtype=np.int8), np.empty(shape, dtype=bool)
+
+        def configurations(lo: int, hi: int) -> None:
+            """Configurations lo:hi — reasons, then Eqs. 6–10 where a cycle can exist, NaN elsewhere."""
+            if with_reason:
+                reason = out["reason"][lo:hi]
+                np.minimum(code_tm[None, :, :], code_kt[lo:hi, :, None], out=reason)
+                np.minimum(reason, code_km[lo:hi, None, :], out=reason)
+                np.equal(reason, 8, out=out["feasible"][lo:hi])
+                np.bitwise_and(reason, 7, out=reason)
+            blocks = [(c0 + lo, c1 + lo, r0, r_hi, r1, m_hi) for c0, c1, r0, r_hi, r1, m_hi
+                      in _blocks(row_extent[lo:hi], col_extent, n_t, n_m, block_cells)]
+            scratch = _Scratch(max([(c1 - c0) * (r_hi - r0) * m_hi for c0, c1, r0, r_hi, _, m_hi in blocks]
+                                   or [0]))
+            arrays = [out[name] for name in names]
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                for c0, c1, r0, r_hi, r1, m_hi in blocks:
+                    c = slice(c0, c1)
+                    # NaN only where the block computes nothing (rows past the extent, minima
+                    # past m_hi): writing NaN everywhere first cost one more pass over 45 % of it.
+                    for arr in arrays:
+                        arr[c, r_hi:r1, :] = np.nan
+                        arr[c, r0:r_hi, m_hi:] = np.nan
+                    if r_hi == r0 or m_hi == 0:
+                        continue
+                    kt, cell = (c, slice(r0, r_hi)), (c, slice(r0, r_hi), slice(0, m_hi))
+                    tm = (None, slice(r0, r_hi), slice(0, m_hi))
+                    _grid_block(scratch, tau_s=tau_s[c, None, None], inv_leak=inv_leak[c, None, None],
+                                consumption_l_s=consumption_l_s[c, None, None],
+                                hold_s=hold_nan[kt][..., None], t_e=t_e[kt][..., None],
+                                log_gap_tm=log_gap_nan[tm], hyst_tm=hyst[tm],
+                                **{name: out[name][cell] for name in names})
+
+        # Threads over disjoint ranges of configurations: numpy releases the GIL inside each
+        # ufunc, so on n cores the (K,T,M) work runs up to n-fold in parallel. No two threads
+        # touch a cell.
+        if workers == 1:
+            configurations(0, k)
+        else:
+            bounds = np.linspace(0, k, workers + 1).round().astype(int)
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                for future in [pool.submit(configurations, int(lo), int(hi))
+                               for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]:
+                    future.result()
+        return out
+
+    result = evaluate(cycle_details, with_reason=True, reuse=reuse)
+    xyz = dict(full_cycles=result["x"], leak_fraction=result["y"], reevacuation_fraction=result["z"]) \
+        if cycle_details else {}
+
+    def details():
+        """On first access to x, y or z: the same arithmetic again, keeping them this time."""
+        again = evaluate(True, with_reason=False, reuse={})
+        return again["x"], again["y"], again["z"]
 
     t_e_out = np.where(above_max, np.nan, t_e)
     continuous_l = cfg["air_consumption_l_min"] / S_PER_MIN * cfg["process_time_s"]
-    return CycleGrid(target_mbar=target, minimum_mbar=minimum, air_consumption_l=air_l,
-                     ejector_on_time_s=t_on, full_cycles=x, leak_fraction=y, reevacuation_fraction=z,
-                     feasible=feasible, reason=reason, evacuation_time_s=t_e_out,
-                     continuous_air_consumption_l=continuous_l)
+    return CycleGrid(target_mbar=target, minimum_mbar=minimum, air_consumption_l=result["air_l"],
+                     ejector_on_time_s=result["t_on"], feasible=result["feasible"], reason=result["reason"],
+                     evacuation_time_s=t_e_out, continuous_air_consumption_l=continuous_l,
+                     **(xyz or {"details": details}))
+
 
 
 # --------------------------------------------------------------------------------------------

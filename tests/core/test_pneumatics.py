@@ -356,3 +356,29 @@ def test_best_cell_ties_go_to_the_first_cell():
 def test_savings_fraction():
     assert_allclose(pn.savings_fraction(0.25, 0.76), 0.6710526, rtol=1e-6)
     assert pn.savings_fraction(1.0, 0.0) is None
+
+
+def test_grid_cycle_details_lazy_equal_eager_and_out_reuse():
+    kw = dict(dead_volume_cm3=[600.0, 60.0, 200.0], system_leak_rate_mbar_s=[50.0, 0.0, 5.0], suction_flow_l_min=60.0,
+              air_consumption_l_min=120.0, target_mbar=np.arange(100.0, 901.0, 50.0),
+              minimum_mbar=np.arange(0.0, 851.0, 50.0), process_time_s=3.0, ambient_mbar=1000.0,
+              required_minimum_mbar=[0.0, 300.0, 100.0])
+    eager = pn.evaluate_grid(**kw, cycle_details=True)
+    lazy = pn.evaluate_grid(**kw)
+    for name in ("air_consumption_l", "ejector_on_time_s", "full_cycles", "leak_fraction", "reevacuation_fraction"):
+        assert_allclose(getattr(lazy, name), getattr(eager, name), rtol=0, atol=0, equal_nan=True)
+    assert lazy.full_cycles is lazy.full_cycles                       # computed once, then kept
+    # the leak-free configuration: x = y = z = 0 and t_on = t_E where a cycle exists
+    defined = np.isfinite(lazy.air_consumption_l[1])
+    assert defined.any() and (lazy.full_cycles[1][defined] == 0).all() and (lazy.reevacuation_fraction[1][defined] == 0).all()
+    with pytest.raises(AttributeError):
+        lazy.feasible = None
+    # out=: same numbers written into the earlier grid's arrays, none allocated for them
+    previous = pn.evaluate_grid(**{**kw, "process_time_s": 9.0})
+    arrays = previous.air_consumption_l, previous.reason
+    again = pn.evaluate_grid(**kw, out=previous)
+    assert again.air_consumption_l is arrays[0] and again.reason is arrays[1]
+    assert_allclose(again.air_consumption_l, eager.air_consumption_l, rtol=0, atol=0, equal_nan=True)
+    assert (again.reason == eager.reason).all() and (again.feasible == eager.feasible).all()
+    with pytest.raises(InvalidInput):
+        pn.evaluate_grid(**{**kw, "minimum_mbar": [0.0]}, out=again)
