@@ -32,9 +32,14 @@ LoadCase = Literal["I", "II", "III"]
 LOAD_CASES: tuple[str, ...] = ("I", "II", "III")
 Distribution = Literal["sum", "rigid"]
 
-# Relative tolerance below which an eigenvalue of the area second-moment matrix counts as zero,
-# i.e. the cups are (numerically) collinear or coincident in that direction.
-_SINGULAR_RTOL = 1e-9
+# When the rigid layout counts as singular (see rigid_load_distribution_n), both ratios of
+# squared lengths: a principal axis of the cup layout is "not carried" when its second moment is
+# at most _SINGULAR_RTOL × the largest one (rms width ≤ 1e-6 × rms length: cups on a line), and
+# both are when the largest is at most _SINGULAR_RTOL × ΣA·ℓ², ℓ the largest |coordinate| (rms
+# spread ≤ 1e-6 ℓ: coincident cups). 1e-12 is ~4500 ulp: well above the rounding an exactly
+# collinear or coincident layout shows after eigh (≈ 1e-16 of the largest eigenvalue), far below
+# any layout a placement produces on purpose.
+_SINGULAR_RTOL = 1e-12
 # A cup share more negative than this fraction of the total counts as "pushed".
 _PUSHED_RTOL = 1e-9
 
@@ -256,7 +261,14 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2, positions_mm, l
       with ``J = Σ A_i (p_i − p̄)(p_i − p̄)ᵀ`` the 2×2 area second moment of the cup layout.
 
     (Equivalent to the ``α + β_x x_i + β_y y_i`` form of MODEL.md with the origin moved.)
-    **Singular layouts** (one cup, coincident cups: rank J = 0; cups on a line: rank 1) are solved
+    **Singular layouts**, by a criterion on the layout alone (scale-, rotation- and, for rank 1,
+    translation-free): with ``λ_1 ≥ λ_2`` the eigenvalues of J, an axis is not carried when
+    ``λ_2 ≤ 10⁻¹² λ_1`` (rms width of the layout across its long axis ≤ 10⁻⁶ of its rms length:
+    cups on a line, rank 1), and none is when ``λ_1 ≤ 10⁻¹² ΣA·ℓ²``, ℓ the largest |coordinate|
+    (spread ≤ 10⁻⁶ of the coordinates' size: one cup or coincident cups, rank 0). Any other layout
+    is solved exactly, however thin: three cups 1 µm off a line are three points that fix the
+    plane, and force and both moments balance to rounding (the shares may be large and of both
+    signs; the caller sees them as pushed cups). Singular layouts are solved
     with the pseudo-inverse ``β = J⁺ F (c − p̄)``: the force balance still holds exactly, the moment
     component the layout can carry is balanced, and the component about an axis the cups cannot
     react (the load point off the line of collinear cups, or off a single cup) is returned as
@@ -292,19 +304,31 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2, positions_mm, l
     lever = load_point - centroid                         # where the load sits relative to the cups
     moment_needed = force * lever                         # (2,) the right side J β must match
 
-    # Pseudo-inverse by eigen-decomposition, with "zero" judged against ΣA·ℓ², ℓ the size of the
-    # coordinates: rounding in the centroid leaves eigenvalues ~ eps·ΣA·ℓ² even for exactly
-    # coincident or collinear cups, which must not be mistaken for a (tiny) lever arm.
-    eigval, eigvec = np.linalg.eigh(second_moment)
-    length_sq = max(float((xy * xy).sum(axis=1).max()), float(load_point @ load_point))
-    carried = eigval > _SINGULAR_RTOL * total_area * length_sq
-    coords = eigvec.T @ moment_needed                     # moment in the layout's principal axes
-    beta = eigvec @ np.where(carried, coords / np.where(carried, eigval, 1.0), 0.0)
+    # Principal axes of the layout; the rank decision on the eigenvalues (criterion above).
+    eigval, eigvec = np.linalg.eigh(second_moment)        # ascending: eigval[1] is the long axis
+    length_sq = float((xy * xy).sum(axis=1).max())
+    spread = eigval[1] > _SINGULAR_RTOL * total_area * length_sq
+    carried = spread & (eigval > _SINGULAR_RTOL * eigval[1])  # (2,) axes the layout can react
+    w = u @ eigvec                                        # (n, 2) offsets in the principal frame
+    load_w = moment_needed @ eigvec                       # (2,) F·(c − p̄) in the principal frame
     # Moment about the axes the layout cannot react: its size in N·mm.
-    unbalanced = float(np.linalg.norm(np.where(carried, 0.0, coords)))
+    unbalanced = float(np.linalg.norm(np.where(carried, 0.0, load_w)))
 
-    alpha = force / total_area
-    forces = area * (alpha + u @ beta)
+    # Solve [Σf = F, Σ f·w = F·(c − p̄)] (force, and moments about the centroid) for the
+    # coefficients (α, b) of f_i = A_i (α + w_i·b), b only on the carried axes. In the principal
+    # frame the system is nearly diagonal, but its small eigenvalue carries a relative error of
+    # ~eps·λ_1/λ_2 from eigh (4·10⁻⁶ for a layout 10⁻⁵ wide), so one step of iterative refinement
+    # with the balances recomputed from the forces brings them to rounding.
+    keep = np.flatnonzero(carried)
+    basis = np.column_stack([np.ones(len(area)), w[:, keep]])       # (n, 1 + rank)
+    system = (area[:, None] * basis).T @ basis                      # Σ A φφᵀ
+    rhs = np.concatenate([[force], load_w[keep]])
+    coef = np.linalg.solve(system, rhs)
+    for _ in range(2):                                              # refinement: residual from f
+        forces = area * (basis @ coef)
+        residual = rhs - basis.T @ forces
+        coef = coef + np.linalg.solve(system, residual)
+    forces = area * (basis @ coef)
     return forces, unbalanced
 
 

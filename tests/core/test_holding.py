@@ -226,3 +226,41 @@ def test_rigid_balances_force_and_moments(points, diameters, load, force):
     # Moments about the load point: balanced up to the part the layout cannot carry.
     moment = ((xy - np.array(load)) * forces[:, None]).sum(axis=0)
     assert np.linalg.norm(moment) <= unbalanced + 1e-7 * gross * (1.0 + np.abs(xy).max() + np.abs(load).max())
+
+
+# A real GA layout: three 40 mm cups almost on a line through the load point (the origin).
+NEAR_LINE = np.array([[0.0, 0.0], [-0.4957011742096258, 88.60616597573305],
+                      [0.49813969368483263, -88.61088695243217]])
+
+
+def test_rigid_near_collinear_three_cups_is_solved_exactly():
+    # The origin is 1.2 µm off the line through the outer cups (x at y = 0: −0.4957 + 0.5·0.9938
+    # ≈ 0.0012 mm), so J has λ_2/λ_1 ≈ 6·10⁻¹¹ > 10⁻¹²: not singular. Three non-collinear points
+    # fix the plane, and F = [F, 0, 0] satisfies ΣF = F and Σ F x = Σ F y = 0 (the load sits on
+    # cup 0): that is the unique solution. Δp_req = F / A = 66.645 / 1256.637 mm² = 530.344 mbar.
+    force, area = 66.645, math.pi * 40.0 ** 2 / 4
+    forces, unbalanced = holding.rigid_load_distribution_n(force, area, NEAR_LINE, (0.0, 0.0))
+    assert_allclose(forces, [force, 0.0, 0.0], atol=1e-9)
+    assert unbalanced == 0.0
+    assert_allclose(forces @ NEAR_LINE, [0.0, 0.0], atol=1e-9)
+    share = holding.load_share(force, area, 1.0, positions_mm=NEAR_LINE, load_point_mm=(0.0, 0.0))
+    assert_allclose(share.required_vacuum_mbar, 530.3440591, rtol=1e-8)
+    # the criterion is scale- and translation-free: the same layout in metres·1000 and moved
+    for scale, shift in ((1000.0, (0.0, 0.0)), (1.0, (1500.0, -2500.0))):
+        moved, _ = holding.rigid_load_distribution_n(force, area, NEAR_LINE * scale + shift, np.array(shift))
+        assert_allclose(moved, [force, 0.0, 0.0], atol=1e-7)
+
+
+def test_rigid_exactly_collinear_three_cups_off_the_line():
+    # Cups at y = −100, 0, 100 on x = 0 (rank 1), load 300 N at (10, 50): along the line
+    # F_i = F·(1/3 + 50·y_i/20000) = 100 + 75·y_i/100 → 25, 100, 175 N; across it the cups have no
+    # lever, so 300 N · 10 mm = 3000 N·mm is reported unbalanced.
+    xy = [[0.0, -100.0], [0.0, 0.0], [0.0, 100.0]]
+    forces, unbalanced = holding.rigid_load_distribution_n(300.0, A40, xy, (10.0, 50.0))
+    assert_allclose(forces, [25.0, 100.0, 175.0], rtol=1e-12)
+    assert_allclose(unbalanced, 3000.0, rtol=1e-12)
+    # a layout 10⁻⁷ of its length wide counts as a line too (λ_2/λ_1 ≈ 10⁻¹⁴ ≤ 10⁻¹²)
+    thin = [[0.0, -100.0], [1e-5, 0.0], [0.0, 100.0]]
+    forces, unbalanced = holding.rigid_load_distribution_n(300.0, A40, thin, (10.0, 50.0))
+    assert_allclose(forces, [25.0, 100.0, 175.0], rtol=1e-9)
+    assert_allclose(unbalanced, 3000.0, rtol=1e-6)
