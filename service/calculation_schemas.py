@@ -15,6 +15,7 @@ from typing import Annotated, Literal
 from pydantic import Field
 
 from gripdb.core.pneumatics import REASONS
+from gripdb.catalog.schemas import DB_INT_MAX
 from gripdb.loads import HandlingLoad, LoadCase  # noqa: F401 - LoadCase re-exported
 from service.schemas import Output, StrictInput
 
@@ -48,14 +49,14 @@ class AirConsumptionRequest(StrictInput):
                                            description="pressure-drop rate of ONE cup at the reference volume")
     leak_reference_volume_cm3: float = Field(85.0, gt=0.0, le=1e7,
                                              description="dead volume at which leak_rate_mbar_s was measured")
-    gripper_id: int | None = Field(None, ge=1, description="take the leak rate from this gripper's table")
+    gripper_id: int | None = Field(None, ge=1, le=DB_INT_MAX, description="take the leak rate from this gripper's table")
     roughness_rz_um: float | None = Field(None, ge=0.0, le=1e4, description="the part's roughness Rz (µm)")
     leak_scaling: LeakScaling = Field("inverse", description="MODEL.md §3: inverse (default) or linear")
     suction_flow_l_min: float | None = Field(None, ge=1e-3, le=1e5, description="ejector suction flow S")
     air_consumption_l_min: float | None = Field(None, ge=1e-3, le=1e5,
                                                 description="ejector compressed-air consumption C_EJ while on")
     max_vacuum_mbar: float | None = Field(None, gt=0.0, le=2000.0, description="ejector maximum vacuum")
-    ejector_id: int | None = Field(None, ge=1, description="take S, C_EJ and the maximum from this ejector")
+    ejector_id: int | None = Field(None, ge=1, le=DB_INT_MAX, description="take S, C_EJ and the maximum from this ejector")
     target_mbar: float = Field(gt=0.0, le=2000.0, description="target vacuum Δp (< ambient_mbar)")
     minimum_mbar: Pressure = Field(description="re-evacuation threshold Δp_min")
     process_time_s: float = Field(gt=0.0, le=1e7, description="holding duration t_P from the start of evacuation")
@@ -100,7 +101,7 @@ class CupSpec(StrictInput):
     rigid distribution)."""
 
     diameter_mm: float | None = Field(None, ge=0.1, le=5000.0)
-    gripper_id: int | None = Field(None, ge=1)
+    gripper_id: int | None = Field(None, ge=1, le=DB_INT_MAX)
     ngoi: float | None = Field(None, gt=0.0, le=1.5)
     surface_class: str | None = Field(None, min_length=1, max_length=64)
     position_mm: Position | None = None
@@ -159,7 +160,7 @@ class GridConfiguration(StrictInput):
 
     name: str | None = Field(None, max_length=100)
     cup_count: int | None = Field(None, ge=1, le=MAX_CUPS)
-    gripper_id: int | None = Field(None, ge=1)
+    gripper_id: int | None = Field(None, ge=1, le=DB_INT_MAX)
     diameter_mm: float | None = Field(None, ge=0.1, le=5000.0)
     leak_rate_mbar_s: float | None = Field(None, ge=0.0, le=1e5)
     leak_reference_volume_cm3: float | None = Field(None, gt=0.0, le=1e7)
@@ -168,7 +169,7 @@ class GridConfiguration(StrictInput):
     surface_class: SurfaceClassName | list[SurfaceClassName] | None = None
     positions_mm: list[Position] | None = Field(None, min_length=1, max_length=MAX_CUPS)
     dead_volume_cm3: float | None = Field(None, gt=0.0, le=1e7)
-    ejector_id: int | None = Field(None, ge=1, description="overrides the request's ejector for this one")
+    ejector_id: int | None = Field(None, ge=1, le=DB_INT_MAX, description="overrides the request's ejector for this one")
 
 
 class ReferenceSpec(StrictInput):
@@ -191,7 +192,7 @@ class GridRequest(StrictInput):
     target_mbar: PressureRange
     minimum_mbar: PressureRange
     process_time_s: float = Field(gt=0.0, le=1e7)
-    ejector_id: int | None = Field(None, ge=1)
+    ejector_id: int | None = Field(None, ge=1, le=DB_INT_MAX)
     suction_flow_l_min: float | None = Field(None, ge=1e-3, le=1e5)
     air_consumption_l_min: float | None = Field(None, ge=1e-3, le=1e5)
     max_vacuum_mbar: float | None = Field(None, gt=0.0, le=2000.0)

@@ -7,7 +7,16 @@ non-finite numbers. Outputs are checked for finiteness too: an overflow must not
 
 from __future__ import annotations
 
+from typing import Annotated
+
+from fastapi import Path, Query
 from pydantic import BaseModel, ConfigDict
+
+from gripdb.catalog.schemas import DB_INT_MAX
+
+#: a row id in a path; beyond the database integer range is a 422, not an overflow
+RowIdPath = Annotated[int, Path(ge=1, le=DB_INT_MAX)]
+Offset = Annotated[int, Query(ge=0, le=DB_INT_MAX)]
 
 
 class StrictInput(BaseModel):

@@ -16,6 +16,9 @@ Name = Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9]
 Text = Annotated[str, Field(max_length=4000)]
 SurfaceClassName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[a-z][a-z0-9_]*$")]
 PositiveMm = Annotated[float, Field(gt=0, le=2000)]
+#: ids are 32-bit integers in every database; larger values are rejected, not overflowed
+DB_INT_MAX = 2**31 - 1
+RowId = Annotated[int, Field(ge=1, le=DB_INT_MAX)]
 
 
 class _In(BaseModel):
@@ -96,7 +99,7 @@ class SurfaceClassOut(_Out):
 # --- holding factors (nGOI) ----------------------------------------------------------------------
 
 class HoldingFactorFields(_In):
-    gripper_id: Annotated[int, Field(ge=1)]
+    gripper_id: RowId
     surface_class: SurfaceClassName
     ngoi: Annotated[float, Field(gt=0, le=1.5, description="force on this geometry / manufacturer's force")]
     sample_count: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
@@ -105,7 +108,7 @@ class HoldingFactorFields(_In):
 
 
 class HoldingFactorPatch(_In):
-    gripper_id: Annotated[int, Field(ge=1)] | None = None
+    gripper_id: RowId | None = None
     surface_class: SurfaceClassName | None = None
     ngoi: Annotated[float, Field(gt=0, le=1.5)] | None = None
     sample_count: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
@@ -134,7 +137,7 @@ class _RzRange:
 
 
 class LeakageRateFields(_RzRange, _In):
-    gripper_id: Annotated[int, Field(ge=1)]
+    gripper_id: RowId
     rz_min_um: Annotated[float, Field(ge=0, le=1000)]
     rz_max_um: Annotated[float, Field(gt=0, le=1000)]
     leak_rate_mbar_s: Annotated[float, Field(ge=0, le=10000)]
@@ -143,7 +146,7 @@ class LeakageRateFields(_RzRange, _In):
 
 
 class LeakageRatePatch(_RzRange, _In):
-    gripper_id: Annotated[int, Field(ge=1)] | None = None
+    gripper_id: RowId | None = None
     rz_min_um: Annotated[float, Field(ge=0, le=1000)] | None = None
     rz_max_um: Annotated[float, Field(gt=0, le=1000)] | None = None
     leak_rate_mbar_s: Annotated[float, Field(ge=0, le=10000)] | None = None

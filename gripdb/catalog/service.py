@@ -276,6 +276,14 @@ def _csv_error(row_number: int, column: str, value: Any, problem: str) -> Invali
 def parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, dict[str, Any]]]:
     """Parse and validate every row; raise on the first bad one with its row number (the header
     is row 1, so data rows start at 2, as a spreadsheet shows them)."""
+    try:
+        return _parse_csv(session, spec, text)
+    except csv.Error as exc:  # malformed quoting, stray carriage returns, NUL bytes
+        raise InvalidInput(f"the CSV is malformed: {exc}; nothing was imported",
+                           errors=[{"row": None, "column": None, "problem": str(exc)}]) from None
+
+
+def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, dict[str, Any]]]:
     reader = csv.DictReader(io.StringIO(text))
     if reader.fieldnames is None:
         raise InvalidInput("the CSV is empty: a header row is required",

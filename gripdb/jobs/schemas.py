@@ -6,6 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from gripdb.catalog.schemas import RowId
 from gripdb.loads import HandlingLoad
 
 
@@ -38,7 +39,7 @@ class ReferenceSpec(_In):
     """The reference design (the paper's n0 cups of d0, holding the part at Δp_ref)."""
 
     cup_count: Annotated[int, Field(ge=1, le=24)]
-    gripper_id: Annotated[int, Field(ge=1)] | None = None
+    gripper_id: RowId | None = None
     diameter_mm: Annotated[float, Field(gt=0, le=500)] | None = None
     target_mbar: Annotated[float, Field(gt=0, lt=1013.25)]
 
@@ -84,11 +85,11 @@ class GeometryOptions(_In):
 
 
 class DimensioningRequest(_In):
-    part_id: Annotated[int, Field(ge=1)]
+    part_id: RowId
     cup_counts: Annotated[list[Annotated[int, Field(ge=1, le=24)]], Field(min_length=1, max_length=24)]
-    gripper_ids: Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=1, max_length=32)] | None = None
+    gripper_ids: Annotated[list[RowId], Field(min_length=1, max_length=32)] | None = None
     diameters_mm: Annotated[list[Annotated[float, Field(gt=0, le=500)]], Field(min_length=1, max_length=32)] | None = None
-    ejector_ids: Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=1, max_length=32)] | None = None
+    ejector_ids: Annotated[list[RowId], Field(min_length=1, max_length=32)] | None = None
     reference: ReferenceSpec | None = None
     load: LoadSpec | None = None
     pressure_grid: PressureGrid = PressureGrid()

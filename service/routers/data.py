@@ -10,12 +10,13 @@ from fastapi.responses import PlainTextResponse
 from pydantic import BaseModel, create_model
 
 from gripdb.catalog import service
+from gripdb.catalog.schemas import DB_INT_MAX
 from gripdb.catalog.tables import TABLES, TableSpec
 from gripdb.errors import InvalidInput, UnsupportedMediaType
 from service.deps import IfMatch, SessionDep, WriteKey
 from service.http import etag, expected_version, wants_csv
 from service.problems import problem_responses
-from service.schemas import Output
+from service.schemas import Offset, Output, RowIdPath
 
 router = APIRouter()
 
@@ -52,7 +53,12 @@ def _filter_dependency(spec: TableSpec):
     params = []
     for name in spec.filters:
         annotation = spec.out.model_fields[name].annotation
-        query = Query(None, allow_inf_nan=False) if annotation is float else Query(None)
+        if annotation is float:
+            query = Query(None, allow_inf_nan=False)
+        elif annotation is int:
+            query = Query(None, ge=1, le=DB_INT_MAX)
+        else:
+            query = Query(None)
         params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY,
                                         default=query, annotation=Optional[annotation]))
 
@@ -79,7 +85,7 @@ def _add_table_routes(spec: TableSpec) -> None:
     @router.get(base, operation_id=f"list_{plural}", tags=[tag], response_model=ListOut,
                 summary=f"List {spec.name}", responses={200: {"content": CSV_CONTENT}, **problem_responses(422)})
     def list_rows(request: Request, session: SessionDep, filters: Annotated[dict, Depends(filter_dep)],
-                  limit: Annotated[int, Query(ge=1, le=1000)] = 100, offset: Annotated[int, Query(ge=0)] = 0,
+                  limit: Annotated[int, Query(ge=1, le=1000)] = 100, offset: Offset = 0,
                   format: Annotated[Optional[Literal["json", "csv"]], Query()] = None):
         rows, total = service.list_rows(session, spec, filters, limit, offset)
         if wants_csv(request, format):
@@ -96,19 +102,19 @@ def _add_table_routes(spec: TableSpec) -> None:
 
     @router.get(base + "/{row_id}", operation_id=f"get_{spec.singular}", tags=[tag], response_model=Out,
                 responses=problem_responses(404))
-    def get_row(row_id: int, session: SessionDep, response: Response):
+    def get_row(row_id: RowIdPath, session: SessionDep, response: Response):
         return _one(service.get_row(session, spec, row_id), response)
 
     @router.put(base + "/{row_id}", operation_id=f"replace_{spec.singular}", tags=[tag], response_model=Out,
                 dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
-    def replace_row(row_id: int, body: Fields, session: SessionDep, response: Response, if_match: IfMatch = None):
+    def replace_row(row_id: RowIdPath, body: Fields, session: SessionDep, response: Response, if_match: IfMatch = None):
         row = service.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
         return _one(service.update_row(session, spec, row, body.model_dump(), version), response)
 
     @router.patch(base + "/{row_id}", operation_id=f"update_{spec.singular}", tags=[tag], response_model=Out,
                   dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
-    def patch_row(row_id: int, body: Patch, session: SessionDep, response: Response, if_match: IfMatch = None):
+    def patch_row(row_id: RowIdPath, body: Patch, session: SessionDep, response: Response, if_match: IfMatch = None):
         row = service.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
         changes = body.model_dump(exclude_unset=True)
@@ -116,7 +122,7 @@ def _add_table_routes(spec: TableSpec) -> None:
 
     @router.delete(base + "/{row_id}", operation_id=f"delete_{spec.singular}", tags=[tag], status_code=204,
                    dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 428))
-    def delete_row(row_id: int, session: SessionDep, if_match: IfMatch = None,
+    def delete_row(row_id: RowIdPath, session: SessionDep, if_match: IfMatch = None,
                    cascade: Annotated[bool, Query(description="also delete the rows that reference this one")] = False):
         row = service.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
@@ -125,7 +131,7 @@ def _add_table_routes(spec: TableSpec) -> None:
 
     @router.get(base + "/{row_id}/versions", operation_id=f"list_{spec.singular}_versions", tags=[tag],
                 response_model=list[Revision], responses=problem_responses(404))
-    def versions(row_id: int, session: SessionDep):
+    def versions(row_id: RowIdPath, session: SessionDep):
         return [Revision.model_validate(r) for r in service.history(session, spec, row_id)]
 
     @router.post(base + ":import", operation_id=f"import_{plural}", tags=[tag], response_model=ImportSummary,

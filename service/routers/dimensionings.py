@@ -11,7 +11,8 @@ from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models import Dimensioning, Recalculation
 from service.deps import SessionDep, WriteKey
 from service.problems import problem_responses
-from service.schemas import Output, StrictInput
+from gripdb.catalog.schemas import DB_INT_MAX
+from service.schemas import Offset, Output, StrictInput
 
 router = APIRouter(tags=["dimensionings"])
 
@@ -97,10 +98,10 @@ async def create_dimensioning(body: DimensioningRequest, request: Request, respo
 
 
 @router.get("/v1/dimensionings", operation_id="list_dimensionings", response_model=JobPage)
-def list_dimensionings(session: SessionDep, part_id: Optional[int] = None,
+def list_dimensionings(session: SessionDep, part_id: Annotated[Optional[int], Query(ge=1, le=DB_INT_MAX)] = None,
                        status: Optional[Literal["queued", "running", "succeeded", "failed"]] = None,
                        stale: Optional[bool] = None, limit: Annotated[int, Query(ge=1, le=500)] = 50,
-                       offset: Annotated[int, Query(ge=0)] = 0):
+                       offset: Offset = 0):
     stmt = select(Dimensioning).order_by(Dimensioning.created_at)
     if part_id is not None:
         stmt = stmt.where(Dimensioning.part_id == part_id)

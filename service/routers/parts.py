@@ -6,13 +6,14 @@ from fastapi import APIRouter, Depends, File, Form, Query, Response, UploadFile
 from fastapi.concurrency import run_in_threadpool
 from pydantic import Field, model_validator
 
+from gripdb.catalog.schemas import DB_INT_MAX
 from gripdb.errors import InvalidInput, PayloadTooLarge
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 from gripdb.repositories import data as repo
 from service.deps import SessionDep, SettingsDep, WriteKey
 from service.problems import problem_responses
-from service.schemas import Output, StrictInput
+from service.schemas import Offset, Output, RowIdPath, StrictInput
 
 router = APIRouter(tags=["parts"])
 
@@ -119,31 +120,31 @@ async def create_part(
 
 @router.get("/v1/parts", operation_id="list_parts", response_model=PartPage)
 def list_parts(session: SessionDep, limit: Annotated[int, Query(ge=1, le=500)] = 50,
-               offset: Annotated[int, Query(ge=0)] = 0):
+               offset: Offset = 0):
     rows, total = parts.list_parts(session, limit, offset)
     return PartPage(items=[PartOut.model_validate(p) for p in rows], total=total, limit=limit, offset=offset)
 
 
 @router.get("/v1/parts/{part_id}", operation_id="get_part", response_model=PartOut, responses=problem_responses(404))
-def get_part(part_id: int, session: SessionDep):
+def get_part(part_id: RowIdPath, session: SessionDep):
     return PartOut.model_validate(parts.get_part(session, part_id))
 
 
 @router.delete("/v1/parts/{part_id}", operation_id="delete_part", status_code=204, dependencies=[WriteKey],
                responses=problem_responses(401, 403, 404, 409))
-def delete_part(part_id: int, session: SessionDep):
+def delete_part(part_id: RowIdPath, session: SessionDep):
     parts.delete_part(session, parts.get_part(session, part_id))
     return Response(status_code=204)
 
 
-def _geometry(session, part_id: int, overrides: dict):
+def _geometry(session, part_id: RowIdPath, overrides: dict):
     part = parts.get_part(session, part_id)
     params = part_geometry.params_for(part, overrides)
     return part, part_geometry.analysed(session, part, params)
 
 
 @router.get("/v1/parts/{part_id}/geometry", operation_id="get_part_geometry", responses=problem_responses(404, 422))
-def get_geometry(part_id: int, session: SessionDep, geometry: GeometryParamsDep,
+def get_geometry(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
                  diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None) -> dict:
     """Frame, area, centre of mass, outline and graspable area (GeoJSON, frame coordinates, mm)
     and, for a diameter, the area of each surface class where a cup centre may go."""
@@ -153,7 +154,7 @@ def get_geometry(part_id: int, session: SessionDep, geometry: GeometryParamsDep,
 
 @router.get("/v1/parts/{part_id}/preview.svg", operation_id="get_part_preview_svg",
             responses={200: {"content": {"image/svg+xml": {}}}, **problem_responses(404, 422)})
-def preview_svg(part_id: int, session: SessionDep, geometry: GeometryParamsDep,
+def preview_svg(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
                 diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None):
     from gripdb.core.geometry import preview
 
@@ -163,7 +164,7 @@ def preview_svg(part_id: int, session: SessionDep, geometry: GeometryParamsDep,
 
 @router.get("/v1/parts/{part_id}/preview.png", operation_id="get_part_preview_png",
             responses={200: {"content": {"image/png": {}}}, **problem_responses(404, 422)})
-def preview_png(part_id: int, session: SessionDep, geometry: GeometryParamsDep,
+def preview_png(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
                 diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None):
     from gripdb.core.geometry import preview
 
@@ -181,7 +182,7 @@ class SegmentationIn(StrictInput):
 
 
 @router.post("/v1/parts/{part_id}/segmentation", operation_id="segment_part", responses=problem_responses(404, 422))
-def segment(part_id: int, body: SegmentationIn, session: SessionDep) -> dict:
+def segment(part_id: RowIdPath, body: SegmentationIn, session: SessionDep) -> dict:
     """Segments and initial grasp points P_I (MODEL.md §6.7), one entry per variant."""
     from gripdb.core.geometry import pipeline
 
@@ -195,7 +196,7 @@ def segment(part_id: int, body: SegmentationIn, session: SessionDep) -> dict:
 
 class PlacementIn(StrictInput):
     cup_count: Annotated[int, Field(ge=1, le=24)]
-    gripper_id: Optional[Annotated[int, Field(ge=1)]] = None
+    gripper_id: Optional[Annotated[int, Field(ge=1, le=DB_INT_MAX)]] = None
     diameter_mm: Optional[Annotated[float, Field(gt=0, le=500)]] = None
     population: Annotated[int, Field(ge=4, le=1000)] = 80
     generations: Annotated[int, Field(ge=1, le=5000)] = 150
@@ -217,7 +218,7 @@ class PlacementIn(StrictInput):
 
 
 @router.post("/v1/parts/{part_id}/placements", operation_id="place_cups", responses=problem_responses(404, 422))
-def place(part_id: int, body: PlacementIn, session: SessionDep) -> dict:
+def place(part_id: RowIdPath, body: PlacementIn, session: SessionDep) -> dict:
     """Place n cups of one gripper by the constrained GA (MODEL.md §6.8), synchronously."""
     from gripdb.catalog.schemas import suction_area_mm2
     from gripdb.jobs import compute

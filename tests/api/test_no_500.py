@@ -39,3 +39,16 @@ def test_read_routes_answer_bad_query_values_with_4xx(client):
                 "/v1/dimensionings/not-a-job", "/v1/ejectors?format=xml"]:
         resp = client.get(url)
         assert 400 <= resp.status_code < 500, (url, resp.status_code, resp.text[:200])
+
+
+def test_out_of_range_integers_and_malformed_csv(client):
+    huge = 2706347155481307994128384
+    assert client.get(f"/v1/grippers/{huge}/versions").status_code == 422
+    assert client.get("/v1/ejectors", params={"offset": 18738493241747801494307995648}).status_code == 422
+    assert client.get("/v1/holding-factors", params={"gripper_id": 2**40}).status_code == 422
+    resp = client.post("/v1/holding-factors", json={"surface_class": "plane", "ngoi": 0.9, "gripper_id": 2**65},
+                       headers=WRITE)
+    assert resp.status_code == 422 and resp.json()["errors"][0]["field"] == "gripper_id"
+    resp = client.post("/v1/leakage-rates:import", content=b"9.\xc2\x85\r\xc3\x98f*u]",
+                       headers=WRITE | {"Content-Type": "text/csv"})
+    assert resp.status_code == 422 and resp.headers["content-type"].startswith("application/problem+json")
