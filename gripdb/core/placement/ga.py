@@ -2,9 +2,8 @@
 
 Why our own and not pymoo: the fitness of one population costs ~0.1 ms, pymoo's per-generation
 overhead ~2.5 ms; on the same problem, budget, initial population and repair this GA measured
-7–14× faster than pymoo's GA, at equal or better median fitness except around n = 4 where both
-land in different basins run by run (``bench/bench_ga.py``, ``docs/benchmarks.md``). pymoo stays
-the reference.
+7–14× faster than pymoo's GA, at equal or better median fitness (``bench/bench_ga.py``,
+``docs/benchmarks.md``). pymoo stays the reference.
 
 One generation:
 
@@ -25,12 +24,21 @@ One generation:
    fitness at most n.
 4. **Repair** into the admissible set of every cup (``PlacementProblem.repair``).
 5. **Survival**: (μ + λ) — parents and children ranked together, the best ``population`` kept
-   (elitism: the best individual is never lost).
+   (elitism: the best individual is never lost). In the first ``niche_fraction`` of the
+   generation cap the rank is crowded: an individual whose whole layout lies within
+   ``niche_radius`` · mean r_max (RMS per cup) of a better-ranked one is demoted behind every
+   uncrowded individual of its violation level (one matrix product per generation). Why: at
+   small n the problem is multimodal (a cup leaves the window upwards or downwards, the layout
+   settles at one rotation or another) and plain (μ + λ) let the first basin found fill the
+   population, so each run was a lottery between basins; crowding keeps several basins alive
+   until the plain phase polishes the best. On the benchmark (30 seeds) it lowered the median
+   fitness at n = 3–5 on both door parts, most at n = 3–4. The stall stop does not count
+   during the crowding phase (spreading the effort slows the best's progress there).
 
 The initial population is ``P_I`` itself (repaired; unchanged when it is admissible, so a
 feasible start is always kept), then perturbations of it with σ = r_max/2, repaired.
 The run stops after ``generations`` generations or when the best individual has not improved
-for ``stall_generations`` generations.
+for ``stall_generations`` generations counted after the crowding phase.
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.distance import pdist
 
 from gripdb.core.placement.problem import PlacementProblem
 
@@ -96,6 +105,8 @@ def minimize_ga(
     mutation_sigma_min: float = 0.001,
     mutation_sigma_max: float = 0.3,
     rotation_rate: float = 0.3,
+    niche_radius: float = 0.1,
+    niche_fraction: float = 0.5,
     rng: np.random.Generator | None = None,
     x0: np.ndarray | None = None,
 ) -> GAResult:
@@ -112,6 +123,10 @@ def minimize_ga(
     rotation_rate : float       operator parameters (module docstring); sigmas are fractions of
                                 each cup's r_max. Defaults tuned on the benchmark's door problems
                                 (bench/bench_ga.py); the medians differ little between settings.
+    niche_radius : float >= 0   crowding radius of survival (module docstring, step 5) as a
+                                fraction of the mean r_max (RMS distance per cup); 0 = off
+    niche_fraction : float      crowding applies in the first ``niche_fraction · generations``
+                                generations, plain (mu + lambda) after
     rng : numpy.random.Generator   the only source of randomness (default: ``default_rng(0)``)
     x0 : (population, N, 2) float, optional   initial population instead of
                                 :func:`initial_population` (repaired before use)
@@ -140,6 +155,9 @@ def minimize_ga(
     p_mut = max(1.0 / n, mutation_rate)
     log_lo, log_hi = np.log(mutation_sigma_min), np.log(mutation_sigma_max)
     r_mean = float(r_max.mean())
+    niche_until = int(niche_fraction * generations) if niche_radius > 0 else 0
+    niche_d2 = n * (niche_radius * r_mean) ** 2      # squared distance between whole layouts
+    pair_j = np.triu_indices(2 * pop, 1)[1] if niche_until else None   # pdist's pair order
 
     for gen in range(1, generations + 1):
         # 1. Binary tournaments on the Deb rank (= index, see above): 2 parents per pair.
@@ -182,7 +200,16 @@ def minimize_ga(
         X_all = np.concatenate([X, children])
         fit_all = np.concatenate([fit, cev.fitness])
         vio_all = np.concatenate([vio, cev.violation])
-        keep = np.lexsort((fit_all, vio_all))[:pop]
+        keep = np.lexsort((fit_all, vio_all))
+        if gen <= niche_until:
+            # Crowding: demote, within its violation level, every individual that lies within
+            # the niche radius of a better-ranked one, so one basin cannot fill the population.
+            # pdist (a C loop) and not a matrix product: OpenBLAS threads stall on a busy host.
+            d2 = pdist(X_all[keep].reshape(len(keep), -1), "sqeuclidean")
+            crowded = np.zeros(len(keep), bool)
+            crowded[pair_j[d2 < niche_d2]] = True      # j is within reach of a better i < j
+            keep = keep[np.lexsort((fit_all[keep], crowded, vio_all[keep]))]
+        keep = keep[:pop]
         X, fit, vio = X_all[keep], fit_all[keep], vio_all[keep]
 
         # Stall detection on the best individual (index 0 after the sort).
@@ -193,7 +220,7 @@ def minimize_ga(
         if improved:
             best_key = new_key
             stall = 0
-        else:
+        elif gen > niche_until:  # crowding spreads the effort: no stall stop while it runs
             stall += 1
             if stall_generations and stall >= stall_generations:
                 message = f"no improvement for {stall_generations} generations"

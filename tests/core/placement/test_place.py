@@ -156,11 +156,30 @@ def test_evaluation_budget_and_stall_stop():
                        rng=np.random.default_rng(0))
     assert full.generations == 50 and full.evaluations == 30 * 51
     early = minimize_ga(problem, population=30, generations=500, stall_generations=10,
-                        rng=np.random.default_rng(0))
+                        niche_radius=0.0, rng=np.random.default_rng(0))
     # P_I is optimal here, so nothing ever improves on it: stops after exactly 10 generations.
     assert early.generations == 10 and early.evaluations == 30 * 11
     assert "no improvement" in early.message
     assert_allclose(early.x, P_I4)
+    # With crowding (the default) the stall stop waits for the crowding phase to end: the first
+    # niche_fraction · generations generations, here 250.
+    niched = minimize_ga(problem, population=30, generations=500, stall_generations=10,
+                         rng=np.random.default_rng(0))
+    assert niched.generations == 250 + 10 and niched.evaluations == 30 * 261
+    assert_allclose(niched.x, P_I4)
+
+
+def test_crowding_is_deterministic_and_keeps_the_best():
+    grid = plate_grid(W_MM, H_MM)
+    problem = PlacementProblem(grid, P_I4 + 15.0, 40.0)
+    a, b = (minimize_ga(problem, population=30, generations=40, rng=np.random.default_rng(7))
+            for _ in range(2))
+    assert_allclose(a.x, b.x)
+    assert a.fitness == b.fitness
+    # Elitism survives crowding: never worse than the start, and the generation cap holds.
+    start = problem.evaluate(problem.repair(problem.initial_points_mm[None]))
+    assert a.fitness <= float(start.fitness[0]) + 1e-12
+    assert a.evaluations == 30 * (a.generations + 1)
 
 
 def test_input_shapes():
