@@ -10,8 +10,9 @@ from pathlib import Path
 from gripdb import __version__
 
 
-def _settings(args) -> "Settings":  # noqa: F821 - imported lazily to keep --help fast
-    from gripdb.settings import Settings, get_settings
+def _settings(args):
+    """The settings, with ``--data-dir`` applied (imported lazily to keep ``--help`` fast)."""
+    from gripdb.settings import get_settings
 
     if getattr(args, "data_dir", None):
         os.environ["GRIPDB_DATA_DIR"] = str(args.data_dir)

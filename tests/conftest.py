@@ -10,9 +10,7 @@ error, not a skip. ``GRIPDB_TEST_BACKENDS`` (default ``sqlite,postgresql``) sele
 from __future__ import annotations
 
 import os
-import secrets
 import uuid
-from pathlib import Path
 
 import pytest
 from sqlalchemy import create_engine, text

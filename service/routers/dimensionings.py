@@ -3,7 +3,6 @@
 from typing import Annotated, Any, Literal, Optional
 
 from fastapi import APIRouter, FastAPI, Header, Query, Request, Response
-from pydantic import Field
 from sqlalchemy import select
 
 from gripdb.jobs import service as jobs
@@ -68,16 +67,17 @@ def _engine(request: Request):
 
 
 def _job_out(session, job: Dimensioning, *, with_result: bool = True, stale: list[str] | None = None) -> JobOut:
-    res = jobs.current_result(session, job) if with_result else None
+    """The job resource; ``with_result=False`` for list pages (results can be large)."""
+    res = jobs.current_result(session, job)
     if stale is None:
         stale = jobs.job_staleness(session, [job])[job.id]
-    has_result = jobs.current_result(session, job) is not None if not with_result else res is not None
+    shown = res if with_result else None
     return JobOut(id=job.id, part_id=job.part_id, status=job.status,
                   progress={"done": job.progress_done, "total": job.progress_total}, revision=job.revision,
-                  error=job.error, stale=bool(stale) if has_result else None, stale_reasons=stale,
+                  error=job.error, stale=bool(stale) if res is not None else None, stale_reasons=stale,
                   created_at=job.created_at, started_at=job.started_at, finished_at=job.finished_at,
-                  request=job.request, result=(res.result | {"provenance": res.provenance}) if res else None,
-                  provenance=res.provenance if res else None)
+                  request=job.request, result=(shown.result | {"provenance": shown.provenance}) if shown else None,
+                  provenance=shown.provenance if shown else None)
 
 
 @router.post("/v1/dimensionings", operation_id="create_dimensioning", status_code=202, response_model=JobOut,

@@ -154,7 +154,7 @@ def render_preview_svg(geometry: Any, diameter_mm: float | None = None,
     ix, iy, iw, ih = sc["image_box"]
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{sc["width"]}" height="{sc["height"]}" '
            f'viewBox="0 0 {sc["width"]} {sc["height"]}" font-family="sans-serif" font-size="13">',
-           f'<rect width="100%" height="100%" fill="white"/>',
+           '<rect width="100%" height="100%" fill="white"/>',
            f'<text x="{_MARGIN}" y="22" font-size="14">{_esc(sc["title"])}</text>',
            f'<image x="{ix:.1f}" y="{iy:.1f}" width="{iw:.1f}" height="{ih:.1f}" preserveAspectRatio="none" '
            f'style="image-rendering:pixelated" href="data:image/png;base64,{data}"/>']
