@@ -11,7 +11,8 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from gripdb import __version__, loads
+from gripdb import loads
+from gripdb.provenance import code_version
 from gripdb.catalog.defaults import ILLUSTRATIVE
 from gripdb.catalog.schemas import suction_area_mm2
 from gripdb.catalog.service import dataset_version
@@ -178,8 +179,8 @@ def stale_reasons(provenance: dict[str, Any], current: dict[str, dict[str, int]]
                   current_gripper_rows: dict[str, dict[str, set[str]]] | None = None) -> list[str]:
     """Why a stored result no longer matches the data and code it would be computed from now."""
     reasons = []
-    if provenance.get("code_version") != __version__:
-        reasons.append(f"code version {provenance.get('code_version')} → {__version__}")
+    if provenance.get("code_version") != code_version():
+        reasons.append(f"code version {provenance.get('code_version')} → {code_version()}")
     for table, rows in provenance.get("data_versions", {}).items():
         for row_id, version in rows.items():
             now = current.get(table, {}).get(row_id)
@@ -265,7 +266,7 @@ def task_spec(job_request: dict[str, Any], snapshot: dict[str, Any], task: Dimen
 
 def provenance(snapshot: dict[str, Any], job: Dimensioning) -> dict[str, Any]:
     return {
-        "code_version": __version__,
+        "code_version": code_version(),
         "mesh_sha256": snapshot["part"]["sha256"],
         "data_versions": snapshot["data_versions"],
         "dataset_version": snapshot["dataset_version"],

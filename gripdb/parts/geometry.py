@@ -11,7 +11,7 @@ from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from gripdb import __version__
+from gripdb.provenance import code_version
 from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import InvalidInput
@@ -33,7 +33,7 @@ def analysed(session: Session, part: Part, params: GeometryParams) -> pipeline.P
     key = parts.params_key(params.to_dict())
     row = session.execute(select(GeometryCache).where(GeometryCache.part_id == part.id,
                                                       GeometryCache.params_key == key)).scalars().first()
-    if row is not None and row.code_version == __version__:
+    if row is not None and row.code_version == code_version():
         return pickle.loads(row.data)  # our own bytes, written below
     vertices, faces = parts.load_mesh(session, part)
     geometry = pipeline.analyse_part(vertices, faces, params)
@@ -41,9 +41,9 @@ def analysed(session: Session, part: Part, params: GeometryParams) -> pipeline.P
     try:
         with session.begin_nested():
             if row is not None:
-                row.data, row.code_version = blob, __version__
+                row.data, row.code_version = blob, code_version()
             else:
-                session.add(GeometryCache(part_id=part.id, params_key=key, code_version=__version__, data=blob))
+                session.add(GeometryCache(part_id=part.id, params_key=key, code_version=code_version(), data=blob))
     except IntegrityError:  # a concurrent request cached the same key first: theirs is as good
         pass
     return geometry
