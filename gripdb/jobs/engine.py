@@ -13,6 +13,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
+import pickle
 import time
 import traceback
 from typing import Any
@@ -22,13 +23,22 @@ from sqlalchemy.orm import Session, sessionmaker
 from gripdb.jobs import compute, service
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.base import utcnow
+from gripdb.core.geometry.params import GeometryParams
+from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 
 log = logging.getLogger("gripdb.jobs")
 
 
-def _analyse_task(mesh_npz: bytes, geometry_params: dict[str, Any]):
+def _geometry_task(cached_blob: bytes | None, mesh_npz: bytes | None, geometry_params: dict[str, Any]):
+    """The part's geometry: unpickled from the cache when the coordinator found it, else analysed."""
+    if cached_blob is not None:
+        return pickle.loads(cached_blob)  # written by gripdb itself (parts.geometry / this engine)
     return compute.analyse(mesh_npz, geometry_params)
+
+
+def _pickle_task(geometry) -> bytes:
+    return pickle.dumps(geometry, protocol=pickle.HIGHEST_PROTOCOL)
 
 
 def _configuration_task(geometry, spec: dict[str, Any]) -> dict[str, Any]:
@@ -117,9 +127,17 @@ class JobEngine:
             done = [t for t in tasks if t.status == "done"]
             service.mark(session, job, status="running", started_at=job.started_at or utcnow(),
                          attempts=job.attempts + 1, progress_done=len(done))
-            mesh_npz = parts.stored_mesh_npz(session, parts.get_part(session, job.part_id))
             pending = [(t.id, service.task_spec(job.request, snapshot, t)) for t in tasks if t.status != "done"]
-            return job.request, snapshot, mesh_npz, pending
+            part = parts.get_part(session, job.part_id)
+            blob = part_geometry.cached_geometry_blob(session, part, GeometryParams.from_dict(snapshot["geometry_params"]))
+            # the mesh is only needed (and shipped to the workers) when the geometry is not cached
+            mesh_npz = None if (blob is not None or not pending) else parts.stored_mesh_npz(session, part)
+            return job.request, snapshot, blob, mesh_npz, pending
+
+    def _cache_geometry(self, part_id: int, geometry_params: dict[str, Any], blob: bytes) -> None:
+        with self.session_factory() as session, session.begin():
+            part = parts.get_part(session, part_id)
+            part_geometry.store_geometry_blob(session, part, GeometryParams.from_dict(geometry_params), blob)
 
     def _store_task(self, task_id: int, result: dict[str, Any]) -> None:
         from gripdb.models import DimensioningTask
@@ -161,20 +179,29 @@ class JobEngine:
     async def _run(self, job_id: str) -> None:
         started = time.perf_counter()
         try:
-            request, snapshot, mesh_npz, pending = await asyncio.to_thread(self._prepare, job_id)
+            request, snapshot, blob, mesh_npz, pending = await asyncio.to_thread(self._prepare, job_id)
             if pending:
                 from distributed import as_completed
 
                 client = await self.ensure_client()
-                mesh_future = await client.scatter(mesh_npz, broadcast=True)
-                geometry = client.submit(_analyse_task, mesh_future, snapshot["geometry_params"],
-                                              key=f"geometry-{job_id}-{time.time_ns()}", retries=2)
+                # broadcast: a copy on every worker, so a killed worker does not lose the input
+                data = await client.scatter(blob if blob is not None else mesh_npz, broadcast=True)
+                args = (data, None) if blob is not None else (None, data)
+                geometry = client.submit(_geometry_task, *args, snapshot["geometry_params"],
+                                         key=f"geometry-{job_id}-{time.time_ns()}", retries=2)
                 futures = {client.submit(_configuration_task, geometry, spec, retries=2,
-                                              key=f"config-{job_id}-{task_id}-{time.time_ns()}"): task_id
+                                         key=f"config-{job_id}-{task_id}-{time.time_ns()}"): task_id
                            for task_id, spec in pending}
                 async for future in as_completed(list(futures)):
                     result = await future
                     await asyncio.to_thread(self._store_task, futures[future], result)
+                if blob is None:
+                    try:
+                        new_blob = await client.submit(_pickle_task, geometry, retries=2)
+                        await asyncio.to_thread(self._cache_geometry, snapshot["part"]["id"],
+                                                snapshot["geometry_params"], new_blob)
+                    except Exception:  # the cache is an optimisation: the job's result does not depend on it
+                        log.warning("could not cache the geometry of part %s", snapshot["part"]["id"], exc_info=True)
             await asyncio.to_thread(self._finish, job_id, snapshot, started)
         except asyncio.CancelledError:
             raise  # shutting down: the job stays running/queued and resumes at the next start

@@ -28,24 +28,37 @@ def params_for(part: Part, overrides: dict[str, Any]) -> GeometryParams:
     return GeometryParams(**values)
 
 
-def analysed(session: Session, part: Part, params: GeometryParams) -> pipeline.PartGeometry:
-    """The part's geometry under ``params``, from the cache or computed and cached."""
+def cached_geometry_blob(session: Session, part: Part, params: GeometryParams) -> bytes | None:
+    """The pickled geometry of ``part`` under ``params`` computed by this code version, if cached."""
     key = parts.params_key(params.to_dict())
     row = session.execute(select(GeometryCache).where(GeometryCache.part_id == part.id,
                                                       GeometryCache.params_key == key)).scalars().first()
-    if row is not None and row.code_version == code_version():
-        return pickle.loads(row.data)  # our own bytes, written below
-    vertices, faces = parts.load_mesh(session, part)
-    geometry = pipeline.analyse_part(vertices, faces, params)
-    blob = pickle.dumps(geometry, protocol=pickle.HIGHEST_PROTOCOL)
+    return row.data if row is not None and row.code_version == code_version() else None
+
+
+def store_geometry_blob(session: Session, part: Part, params: GeometryParams, blob: bytes) -> None:
+    """Cache pickled geometry; a concurrent writer of the same key wins harmlessly."""
+    key = parts.params_key(params.to_dict())
     try:
         with session.begin_nested():
+            row = session.execute(select(GeometryCache).where(GeometryCache.part_id == part.id,
+                                                              GeometryCache.params_key == key)).scalars().first()
             if row is not None:
                 row.data, row.code_version = blob, code_version()
             else:
                 session.add(GeometryCache(part_id=part.id, params_key=key, code_version=code_version(), data=blob))
-    except IntegrityError:  # a concurrent request cached the same key first: theirs is as good
+    except IntegrityError:  # the same key was cached concurrently: theirs is as good
         pass
+
+
+def analysed(session: Session, part: Part, params: GeometryParams) -> pipeline.PartGeometry:
+    """The part's geometry under ``params``, from the cache or computed and cached."""
+    blob = cached_geometry_blob(session, part, params)
+    if blob is not None:
+        return pickle.loads(blob)  # our own bytes, written below or by the job engine
+    vertices, faces = parts.load_mesh(session, part)
+    geometry = pipeline.analyse_part(vertices, faces, params)
+    store_geometry_blob(session, part, params, pickle.dumps(geometry, protocol=pickle.HIGHEST_PROTOCOL))
     return geometry
 
 

@@ -316,3 +316,29 @@ def test_code_version_tracks_the_computing_source(tmp_path, monkeypatch):
     after = provenance.code_version()
     provenance.code_version.cache_clear()
     assert before != after and before.split("+")[0] == after.split("+")[0]
+
+
+def test_jobs_fill_and_reuse_the_geometry_cache(client, plate_part):
+    from sqlalchemy import func, select
+
+    from gripdb.models import GeometryCache
+
+    def cached():
+        with client.app.state.session_factory() as session:
+            return session.execute(select(func.count()).select_from(GeometryCache)).scalar_one()
+
+    assert cached() == 0
+    body = job_body(plate_part, cup_counts=[3], diameters_mm=[40.0])
+    first = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])
+    assert cached() == 1
+    second = wait_done(client, client.post("/v1/dimensionings", json=body | {"seed": 1}, headers=WRITE).json()["id"])
+    assert cached() == 1
+    # the synchronous endpoints read the same entry: the geometry the job placed on
+    doc = client.get(f"/v1/parts/{plate_part}/geometry").json()
+    assert doc["surface_area_mm2"] == pytest.approx(120_000)
+    assert first["status"] == second["status"] == "succeeded"
+    # the same geometry, so the same placement for the same seed
+    again = wait_done(client, client.post("/v1/dimensionings", json=body | {"process_time_s": 6.0},
+                                          headers=WRITE).json()["id"])
+    assert again["result"]["configurations"][0]["placement"]["cups"] == \
+        first["result"]["configurations"][0]["placement"]["cups"]
