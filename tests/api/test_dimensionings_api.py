@@ -342,3 +342,17 @@ def test_jobs_fill_and_reuse_the_geometry_cache(client, plate_part):
                                           headers=WRITE).json()["id"])
     assert again["result"]["configurations"][0]["placement"]["cups"] == \
         first["result"]["configurations"][0]["placement"]["cups"]
+
+
+def test_list_filters_by_part_and_status(client, plate_part):
+    other = upload(client, stl_bytes(plate(300, 200)), roughness_rz_um=2.0).json()["id"]
+    body = job_body(plate_part, cup_counts=[3], diameters_mm=[40.0])
+    a = client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"]
+    b = client.post("/v1/dimensionings", json=body | {"part_id": other}, headers=WRITE).json()["id"]
+    wait_done(client, a), wait_done(client, b)
+    assert [j["id"] for j in client.get("/v1/dimensionings", params={"part_id": other}).json()["items"]] == [b]
+    done = client.get("/v1/dimensionings", params={"status": "succeeded"}).json()
+    assert done["total"] == 2 and all(j["result"] is None for j in done["items"])  # pages carry no results
+    assert client.get("/v1/dimensionings", params={"status": "queued"}).json()["total"] == 0
+    page = client.get("/v1/dimensionings", params={"limit": 1, "offset": 1}).json()
+    assert page["total"] == 2 and [j["id"] for j in page["items"]] == [b]
