@@ -9,6 +9,7 @@ import uuid
 from typing import Any
 
 from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from gripdb import loads
@@ -145,8 +146,15 @@ def create_job(session: Session, request: DimensioningRequest, idempotency_key: 
     validate_request(session, request)
     job = Dimensioning(id=str(uuid.uuid4()), part_id=request.part_id, status="queued", request=body,
                        request_sha256=digest, idempotency_key=idempotency_key, revision=1)
-    session.add(job)
-    session.flush()
+    try:
+        with session.begin_nested():
+            session.add(job)
+            session.flush()
+    except IntegrityError:
+        # a concurrent request with the same key committed first: answer as if we came second
+        if idempotency_key is None:
+            raise
+        return create_job(session, request, idempotency_key)
     return job, True
 
 

@@ -356,3 +356,16 @@ def test_list_filters_by_part_and_status(client, plate_part):
     assert client.get("/v1/dimensionings", params={"status": "queued"}).json()["total"] == 0
     page = client.get("/v1/dimensionings", params={"limit": 1, "offset": 1}).json()
     assert page["total"] == 2 and [j["id"] for j in page["items"]] == [b]
+
+
+def test_concurrent_posts_with_one_idempotency_key_make_one_job(client, plate_part):
+    from concurrent.futures import ThreadPoolExecutor
+
+    body = job_body(plate_part, cup_counts=[3], diameters_mm=[40.0])
+    headers = WRITE | {"Idempotency-Key": "concurrent-1"}
+    with ThreadPoolExecutor(4) as pool:
+        answers = list(pool.map(lambda _: client.post("/v1/dimensionings", json=body, headers=headers), range(4)))
+    assert [a.status_code for a in answers] == [202] * 4, [a.text for a in answers]
+    assert len({a.json()["id"] for a in answers}) == 1
+    assert client.get("/v1/dimensionings").json()["total"] == 1
+    wait_done(client, answers[0].json()["id"])
