@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from gripdb.provenance import code_version
@@ -57,10 +58,18 @@ def create_part(session: Session, *, data: bytes, file_type: str, name: str, uni
     part = Part(name=name, sha256=sha, file_type=ft, units=units, size_bytes=len(data),
                 face_count=int(len(faces)), vertex_count=int(len(vertices)), roughness_rz_um=roughness_rz_um,
                 mass_kg=mass_kg, center_of_mass_mm=center_of_mass_mm, grip_side=grip_side, summary={})
-    session.add(part)
-    session.flush()
-    session.add(PartFile(part_id=part.id, data=bytes(data), mesh_npz=mesh_to_npz(vertices, faces)))
-    session.flush()
+    try:
+        with session.begin_nested():
+            session.add(part)
+            session.flush()
+            session.add(PartFile(part_id=part.id, data=bytes(data), mesh_npz=mesh_to_npz(vertices, faces)))
+            session.flush()
+    except IntegrityError:
+        # the same bytes were stored concurrently: answer with that part
+        existing = find_by_sha(session, sha)
+        if existing is None:
+            raise
+        return existing, False
     return part, True
 
 

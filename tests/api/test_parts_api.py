@@ -181,3 +181,14 @@ def test_rotated_and_translated_upload_gives_the_same_answers(client, plate_id):
     assert abs(abs(np.dot(b["frame"]["axes"][2], normal)) - 1) < 1e-9
     assert b["holes"] == a["holes"] == 0
     assert b["surface_classes"]["plane"] == pytest.approx(a["surface_classes"]["plane"], rel=0.02)
+
+
+def test_concurrent_uploads_of_the_same_bytes_store_one_part(client):
+    from concurrent.futures import ThreadPoolExecutor
+
+    data = stl_bytes(plate(200, 150))
+    with ThreadPoolExecutor(3) as pool:
+        answers = list(pool.map(lambda _: upload(client, data), range(3)))
+    assert all(a.status_code in (200, 201) for a in answers)
+    assert len({a.json()["id"] for a in answers}) == 1
+    assert client.get("/v1/parts").json()["total"] == 1
