@@ -192,3 +192,15 @@ def test_concurrent_uploads_of_the_same_bytes_store_one_part(client):
     assert all(a.status_code in (200, 201) for a in answers)
     assert len({a.json()["id"] for a in answers}) == 1
     assert client.get("/v1/parts").json()["total"] == 1
+
+
+def test_step_upload_through_cascadio(client):
+    from pathlib import Path
+
+    step = Path(__file__).resolve().parent.parent / "core" / "geometry" / "data" / "plate_100x50.step"
+    resp = upload(client, step.read_bytes(), filename="plate.step")
+    assert resp.status_code == 201, resp.text
+    part = resp.json()
+    assert part["file_type"] == "step"
+    doc = client.get(f"/v1/parts/{part['id']}/geometry").json()
+    assert doc["surface_area_mm2"] == pytest.approx(100 * 50, rel=1e-6)
