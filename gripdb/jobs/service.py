@@ -97,7 +97,8 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
     for g in all_grippers.values():
         leak = repo.find_leakage_rate(session, g.id, roughness)
         factors = repo.holding_factors_by_class(session, g.id)
-        gripper_data[g.id] = {
+        # keyed by str(id): the snapshot is stored as JSON, whose object keys are strings
+        gripper_data[str(g.id)] = {
             "id": g.id, "name": g.name, "diameter_mm": g.diameter_mm,
             "area_mm2": suction_area_mm2(g.diameter_mm, g.effective_area_mm2),
             "internal_volume_cm3": g.internal_volume_cm3,
@@ -215,13 +216,19 @@ def gripper_rows(session: Session) -> dict[str, dict[str, set[str]]]:
     return out
 
 
-def job_staleness(session: Session, jobs: list[Dimensioning]) -> dict[str, list[str]]:
+def job_staleness(session: Session, jobs: list[Dimensioning]) -> dict[str, list[str] | None]:
+    """Per job, why its current result is stale ([] = up to date), or None without a result.
+    Reads only the provenance of each result, not the result itself."""
     current, rows = current_versions(session), gripper_rows(session)
-    out = {}
-    for job in jobs:
-        res = current_result(session, job)
-        out[job.id] = [] if res is None else stale_reasons(res.provenance, current, rows)
-    return out
+    ids = [job.id for job in jobs]
+    latest: dict[str, dict[str, Any]] = {}
+    if ids:
+        stmt = (select(DimensioningResult.dimensioning_id, DimensioningResult.provenance)
+                .where(DimensioningResult.dimensioning_id.in_(ids)).order_by(DimensioningResult.revision))
+        for job_id, prov in session.execute(stmt):
+            latest[job_id] = prov  # ordered by revision: the last one wins
+    return {job_id: None if job_id not in latest else stale_reasons(latest[job_id], current, rows)
+            for job_id in ids}
 
 
 def start_revision(session: Session, job: Dimensioning) -> None:
@@ -264,8 +271,7 @@ def ensure_tasks(session: Session, job: Dimensioning, snapshot: dict[str, Any]) 
 
 
 def task_spec(job_request: dict[str, Any], snapshot: dict[str, Any], task: DimensioningTask) -> dict[str, Any]:
-    return {"cup_count": task.cup_count, "gripper": snapshot["grippers"][task.gripper_id]
-            if task.gripper_id in snapshot["grippers"] else snapshot["grippers"][str(task.gripper_id)],
+    return {"cup_count": task.cup_count, "gripper": snapshot["grippers"][str(task.gripper_id)],
             "ga": job_request["ga"], "hose": job_request["hose"], "seed": job_request["seed"],
             "variants": job_request["segmentation_variants"], "leak_scaling": job_request["leak_scaling"],
             "robustness_samples": job_request["robustness_samples"],

@@ -66,15 +66,18 @@ def _engine(request: Request):
     return request.app.state.job_engine
 
 
-def _job_out(session, job: Dimensioning, *, with_result: bool = True, stale: list[str] | None = None) -> JobOut:
-    """The job resource; ``with_result=False`` for list pages (results can be large)."""
-    res = jobs.current_result(session, job)
-    if stale is None:
+_UNKNOWN: Any = object()
+
+
+def _job_out(session, job: Dimensioning, *, with_result: bool = True, stale: Any = _UNKNOWN) -> JobOut:
+    """The job resource; ``with_result=False`` for list pages (results can be large). ``stale``:
+    the job's entry of :func:`gripdb.jobs.service.job_staleness`, computed here when not given."""
+    if stale is _UNKNOWN:
         stale = jobs.job_staleness(session, [job])[job.id]
-    shown = res if with_result else None
+    shown = jobs.current_result(session, job) if with_result else None
     return JobOut(id=job.id, part_id=job.part_id, status=job.status,
                   progress={"done": job.progress_done, "total": job.progress_total}, revision=job.revision,
-                  error=job.error, stale=bool(stale) if res is not None else None, stale_reasons=stale,
+                  error=job.error, stale=None if stale is None else bool(stale), stale_reasons=stale or [],
                   created_at=job.created_at, started_at=job.started_at, finished_at=job.finished_at,
                   request=job.request, result=(shown.result | {"provenance": shown.provenance}) if shown else None,
                   provenance=shown.provenance if shown else None)
@@ -110,8 +113,8 @@ def list_dimensionings(session: SessionDep, part_id: Annotated[Optional[int], Qu
     rows = list(session.execute(stmt).scalars())
     staleness = jobs.job_staleness(session, rows)
     if stale is not None:
-        rows = [j for j in rows if bool(staleness[j.id]) == stale
-                and (not stale or jobs.current_result(session, j) is not None)]
+        # a job without a result counts as not stale
+        rows = [j for j in rows if bool(staleness[j.id]) == stale]
     page = rows[offset:offset + limit]
     return JobPage(items=[_job_out(session, j, with_result=False, stale=staleness[j.id]) for j in page],
                    total=len(rows), limit=limit, offset=offset)
