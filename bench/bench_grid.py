@@ -13,8 +13,11 @@ Goal (issue 3): ≥ 10 M cells/s for the grid and ≥ 100× the loop.
 The machine is shared and noisy, so the methods are timed in interleaved rounds (one run of
 each per round, ``--rounds`` rounds) and the figures are medians over the rounds; the ratio is
 the median of the per-round ratios (grid and loop measured seconds apart). The grid is timed as
-the callers use it (fresh output arrays, x, y, z not computed) and with ``out=`` (the previous
-round's arrays reused: no fresh memory to zero).
+the callers use it (``evaluate_grid`` with its defaults: outputs from the buffer pool, which
+recycles the memory of grids nobody holds any more, x, y, z not computed), with
+``buffers=None`` (every output array fresh from the operating system, which must zero it: what
+the first grid in a process pays), with ``out=`` (the previous round's arrays passed back), with
+two threads and with x, y, z written.
 """
 
 from __future__ import annotations
@@ -145,6 +148,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     methods = {
         "grid": lambda: pn.evaluate_grid(**problem),
+        "grid_fresh": lambda: pn.evaluate_grid(**problem, buffers=None),
         "grid_out": grid_reused,
         "grid_threads": lambda: pn.evaluate_grid(**problem, workers=threads),
         "grid_details": lambda: pn.evaluate_grid(**problem, cycle_details=True),
@@ -165,7 +169,8 @@ def main(argv: list[str] | None = None) -> dict:
     ratio = {name: statistics.median((counts[name] / g) / (counts["loop"] / lp)
                                      for g, lp in zip(times[name], times["loop"])) for name in methods}
     rate_public = len(public_cells) / public_s
-    labels = {"grid": "vectorised grid (evaluate_grid)", "grid_out": "vectorised grid, out= reused",
+    labels = {"grid": "vectorised grid (evaluate_grid)", "grid_fresh": "vectorised grid, buffers=None (fresh memory)",
+              "grid_out": "vectorised grid, out= reused",
               "grid_threads": f"vectorised grid, workers={threads}",
               "grid_details": "vectorised grid, cycle_details=True", "loop": "scalar loop (_cycle_point per cell)"}
     info = machine()
@@ -180,10 +185,13 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"{'scalar loop (evaluate_cycle per cell)':40s} {len(public_cells):>10,d} {public_s:>10.4f} {'':>9s}"
           f" {rate_public:>14,.0f} {rate_public / rate['loop']:>8.3f}")
     print(f"choose_best on the grid: {best_s * 1e3:.2f} ms")
+    pool = pn.GRID_BUFFERS
+    print(f"buffer pool: {pool.reused} buffers reused, {pool.allocated} allocated, {pool.unpooled} unpooled,"
+          f" {pool.bytes_held / 2**20:.1f} MiB held")
     goal = rate["grid"] >= 10e6 and ratio["grid"] >= 100
-    print(f"goal (≥ 10 M cells/s and ≥ 100× the loop, one thread, fresh outputs): {'met' if goal else 'NOT met'}"
-          f" ({rate['grid'] / 1e6:.1f} M cells/s, {ratio['grid']:.0f}×; out= reused: {ratio['grid_out']:.0f}×;"
-          f" {threads} threads: {ratio['grid_threads']:.0f}×)")
+    print(f"goal (≥ 10 M cells/s and ≥ 100× the loop, one thread, as called): {'met' if goal else 'NOT met'}"
+          f" ({rate['grid'] / 1e6:.1f} M cells/s, {ratio['grid']:.0f}×; fresh memory every call:"
+          f" {ratio['grid_fresh']:.0f}×; out=: {ratio['grid_out']:.0f}×; {threads} threads: {ratio['grid_threads']:.0f}×)")
     result = {"cells": cells_total, "rounds": args.rounds, "cells_per_s": rate, "ratio_vs_loop": ratio,
               "public_loop_cells_per_s": rate_public, "choose_best_ms": best_s * 1e3, "machine": info,
               "load_average": os.getloadavg(), "goal_met": goal}

@@ -57,6 +57,7 @@ from typing import Literal
 
 import numpy as np
 
+from gripdb.core.buffers import BufferPool
 from gripdb.errors import InvalidInput
 
 DEFAULT_AMBIENT_MBAR = 1013.25
@@ -255,9 +256,15 @@ def _cycle_point(dead_volume_l: float, leak_rate_mbar_s: float, suction_flow_l_s
         # (≳ 1e15 cycles) that Δt is lost to rounding; they keep y, z in [0, 1].
         y = min(max(dt / t_l, 0.0), 1.0)
         z = min(max(dt - t_l, 0.0) / t_r, 1.0)
+        # The ejector's re-evacuation time (x + z)·t_R of Eq. 10, without z: z·t_R = Δt − t_L where
+        # positive (Eq. 9) and Δt = hold − x·(t_L + t_R) (Eq. 7) give x·t_R + z·t_R =
+        # max(x·t_R, hold − (x + 1)·t_L). It is continuous where rounding moves x by one at a
+        # whole number of cycles, and it is what the grid computes (two passes fewer).
+        reevacuating_s = max(x * t_r, hold_s - (x + 1) * t_l)
     else:
         t_l, x, y, z = None, 0, 0.0, 0.0                                # no leak: hold forever
-    t_on = t_e + (x + z) * t_r                                          # Eq. 10 / C_EJ
+        reevacuating_s = 0.0
+    t_on = t_e + reevacuating_s                                         # Eq. 10 / C_EJ
     if minimum_mbar < required_minimum_mbar:
         code = REASON_BELOW_REQUIRED_MINIMUM
     return code, t_e, t_r, t_l, x, y, z, t_on
@@ -433,6 +440,15 @@ _SEVERITY_TO_CODE = np.array([REASON_OK, REASON_BELOW_REQUIRED_MINIMUM, REASON_T
                               REASON_ABOVE_EJECTOR_MAX, REASON_MINIMUM_NOT_BELOW_TARGET], dtype=np.int8)
 
 
+#: Where grids take their output arrays and temporaries from (see :mod:`gripdb.core.buffers`):
+#: the memory of grids the callers have dropped, instead of fresh pages the kernel must zero.
+GRID_BUFFERS = BufferPool()
+
+
+def _allocator(buffers: BufferPool | None):
+    return np.empty if buffers is None else buffers.empty
+
+
 class _Scratch:
     """Contiguous temporaries for one block, allocated once per grid and reused: the arithmetic
     runs on these (contiguous loops are 2–4× faster than on strided sub-blocks of the outputs,
@@ -440,8 +456,8 @@ class _Scratch:
 
     NAMES = ("t_r", "t_l", "a", "b")
 
-    def __init__(self, cells: int) -> None:
-        self._buffers = [np.empty(cells) for _ in self.NAMES]
+    def __init__(self, cells: int, empty=np.empty) -> None:
+        self._buffers = [empty((cells,), float) for _ in self.NAMES]
 
     def views(self, shape: tuple[int, ...]):
         n = math.prod(shape)
@@ -461,9 +477,9 @@ def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, 
     The NaN marking "no cycle here" rides on the two inputs and propagates through every step
     (floor, minimum and maximum all keep NaN), so undefined cells need no masking pass: in the
     measurements a masked ``copyto`` cost 2.6 ns a cell, more than all the arithmetic.
-    ``z·t_R = min(max(Δt − t_L, 0), t_R)`` is formed without dividing by t_R (Eq. 9 times t_R),
-    so ``t_on = t_E + x·t_R + z·t_R`` costs one division fewer than the scalar's
-    ``t_E + (x + z)·t_R``; the two agree to rounding. 14 passes over the block, 2 of them writes.
+    The ejector's time after the evacuation is formed as in the scalar,
+    ``(x + z)·t_R = max(x·t_R, hold − (x + 1)·t_L)`` (Eqs. 7 and 9 with z eliminated), so the
+    plain path never forms Δt, y or z: 12 passes over the block, 2 of them writes to the outputs.
     """
     details = x is not None
     t_r, t_l, a, b = scratch.views(t_on.shape)
@@ -472,19 +488,21 @@ def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, 
     np.add(t_l, t_r, out=a)                      # the period t_L + t_R
     np.divide(hold_s, a, out=b)
     np.floor(b, out=b)                           # x, Eq. 7
-    np.multiply(b, a, out=a)
-    np.subtract(hold_s, a, out=a)                # Δt = hold − x·period, Eq. 7 (as the scalar)
-    if details:
+    if details:                                  # the same steps as the scalar
         np.copyto(x, b)
+        np.multiply(b, a, out=a)
+        np.subtract(hold_s, a, out=a)            # Δt = hold − x·period, Eq. 7
         np.divide(a, t_l, out=y)
-        np.clip(y, 0.0, 1.0, out=y)              # y, Eqs. 8/9 (clamped as in the scalar)
-    np.subtract(a, t_l, out=a)
-    np.maximum(a, 0.0, out=a)
-    np.minimum(a, t_r, out=a)                    # z·t_R, Eqs. 8/9
-    if details:
-        np.divide(a, t_r, out=z)
-    np.multiply(b, t_r, out=b)
-    np.add(b, a, out=b)                          # (x + z)·t_R
+        np.clip(y, 0.0, 1.0, out=y)              # y, Eqs. 8/9
+        np.subtract(a, t_l, out=z)
+        np.maximum(z, 0.0, out=z)
+        np.divide(z, t_r, out=z)
+        np.minimum(z, 1.0, out=z)                # z, Eqs. 8/9
+    np.multiply(b, t_l, out=a)
+    np.add(a, t_l, out=a)                        # (x + 1)·t_L
+    np.subtract(hold_s, a, out=a)                # hold − (x + 1)·t_L
+    np.multiply(b, t_r, out=b)                   # x·t_R
+    np.maximum(a, b, out=b)                      # (x + z)·t_R
     no_leak = np.flatnonzero(inv_leak.ravel() == 0.0)
     if no_leak.size:                             # the first leak phase never ends: x = y = z = 0
         # 0·(t_R + hold) is 0 where a cycle exists and NaN where not, like everything else.
@@ -535,7 +553,8 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
                   required_minimum_mbar=0.0, ambient_mbar: float = DEFAULT_AMBIENT_MBAR,
                   evacuation_factor: float = DEFAULT_EVACUATION_FACTOR,
                   block_cells: int = DEFAULT_BLOCK_CELLS, workers: int = 1,
-                  cycle_details: bool = False, out: CycleGrid | None = None) -> CycleGrid:
+                  cycle_details: bool = False, out: CycleGrid | None = None,
+                  buffers: BufferPool | None = GRID_BUFFERS) -> CycleGrid:
     """Evaluate the cycle for K configurations × T targets × M minima at once (Eqs. 4–10).
 
     Per configuration, scalar or (K,): ``dead_volume_cm3`` (cm³), ``system_leak_rate_mbar_s``
@@ -562,6 +581,9 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     arrays are overwritten instead of allocating fresh ones (for callers evaluating many grids
     in a row). Fresh memory is zeroed by the kernel on first touch, which measured 4–6 ms per
     10⁶ cells, as much as the arithmetic. ``out`` is consumed: its arrays now hold this result.
+    ``buffers``: where the output arrays and temporaries come from otherwise: by default
+    :data:`GRID_BUFFERS`, which recycles the memory of grids nobody refers to any more (the
+    same saving as ``out=`` without the caller's bookkeeping); None for fresh ``np.empty``.
     Returns a :class:`CycleGrid`.
     """
     pa, kev = _check_ambient_and_factor(ambient_mbar, evacuation_factor)
@@ -619,6 +641,7 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     log_gap_nan = np.where(not_below, np.nan, log_gap)                                         # (T,M)
     hold_nan = np.where(above_max | not_reached, np.nan, hold_s)                               # (K,T)
     workers = max(1, min(int(workers), k))
+    empty = _allocator(buffers)
 
     reuse = {}
     if out is not None:
@@ -639,12 +662,12 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
         is written exactly once."""
         names = ("t_on", "air_l") + (("x", "y", "z") if details else ())
         out = {name: reuse.get(name, None) for name in names}
-        out = {name: np.empty(shape) if arr is None else arr for name, arr in out.items()}
+        out = {name: empty(shape, float) if arr is None else arr for name, arr in out.items()}
         if with_reason:
             out["reason"] = reuse.get("reason", None)
             out["feasible"] = reuse.get("feasible", None)
             if out["reason"] is None or out["feasible"] is None:
-                out["reason"], out["feasible"] = np.empty(shape, dtype=np.int8), np.empty(shape, dtype=bool)
+                out["reason"], out["feasible"] = empty(shape, np.int8), empty(shape, np.bool_)
 
         def configurations(lo: int, hi: int) -> None:
             """Configurations lo:hi — reasons, then Eqs. 6–10 where a cycle can exist, NaN elsewhere."""
@@ -657,7 +680,7 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
             blocks = [(c0 + lo, c1 + lo, r0, r_hi, r1, m_hi) for c0, c1, r0, r_hi, r1, m_hi
                       in _blocks(row_extent[lo:hi], col_extent, n_t, n_m, block_cells)]
             scratch = _Scratch(max([(c1 - c0) * (r_hi - r0) * m_hi for c0, c1, r0, r_hi, _, m_hi in blocks]
-                                   or [0]))
+                                   or [0]), empty)
             arrays = [out[name] for name in names]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 for c0, c1, r0, r_hi, r1, m_hi in blocks:
@@ -674,7 +697,7 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
                     _grid_block(scratch, tau_s=tau_s[c, None, None], inv_leak=inv_leak[c, None, None],
                                 consumption_l_s=consumption_l_s[c, None, None],
                                 hold_s=hold_nan[kt][..., None], t_e=t_e[kt][..., None],
-                                log_gap_tm=log_gap_nan[tm], hyst_tm=hyst[tm],
+                                log_gap_tm=np.ascontiguousarray(log_gap_nan[tm]), hyst_tm=np.ascontiguousarray(hyst[tm]),
                                 **{name: out[name][cell] for name in names})
 
         # Threads over disjoint ranges of configurations: numpy releases the GIL inside each
@@ -750,7 +773,11 @@ def best_cell(grid: CycleGrid, configurations=None) -> BestCell | None:
     index = np.arange(grid.shape[0]) if configurations is None else np.asarray(list(configurations), dtype=int)
     if index.size == 0:
         return None
-    consumption = np.where(grid.feasible[index], grid.air_consumption_l[index], np.inf)
+    if index.size == grid.shape[0] and (index == np.arange(index.size)).all():
+        feasible, air_l = grid.feasible, grid.air_consumption_l     # all of them: no copies
+    else:
+        feasible, air_l = grid.feasible[index], grid.air_consumption_l[index]
+    consumption = np.where(feasible, air_l, np.inf)
     flat = int(np.argmin(consumption))
     if not np.isfinite(consumption.flat[flat]):
         return None
