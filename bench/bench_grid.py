@@ -5,9 +5,12 @@
 
 Both evaluate paper Eqs. 4–10 on the same cells (random but seeded configurations on a
 100 × 100 (Δp, Δp_min) grid; the loop on a seeded sample of 50 000 of them, since it is too
-slow for all). The loop calls the core's scalar kernel ``_cycle_point`` once per cell, which is the arithmetic the scalar API path runs; the public ``evaluate_cycle`` (with
-validation and a result object per call) is timed as well for scale. Before timing, the loop's
-results are checked against the grid's on the looped cells, so the two really compute the same thing.
+slow for all). The loop calls the core's scalar kernel ``_cycle_point`` once per cell, the
+arithmetic the scalar API path runs; like for like, the default grid (reason, t_on, C) is
+divided by the loop computing those (``details=False``) and the grid with ``cycle_details=True``
+by the loop computing Δt, y and z too. The public ``evaluate_cycle`` (with validation and a
+result object per call) is timed as well for scale. Before timing, the loop's results are
+checked against the grid's on the looped cells, so the two really compute the same thing.
 Goal (issue 3): ≥ 10 M cells/s for the grid and ≥ 100× the loop.
 
 The machine is shared and noisy, so the methods are timed in interleaved rounds (one run of
@@ -64,8 +67,11 @@ def _loop_cells(problem: dict, cells: int, seed: int = 5) -> list[tuple[int, int
     return [tuple(int(v) for v in np.unravel_index(i, (k, t, m))) for i in flat]
 
 
-def run_loop(problem: dict, cells: list[tuple[int, int, int]]) -> list:
-    """The scalar kernel once per cell, plain Python (unit conversion hoisted, as the API does)."""
+def run_loop(problem: dict, cells: list[tuple[int, int, int]], details: bool = False) -> list:
+    """The scalar kernel once per cell, plain Python (unit conversion hoisted, as the API does).
+
+    ``details=False``: reason, t_on and C only, what the grid computes by default (like for like);
+    ``details=True``: Δt, y and z as well, what the grid computes with ``cycle_details=True``."""
     p = problem
     volume_l = (p["dead_volume_cm3"] / pn.CM3_PER_L).tolist()
     leak = p["system_leak_rate_mbar_s"].tolist()
@@ -78,7 +84,8 @@ def run_loop(problem: dict, cells: list[tuple[int, int, int]]) -> list:
     out = []
     for c, t, m in cells:
         code, _, _, _, _, _, _, t_on = pn._cycle_point(volume_l[c], leak[c], suction_l_s[c], target[t],
-                                                       minimum[m], process[c], pa, kev, max_vac[c], required[c])
+                                                       minimum[m], process[c], pa, kev, max_vac[c], required[c],
+                                                       details)
         out.append((code, None if t_on is None else consumption_l_s[c] * t_on))
     return out
 
@@ -140,6 +147,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     grid = pn.evaluate_grid(**problem)                        # warm-up, and the reference for the check
     check_agreement(grid, run_loop(problem, loop_cells[:2000]), loop_cells[:2000])
+    check_agreement(grid, run_loop(problem, loop_cells[:2000], details=True), loop_cells[:2000])
     threads = os.cpu_count() or 1
     reused = [pn.evaluate_grid(**problem)]
 
@@ -153,7 +161,11 @@ def main(argv: list[str] | None = None) -> dict:
         "grid_threads": lambda: pn.evaluate_grid(**problem, workers=threads),
         "grid_details": lambda: pn.evaluate_grid(**problem, cycle_details=True),
         "loop": lambda: run_loop(problem, loop_cells),
+        "loop_details": lambda: run_loop(problem, loop_cells, details=True),
     }
+    # Each grid against the loop that computes the same outputs.
+    baseline = {name: "loop_details" if name == "grid_details" else "loop" for name in methods}
+    baseline["loop_details"] = "loop_details"
     times = {name: [] for name in methods}
     for _ in range(args.rounds):                              # interleaved: load shifts hit all alike
         for name, fn in methods.items():
@@ -163,26 +175,28 @@ def main(argv: list[str] | None = None) -> dict:
     public_s = _timed(lambda: run_public_loop(problem, public_cells))
     best_s = statistics.median(_timed(lambda: pn.choose_best(grid)) for _ in range(args.rounds))
 
-    counts = {name: cells_total for name in methods} | {"loop": len(loop_cells)}
+    counts = {name: cells_total for name in methods} | {"loop": len(loop_cells), "loop_details": len(loop_cells)}
     rate = {name: counts[name] / statistics.median(ts) for name, ts in times.items()}
-    # per-round ratio against the loop of the same round, then the median
-    ratio = {name: statistics.median((counts[name] / g) / (counts["loop"] / lp)
-                                     for g, lp in zip(times[name], times["loop"])) for name in methods}
+    # per-round ratio against its loop of the same round, then the median
+    ratio = {name: statistics.median((counts[name] / g) / (counts[baseline[name]] / lp)
+                                     for g, lp in zip(times[name], times[baseline[name]])) for name in methods}
     rate_public = len(public_cells) / public_s
     labels = {"grid": "vectorised grid (evaluate_grid)", "grid_fresh": "vectorised grid, buffers=None (fresh memory)",
               "grid_out": "vectorised grid, out= reused",
               "grid_threads": f"vectorised grid, workers={threads}",
-              "grid_details": "vectorised grid, cycle_details=True", "loop": "scalar loop (_cycle_point per cell)"}
+              "grid_details": "vectorised grid, cycle_details=True (÷ loop with x, y, z)",
+              "loop": "scalar loop (_cycle_point: reason, t_on, C)",
+              "loop_details": "scalar loop (_cycle_point: also Δt, y, z)"}
     info = machine()
     print(f"Pneumatic grid: {args.configs} configurations × {args.targets} targets × {args.minima} minima"
           f" = {cells_total:,} cells; feasible {int(grid.feasible.sum()):,}")
     print(f"machine: {info}; load average {os.getloadavg()[0]:.2f}")
     print(f"{args.rounds} interleaved rounds; medians")
-    print(f"{'method':40s} {'cells':>10s} {'median s':>10s} {'min s':>9s} {'cells/s':>14s} {'× loop':>8s}")
+    print(f"{'method':56s} {'cells':>10s} {'median s':>10s} {'min s':>9s} {'cells/s':>14s} {'× loop':>8s}")
     for name in methods:
-        print(f"{labels[name]:40s} {counts[name]:>10,d} {statistics.median(times[name]):>10.4f}"
+        print(f"{labels[name]:56s} {counts[name]:>10,d} {statistics.median(times[name]):>10.4f}"
               f" {min(times[name]):>9.4f} {rate[name]:>14,.0f} {ratio[name]:>8.1f}")
-    print(f"{'scalar loop (evaluate_cycle per cell)':40s} {len(public_cells):>10,d} {public_s:>10.4f} {'':>9s}"
+    print(f"{'scalar loop (evaluate_cycle per cell)':56s} {len(public_cells):>10,d} {public_s:>10.4f} {'':>9s}"
           f" {rate_public:>14,.0f} {rate_public / rate['loop']:>8.3f}")
     print(f"choose_best on the grid: {best_s * 1e3:.2f} ms")
     pool = pn.GRID_BUFFERS

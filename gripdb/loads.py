@@ -28,9 +28,11 @@ class HandlingLoad(BaseModel):
     gravity_m_s2: float = Field(9.81, gt=0.0, le=100.0)
     load_case: LoadCase | None = None
     safety_factor: float | None = Field(None, ge=1.0, le=100.0, description="S of the load cases (default 1.5)")
-    friction_coefficient: float = Field(0.5, gt=0.0, le=5.0, description="μ")
-    safety_falling_off: float | None = Field(None, gt=0.0, le=100.0, description="S1 of Eq. 1 (default 1.5)")
-    safety_sliding: float | None = Field(None, gt=0.0, le=100.0, description="S2 of Eq. 1 (default 2.0)")
+    # μ ≥ 0.01: below any real cup-on-part friction (lubricated steel ≈ 0.05), and what keeps
+    # F = m·g·S/μ and its moments far from overflowing; a safety factor below 1 is none.
+    friction_coefficient: float = Field(0.5, ge=0.01, le=5.0, description="μ")
+    safety_falling_off: float | None = Field(None, ge=1.0, le=100.0, description="S1 of Eq. 1 (default 1.5)")
+    safety_sliding: float | None = Field(None, ge=1.0, le=100.0, description="S2 of Eq. 1 (default 2.0)")
     load_angle_deg: float | None = Field(None, ge=0.0, le=90.0, description="β of Eq. 1 (default 0)")
 
 

@@ -312,7 +312,7 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2, positions_mm, l
     w = u @ eigvec                                        # (n, 2) offsets in the principal frame
     load_w = moment_needed @ eigvec                       # (2,) F·(c − p̄) in the principal frame
     # Moment about the axes the layout cannot react: its size in N·mm.
-    unbalanced = float(np.linalg.norm(np.where(carried, 0.0, load_w)))
+    unbalanced = float(np.hypot(*np.where(carried, 0.0, load_w)))     # hypot: no overflow in the squares
 
     # Solve [Σf = F, Σ f·w = F·(c − p̄)] (force, and moments about the centroid) for the
     # coefficients (α, b) of f_i = A_i (α + w_i·b), b only on the carried axes. In the principal

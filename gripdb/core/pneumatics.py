@@ -178,13 +178,16 @@ def system_leak_rate_mbar_s(cup_leak_rate_mbar_s, dead_volume_cm3, *, cup_count=
     else:
         n = _limit("cup_count", cup_count, ge=1.0)
         total, mean = n * rates, rates
-    if scaling == "inverse":
-        result = total * v_ref / volume
-    elif scaling == "linear":
-        result = mean * (volume / n) / v_ref
-    else:
+    if scaling not in ("inverse", "linear"):
         raise InvalidInput(f"unknown leak scaling {scaling!r}",
                            errors=[{"field": "leak_scaling", "value": scaling, "problem": "one of inverse, linear"}])
+    with np.errstate(over="ignore"):         # an overflow is reported below, naming the input
+        result = total * v_ref / volume if scaling == "inverse" else mean * (volume / n) / v_ref
+    if not np.all(np.isfinite(result)):
+        # Only for volumes of ~1e-300 cm³ against real ones: name the input, not the product.
+        name = "dead_volume_cm3" if scaling == "inverse" else "leak_reference_volume_cm3"
+        raise InvalidInput(f"{name} is too small: the system leak rate overflows",
+                           errors=[{"field": name, "problem": "too small for the other volume"}])
     return float(result) if np.ndim(result) == 0 else result
 
 
@@ -217,12 +220,14 @@ class CycleResult:
 def _cycle_point(dead_volume_l: float, leak_rate_mbar_s: float, suction_flow_l_s: float,
                  target_mbar: float, minimum_mbar: float, process_time_s: float,
                  ambient_mbar: float, evacuation_factor: float, max_vacuum_mbar: float,
-                 required_minimum_mbar: float) -> tuple:
+                 required_minimum_mbar: float, details: bool = True) -> tuple:
     """The cycle at one point in plain Python floats (no validation, no unit conversion).
 
     Returns ``(code, t_E, t_R, t_L, x, y, z, t_on)``; undefined entries are ``None``. This is the
     reference the vectorised grid is tested against and the loop the benchmark times, so it does
-    the same arithmetic in the same order as :func:`_grid_block`.
+    the same arithmetic in the same order as :func:`_grid_block`. ``details=False`` skips Δt, y
+    and z (returned as None), as the grid does unless its x, y, z are asked for: the benchmark's
+    like-for-like loop.
     """
     above_max = target_mbar > max_vacuum_mbar
     hysteresis_mbar = target_mbar - minimum_mbar
@@ -251,11 +256,14 @@ def _cycle_point(dead_volume_l: float, leak_rate_mbar_s: float, suction_flow_l_s
         t_l = hysteresis_mbar * (1.0 / leak_rate_mbar_s)                # one leak phase
         period_s = t_l + t_r
         x = math.floor(hold_s / period_s)                               # Eq. 7
-        dt = hold_s - x * period_s
-        # Eqs. 8/9 in one line each (y < 1 ⇔ z = 0). The clamps only matter when x is so large
-        # (≳ 1e15 cycles) that Δt is lost to rounding; they keep y, z in [0, 1].
-        y = min(max(dt / t_l, 0.0), 1.0)
-        z = min(max(dt - t_l, 0.0) / t_r, 1.0)
+        if details:
+            dt = hold_s - x * period_s
+            # Eqs. 8/9 in one line each (y < 1 ⇔ z = 0). The clamps only matter when x is so
+            # large (≳ 1e15 cycles) that Δt is lost to rounding; they keep y, z in [0, 1].
+            y = min(max(dt / t_l, 0.0), 1.0)
+            z = min(max(dt - t_l, 0.0) / t_r, 1.0)
+        else:
+            y = z = None
         # The ejector's re-evacuation time (x + z)·t_R of Eq. 10, without z: z·t_R = Δt − t_L where
         # positive (Eq. 9) and Δt = hold − x·(t_L + t_R) (Eq. 7) give x·t_R + z·t_R =
         # max(x·t_R, hold − (x + 1)·t_L). It is continuous where rounding moves x by one at a

@@ -136,6 +136,33 @@ def _positions_3d(positions: list[list[float]]) -> np.ndarray:
     return out
 
 
+def _check_cups_apart(positions_xy: np.ndarray, areas_mm2: np.ndarray, field) -> None:
+    """422 when two cups overlap in the grip plane: centres closer than the sum of their radii.
+
+    positions_xy (n, 2) mm; areas_mm2 (n,) effective areas, whose radius √(A/π) is at most the
+    cup's real one, so only true overlaps are refused (touching cups are allowed).
+    ``field(i)`` names cup i's position in the request.
+    """
+    if len(positions_xy) < 2:
+        return
+    radius = np.sqrt(np.asarray(areas_mm2, float) / np.pi)
+    distance = np.hypot(*(positions_xy[:, None, :] - positions_xy[None, :, :]).transpose(2, 0, 1))   # (n, n)
+    needed = radius[:, None] + radius[None, :]
+    overlap = np.triu(distance < needed * (1.0 - 1e-9), k=1)
+    if overlap.any():
+        i, j = (int(v) for v in np.argwhere(overlap)[0])
+        raise _invalid(field(j), f"cup {j} overlaps cup {i}: centres {distance[i, j]:.4g} mm apart, "
+                                 f"less than the {needed[i, j]:.4g} mm their radii need",
+                       value=float(distance[i, j]), limit={"ge": float(needed[i, j])}, problem="cups overlap")
+
+
+def _below_ambient(field: str, value: float | None, ambient_mbar: float) -> None:
+    """A vacuum of p_a or more is impossible (absolute pressure ≤ 0): 422 naming the field."""
+    if value is not None and value >= ambient_mbar:
+        raise _invalid(field, f"a vacuum of {value} mbar is not below ambient {ambient_mbar} mbar",
+                       value=value, limit={"lt": ambient_mbar})
+
+
 # --------------------------------------------------------------------------------------------
 # POST /air-consumption
 # --------------------------------------------------------------------------------------------
@@ -158,6 +185,7 @@ def calculate_air_consumption(body: AirConsumptionRequest, session: SessionDep) 
         repo.get_gripper(session, body.gripper_id)
         row = repo.find_leakage_rate(session, body.gripper_id, body.roughness_rz_um)
         leak_rate, reference_volume = row.leak_rate_mbar_s, row.reference_volume_cm3
+    _below_ambient("max_vacuum_mbar", body.max_vacuum_mbar, body.ambient_mbar)
     suction, consumption, max_vacuum = _ejector(session, "", body.ejector_id, body.suction_flow_l_min,
                                                 body.air_consumption_l_min, body.max_vacuum_mbar)
 
@@ -223,17 +251,25 @@ def calculate_holding_force(body: HoldingForceRequest, session: SessionDep) -> H
         missing = given.index(False)
         raise _invalid(f"cups.{missing}.position_mm", "give every cup a position (rigid distribution) or none (sum)",
                        problem="missing")
+    placed = [i for i, g in enumerate(given) if g]
+    if placed:
+        _check_cups_apart(_positions_3d([body.cups[i].position_mm for i in placed])[:, :2], areas[placed],
+                          lambda j: f"cups.{placed[j]}.position_mm")
     load_point = (0.0, 0.0) if body.center_of_mass_mm is None else tuple(body.center_of_mass_mm[:2])
     share = holding.load_share(force, areas, ngois, distribution=distribution, positions_mm=positions,
                                load_point_mm=load_point)
 
     warnings = []
+    if distribution == "sum" and body.center_of_mass_mm is not None:
+        warnings.append("center_of_mass_mm is not used by the sum distribution (every cup carries the load in "
+                        "proportion to nGOI·A): give every cup a position for the rigid distribution")
     if share.pushed.any():
         warnings.append(f"cups {np.flatnonzero(share.pushed).tolist()} are pressed onto the part, not pulled: "
                         "the load point lies outside their support")
     # Tolerance relative to F·(size of the layout): a rounding-level residue is no tilt.
     scale = force * (1.0 + float(np.abs(positions).max()) if positions is not None else 1.0)
-    unbalanced = share.unbalanced_moment_nmm if share.unbalanced_moment_nmm > 1e-9 * scale else 0.0
+    residual = _finite("unbalanced_moment_nmm", share.unbalanced_moment_nmm)
+    unbalanced = residual if residual > 1e-9 * scale else 0.0
     if unbalanced:
         warnings.append(f"{unbalanced:.4g} N·mm of the load moment cannot be carried by the cups' normal forces "
                         "(collinear or single cups with the load point off their line): the part would tilt")
@@ -309,6 +345,8 @@ def _resolve_configuration(spec: GridConfiguration, index: int, prefix: str, bod
         ngoi = _per_cup(1.0 if spec.ngoi is None else spec.ngoi, n, prefix + "ngoi")
 
     positions = None if spec.positions_mm is None else _positions_3d(spec.positions_mm)
+    if positions is not None:
+        _check_cups_apart(positions[:, :2], np.full(n, area), lambda j: f"{prefix}positions_mm.{j}")
     # dead volume: explicit wins (positions may still serve the load distribution)
     if spec.dead_volume_cm3 is not None:
         dead_volume = spec.dead_volume_cm3
@@ -333,6 +371,9 @@ def _resolve_configuration(spec: GridConfiguration, index: int, prefix: str, bod
     if spec.leak_rate_mbar_s is not None:
         leak, reference_volume = spec.leak_rate_mbar_s, spec.leak_reference_volume_cm3 or 85.0
     elif gripper is not None:
+        if spec.leak_reference_volume_cm3 is not None:
+            raise _invalid(prefix + "leak_reference_volume_cm3", "the leakage row carries its own reference volume; "
+                           "give leak_reference_volume_cm3 only with leak_rate_mbar_s")
         if body.roughness_rz_um is None:
             raise _invalid("roughness_rz_um", "the leak rate of a table gripper needs the part's roughness_rz_um",
                            problem="missing")
@@ -361,9 +402,7 @@ def _axis(body: GridRequest, name: str) -> np.ndarray:
         if points > MAX_AXIS_POINTS:
             raise _invalid("step", f"{name} has {points} points, more than {MAX_AXIS_POINTS}",
                            value=r.step, limit={"max_points": MAX_AXIS_POINTS})
-    if r.stop >= body.ambient_mbar:
-        raise _invalid(name + ".stop", f"a vacuum of {r.stop} mbar is not below ambient {body.ambient_mbar} mbar",
-                       value=r.stop, limit={"lt": body.ambient_mbar})
+    _below_ambient(name + ".stop", r.stop, body.ambient_mbar)
     if name == "target_mbar" and r.start <= 0:
         raise _invalid(name + ".start", "a target vacuum must be positive", value=r.start, limit={"gt": 0})
     return pneumatics.pressure_axis_mbar(r.start, r.stop, r.step)
@@ -394,6 +433,9 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
         raise _invalid("reference_index", "no such configuration", value=body.reference_index,
                        limit={"lt": len(body.configurations)})
     target, minimum = _axis(body, "target_mbar"), _axis(body, "minimum_mbar")
+    _below_ambient("max_vacuum_mbar", body.max_vacuum_mbar, body.ambient_mbar)
+    if body.reference is not None:
+        _below_ambient("reference.target_mbar", body.reference.target_mbar, body.ambient_mbar)
     k = len(body.configurations) + (body.reference is not None)
     cells = k * target.size * minimum.size
     if cells > MAX_GRID_CELLS:

@@ -130,6 +130,9 @@ def test_infeasible_points_are_200_with_reason(client, over, reason, null_fields
     ({"gripper_id": 1}, "gripper_id"),                        # both leak_rate and gripper
     ({"suction_flow_l_min": None}, "suction_flow_l_min"),     # no ejector at all
     ({"ejector_id": 1}, "suction_flow_l_min"),                # ejector id and values
+    ({"max_vacuum_mbar": 1000.0}, "max_vacuum_mbar"),         # an ejector cannot pull below 0 mbar absolute
+    ({"dead_volume_cm3": 5e-324}, "dead_volume_cm3"),         # L_sys = 4·50·150/V overflows: the volume is named
+    ({"leak_scaling": "linear", "leak_reference_volume_cm3": 5e-324}, "leak_reference_volume_cm3"),
 ])
 def test_impossible_or_malformed_input_is_422_naming_the_field(client, over, field):
     assert field in problem_fields(air(client, **over))
@@ -229,10 +232,31 @@ def test_holding_force_collinear_cups_report_tilt(client):
     ({"load_case": None, "acceleration_m_s2": -9.81}, "acceleration_m_s2"),   # g + a = 0: nothing to hold
     ({"cups": [{"diameter_mm": 0.01}]}, "cups.0.diameter_mm"),
     ({"cups": []}, "cups"),
+    ({"load_case": "II", "friction_coefficient": 1e-147}, "friction_coefficient"),   # μ ≥ 0.01
+    ({"load_case": None, "safety_sliding": 0.5}, "safety_sliding"),                  # a safety factor ≥ 1
+    # two d 40 cups 10 mm apart overlap (radii need 40 mm); the second one is named
+    ({"cups": [{"diameter_mm": 40.0, "position_mm": [0.0, 0.0]}, {"diameter_mm": 40.0, "position_mm": [10.0, 0.0]}]},
+     "cups.1.position_mm"),
 ])
 def test_holding_force_422(client, over, field):
     body = {"mass_kg": 10.0, "load_case": "I", "cups": [{"diameter_mm": 40.0}], **over}
     assert field in problem_fields(client.post(f"{URL}/holding-force", json=body))
+
+
+def test_holding_force_far_load_with_tiny_friction_is_422_not_500(client):
+    # The reviewer's case: F = m·|g + a|·S/μ with μ = 1e-147 made the moment overflow (a 500).
+    body = {"mass_kg": 10.0, "load_case": "II", "safety_factor": 1.5, "friction_coefficient": 1e-147,
+            "center_of_mass_mm": [1e5, 1e5], "cups": [{"diameter_mm": 40.0, "position_mm": [0.0, 0.0]}]}
+    assert "friction_coefficient" in problem_fields(client.post(f"{URL}/holding-force", json=body))
+
+
+def test_touching_cups_are_allowed_and_a_centre_of_mass_without_positions_is_a_warning(client):
+    touching = {"mass_kg": 10.0, "load_case": "I",
+                "cups": [{"diameter_mm": 40.0, "position_mm": [0.0, 0.0]}, {"diameter_mm": 40.0, "position_mm": [40.0, 0.0]}]}
+    assert client.post(f"{URL}/holding-force", json=touching).status_code == 200
+    unused = {"mass_kg": 10.0, "load_case": "I", "center_of_mass_mm": [30.0, 0.0], "cups": [{"diameter_mm": 40.0}] * 2}
+    out = client.post(f"{URL}/holding-force", json=unused).json()
+    assert out["distribution"] == "sum" and any("center_of_mass_mm is not used" in w for w in out["warnings"])
 
 
 def test_holding_force_ungraspable_surface_class(client):
@@ -340,6 +364,10 @@ def test_grid_load_mode_from_tables_and_positions(client):
     ({"load": {"mass_kg": 1.0}}, "reference"),                                                   # both modes
     ({"reference_index": 0}, "reference_index"),
     ({"suction_flow_l_min": None}, "suction_flow_l_min"),
+    ({"max_vacuum_mbar": 1000.0}, "max_vacuum_mbar"),                                           # = ambient
+    ({"reference": {"target_mbar": 1000.0, "configuration": {
+        "diameter_mm": 40.0, "cup_count": 2, "dead_volume_cm3": 600.0, "leak_rate_mbar_s": 50.0}}},
+     "reference.target_mbar"),
 ])
 def test_grid_422(client, over, field):
     fields = problem_fields(client.post(f"{URL}/grid", json=hand_grid_request(**over)))
@@ -368,6 +396,13 @@ def test_grid_configuration_errors_name_the_nested_field(client):
     assert "roughness_rz_um" in problem_fields(client.post(f"{URL}/grid", json=req))       # no roughness given
     req["roughness_rz_um"] = 30.0
     assert "roughness_rz_um" in problem_fields(client.post(f"{URL}/grid", json=req))       # no row covers it
+    req["roughness_rz_um"] = 5.0
+    req["configurations"][0]["leak_reference_volume_cm3"] = 85.0      # the table row has its own
+    assert "configurations.0.leak_reference_volume_cm3" in problem_fields(client.post(f"{URL}/grid", json=req))
+    req = hand_grid_request()
+    del req["configurations"][0]["cup_count"]
+    req["configurations"][0]["positions_mm"] = [[0.0, 0.0], [100.0, 0.0], [100.0, 30.0], [0.0, 100.0]]  # d 40: 2 and 3 overlap
+    assert "configurations.0.positions_mm.2" in problem_fields(client.post(f"{URL}/grid", json=req))
 
 
 def test_grid_infeasible_everywhere_is_200(client):

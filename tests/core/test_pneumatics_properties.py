@@ -56,6 +56,12 @@ def test_results_finite_and_consistent_with_eq6(point):
         total = (r.evacuation_time_s + r.leak_phase_time_s * (r.full_cycles + r.leak_fraction)
                  + r.reevacuation_time_s * (r.full_cycles + r.reevacuation_fraction))
         assert _close(total, point["process_time_s"], rel=1e-9)
+        # Eq. 10 as written, from the returned x and z: t_on = t_E + (x + z)·t_R (the core forms
+        # it as max(x·t_R, hold − (x + 1)·t_L) without z; both must agree to rounding of t_P).
+        literal = r.evacuation_time_s + (r.full_cycles + r.reevacuation_fraction) * r.reevacuation_time_s
+        assert _close(r.ejector_on_time_s, literal, rel=1e-9, abs_=1e-12 * point["process_time_s"])
+    else:
+        assert r.ejector_on_time_s == r.evacuation_time_s                      # L = 0: no re-evacuation
 
 
 @settings(max_examples=400, deadline=None)
