@@ -72,8 +72,10 @@ class BufferPool:
             return np.empty(shape, dtype)
         with self._lock:
             chosen = None
-            # By index: a loop variable (or enumerate's tuple) would be one more reference.
-            for i in range(len(self._buffers)):
+            # Best fit, and among equal sizes the most recently used (last in the list): its lines
+            # are the likeliest still in cache, as in any LIFO allocator. By index: a loop variable
+            # (or enumerate's tuple) would be one more reference.
+            for i in range(len(self._buffers) - 1, -1, -1):
                 size = self._buffers[i].nbytes
                 if need <= size <= self.slack * need and (chosen is None or size < self._buffers[chosen].nbytes) \
                         and self._is_free(i):
