@@ -371,6 +371,14 @@ class CycleGrid:
     def __setattr__(self, name, value):
         raise AttributeError(f"CycleGrid is read-only ({name})")
 
+    def __reduce__(self):
+        # Pickled (e.g. between Dask workers) with x, y, z evaluated: the lazy closure is local.
+        fields = {name: getattr(self, name) for name in (
+            "target_mbar", "minimum_mbar", "air_consumption_l", "ejector_on_time_s", "feasible", "reason",
+            "evacuation_time_s", "continuous_air_consumption_l", "full_cycles", "leak_fraction",
+            "reevacuation_fraction")}
+        return _rebuild_cycle_grid, (fields,)
+
     def __repr__(self) -> str:
         return f"CycleGrid(shape={self.shape}, feasible={int(np.count_nonzero(self.feasible))})"
 
@@ -398,6 +406,10 @@ class CycleGrid:
     def reevacuation_fraction(self) -> np.ndarray:
         """(K, T, M) float: z, Eqs. 8/9."""
         return self._cycle_details()[2]
+
+
+def _rebuild_cycle_grid(fields: dict) -> CycleGrid:
+    return CycleGrid(**fields)
 
 
 def pressure_axis_points(start: float, stop: float, step: float) -> int:

@@ -382,3 +382,16 @@ def test_grid_cycle_details_lazy_equal_eager_and_out_reuse():
     assert (again.reason == eager.reason).all() and (again.feasible == eager.feasible).all()
     with pytest.raises(InvalidInput):
         pn.evaluate_grid(**{**kw, "minimum_mbar": [0.0]}, out=again)
+
+
+def test_grid_pickles_with_its_cycle_details():
+    import pickle
+    kw = dict(dead_volume_cm3=[600.0, 60.0], system_leak_rate_mbar_s=[50.0, 0.0], suction_flow_l_min=60.0,
+              air_consumption_l_min=120.0, target_mbar=np.arange(100.0, 901.0, 100.0),
+              minimum_mbar=np.arange(0.0, 851.0, 100.0), process_time_s=3.0, ambient_mbar=1000.0)
+    grid = pn.evaluate_grid(**kw)
+    again = pickle.loads(pickle.dumps(grid))
+    for name in ("air_consumption_l", "ejector_on_time_s", "full_cycles", "leak_fraction", "reevacuation_fraction",
+                 "evacuation_time_s", "continuous_air_consumption_l"):
+        assert_allclose(getattr(again, name), getattr(grid, name), rtol=0, atol=0, equal_nan=True)
+    assert (again.reason == grid.reason).all() and (again.feasible == grid.feasible).all()
