@@ -16,6 +16,7 @@ import argparse
 import http.client
 import json
 import os
+import shutil
 import socket
 import statistics
 import subprocess
@@ -135,6 +136,8 @@ def main(argv: list[str] | None = None) -> int:
             server.wait(timeout=20)
         except subprocess.TimeoutExpired:
             server.kill()
+            server.wait()
+        shutil.rmtree(data_dir, ignore_errors=True)       # the throw-away SQLite data directory
 
     print(f"gripdb serve, one uvicorn worker, loopback; nproc {os.cpu_count()}; client threads on the same machine")
     print(f"{'endpoint':40s} {'conc':>5s} {'requests':>9s} {'req/s':>9s} {'p50 ms':>8s} {'p99 ms':>8s} {'errors':>7s}")
