@@ -454,12 +454,6 @@ def _per_config(name: str, value, k: int) -> np.ndarray:
 DEFAULT_BLOCK_CELLS = 65_536
 
 
-# Reason priority as a "severity" so that one np.maximum over the low-dimensional masks picks
-# the winning reason: severity 4 ↔ code 1, 3 ↔ 2, 2 ↔ 3, 1 ↔ 4, 0 ↔ ok (lowest code > 0 wins).
-_SEVERITY_TO_CODE = np.array([REASON_OK, REASON_BELOW_REQUIRED_MINIMUM, REASON_TARGET_NOT_REACHED,
-                              REASON_ABOVE_EJECTOR_MAX, REASON_MINIMUM_NOT_BELOW_TARGET], dtype=np.int8)
-
-
 #: Where grids take their output arrays and temporaries from (see :mod:`gripdb.core.buffers`):
 #: the memory of grids the callers have dropped, instead of fresh pages the kernel must zero.
 GRID_BUFFERS = BufferPool()
