@@ -144,3 +144,40 @@ def test_best_cell_is_least_consumption_among_feasible(spec):
     assert best.air_consumption_l == least
     assert (best.configuration, best.target_index, best.minimum_index) == tuple(int(i) for i in first)
     assert grid.feasible[best.configuration, best.target_index, best.minimum_index]
+
+
+# The whole domain the air-consumption endpoint accepts (service/calculation_schemas.py), not only
+# the realistic one above: every point is either a finite answer or an InvalidInput naming a field.
+@st.composite
+def api_domain_points(draw):
+    ambient = draw(st.floats(100.0, 2000.0))
+    target = draw(st.floats(0.0, ambient, exclude_min=True, exclude_max=True))
+    return dict(dead_volume_cm3=draw(st.floats(1e-300, 1e7)), cup_leak=draw(st.floats(0.0, 1e5)),
+                reference_volume=draw(st.floats(1e-300, 1e7)), cups=draw(st.integers(1, 1000)),
+                scaling=draw(st.sampled_from(["inverse", "linear"])),
+                suction_flow_l_min=draw(st.floats(1e-3, 1e5)), air_consumption_l_min=draw(st.floats(1e-3, 1e5)),
+                target_mbar=target, minimum_mbar=draw(st.floats(0.0, ambient, exclude_max=True)),
+                process_time_s=draw(st.floats(1e-300, 1e7)), ambient_mbar=ambient,
+                evacuation_factor=draw(st.floats(1e-300, 10.0)))
+
+
+@settings(max_examples=600, deadline=None)
+@given(point=api_domain_points())
+def test_whole_api_domain_is_finite_or_invalid_input(point):
+    from gripdb.errors import InvalidInput
+    try:
+        leak = pn.system_leak_rate_mbar_s(point["cup_leak"], point["dead_volume_cm3"], cup_count=point["cups"],
+                                          reference_volume_cm3=point["reference_volume"], scaling=point["scaling"])
+        r = pn.evaluate_cycle(dead_volume_cm3=point["dead_volume_cm3"], system_leak_rate_mbar_s=leak,
+                              suction_flow_l_min=point["suction_flow_l_min"],
+                              air_consumption_l_min=point["air_consumption_l_min"], target_mbar=point["target_mbar"],
+                              minimum_mbar=point["minimum_mbar"], process_time_s=point["process_time_s"],
+                              ambient_mbar=point["ambient_mbar"], evacuation_factor=point["evacuation_factor"])
+    except InvalidInput as exc:
+        assert exc.errors and all(e.get("field") for e in exc.errors)
+        return
+    values = [v for v in (r.system_leak_rate_mbar_s, r.evacuation_time_s, r.reevacuation_time_s, r.leak_phase_time_s,
+                          r.leak_fraction, r.reevacuation_fraction, r.ejector_on_time_s, r.air_consumption_l,
+                          r.continuous_air_consumption_l) if v is not None]
+    assert all(math.isfinite(v) for v in values), r
+    assert r.reason in pn.REASONS
