@@ -240,21 +240,18 @@ def calculate_holding_force(body: HoldingForceRequest, session: SessionDep) -> H
     areas, ngois = _cup_table(_Grippers(session), body.cups)
     given = [c.position_mm is not None for c in body.cups]
     distribution = body.distribution or ("rigid" if all(given) else "sum")
-    positions = None
-    if distribution == "rigid":
-        if not all(given):
-            missing = given.index(False)
-            raise _invalid(f"cups.{missing}.position_mm", "the rigid distribution needs every cup's position",
-                           problem="missing")
-        positions = _positions_3d([c.position_mm for c in body.cups])[:, :2]
-    elif any(given) and body.distribution is None:
+    if distribution == "rigid" and not all(given):
+        missing = given.index(False)
+        raise _invalid(f"cups.{missing}.position_mm", "the rigid distribution needs every cup's position",
+                       problem="missing")
+    if distribution != "rigid" and any(given) and body.distribution is None:
         missing = given.index(False)
         raise _invalid(f"cups.{missing}.position_mm", "give every cup a position (rigid distribution) or none (sum)",
                        problem="missing")
     placed = [i for i, g in enumerate(given) if g]
-    if placed:
-        _check_cups_apart(_positions_3d([body.cups[i].position_mm for i in placed])[:, :2], areas[placed],
-                          lambda j: f"cups.{placed[j]}.position_mm")
+    placed_xy = _positions_3d([body.cups[i].position_mm for i in placed])[:, :2]
+    _check_cups_apart(placed_xy, areas[placed], lambda j: f"cups.{placed[j]}.position_mm")
+    positions = placed_xy if distribution == "rigid" else None      # rigid: every cup is placed
     load_point = (0.0, 0.0) if body.center_of_mass_mm is None else tuple(body.center_of_mass_mm[:2])
     share = holding.load_share(force, areas, ngois, distribution=distribution, positions_mm=positions,
                                load_point_mm=load_point)
