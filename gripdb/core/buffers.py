@@ -17,9 +17,9 @@ caller's bug.
 
 What the pool holds: at most ``max_bytes`` in all (default 128 MiB per process); requests
 below ``min_bytes`` (default 256 KiB, which glibc serves from its heap without zeroing) or above
-``max_bytes`` get plain ``np.empty``. A new buffer that does not fit evicts free ones, oldest
-first; when the pool is full of buffers in use, the request gets plain ``np.empty``: it never
-waits. Contents of a recycled buffer are whatever its last user left: callers must write every
+``max_bytes`` get a fresh array of their own. A new buffer that does not fit evicts free ones,
+oldest first; when the pool is full of buffers in use, the request gets a fresh array: it never
+waits. Every array handed out, pooled or not, starts on a 64-byte boundary (``ALIGN_BYTES``). Contents of a recycled buffer are whatever its last user left: callers must write every
 element (as :func:`gripdb.core.pneumatics.evaluate_grid` does, and its tests check with
 poisoned buffers).
 """
@@ -36,9 +36,31 @@ import numpy as np
 #: (the list slot and the call's own argument).
 _FREE_REFCOUNT = 2
 
+#: Bytes the arrays handed out are aligned to: one cache line, one AVX-512 vector. numpy's own
+#: allocations are aligned to 16 bytes only; measured on the Xeon of docs/benchmarks.md, a
+#: contiguous ``np.add(a, b, out=o)`` on three arrays 16 bytes off a cache line takes 0.45 ns an
+#: element, on three aligned ones 0.21 (every vector load and store splits two lines).
+ALIGN_BYTES = 64
+
+
+def _align_offset(buf: np.ndarray) -> int:
+    """Bytes to skip from the start of ``buf`` to the next ``ALIGN_BYTES`` boundary."""
+    return -buf.ctypes.data % ALIGN_BYTES
+
+
+def aligned_empty(shape, dtype=float) -> np.ndarray:
+    """``np.empty`` whose data starts on an ``ALIGN_BYTES`` boundary (for small temporaries the
+    pool does not keep); ``.base`` is the owning byte buffer, as for pooled arrays."""
+    dtype = np.dtype(dtype)
+    shape = (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
+    need = math.prod(shape) * dtype.itemsize
+    buf = np.empty(need + ALIGN_BYTES, dtype=np.uint8)
+    off = _align_offset(buf)
+    return buf[off:off + need].view(dtype).reshape(shape)
+
 
 class BufferPool:
-    """Recycled, uninitialised numpy arrays (``np.empty`` semantics) for large results.
+    """Recycled, uninitialised, cache-line-aligned numpy arrays (``np.empty`` semantics) for large results.
 
     max_bytes : the most memory the pool keeps, in use or idle, in bytes.
     min_bytes : smaller requests are not pooled.
@@ -69,15 +91,15 @@ class BufferPool:
         shape = (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
         need = math.prod(shape) * dtype.itemsize
         if need < self.min_bytes or need > self.max_bytes:
-            return np.empty(shape, dtype)
+            return aligned_empty(shape, dtype)
         with self._lock:
             chosen = None
             # Best fit, and among equal sizes the most recently used (last in the list): its lines
             # are the likeliest still in cache, as in any LIFO allocator. By index: a loop variable
             # (or enumerate's tuple) would be one more reference.
             for i in range(len(self._buffers) - 1, -1, -1):
-                size = self._buffers[i].nbytes
-                if need <= size <= self.slack * need and (chosen is None or size < self._buffers[chosen].nbytes) \
+                size = self._buffers[i].nbytes - ALIGN_BYTES       # usable from any start
+                if need <= size <= self.slack * need and (chosen is None or size < self._buffers[chosen].nbytes - ALIGN_BYTES) \
                         and self._is_free(i):
                     chosen = i
             if chosen is not None:
@@ -88,13 +110,15 @@ class BufferPool:
                 buf = self._new(need)
         if buf is None:
             self.unpooled += 1
-            return np.empty(shape, dtype)
-        return buf[:need].view(dtype).reshape(shape)
+            return aligned_empty(shape, dtype)
+        off = _align_offset(buf)
+        return buf[off:off + need].view(dtype).reshape(shape)
 
     def _new(self, need: int) -> np.ndarray | None:
         """A new pooled buffer of ``need`` bytes, evicting free ones if needed (lock held)."""
         held = sum(b.nbytes for b in self._buffers)
         i = 0
+        need += ALIGN_BYTES                                   # room to start on a boundary
         while held + need > self.max_bytes and i < len(self._buffers):
             if self._is_free(i):
                 held -= self._buffers.pop(i).nbytes
@@ -102,7 +126,6 @@ class BufferPool:
                 i += 1
         if held + need > self.max_bytes:
             return None
-        # np.empty of uint8 is aligned for any dtype (numpy aligns data to 16 bytes at least).
         buf = np.empty(need, dtype=np.uint8)
         self._buffers.append(buf)
         self.allocated += 1

@@ -57,7 +57,7 @@ from typing import Literal
 
 import numpy as np
 
-from gripdb.core.buffers import BufferPool
+from gripdb.core.buffers import BufferPool, aligned_empty
 from gripdb.errors import InvalidInput
 
 DEFAULT_AMBIENT_MBAR = 1013.25
@@ -460,18 +460,35 @@ GRID_BUFFERS = BufferPool()
 
 
 def _allocator(buffers: BufferPool | None):
-    return np.empty if buffers is None else buffers.empty
+    # Aligned to a cache line either way (see gripdb.core.buffers.ALIGN_BYTES: split vector
+    # loads made the contiguous passes twice as slow).
+    return aligned_empty if buffers is None else buffers.empty
+
+
+def _count(configs) -> int:
+    return configs.stop - configs.start if isinstance(configs, slice) else configs.size
+
+
+def _aligned_copy(a: np.ndarray) -> np.ndarray:
+    out = aligned_empty(a.shape, a.dtype)
+    np.copyto(out, a)
+    return out
 
 
 class _Scratch:
-    """Contiguous temporaries for one block, allocated once per grid and reused: the arithmetic
-    runs on these (contiguous loops are 2–4× faster than on strided sub-blocks of the outputs,
-    measured); only the last operation of each output writes into the output itself."""
+    """Contiguous, cache-line-aligned temporaries for one block, allocated once per grid and
+    reused. The kernel's arithmetic runs on these only, and its results are copied into the
+    outputs at the end: numpy 2.4 buffers (copies) the output of a ufunc that writes a strided
+    sub-block on every inner loop (numpy gh-13307, gh-17471). Measured on the Xeon of
+    docs/benchmarks.md, 100 × 13 × 50 cells: ``a + b`` into a strided sub-block 0.83 ns a cell,
+    into contiguous scratch 0.18, a strided ``copyto`` 0.27."""
 
     NAMES = ("t_r", "t_l", "a", "b")
+    DETAIL_NAMES = ("x", "y", "z")
 
-    def __init__(self, cells: int, empty=np.empty) -> None:
-        self._buffers = [empty((cells,), float) for _ in self.NAMES]
+    def __init__(self, cells: int, empty=np.empty, details: bool = False) -> None:
+        names = self.NAMES + (self.DETAIL_NAMES if details else ())
+        self._buffers = [empty((cells,), float) for _ in names]
 
     def views(self, shape: tuple[int, ...]):
         n = math.prod(shape)
@@ -479,30 +496,34 @@ class _Scratch:
 
 
 def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, t_e, log_gap_tm, hyst_tm,
-                t_on, air_l, x=None, y=None, z=None) -> None:
-    """Eqs. 6–10 on one block of shape (k, t, m), in place.
+                no_leak, details: bool) -> dict[str, np.ndarray]:
+    """Eqs. 6–10 on one block of C configurations × R targets × M minima.
 
-    Per configuration (k,1,1): tau_s = k_ev·V/S, inv_leak = 1/L_sys (0 = leak-free),
-    consumption_l_s = C_EJ.  Per (configuration, target) (k,t,1): hold_s = t_P − t_E, NaN where
-    Δp is above the ejector's maximum or not reached in time; t_e.  Per (target, minimum)
-    (1,t,m): log_gap_tm = ln((p_a − Δp_min)/(p_a − Δp)), NaN where Δp_min ≥ Δp;
-    hyst_tm = Δp − Δp_min.  Outputs (k,t,m) views: t_on, air_l, and x, y, z when given.
+    Per configuration (C, 1, 1): tau_s = k_ev·V/S (s), inv_leak = 1/L_sys (s/mbar, 0 =
+    leak-free), consumption_l_s = C_EJ (l/s); no_leak: indices of the leak-free ones, or None.
+    Per (configuration, target) (C, R, 1): hold_s = t_P − t_E (s), NaN where Δp is above the
+    ejector's maximum or not reached in time; t_e (s). Per (target, minimum) (1, R, M),
+    contiguous: log_gap_tm = ln((p_a − Δp_min)/(p_a − Δp)), NaN where Δp_min ≥ Δp;
+    hyst_tm = Δp − Δp_min (mbar).
+    Returns (C, R, M) scratch views: ``t_on`` (s), ``air_l`` (l) and, with ``details``, ``x``,
+    ``y``, ``z``; valid until the next block.
 
-    The NaN marking "no cycle here" rides on the two inputs and propagates through every step
-    (floor, minimum and maximum all keep NaN), so undefined cells need no masking pass: in the
-    measurements a masked ``copyto`` cost 2.6 ns a cell, more than all the arithmetic.
+    The NaN marking "no cycle here" rides on the inputs and propagates through every step
+    (floor, minimum and maximum all keep NaN), so undefined cells need no masking pass.
     The ejector's time after the evacuation is formed as in the scalar,
     ``(x + z)·t_R = max(x·t_R, hold − (x + 1)·t_L)`` (Eqs. 7 and 9 with z eliminated), so the
-    plain path never forms Δt, y or z: 12 passes over the block, 2 of them writes to the outputs.
+    plain path never forms Δt, y or z: 12 passes over the block.
     """
-    details = x is not None
-    t_r, t_l, a, b = scratch.views(t_on.shape)
+    views = scratch.views((tau_s.shape[0], log_gap_tm.shape[1], log_gap_tm.shape[2]))
+    t_r, t_l, a, b = views[:4]
     np.multiply(tau_s, log_gap_tm, out=t_r)      # one re-evacuation
     np.multiply(inv_leak, hyst_tm, out=t_l)      # one leak phase
     np.add(t_l, t_r, out=a)                      # the period t_L + t_R
     np.divide(hold_s, a, out=b)
     np.floor(b, out=b)                           # x, Eq. 7
+    result = {"t_on": b, "air_l": a}
     if details:                                  # the same steps as the scalar
+        x, y, z = views[4:]
         np.copyto(x, b)
         np.multiply(b, a, out=a)
         np.subtract(hold_s, a, out=a)            # Δt = hold − x·period, Eq. 7
@@ -512,22 +533,22 @@ def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, 
         np.maximum(z, 0.0, out=z)
         np.divide(z, t_r, out=z)
         np.minimum(z, 1.0, out=z)                # z, Eqs. 8/9
+        result.update(x=x, y=y, z=z)
     np.multiply(b, t_l, out=a)
     np.add(a, t_l, out=a)                        # (x + 1)·t_L
     np.subtract(hold_s, a, out=a)                # hold − (x + 1)·t_L
     np.multiply(b, t_r, out=b)                   # x·t_R
     np.maximum(a, b, out=b)                      # (x + z)·t_R
-    no_leak = np.flatnonzero(inv_leak.ravel() == 0.0)
-    if no_leak.size:                             # the first leak phase never ends: x = y = z = 0
+    if no_leak is not None:                      # the first leak phase never ends: x = y = z = 0
         # 0·(t_R + hold) is 0 where a cycle exists and NaN where not, like everything else.
         zero = (t_r[no_leak] + hold_s[no_leak]) * 0.0
         b[no_leak] = zero
         if details:
-            x[no_leak] = zero
-            y[no_leak] = zero
-            z[no_leak] = zero
-    np.add(b, t_e, out=t_on)                     # t_on = t_E + (x + z)·t_R, Eq. 10 / C_EJ
-    np.multiply(t_on, consumption_l_s, out=air_l)  # C, Eq. 10
+            for name in ("x", "y", "z"):
+                result[name][no_leak] = zero
+    np.add(b, t_e, out=b)                        # t_on = t_E + (x + z)·t_R, Eq. 10 / C_EJ
+    np.multiply(b, consumption_l_s, out=a)       # C, Eq. 10
+    return result
 
 
 def _extent(mask: np.ndarray) -> np.ndarray:
@@ -541,24 +562,30 @@ def _extent(mask: np.ndarray) -> np.ndarray:
 
 
 def _blocks(row_extent: np.ndarray, col_extent: np.ndarray, n_t: int, n_m: int, block_cells: int):
-    """Cover the defined region with blocks ``(c0, c1, r0, r_hi, r1, m_hi)``.
+    """Cover the region where a cycle can exist with blocks ``(configs, r0, r_hi, r1, m_hi)``.
 
-    Row bands [r0, r1) of the target axis; within a band only minima [0, m_hi) can have a
-    cycle (``col_extent``) and configurations c0:c1 only rows [r0, r_hi) (``row_extent``). A
-    band is at most 1/8 of the axis, so a triangular region (ascending axes: Δp_min < Δp) is
-    covered by a staircase that wastes about 1/16 of it.
+    Row bands [r0, r1) of the target axis, at most 1/8 of it each; within a band only minima
+    [0, m_hi) can have a cycle (``col_extent``), so a triangular region (ascending axes:
+    Δp_min < Δp) is covered by a staircase that wastes about 1/16 of it. In a band only the
+    configurations with rows there (``row_extent`` > r0) are computed, grouped by extent (so a
+    block's rows [r0, r_hi) fit all of its configurations closely) and taken in ascending order
+    within a block: ``configs`` is a slice where they are consecutive, else an index array.
+    Rows of a configuration at or past its extent are left to the caller (NaN).
     """
-    k = row_extent.size
     band = max(1, min(-(-n_t // 8), block_cells // max(n_m, 1)))
+    by_extent = np.argsort(-row_extent, kind="stable")        # longest first
     out = []
     for r0 in range(0, n_t, band):
         r1 = min(r0 + band, n_t)
         m_hi = int(col_extent[r0:r1].max(initial=0))
+        active = by_extent[: int(np.count_nonzero(row_extent > r0))]
         per = max(1, block_cells // max((r1 - r0) * max(m_hi, 1), 1))
-        for c0 in range(0, k, per):
-            c1 = min(c0 + per, k)
-            r_hi = min(r1, max(r0, int(row_extent[c0:c1].max(initial=0))))
-            out.append((c0, c1, r0, r_hi, r1, m_hi))
+        for i in range(0, active.size, per):
+            members = np.sort(active[i:i + per])
+            r_hi = min(r1, int(row_extent[members].max()))
+            first, last = int(members[0]), int(members[-1])
+            configs = slice(first, last + 1) if last - first + 1 == members.size else members
+            out.append((configs, r0, r_hi, r1, m_hi))
     return out
 
 
@@ -624,6 +651,7 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     leak = cfg["system_leak_rate_mbar_s"]
     # 1/L with 0 marking "no leak" (handled in the kernel); the scalar does (Δp−Δp_min)·(1/L) too.
     inv_leak = np.divide(1.0, leak, out=np.zeros(k), where=leak >= MIN_LEAK_RATE_MBAR_S)
+    no_leak = inv_leak == 0.0                                                                  # (K,)
     hyst = target[:, None] - minimum[None, :]                                                  # (T,M)
     not_below = hyst < PRESSURE_RESOLUTION_MBAR                                                # (T,M)
     with np.errstate(invalid="ignore"):     # log1p(< −1) where Δp_min > Δp: masked, never used
@@ -672,8 +700,8 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
 
     def evaluate(details: bool, with_reason: bool, reuse: dict) -> dict[str, np.ndarray]:
         """All (K,T,M) outputs: t_on and C always, x, y, z with ``details``, reasons with
-        ``with_reason``; taken from ``reuse`` where given, else allocated untouched. Each cell
-        is written exactly once."""
+        ``with_reason``; taken from ``reuse`` where given, else allocated untouched. Every cell
+        is written (a recycled buffer holds whatever its last user left)."""
         names = ("t_on", "air_l") + (("x", "y", "z") if details else ())
         out = {name: reuse.get(name, None) for name in names}
         out = {name: empty(shape, float) if arr is None else arr for name, arr in out.items()}
@@ -691,28 +719,35 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
                 np.minimum(reason, code_km[lo:hi, None, :], out=reason)
                 np.equal(reason, 8, out=out["feasible"][lo:hi])
                 np.bitwise_and(reason, 7, out=reason)
-            blocks = [(c0 + lo, c1 + lo, r0, r_hi, r1, m_hi) for c0, c1, r0, r_hi, r1, m_hi
-                      in _blocks(row_extent[lo:hi], col_extent, n_t, n_m, block_cells)]
-            scratch = _Scratch(max([(c1 - c0) * (r_hi - r0) * m_hi for c0, c1, r0, r_hi, _, m_hi in blocks]
-                                   or [0]), empty)
-            arrays = [out[name] for name in names]
+            extent = row_extent[lo:hi]
+            blocks = _blocks(extent, col_extent, n_t, n_m, block_cells)
+            scratch = _Scratch(max([_count(configs) * (r_hi - r0) * m_hi for configs, r0, r_hi, _, m_hi in blocks]
+                                   or [0]), empty, details)
+            arrays = [out[name][lo:hi] for name in names]
+            # NaN where no cycle can exist: each configuration's rows from its extent on (one
+            # contiguous slice each), and in each block the minima past the band's m_hi. Cells
+            # a block computes past a configuration's own extent come out NaN anyway.
+            for j in np.flatnonzero(extent < n_t):
+                for arr in arrays:
+                    arr[j, extent[j]:] = np.nan
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                for c0, c1, r0, r_hi, r1, m_hi in blocks:
-                    c = slice(c0, c1)
-                    # NaN only where the block computes nothing (rows past the extent, minima
-                    # past m_hi): writing NaN everywhere first cost one more pass over 45 % of it.
-                    for arr in arrays:
-                        arr[c, r_hi:r1, :] = np.nan
-                        arr[c, r0:r_hi, m_hi:] = np.nan
+                for configs, r0, r_hi, r1, m_hi in blocks:
+                    rows = slice(r0, r_hi)
+                    if m_hi < n_m:
+                        for arr in arrays:
+                            arr[configs, rows, m_hi:] = np.nan
                     if r_hi == r0 or m_hi == 0:
                         continue
-                    kt, cell = (c, slice(r0, r_hi)), (c, slice(r0, r_hi), slice(0, m_hi))
-                    tm = (None, slice(r0, r_hi), slice(0, m_hi))
-                    _grid_block(scratch, tau_s=tau_s[c, None, None], inv_leak=inv_leak[c, None, None],
-                                consumption_l_s=consumption_l_s[c, None, None],
-                                hold_s=hold_nan[kt][..., None], t_e=t_e[kt][..., None],
-                                log_gap_tm=np.ascontiguousarray(log_gap_nan[tm]), hyst_tm=np.ascontiguousarray(hyst[tm]),
-                                **{name: out[name][cell] for name in names})
+                    tm = (None, rows, slice(0, m_hi))
+                    leak_free = no_leak[lo:hi][configs]
+                    results = _grid_block(
+                        scratch, tau_s=tau_s[lo:hi][configs, None, None], inv_leak=inv_leak[lo:hi][configs, None, None],
+                        consumption_l_s=consumption_l_s[lo:hi][configs, None, None],
+                        hold_s=hold_nan[lo:hi][configs, rows, None], t_e=t_e[lo:hi][configs, rows, None],
+                        no_leak=np.flatnonzero(leak_free) if leak_free.any() else None,
+                        log_gap_tm=_aligned_copy(log_gap_nan[tm]), hyst_tm=_aligned_copy(hyst[tm]), details=details)
+                    for name, arr in zip(names, arrays):
+                        arr[configs, rows, :m_hi] = results[name]
 
         # Threads over disjoint ranges of configurations: numpy releases the GIL inside each
         # ufunc, so on n cores the (K,T,M) work runs up to n-fold in parallel. No two threads

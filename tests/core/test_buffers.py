@@ -8,7 +8,7 @@ import pytest
 from numpy.testing import assert_array_equal
 
 from gripdb.core import pneumatics as pn
-from gripdb.core.buffers import BufferPool
+from gripdb.core.buffers import ALIGN_BYTES, BufferPool, aligned_empty
 
 MIB = 1 << 20
 
@@ -50,7 +50,7 @@ def test_small_and_huge_requests_are_not_pooled_and_the_cap_holds():
     pool = BufferPool(max_bytes=8 * MIB, min_bytes=MIB)
     small = pool.empty((10,), float)
     huge = pool.empty((2 * MIB,), float)             # 16 MB > cap
-    assert pool.allocated == 0 and small.base is None and huge.base is None
+    assert pool.allocated == 0 and pool.bytes_held == 0
     live = [pool.empty((MIB // 8 * 3,), float) for _ in range(4)]      # 3 MB each; only two fit
     assert pool.bytes_held <= 8 * MIB
     assert pool.allocated == 2 and pool.unpooled == 2
@@ -59,6 +59,20 @@ def test_small_and_huge_requests_are_not_pooled_and_the_cap_holds():
     # free ones are evicted to make room for a different size
     other = pool.empty((MIB // 8 * 7,), float)       # 7 MB
     assert pool.bytes_held <= 8 * MIB and other.base is not None
+
+
+def test_every_array_starts_on_a_cache_line():
+    """Pooled, recycled, too small and too large alike: the data starts on a 64-byte boundary
+    (numpy alone guarantees 16), and views at an offset into the buffer do not shift later ones."""
+    pool = BufferPool(max_bytes=8 * MIB, min_bytes=MIB)
+    arrays = [pool.empty((10,), float), pool.empty((2 * MIB,), float), pool.empty((MIB // 8 * 3 + 1,), float),
+              pool.empty((MIB + 3,), np.int8), pool.empty((MIB + 5,), np.bool_)]
+    del arrays[2]
+    arrays.append(pool.empty((MIB // 8 * 3,), float))          # recycled
+    assert pool.reused == 1
+    arrays.append(aligned_empty((7, 3), np.int8))
+    assert all(_address(a) % ALIGN_BYTES == 0 for a in arrays)
+    assert ALIGN_BYTES == 64
 
 
 def test_slack_keeps_a_small_request_off_a_large_buffer():

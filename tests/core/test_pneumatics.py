@@ -297,6 +297,40 @@ def test_grid_unsorted_axes_match_sorted():
     assert (shuffled.reason == ordered.reason[:, pt][:, :, pm]).all()
 
 
+def test_grid_configurations_in_any_order_match_the_scalar_cell_by_cell():
+    # The blocks gather, per band of targets, the configurations that still have rows there,
+    # grouped by how far they reach: with process times alternating short and long the members
+    # of a block are not neighbours (index arrays, not slices). One is leak-free. Every cell must
+    # still be the scalar evaluation of its point, and permuting the configurations permutes the grid.
+    process = np.array([0.5, 6.0, 0.9, 4.0, 0.3, 8.0, 1.5])
+    leak = np.array([50.0, 5.0, 0.0, 120.0, 20.0, 1.0, 60.0])
+    volume = np.array([600.0, 200.0, 300.0, 90.0, 450.0, 150.0, 250.0])
+    kw = dict(suction_flow_l_min=60.0, air_consumption_l_min=120.0, ambient_mbar=1000.0,
+              target_mbar=np.arange(100.0, 951.0, 50.0), minimum_mbar=np.arange(0.0, 901.0, 50.0))
+    grids = [pn.evaluate_grid(dead_volume_cm3=volume, system_leak_rate_mbar_s=leak, process_time_s=process,
+                              block_cells=cells, **kw) for cells in (40, 400, 65_536)]
+    for g in grids:
+        for c in range(process.size):
+            for i, target in enumerate(kw["target_mbar"]):
+                for j, minimum in enumerate(kw["minimum_mbar"]):
+                    point = pn.evaluate_cycle(dead_volume_cm3=volume[c], system_leak_rate_mbar_s=leak[c],
+                                              suction_flow_l_min=60.0, air_consumption_l_min=120.0,
+                                              target_mbar=target, minimum_mbar=minimum,
+                                              process_time_s=process[c], ambient_mbar=1000.0)
+                    assert pn.REASONS[g.reason[c, i, j]] == point.reason
+                    if point.air_consumption_l is None:
+                        assert np.isnan(g.air_consumption_l[c, i, j]) and np.isnan(g.ejector_on_time_s[c, i, j])
+                    else:
+                        assert_allclose(g.air_consumption_l[c, i, j], point.air_consumption_l, rtol=1e-12)
+                        assert_allclose(g.ejector_on_time_s[c, i, j], point.ejector_on_time_s, rtol=1e-12)
+                        assert g.full_cycles[c, i, j] == point.full_cycles
+    order = np.random.default_rng(4).permutation(process.size)
+    shuffled = pn.evaluate_grid(dead_volume_cm3=volume[order], system_leak_rate_mbar_s=leak[order],
+                                process_time_s=process[order], block_cells=40, **kw)
+    assert_allclose(shuffled.air_consumption_l, grids[0].air_consumption_l[order], rtol=0, atol=0, equal_nan=True)
+    assert (shuffled.reason == grids[0].reason[order]).all()
+
+
 def test_grid_rejects_target_at_or_above_ambient():
     with pytest.raises(InvalidInput) as err:
         pn.evaluate_grid(dead_volume_cm3=100.0, system_leak_rate_mbar_s=1.0, suction_flow_l_min=10.0,
