@@ -562,7 +562,8 @@ def _extent(mask: np.ndarray) -> np.ndarray:
 
 
 def _blocks(row_extent: np.ndarray, col_extent: np.ndarray, n_t: int, n_m: int, block_cells: int):
-    """Cover the region where a cycle can exist with blocks ``(configs, r0, r_hi, r1, m_hi)``.
+    """Cover the region where a cycle can exist: bands ``(r0, r1, m_hi, blocks)``, each block
+    ``(configs, r_hi)``.
 
     Row bands [r0, r1) of the target axis, at most 1/8 of it each; within a band only minima
     [0, m_hi) can have a cycle (``col_extent``), so a triangular region (ascending axes:
@@ -570,7 +571,8 @@ def _blocks(row_extent: np.ndarray, col_extent: np.ndarray, n_t: int, n_m: int, 
     configurations with rows there (``row_extent`` > r0) are computed, grouped by extent (so a
     block's rows [r0, r_hi) fit all of its configurations closely) and taken in ascending order
     within a block: ``configs`` is a slice where they are consecutive, else an index array.
-    Rows of a configuration at or past its extent are left to the caller (NaN).
+    Bands without such configurations are left out. Cells outside the blocks are left to the
+    caller (NaN).
     """
     band = max(1, min(-(-n_t // 8), block_cells // max(n_m, 1)))
     by_extent = np.argsort(-row_extent, kind="stable")        # longest first
@@ -579,13 +581,16 @@ def _blocks(row_extent: np.ndarray, col_extent: np.ndarray, n_t: int, n_m: int, 
         r1 = min(r0 + band, n_t)
         m_hi = int(col_extent[r0:r1].max(initial=0))
         active = by_extent[: int(np.count_nonzero(row_extent > r0))]
+        if active.size == 0:
+            continue
         per = max(1, block_cells // max((r1 - r0) * max(m_hi, 1), 1))
+        blocks = []
         for i in range(0, active.size, per):
             members = np.sort(active[i:i + per])
             r_hi = min(r1, int(row_extent[members].max()))
             first, last = int(members[0]), int(members[-1])
-            configs = slice(first, last + 1) if last - first + 1 == members.size else members
-            out.append((configs, r0, r_hi, r1, m_hi))
+            blocks.append((slice(first, last + 1) if last - first + 1 == members.size else members, r_hi))
+        out.append((r0, r1, m_hi, blocks))
     return out
 
 
@@ -720,34 +725,40 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
                 np.equal(reason, 8, out=out["feasible"][lo:hi])
                 np.bitwise_and(reason, 7, out=reason)
             extent = row_extent[lo:hi]
-            blocks = _blocks(extent, col_extent, n_t, n_m, block_cells)
-            scratch = _Scratch(max([_count(configs) * (r_hi - r0) * m_hi for configs, r0, r_hi, _, m_hi in blocks]
-                                   or [0]), empty, details)
+            bands = _blocks(extent, col_extent, n_t, n_m, block_cells)
+            scratch = _Scratch(max([_count(configs) * (r_hi - r0) * m_hi for r0, _, m_hi, blocks in bands
+                                    for configs, r_hi in blocks] or [0]), empty, details)
             arrays = [out[name][lo:hi] for name in names]
-            # NaN where no cycle can exist: each configuration's rows from its extent on (one
-            # contiguous slice each), and in each block the minima past the band's m_hi. Cells
-            # a block computes past a configuration's own extent come out NaN anyway.
+            # NaN where no cycle can exist, as slices (a fancy-indexed fill of only the blocks'
+            # configurations cost 2.5× more): each configuration's rows from its extent on, and
+            # in each band the minima past m_hi for all configurations. Cells a block computes
+            # past a configuration's own extent come out NaN anyway.
             for j in np.flatnonzero(extent < n_t):
                 for arr in arrays:
                     arr[j, extent[j]:] = np.nan
+            for r0, r1, m_hi, _ in bands:
+                if m_hi < n_m:
+                    for arr in arrays:
+                        arr[:, r0:r1, m_hi:] = np.nan
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                for configs, r0, r_hi, r1, m_hi in blocks:
-                    rows = slice(r0, r_hi)
-                    if m_hi < n_m:
-                        for arr in arrays:
-                            arr[configs, rows, m_hi:] = np.nan
-                    if r_hi == r0 or m_hi == 0:
+                for r0, r1, m_hi, blocks in bands:
+                    if m_hi == 0:
                         continue
-                    tm = (None, rows, slice(0, m_hi))
-                    leak_free = no_leak[lo:hi][configs]
-                    results = _grid_block(
-                        scratch, tau_s=tau_s[lo:hi][configs, None, None], inv_leak=inv_leak[lo:hi][configs, None, None],
-                        consumption_l_s=consumption_l_s[lo:hi][configs, None, None],
-                        hold_s=hold_nan[lo:hi][configs, rows, None], t_e=t_e[lo:hi][configs, rows, None],
-                        no_leak=np.flatnonzero(leak_free) if leak_free.any() else None,
-                        log_gap_tm=_aligned_copy(log_gap_nan[tm]), hyst_tm=_aligned_copy(hyst[tm]), details=details)
-                    for name, arr in zip(names, arrays):
-                        arr[configs, rows, :m_hi] = results[name]
+                    tm = (None, slice(r0, r1), slice(0, m_hi))
+                    log_gap_band, hyst_band = _aligned_copy(log_gap_nan[tm]), _aligned_copy(hyst[tm])
+                    for configs, r_hi in blocks:
+                        rows = slice(r0, r_hi)
+                        leak_free = no_leak[lo:hi][configs]
+                        results = _grid_block(
+                            scratch, tau_s=tau_s[lo:hi][configs, None, None],
+                            inv_leak=inv_leak[lo:hi][configs, None, None],
+                            consumption_l_s=consumption_l_s[lo:hi][configs, None, None],
+                            hold_s=hold_nan[lo:hi][configs, rows, None], t_e=t_e[lo:hi][configs, rows, None],
+                            no_leak=np.flatnonzero(leak_free) if leak_free.any() else None,
+                            log_gap_tm=log_gap_band[:, :r_hi - r0], hyst_tm=hyst_band[:, :r_hi - r0],
+                            details=details)
+                        for name, arr in zip(names, arrays):
+                            arr[configs, rows, :m_hi] = results[name]
 
         # Threads over disjoint ranges of configurations: numpy releases the GIL inside each
         # ufunc, so on n cores the (K,T,M) work runs up to n-fold in parallel. No two threads
