@@ -188,12 +188,32 @@ def check_version(spec: TableSpec, row: Any, expected_version: int | None) -> No
             errors=[{"field": "If-Match", "value": expected_version, "problem": f"current version is {row.version}"}])
 
 
+def _unused_id(session: Session, spec: TableSpec) -> int | None:
+    """The id for a new row that no row of ``spec`` ever had, on SQLite; None elsewhere.
+
+    SQLite tables without AUTOINCREMENT give a new row max(id) + 1, so deleting the newest row
+    and creating another hands the deleted row's id out again: its history and every stored
+    result that recorded "gripper 7 at version 1" would then name a different row (and the
+    history's unique key refused the commit: a 500 found by fuzzing). The revisions remember
+    every id a table has used. PostgreSQL sequences never hand an id out twice."""
+    if session.get_bind().dialect.name != "sqlite":
+        return None
+    in_table = session.execute(select(func.max(spec.model.id))).scalar() or 0
+    in_history = session.execute(select(func.max(RowRevision.row_id))
+                                 .where(RowRevision.table_name == spec.table)).scalar() or 0
+    return max(in_table, in_history) + 1
+
+
 def create_row(session: Session, spec: TableSpec, data: dict[str, Any]) -> Any:
     _validate_all(session, spec, data, None)
     row = spec.model(**data)
+    new_id = _unused_id(session, spec)
+    if new_id is not None:
+        row.id = new_id
     session.add(row)
     _flush(session, spec)
     _record(session, spec, row, "create", bump_dataset_version(session))
+    _flush(session, spec)          # a constraint the history refuses is a 409 here, not a 500 at commit
     return row
 
 
@@ -203,7 +223,20 @@ def update_row(session: Session, spec: TableSpec, row: Any, changes: dict[str, A
     ``expected_version``. A change that leaves the content as it was still counts as a write."""
     check_version(spec, row, expected_version)
     merged = {f: getattr(row, f) for f in spec.field_names} | changes
-    spec.fields.model_validate(merged)  # whole-row invariants (e.g. rz_max > rz_min) after a patch
+    try:
+        # the whole row after a patch: field rules (a patch may send null for a required field)
+        # and row invariants (e.g. rz_max > rz_min against the stored rz_min)
+        spec.fields.model_validate(merged)
+    except ValidationError as exc:
+        errors = []
+        for err in exc.errors():
+            field = ".".join(str(p) for p in err.get("loc", ())) or ", ".join(sorted(changes)) or "body"
+            entry = {"field": field, "problem": err.get("msg", "invalid")}
+            if field in merged:
+                entry["value"] = merged[field]
+            errors.append(entry)
+        raise InvalidInput(f"{spec.singular} {row.id} would not be valid after this change: "
+                           + "; ".join(f"{e['field']}: {e['problem']}" for e in errors), errors=errors) from None
     for key in spec.immutable_when_referenced:
         if key in changes and changes[key] != getattr(row, key) and _referencing(session, spec, row):
             raise Conflict(f"{spec.singular} {row.id}'s {key} cannot change while other rows reference it",
@@ -216,6 +249,7 @@ def update_row(session: Session, spec: TableSpec, row: Any, changes: dict[str, A
     row.updated_at = utcnow()
     _flush(session, spec)
     _record(session, spec, row, "update", bump_dataset_version(session))
+    _flush(session, spec)
     return row
 
 

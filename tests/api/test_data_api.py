@@ -88,6 +88,47 @@ def test_write_preconditions(client):
     assert row["version"] == 1 and row["notes"] == ""
 
 
+@pytest.mark.parametrize("path,body", [("/v1/surface-classes", {"name": "tmp_a"}),
+                                       ("/v1/grippers", NEW_GRIPPER)])
+def test_a_deleted_rows_id_is_never_handed_out_again(client, path, body):
+    # SQLite gives a new row max(id) + 1: after deleting the newest row its id came back, and the
+    # history's unique key turned the next create into a 500 (found by fuzzing).
+    first = client.post(path, json=body, headers=WRITE)
+    assert first.status_code == 201, first.text
+    old_id = first.json()["id"]
+    assert client.delete(f"{path}/{old_id}", headers=WRITE | {"If-Match": '"v1"'}).status_code == 204
+    second = client.post(path, json=body | {"name": body["name"] + "_b"}, headers=WRITE)
+    assert second.status_code == 201, second.text
+    assert second.json()["id"] > old_id
+    assert [(h["version"], h["operation"]) for h in client.get(f"{path}/{old_id}/versions").json()] == [
+        (1, "create"), (1, "delete")]
+    assert [h["operation"] for h in client.get(f"{path}/{second.json()['id']}/versions").json()] == ["create"]
+
+
+def test_a_patch_that_leaves_an_invalid_row_is_a_422_and_changes_nothing(client):
+    # The patch schema lets each field alone be null or in range; the row after the patch must
+    # still be valid: a required field set to null, or rz_max below the stored rz_min, was a 500.
+    leak = client.get("/v1/leakage-rates", params={"limit": 1, "offset": 1}).json()["items"][0]
+    etag = f'"v{leak["version"]}"'
+    body = assert_problem(client.patch(f"/v1/leakage-rates/{leak['id']}", json={"rz_max_um": leak["rz_min_um"] / 2},
+                                       headers=WRITE | {"If-Match": etag}), 422)
+    assert "rz_max_um" in body["detail"]
+    body = assert_problem(client.patch(f"/v1/leakage-rates/{leak['id']}", json={"source": None},
+                                       headers=WRITE | {"If-Match": etag}), 422)
+    assert body["errors"][0]["field"] == "source"
+    sc = client.get("/v1/surface-classes").json()["items"][0]
+    body = assert_problem(client.patch(f"/v1/surface-classes/{sc['id']}", json={"description": None},
+                                       headers=WRITE | {"If-Match": "*"}), 422)
+    assert body["errors"][0]["field"] == "description"
+    gr = client.get("/v1/grippers").json()["items"][0]
+    body = assert_problem(client.patch(f"/v1/grippers/{gr['id']}", json={"diameter_mm": None},
+                                       headers=WRITE | {"If-Match": "*"}), 422)
+    assert body["errors"][0]["field"] == "diameter_mm"
+    assert client.get(f"/v1/leakage-rates/{leak['id']}").json() == leak
+    assert client.get(f"/v1/surface-classes/{sc['id']}").json() == sc
+    assert client.get(f"/v1/grippers/{gr['id']}").json() == gr
+
+
 def test_two_writers_one_wins_the_other_gets_412(client):
     gid = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE).json()["id"]
     etag = client.get(f"/v1/grippers/{gid}").headers["ETag"]
