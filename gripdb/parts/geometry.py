@@ -3,12 +3,13 @@ synchronous placement of one (n, d) for the placements endpoint."""
 
 from __future__ import annotations
 
+import logging
 import pickle
 from typing import Any
 
 import numpy as np
 from sqlalchemy import select
-from sqlalchemy.exc import IntegrityError
+from sqlalchemy.exc import IntegrityError, OperationalError
 from sqlalchemy.orm import Session
 
 from gripdb.provenance import code_version
@@ -17,6 +18,8 @@ from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import InvalidInput
 from gripdb.models import GeometryCache, Part
 from gripdb.parts import service as parts
+
+log = logging.getLogger(__name__)
 
 
 def params_for(part: Part, overrides: dict[str, Any]) -> GeometryParams:
@@ -36,8 +39,11 @@ def cached_geometry_blob(session: Session, part: Part, params: GeometryParams) -
     return row.data if row is not None and row.code_version == code_version() else None
 
 
-def store_geometry_blob(session: Session, part: Part, params: GeometryParams, blob: bytes) -> None:
-    """Cache pickled geometry; a concurrent writer of the same key wins harmlessly."""
+def store_geometry_blob(session: Session, part: Part, params: GeometryParams, blob: bytes) -> bool:
+    """Cache pickled geometry, best effort: True when it was stored. A concurrent writer of the
+    same key wins harmlessly. A database that refuses the write (SQLite refuses at once a
+    transaction that has read and wants to write while another connection writes; found by
+    fuzzing as a 503 on a GET) costs only the cache: the geometry is computed and answered."""
     key = parts.params_key(params.to_dict())
     try:
         with session.begin_nested():
@@ -48,7 +54,11 @@ def store_geometry_blob(session: Session, part: Part, params: GeometryParams, bl
             else:
                 session.add(GeometryCache(part_id=part.id, params_key=key, code_version=code_version(), data=blob))
     except IntegrityError:  # the same key was cached concurrently: theirs is as good
-        pass
+        return False
+    except OperationalError as exc:
+        log.warning("geometry of part %s not cached (%s); it will be computed again next time", part.id, exc.orig)
+        return False
+    return True
 
 
 def analysed(session: Session, part: Part, params: GeometryParams) -> pipeline.PartGeometry:

@@ -204,3 +204,50 @@ def test_step_upload_through_cascadio(client):
     assert part["file_type"] == "step"
     doc = client.get(f"/v1/parts/{part['id']}/geometry").json()
     assert doc["surface_area_mm2"] == pytest.approx(100 * 50, rel=1e-6)
+
+
+def test_a_geometry_read_is_answered_when_sqlite_refuses_the_cache_write(settings, tmp_path, monkeypatch):
+    # SQLite refuses a transaction that has read and then wants to write while another connection
+    # holds the write lock: the cache write of a GET failed it with a 503 (found by fuzzing). The
+    # cache is an optimisation: the geometry must still be answered, and cached on a later read.
+    # SQLite only by nature (PostgreSQL would make the write wait for the lock), so its own database.
+    import sqlite3
+
+    from fastapi.testclient import TestClient
+
+    from gripdb import migrate
+    from gripdb.catalog import defaults
+    from gripdb.core.geometry import pipeline
+    from gripdb.db import make_engine, make_session_factory
+    from gripdb.models import GeometryCache
+    from service.app import create_app
+
+    path = tmp_path / "locked.sqlite3"
+    migrate.upgrade(f"sqlite:///{path}")
+    engine = make_engine(f"sqlite:///{path}")
+    with make_session_factory(engine)() as session, session.begin():
+        defaults.load_defaults(session)
+    real_analyse, holder = pipeline.analyse_part, {}
+
+    def analyse_then_lock(*args, **kwargs):
+        geometry = real_analyse(*args, **kwargs)
+        if "conn" not in holder:                       # another writer takes the lock meanwhile
+            conn = sqlite3.connect(path, timeout=0.1, isolation_level=None, check_same_thread=False)
+            conn.execute("BEGIN IMMEDIATE")
+            conn.execute("UPDATE surface_classes SET description = 'held' WHERE id = (SELECT min(id) FROM surface_classes)")
+            holder["conn"] = conn
+        return geometry
+
+    with TestClient(create_app(settings, engine=engine), raise_server_exceptions=False) as client:
+        part = upload(client, stl_bytes(plate()), roughness_rz_um=2.0, mass_kg=3.0).json()["id"]
+        monkeypatch.setattr(pipeline, "analyse_part", analyse_then_lock)
+        first = client.get(f"/v1/parts/{part}/geometry", params={"diameter_mm": 30})
+        assert first.status_code == 200, first.text
+        with make_session_factory(engine)() as session:
+            assert session.query(GeometryCache).count() == 0          # the write really was refused
+        holder["conn"].execute("ROLLBACK")
+        again = client.get(f"/v1/parts/{part}/geometry", params={"diameter_mm": 30})
+        assert again.status_code == 200 and again.json() == first.json()
+        with make_session_factory(engine)() as session:
+            assert session.query(GeometryCache).count() == 1
+    engine.dispose()
