@@ -18,7 +18,7 @@ from gripdb.auth import ensure_api_keys
 from gripdb.db import make_engine, make_session_factory
 from gripdb.settings import Settings, get_settings
 from service.limits import BodySizeLimit
-from service.problems import install_problem_handlers, problem, problem_responses
+from service.problems import install_problem_handlers, problem, problem_openapi, problem_responses
 
 log = logging.getLogger("gripdb.service")
 
@@ -102,6 +102,15 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
             return problem(503, "Not ready", "the database is not reachable", slug="not-ready",
                            headers={"Retry-After": "5"})
         return {"status": "ready", "database": request.app.state.engine.dialect.name}
+
+    default_openapi = app.openapi
+
+    def openapi() -> dict:
+        if app.openapi_schema is None:
+            app.openapi_schema = problem_openapi(default_openapi())
+        return app.openapi_schema
+
+    app.openapi = openapi
 
     for module_name in ROUTER_MODULES:
         try:

@@ -42,6 +42,37 @@ PROBLEM_SCHEMA = {
 }
 
 
+#: The detail of FastAPI's HTTPException for a request body it cannot decode.
+BODY_PARSE_ERROR = "There was an error parsing the body"
+
+
+def allowed_methods(app: FastAPI, scope: dict[str, Any]) -> list[str]:
+    """Every method some route of ``app`` serves at the scope's path, sorted."""
+    from starlette.routing import Match
+
+    # Asked method by method through the public ``matches`` (included routers are not flat lists
+    # of routes in FastAPI ≥ 0.16x): a full match means the path serves that method.
+    return sorted(method for method in ("DELETE", "GET", "HEAD", "OPTIONS", "PATCH", "POST", "PUT")
+                  if any(route.matches({**scope, "method": method})[0] == Match.FULL
+                         for route in app.router.routes))
+
+
+def problem_openapi(schema: dict[str, Any]) -> dict[str, Any]:
+    """The OpenAPI document as the service behaves: every 422 is a problem document (FastAPI
+    declares its own ``HTTPValidationError`` JSON, which this service never sends)."""
+    for operations in schema.get("paths", {}).values():
+        for operation in operations.values():
+            responses = operation.get("responses", {})
+            if "422" in responses and PROBLEM_JSON not in responses["422"].get("content", {}):
+                responses["422"] = {"description": "Problem: the request failed validation", **PROBLEM_SCHEMA}
+    components = schema.get("components", {}).get("schemas", {})
+    text = str(schema.get("paths", {}))
+    for name in ("HTTPValidationError", "ValidationError"):
+        if name in components and f"#/components/schemas/{name}" not in text:
+            del components[name]
+    return schema
+
+
 def problem_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     """``responses=`` entries for a route, so the OpenAPI document declares its problems."""
     return {code: {"description": "Problem", **PROBLEM_SCHEMA} for code in codes}
@@ -111,10 +142,21 @@ def install_problem_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        if exc.status_code == 400 and exc.detail == BODY_PARSE_ERROR:
+            # FastAPI's answer to a body it cannot decode (e.g. not UTF-8): the same 422 as any
+            # other body that is not JSON (``abc``), naming the body.
+            return problem(422, "Request failed validation", "Invalid request: body (not decodable as JSON)",
+                           slug="validation", instance=str(request.url.path),
+                           errors=[{"field": "body", "problem": "not decodable as JSON (UTF-8)", "code": "json_invalid"}])
         title = {404: "Not found", 405: "Method not allowed", 413: "Payload too large"}.get(
             exc.status_code, "HTTP error")
+        headers = dict(getattr(exc, "headers", None) or {})
+        if exc.status_code == 405:
+            # Starlette names only the methods of the one route it matched; RFC 9110 §15.5.6
+            # wants every method the resource supports.
+            headers["Allow"] = ", ".join(allowed_methods(request.app, request.scope))
         return problem(exc.status_code, title, str(exc.detail), slug=f"http-{exc.status_code}",
-                       instance=str(request.url.path), headers=getattr(exc, "headers", None))
+                       instance=str(request.url.path), headers=headers or None)
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:

@@ -12,11 +12,11 @@ from __future__ import annotations
 import datetime as dt
 from typing import Any
 
-from sqlalchemy import (JSON, CheckConstraint, DateTime, Float, ForeignKey, Integer, String, Text,
+from sqlalchemy import (JSON, CheckConstraint, Float, ForeignKey, Integer, String, Text,
                         UniqueConstraint)
 from sqlalchemy.orm import Mapped, mapped_column
 
-from gripdb.models.base import Base, TimestampMixin, utcnow
+from gripdb.models.base import Base, TimestampMixin, UTCDateTime, utcnow
 
 
 class Gripper(TimestampMixin, Base):
@@ -123,7 +123,7 @@ class RowRevision(Base):
     operation: Mapped[str] = mapped_column(String(16))
     content: Mapped[dict[str, Any]] = mapped_column(JSON)
     dataset_version: Mapped[int] = mapped_column(Integer)
-    changed_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    changed_at: Mapped[dt.datetime] = mapped_column(UTCDateTime(), default=utcnow)
 
 
 class DatasetState(Base):

@@ -6,10 +6,10 @@ from __future__ import annotations
 import datetime as dt
 from typing import Any
 
-from sqlalchemy import JSON, DateTime, Float, ForeignKey, Integer, LargeBinary, String, UniqueConstraint
+from sqlalchemy import JSON, Float, ForeignKey, Integer, LargeBinary, String, UniqueConstraint
 from sqlalchemy.orm import Mapped, mapped_column
 
-from gripdb.models.base import Base, utcnow
+from gripdb.models.base import Base, UTCDateTime, utcnow
 
 
 class Part(Base):
@@ -28,7 +28,7 @@ class Part(Base):
     center_of_mass_mm: Mapped[list[float] | None] = mapped_column(JSON, nullable=True)
     grip_side: Mapped[str] = mapped_column(String(8), default="auto")
     summary: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
-    created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    created_at: Mapped[dt.datetime] = mapped_column(UTCDateTime(), default=utcnow)
 
 
 class PartFile(Base):
@@ -52,4 +52,4 @@ class GeometryCache(Base):
     params_key: Mapped[str] = mapped_column(String(64))
     code_version: Mapped[str] = mapped_column(String(32))
     data: Mapped[bytes] = mapped_column(LargeBinary)
-    created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    created_at: Mapped[dt.datetime] = mapped_column(UTCDateTime(), default=utcnow)

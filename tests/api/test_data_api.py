@@ -129,6 +129,22 @@ def test_a_patch_that_leaves_an_invalid_row_is_a_422_and_changes_nothing(client)
     assert client.get(f"/v1/grippers/{gr['id']}").json() == gr
 
 
+def test_timestamps_carry_their_offset_after_a_write_and_after_a_read(client):
+    # RFC 3339 date-time needs an offset; SQLite keeps none, so a read lost the "Z" a write had.
+    import datetime as dt
+
+    created = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE).json()
+    read = client.get(f"/v1/grippers/{created['id']}").json()
+    listed = [g for g in client.get("/v1/grippers").json()["items"] if g["id"] == created["id"]][0]
+    for row in (created, read, listed):
+        for key in ("created_at", "updated_at"):
+            stamp = dt.datetime.fromisoformat(row[key])
+            assert stamp.utcoffset() == dt.timedelta(0), row[key]
+    assert dt.datetime.fromisoformat(read["created_at"]) == dt.datetime.fromisoformat(created["created_at"])
+    seeded = client.get("/v1/surface-classes").json()["items"][0]      # written by the seeding, read back
+    assert dt.datetime.fromisoformat(seeded["created_at"]).utcoffset() == dt.timedelta(0)
+
+
 def test_two_writers_one_wins_the_other_gets_412(client):
     gid = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE).json()["id"]
     etag = client.get(f"/v1/grippers/{gid}").headers["ETag"]
@@ -285,6 +301,40 @@ def test_malformed_json_and_oversized_body(client):
     body = assert_problem(client.post("/v1/grippers", content=huge, headers=WRITE | {
         "Content-Type": "application/json"}), 413)
     assert body["errors"][0]["limit"]["max_bytes"] == 1_000_000
+
+
+def test_a_body_that_is_not_utf8_is_a_422_naming_the_body(client):
+    # FastAPI answers an undecodable body with an undocumented 400 (found by schemathesis).
+    body = assert_problem(client.post("/v1/surface-classes", content=b"\xff\xfe{", headers=WRITE | {
+        "Content-Type": "application/json"}), 422)
+    assert body["errors"] == [{"field": "body", "problem": "not decodable as JSON (UTF-8)", "code": "json_invalid"}]
+    assert client.get("/v1/surface-classes").json()["total"] == 6
+
+
+def test_405_names_every_method_of_the_resource(client):
+    # Starlette named only the first matching route's methods (RFC 9110 wants all of them).
+    resp = client.request("OPTIONS", "/v1/grippers")
+    assert_problem(resp, 405)
+    assert resp.headers["Allow"] == "GET, POST"
+    gid = client.get("/v1/grippers").json()["items"][0]["id"]
+    resp = client.post(f"/v1/grippers/{gid}", json={})
+    assert_problem(resp, 405)
+    assert resp.headers["Allow"] == "DELETE, GET, PATCH, PUT"
+    assert client.delete("/v1/parts").headers["Allow"] == "GET, POST"
+
+
+def test_openapi_declares_the_problem_documents_the_service_sends(client):
+    spec = client.get("/openapi.json").json()
+    assert "HTTPValidationError" not in spec["components"]["schemas"]
+    for path, operations in spec["paths"].items():
+        for method, operation in operations.items():
+            for code, response in operation["responses"].items():
+                if code.startswith(("4", "5")):
+                    assert list(response["content"]) == [PROBLEM], (method, path, code)
+    # and what is declared is what comes back: a 422 of a path parameter
+    resp = client.get("/v1/grippers/0")
+    assert_problem(resp, 422)
+    assert "422" in spec["paths"]["/v1/grippers/{row_id}"]["get"]["responses"]
 
 
 def test_unknown_row_and_route_are_problems(client):
