@@ -28,13 +28,16 @@ def test_worker_killed_mid_job_still_succeeds(process_settings, engine, session_
                         ga={"population": 60, "generations": 200, "stall_generations": 200})
         job_id = client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"]
         job_engine = client.app.state.job_engine
-        deadline = time.monotonic() + 60
+        # generous: two worker processes importing numpy, scipy and trimesh on a loaded 2-core
+        # machine took over a minute once (a full-suite run at 2.3× its usual time)
+        deadline = time.monotonic() + 240
         while job_engine.cluster is None or len(job_engine.cluster.scheduler_info.get("workers", {})) < 2:
             assert time.monotonic() < deadline, "the cluster did not start"
             time.sleep(0.1)
         # wait until the job is running, then kill a worker process outright
-        while client.get(f"/v1/dimensionings/{job_id}").json()["status"] != "running":
-            assert time.monotonic() < deadline
+        while (status := client.get(f"/v1/dimensionings/{job_id}").json()["status"]) != "running":
+            assert status == "queued", f"the job went {status} before a worker could be killed"
+            assert time.monotonic() < deadline, "the job did not start"
             time.sleep(0.05)
         pids = [nanny.pid for nanny in job_engine.cluster.workers.values()]
         os.kill(pids[0], signal.SIGKILL)
