@@ -81,9 +81,9 @@ def problem_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
 def problem(status: int, title: str, detail: str, *, slug: str, instance: str | None = None,
             errors: list[dict[str, Any]] | None = None,
             headers: dict[str, str] | None = None) -> JSONResponse:
-    body: dict[str, Any] = {"type": TYPE_BASE + slug, "title": title, "status": status, "detail": detail}
+    body: dict[str, Any] = {"type": TYPE_BASE + slug, "title": title, "status": status, "detail": _json_safe(detail)}
     if instance:
-        body["instance"] = instance
+        body["instance"] = _json_safe(instance)
     if errors:
         body["errors"] = [_json_safe(e) for e in errors]
     return JSONResponse(body, status_code=status, media_type=PROBLEM_JSON, headers=headers)
@@ -93,7 +93,15 @@ def _json_safe(value: Any) -> Any:
     """Replace what JSON cannot carry (non-finite floats, bytes, arbitrary objects) by strings."""
     if isinstance(value, float):
         return value if math.isfinite(value) else repr(value)
-    if isinstance(value, (str, int, bool)) or value is None:
+    if isinstance(value, str):
+        # a lone surrogate ("\ud800" is valid JSON text) cannot be written as UTF-8: echoing one
+        # back made the 422 itself fail (a 500, found by hand after fuzzing)
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            return value.encode("utf-8", "backslashreplace").decode("utf-8")
+        return value
+    if isinstance(value, (int, bool)) or value is None:
         return value
     if isinstance(value, dict):
         return {str(k): _json_safe(v) for k, v in value.items()}
@@ -112,8 +120,16 @@ def _field_path(loc: tuple[Any, ...]) -> str:
 def validation_errors(exc_errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for err in exc_errors:
+        loc = tuple(err.get("loc", ()))
+        if err.get("type") == "json_invalid":
+            # FastAPI puts the character position where the JSON broke in ``loc``: not a field
+            broken: dict[str, Any] = {"field": "body", "problem": err.get("msg", "invalid JSON"), "code": "json_invalid"}
+            if loc and isinstance(loc[-1], int):
+                broken["position"] = loc[-1]
+            out.append(broken)
+            continue
         entry: dict[str, Any] = {
-            "field": _field_path(tuple(err.get("loc", ()))),
+            "field": _field_path(loc),
             "problem": err.get("msg", "invalid"),
             "code": err.get("type", "invalid"),
         }
@@ -142,12 +158,17 @@ def install_problem_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
-        if exc.status_code == 400 and exc.detail == BODY_PARSE_ERROR:
-            # FastAPI's answer to a body it cannot decode (e.g. not UTF-8): the same 422 as any
-            # other body that is not JSON (``abc``), naming the body.
-            return problem(422, "Request failed validation", "Invalid request: body (not decodable as JSON)",
+        if exc.status_code == 400:
+            # Only the framework raises a bare 400: a body it cannot decode (JSON that is not
+            # UTF-8, a multipart body without boundary or cut short). The same 422 as any other
+            # body that does not parse (``abc``), naming the body.
+            if exc.detail == BODY_PARSE_ERROR:
+                what, code = "not decodable as JSON (UTF-8)", "json_invalid"
+            else:
+                what, code = str(exc.detail), "body_invalid"
+            return problem(422, "Request failed validation", f"Invalid request: body ({what})",
                            slug="validation", instance=str(request.url.path),
-                           errors=[{"field": "body", "problem": "not decodable as JSON (UTF-8)", "code": "json_invalid"}])
+                           errors=[{"field": "body", "problem": what, "code": code}])
         title = {404: "Not found", 405: "Method not allowed", 413: "Payload too large"}.get(
             exc.status_code, "HTTP error")
         headers = dict(getattr(exc, "headers", None) or {})

@@ -131,7 +131,7 @@ def _check_unique(session: Session, spec: TableSpec, data: dict[str, Any], self_
     other = session.execute(stmt).scalar()
     if other is not None:
         key = {k: data[k] for k in spec.natural_key}
-        raise Conflict(f"a {spec.singular} with {key} already exists (id {other})",
+        raise Conflict(f"another {spec.singular} with {key} already exists (id {other})",
                        errors=[{"field": k, "value": data[k], "problem": f"duplicate of id {other}"}
                                for k in spec.natural_key])
 
@@ -291,7 +291,10 @@ def export_csv(session: Session, spec: TableSpec, rows: Iterable[Any] | None = N
         rows = session.execute(select(spec.model).order_by(spec.model.id)).scalars().all()
     names = dict(session.execute(select(Gripper.id, Gripper.name)).all()) if spec.has_gripper else {}
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=csv_columns(spec), lineterminator="\n")
+    # RFC 4180 line ends: the writer quotes a field holding any character of the line
+    # terminator, so with "\n" alone a "\r" in a text went out unquoted and the table's own
+    # export could not be imported again
+    writer = csv.DictWriter(buf, fieldnames=csv_columns(spec), lineterminator="\r\n")
     writer.writeheader()
     for row in rows:
         content = row_content(spec, row)
@@ -334,7 +337,9 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, 
             raise _csv_error(n, "", None, f"more than {MAX_CSV_ROWS} rows")
         if None in raw:  # more cells than header columns
             raise _csv_error(n, "", raw[None], "more cells than header columns")
-        row = {k.strip(): (v.strip() if isinstance(v, str) else v) for k, v in raw.items()}
+        # values as written: names and texts may end in a space (the exported "NZ " must match
+        # its row again); numbers parse with surrounding blanks anyway; blank cells are empty
+        row = {k.strip(): ("" if isinstance(v, str) and not v.strip() else v) for k, v in raw.items()}
         row.pop("id", None)
         row.pop("version", None)
         if spec.has_gripper:

@@ -31,8 +31,9 @@ def start_recalculation(session: Session, scope: str) -> Recalculation:
         service.start_revision(session, job)
     ids = [j.id for j in chosen] + [j for j in in_progress if j not in {c.id for c in chosen}
                                      and _was_recalculated(session, j)]
+    now = utcnow()          # one instant: nothing to do finishes when it is created, not before
     rec = Recalculation(id=str(uuid.uuid4()), scope=scope, status="running" if ids else "succeeded", job_ids=ids,
-                        finished_at=None if ids else utcnow())
+                        created_at=now, finished_at=None if ids else now)
     session.add(rec)
     session.flush()
     return rec

@@ -247,7 +247,9 @@ def place(part_id: RowIdPath, body: PlacementIn, session: SessionDep) -> dict:
     out = dict(result["placement"])
     out.update({"cup_count": body.cup_count, "gripper_id": gripper.id, "diameter_mm": gripper.diameter_mm,
                 "warnings": [f"surface class {c} present but has no nGOI row for gripper {gripper.id}: "
-                             "not graspable" for c in grid.extra.get("classes_without_ngoi", [])]})
+                             "not graspable" for c in grid.extra.get("classes_without_ngoi", [])]
+                + [f"surface class {c} has an nGOI row for gripper {gripper.id}, but the geometry never "
+                   "classifies a footprint as it: its nGOI is not used" for c in grid.extra.get("classes_not_detectable", [])]})
     rob = result.get("robustness_samples")
     out["robustness"] = None if rob is None else {
         "feasible_share": rob["feasible_share"], "samples": rob["samples"], "tolerance_mm": rob["tolerance_mm"],

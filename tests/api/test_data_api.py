@@ -236,6 +236,29 @@ def test_csv_export_import_round_trip(client):
     assert sab40["internal_volume_cm3"] == 4.6 and sab40["version"] == 2
 
 
+def test_a_tables_own_export_imports_back_unchanged(client):
+    # A "\r" inside a text went out unquoted (the writer ended lines with "\n" only) and the
+    # import refused the table's own export; the import also trimmed every value, so a name
+    # ending in a space no longer matched its row and was created again.
+    made = [client.post("/v1/surface-classes", json={"name": "cr_text", "description": "line 1\rline 2\n"},
+                        headers=WRITE),
+            client.post("/v1/ejectors", json={"name": "NZ ", "suction_flow_l_min": 50.0, "air_consumption_l_min": 90.0,
+                                              "max_vacuum_mbar": 800.0}, headers=WRITE)]
+    assert all(r.status_code == 201 for r in made), [r.text for r in made]
+    for path in ("/v1/surface-classes", "/v1/ejectors", "/v1/grippers", "/v1/holding-factors", "/v1/leakage-rates"):
+        before = client.get(path, params={"limit": 500}).json()
+        exported = client.get(path, params={"format": "csv", "limit": 500})
+        assert exported.status_code == 200, exported.text
+        resp = client.post(f"{path}:import", content=exported.content, headers=WRITE | {"Content-Type": "text/csv"})
+        assert resp.status_code == 200, (path, resp.text)
+        counts = resp.json()
+        assert counts["created"] == counts["updated"] == counts["deleted"] == 0, (path, counts)
+        assert counts["unchanged"] == before["total"]
+        assert client.get(path, params={"limit": 500}).json() == before
+    assert client.get("/v1/surface-classes", params={"name": "cr_text"}).json()["items"][0]["description"] == \
+        "line 1\rline 2\n"
+
+
 def test_csv_with_gripper_names_and_replace_mode(client):
     csv_text = ("gripper,surface_class,ngoi,source\n"
                 "SAB 30,plane,0.97,lab 2026\n"
@@ -297,6 +320,10 @@ def test_malformed_json_and_oversized_body(client):
     body = assert_problem(client.post("/v1/grippers", content="{not json", headers=WRITE | {
         "Content-Type": "application/json"}), 422)
     assert body["errors"]
+    # JSON cut short: the body is named, the character position given (it was the "field")
+    body = assert_problem(client.post("/v1/grippers", content='{"a":1', headers=WRITE | {
+        "Content-Type": "application/json"}), 422)
+    assert body["errors"][0]["field"] == "body" and body["errors"][0]["position"] == 6
     huge = '{"name": "X", "notes": "' + "a" * 2_000_000 + '", "diameter_mm": 30, "internal_volume_cm3": 1}'
     body = assert_problem(client.post("/v1/grippers", content=huge, headers=WRITE | {
         "Content-Type": "application/json"}), 413)

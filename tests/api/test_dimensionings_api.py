@@ -185,6 +185,8 @@ def test_stale_after_leakage_change_and_recalculation_keeps_old(client, plate_pa
     # idempotent: nothing is stale now, a second recalculation does no work
     again = client.post("/v1/recalculations", json={"scope": "stale"}, headers=WRITE).json()
     assert again["job_ids"] == [] and again["status"] == "succeeded"
+    # nothing to do finishes when it is created, not before (it said so, by a few µs)
+    assert again["finished_at"] == again["created_at"]
     assert client.get(f"/v1/dimensionings/{job_id}").json()["revision"] == 2
 
 

@@ -33,6 +33,25 @@ def test_write_routes_answer_junk_with_4xx_problems(client):
     assert checked > 100
 
 
+def test_lone_surrogates_and_broken_multipart_are_422s_naming_what_was_wrong(client):
+    # "\ud800" is valid JSON text but no UTF-8 string: echoing it in the 422 made the problem
+    # document itself fail (500). A multipart body without boundary was an undocumented 400.
+    for path, raw in [("/v1/calculations/air-consumption", '{"x": "\\ud800"}'),
+                      ("/v1/surface-classes", '{"name": "\\ud800"}'),
+                      ("/v1/surface-classes", '{"\\ud800": 1, "name": "ok"}')]:
+        resp = client.post(path, content=raw, headers=WRITE | {"Content-Type": "application/json"})
+        assert resp.status_code == 422, (path, raw, resp.status_code, resp.text[:200])
+        body = resp.json()
+        assert body["errors"] and "\\ud800" in resp.text, resp.text        # shown escaped, not lost
+    for content_type, raw, field in [("multipart/form-data", b"", "body"),               # no boundary
+                                     ("multipart/form-data; boundary=xyz", b"--xyz\r\ngarbage", "file")]:
+        resp = client.post("/v1/parts", content=raw, headers=WRITE | {"Content-Type": content_type})
+        assert resp.status_code == 422, (content_type, resp.status_code, resp.text[:200])
+        assert resp.headers["content-type"].startswith("application/problem+json")
+        assert resp.json()["errors"][0]["field"] == field
+    assert client.get("/v1/surface-classes").json()["total"] == 6
+
+
 def test_read_routes_answer_bad_query_values_with_4xx(client):
     for url in ["/v1/grippers?limit=-1", "/v1/grippers?diameter_mm=nan", "/v1/grippers?diameter_mm=abc",
                 "/v1/parts/abc", "/v1/parts/1/geometry?diameter_mm=inf", "/v1/dimensionings?status=bogus",

@@ -88,6 +88,22 @@ def test_segmentation_and_placement_on_the_plate(client, plate_id):
     assert again.json()["cups"] == placed["cups"]
 
 
+def test_a_user_added_surface_class_does_not_break_placement(client, plate_id):
+    # The surface-class table is extensible, but the geometry classifies footprints into the six
+    # built-in classes only: an nGOI row for another class made placement a 422 naming a field
+    # the request does not have, and dimensioning jobs failed (found by fuzzing).
+    assert client.post("/v1/surface-classes", json={"name": "knurled", "description": "test"},
+                       headers=WRITE).status_code == 201
+    gid = client.get("/v1/grippers", params={"diameter_mm": 40}).json()["items"][0]["id"]
+    assert client.post("/v1/holding-factors", json={"gripper_id": gid, "surface_class": "knurled", "ngoi": 0.5},
+                       headers=WRITE).status_code == 201
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 3, "gripper_id": gid, "seed": 3})
+    assert resp.status_code == 200, resp.text
+    placed = resp.json()
+    assert placed["feasible"] is True and {c["surface_class"] for c in placed["cups"]} == {"plane"}
+    assert any("knurled" in w and "not used" in w for w in placed["warnings"]), placed["warnings"]
+
+
 @pytest.mark.parametrize("data, filename, status", [
     (b"", "empty.stl", 422),
     (b"\x00\x01garbage" * 50, "random.ply", 422),

@@ -258,15 +258,16 @@ def placement_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: di
     Returns a :class:`~gripdb.core.types.PlacementGrid` whose ``feasible`` = fits by size AND
     has a graspable class AND that class has nGOI > 0. ``extra`` holds
     ``class_areas_mm2`` (by size-feasible centres), ``classes_without_ngoi`` (classes present
-    but missing from ``ngoi_by_class``) and ``size_feasible_area_mm2``.
+    but missing from ``ngoi_by_class``), ``classes_not_detectable`` (keys of ``ngoi_by_class``
+    the classifier never assigns, e.g. user-added classes; ignored) and ``size_feasible_area_mm2``.
     """
     params = params or geometry.params
     d = _check_diameter(diameter_mm)
-    bad = [k for k in ngoi_by_class if k not in SURFACE_CLASSES]
-    if bad:
-        raise InvalidInput("unknown surface classes: " + ", ".join(map(str, bad)),
-                           errors=[{"field": "ngoi_by_class", "value": str(k),
-                                    "problem": f"not one of {list(SURFACE_CLASSES)}"} for k in bad])
+    # The surface-class table is extensible (users add classes and their nGOI), but the
+    # classifier recognises only SURFACE_CLASSES: no footprint is ever of another class, so its
+    # nGOI never applies. Listed in ``extra``, not refused: refusing made every gripper with
+    # such a row unusable for placement and dimensioning (found by fuzzing).
+    undetectable = sorted(str(k) for k in ngoi_by_class if k not in SURFACE_CLASSES)
     table = np.zeros(len(SURFACE_CLASSES) + 1)        # last slot: class -1
     for k, name in enumerate(SURFACE_CLASSES):
         value = ngoi_by_class.get(name)
@@ -287,7 +288,7 @@ def placement_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: di
     return PlacementGrid(
         frame=geometry.raster, feasible=feasible, ngoi=ngoi, surface_class=cls, diameter_mm=d,
         center_of_mass_xy_mm=(0.0, 0.0),
-        extra={"class_areas_mm2": areas, "classes_without_ngoi": missing,
+        extra={"class_areas_mm2": areas, "classes_without_ngoi": missing, "classes_not_detectable": undetectable,
                "size_feasible_area_mm2": float(feas_size.sum()) * geometry.pitch_mm**2,
                "feasible_area_mm2": float(feasible.sum()) * geometry.pitch_mm**2},
     )

@@ -175,8 +175,13 @@ def test_placement_grid_contract(plate):
 
 
 def test_placement_grid_rejects_bad_input(plate):
-    with pytest.raises(InvalidInput, match="unknown surface"):
-        placement_grid(plate, 40.0, {"flat": 1.0})
+    # A class the classifier never assigns (a user-added one, or a typo) is not an error: its
+    # nGOI never applies, and the grid says so. The grid is the one without it.
+    with_unknown = placement_grid(plate, 40.0, {"flat": 1.0, "plane": 1.0})
+    plain = placement_grid(plate, 40.0, {"plane": 1.0})
+    assert with_unknown.extra["classes_not_detectable"] == ["flat"] and plain.extra["classes_not_detectable"] == []
+    assert (with_unknown.feasible == plain.feasible).all() and (with_unknown.ngoi == plain.ngoi).all()
+    assert not placement_grid(plate, 40.0, {"flat": 1.0}).feasible.any()
     with pytest.raises(InvalidInput):
         placement_grid(plate, 40.0, {"plane": float("nan")})
     with pytest.raises(InvalidInput):
