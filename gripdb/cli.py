@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import io
 import os
 import sys
 from pathlib import Path
@@ -115,7 +116,7 @@ def cmd_export(args) -> int:
     if args.file in (None, "-"):
         sys.stdout.write(text)
     else:
-        Path(args.file).write_text(text)
+        Path(args.file).write_text(text, encoding="utf-8", newline="")   # the CSV's line ends as made
     return 0
 
 
@@ -125,7 +126,13 @@ def cmd_import(args) -> int:
 
     settings = _settings(args)
     spec = service.spec_for(args.table)
-    text = sys.stdin.read() if args.file == "-" else Path(args.file).read_text(encoding="utf-8-sig")
+    # newline="": the CSV's own line ends and a CR quoted inside a text reach the parser as
+    # written (universal-newline reading turned the CR into a LF)
+    if args.file == "-":
+        text = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8-sig", newline="").read()
+    else:
+        with open(args.file, encoding="utf-8-sig", newline="") as fh:
+            text = fh.read()
     engine, factory = _session(settings)
     try:
         with factory() as session, session.begin():

@@ -104,7 +104,7 @@ def _json_safe(value: Any) -> Any:
     if isinstance(value, (int, bool)) or value is None:
         return value
     if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
+        return {_json_safe(str(k)): _json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_json_safe(v) for v in value]
     if isinstance(value, bytes):

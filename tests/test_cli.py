@@ -33,6 +33,21 @@ def test_upgrade_load_export_import(tmp_path):
     assert (data / "gripdb.sqlite3").exists()
 
 
+def test_a_cr_inside_a_text_survives_export_and_import(tmp_path):
+    # The file was read with universal newlines: a CR quoted inside a description came back as LF.
+    data = tmp_path / "data"
+    assert run(["db", "upgrade"], data).returncode == 0
+    source = tmp_path / "sc.csv"
+    source.write_bytes(b'name,description\r\ncr_text,"line 1\rline 2"\r\n')
+    assert run(["data", "import", "surface-classes", str(source)], data).returncode == 0
+    exported = tmp_path / "out.csv"
+    assert run(["data", "export", "surface-classes", str(exported)], data).returncode == 0
+    assert b'"line 1\rline 2"' in exported.read_bytes()
+    again = run(["data", "import", "surface-classes", str(exported)], data)
+    assert again.returncode == 0, again.stderr
+    assert "'created': 0, 'updated': 0, 'unchanged': 1" in again.stdout, again.stdout
+
+
 def test_dimension_and_recalculate_from_the_command_line(tmp_path):
     import json
 

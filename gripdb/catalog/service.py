@@ -207,12 +207,17 @@ def _unused_id(session: Session, spec: TableSpec) -> int | None:
 def create_row(session: Session, spec: TableSpec, data: dict[str, Any]) -> Any:
     _validate_all(session, spec, data, None)
     row = spec.model(**data)
+    # The version bump is the transaction's first write: it takes SQLite's write lock (pysqlite
+    # begins a transaction at the first DML) and PostgreSQL's row lock, so the highest id is read
+    # below with no other writer between the read and the INSERT (two concurrent creates read
+    # the same max otherwise: a 409 for one of them).
+    ds_version = bump_dataset_version(session)
     new_id = _unused_id(session, spec)
     if new_id is not None:
         row.id = new_id
     session.add(row)
     _flush(session, spec)
-    _record(session, spec, row, "create", bump_dataset_version(session))
+    _record(session, spec, row, "create", ds_version)
     _flush(session, spec)          # a constraint the history refuses is a 409 here, not a 500 at commit
     return row
 
@@ -337,9 +342,15 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, 
             raise _csv_error(n, "", None, f"more than {MAX_CSV_ROWS} rows")
         if None in raw:  # more cells than header columns
             raise _csv_error(n, "", raw[None], "more cells than header columns")
-        # values as written: names and texts may end in a space (the exported "NZ " must match
-        # its row again); numbers parse with surrounding blanks anyway; blank cells are empty
-        row = {k.strip(): ("" if isinstance(v, str) and not v.strip() else v) for k, v in raw.items()}
+        # Blanks around names, references and numbers are dropped (hand-written "SAB 30, plane,
+        # 0.97"; names cannot end in a blank), free texts are kept as written so a table's own
+        # export imports back unchanged; a blank cell is empty.
+        row = {}
+        for k, v in raw.items():
+            key = k.strip()
+            if isinstance(v, str):
+                v = "" if not v.strip() else (v if key in FREE_TEXT_COLUMNS else v.strip())
+            row[key] = v
         row.pop("id", None)
         row.pop("version", None)
         if spec.has_gripper:
@@ -366,6 +377,10 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, 
                 raise _csv_error(n, key, value, "non-finite number")
         parsed.append((n, values))
     return parsed
+
+
+#: CSV columns imported exactly as written (every other value loses surrounding blanks).
+FREE_TEXT_COLUMNS = frozenset({"family", "material", "notes", "description", "source"})
 
 
 def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert") -> dict[str, int]:

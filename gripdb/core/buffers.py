@@ -119,6 +119,8 @@ class BufferPool:
         held = sum(b.nbytes for b in self._buffers)
         i = 0
         need += ALIGN_BYTES                                   # room to start on a boundary
+        if need > self.max_bytes:                             # could never fit: evict nothing
+            return None
         while held + need > self.max_bytes and i < len(self._buffers):
             if self._is_free(i):
                 held -= self._buffers.pop(i).nbytes

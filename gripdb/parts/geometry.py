@@ -56,6 +56,8 @@ def store_geometry_blob(session: Session, part: Part, params: GeometryParams, bl
     except IntegrityError:  # the same key was cached concurrently: theirs is as good
         return False
     except OperationalError as exc:
+        if exc.connection_invalidated:   # the connection is gone: the request cannot commit either (503)
+            raise
         log.warning("geometry of part %s not cached (%s); it will be computed again next time", part.id, exc.orig)
         return False
     return True

@@ -129,9 +129,19 @@ def test_a_patch_that_leaves_an_invalid_row_is_a_422_and_changes_nothing(client)
     assert client.get(f"/v1/grippers/{gr['id']}").json() == gr
 
 
-def test_timestamps_carry_their_offset_after_a_write_and_after_a_read(client):
+def test_timestamps_carry_their_offset_after_a_write_and_after_a_read(client, engine, backend):
     # RFC 3339 date-time needs an offset; SQLite keeps none, so a read lost the "Z" a write had.
+    # PostgreSQL answers in the session's time zone: it must come back as UTC too.
     import datetime as dt
+
+    from sqlalchemy import event
+
+    if backend == "postgresql":
+        @event.listens_for(engine, "connect")
+        def _berlin(dbapi_conn, _record):
+            with dbapi_conn.cursor() as cur:
+                cur.execute("SET TIME ZONE 'Europe/Berlin'")
+        engine.dispose()           # new connections, in Berlin time
 
     created = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE).json()
     read = client.get(f"/v1/grippers/{created['id']}").json()
@@ -143,6 +153,9 @@ def test_timestamps_carry_their_offset_after_a_write_and_after_a_read(client):
     assert dt.datetime.fromisoformat(read["created_at"]) == dt.datetime.fromisoformat(created["created_at"])
     seeded = client.get("/v1/surface-classes").json()["items"][0]      # written by the seeding, read back
     assert dt.datetime.fromisoformat(seeded["created_at"]).utcoffset() == dt.timedelta(0)
+    if backend == "postgresql":
+        event.remove(engine, "connect", _berlin)
+        engine.dispose()
 
 
 def test_two_writers_one_wins_the_other_gets_412(client):
@@ -238,12 +251,14 @@ def test_csv_export_import_round_trip(client):
 
 def test_a_tables_own_export_imports_back_unchanged(client):
     # A "\r" inside a text went out unquoted (the writer ended lines with "\n" only) and the
-    # import refused the table's own export; the import also trimmed every value, so a name
-    # ending in a space no longer matched its row and was created again.
+    # import refused the table's own export; the import also trimmed every value, so a text with
+    # blanks around it came back changed (and a name ending in a blank was created again: names
+    # may no longer end in one).
     made = [client.post("/v1/surface-classes", json={"name": "cr_text", "description": "line 1\rline 2\n"},
                         headers=WRITE),
-            client.post("/v1/ejectors", json={"name": "NZ ", "suction_flow_l_min": 50.0, "air_consumption_l_min": 90.0,
-                                              "max_vacuum_mbar": 800.0}, headers=WRITE)]
+            client.post("/v1/ejectors", json={"name": "N Z", "suction_flow_l_min": 50.0, "air_consumption_l_min": 90.0,
+                                              "max_vacuum_mbar": 800.0, "source": "  measured by hand  "},
+                        headers=WRITE)]
     assert all(r.status_code == 201 for r in made), [r.text for r in made]
     for path in ("/v1/surface-classes", "/v1/ejectors", "/v1/grippers", "/v1/holding-factors", "/v1/leakage-rates"):
         before = client.get(path, params={"limit": 500}).json()
@@ -257,6 +272,37 @@ def test_a_tables_own_export_imports_back_unchanged(client):
         assert client.get(path, params={"limit": 500}).json() == before
     assert client.get("/v1/surface-classes", params={"name": "cr_text"}).json()["items"][0]["description"] == \
         "line 1\rline 2\n"
+
+
+def test_names_cannot_end_in_a_blank_and_hand_written_csv_blanks_are_dropped(client):
+    for name in ("NZ ", " NZ"):
+        body = assert_problem(client.post("/v1/ejectors", json={"name": name, "suction_flow_l_min": 50.0,
+                                                                "air_consumption_l_min": 90.0, "max_vacuum_mbar": 800.0},
+                                          headers=WRITE), 422)
+        assert body["errors"][0]["field"] == "name"
+    text = "gripper, surface_class, ngoi, source\r\nSAB 30, plane, 0.97,  kept as written \r\n"
+    resp = client.post("/v1/holding-factors:import", content=text, headers=WRITE | {"Content-Type": "text/csv"})
+    assert resp.status_code == 200, resp.text
+    assert resp.json()["updated"] == 1
+    gid = client.get("/v1/grippers", params={"name": "SAB 30"}).json()["items"][0]["id"]
+    row = client.get("/v1/holding-factors", params={"gripper_id": gid, "surface_class": "plane"}).json()["items"][0]
+    assert row["ngoi"] == 0.97 and row["source"] == "  kept as written "
+
+
+def test_concurrent_creates_all_succeed_with_distinct_ids(client):
+    # The id for a new row is read before the INSERT; two creates must not read the same one
+    # (on SQLite they did, and one of them got a 409).
+    from concurrent.futures import ThreadPoolExecutor
+
+    def create(i):
+        return client.post("/v1/surface-classes", json={"name": f"par_{i}"}, headers=WRITE)
+
+    with ThreadPoolExecutor(8) as pool:
+        responses = list(pool.map(create, range(48)))
+    assert [r.status_code for r in responses] == [201] * 48, [r.text for r in responses if r.status_code != 201][:2]
+    ids = [r.json()["id"] for r in responses]
+    assert len(set(ids)) == 48
+    assert client.get("/v1/surface-classes").json()["total"] == 6 + 48
 
 
 def test_csv_with_gripper_names_and_replace_mode(client):

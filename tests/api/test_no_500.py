@@ -38,7 +38,8 @@ def test_lone_surrogates_and_broken_multipart_are_422s_naming_what_was_wrong(cli
     # document itself fail (500). A multipart body without boundary was an undocumented 400.
     for path, raw in [("/v1/calculations/air-consumption", '{"x": "\\ud800"}'),
                       ("/v1/surface-classes", '{"name": "\\ud800"}'),
-                      ("/v1/surface-classes", '{"\\ud800": 1, "name": "ok"}')]:
+                      ("/v1/surface-classes", '{"\\ud800": 1, "name": "ok"}'),
+                      ("/v1/grippers", '{"name": {"\\ud800": 1}, "diameter_mm": 30, "internal_volume_cm3": 1}')]:
         resp = client.post(path, content=raw, headers=WRITE | {"Content-Type": "application/json"})
         assert resp.status_code == 422, (path, raw, resp.status_code, resp.text[:200])
         body = resp.json()

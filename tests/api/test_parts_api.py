@@ -267,3 +267,33 @@ def test_a_geometry_read_is_answered_when_sqlite_refuses_the_cache_write(setting
         with make_session_factory(engine)() as session:
             assert session.query(GeometryCache).count() == 1
     engine.dispose()
+
+
+def test_a_connection_lost_during_the_cache_write_is_a_503_not_a_500(client, plate_id, backend, monkeypatch):
+    # The best-effort cache write swallowed every OperationalError; when the connection itself
+    # was gone the request then failed at commit with a 500 (review). On PostgreSQL the server
+    # side of the request's connection is terminated just before the write. SQLite has no
+    # server to lose: there the write on a healthy connection must simply be cached.
+    from sqlalchemy import text
+
+    from gripdb.parts import geometry as part_geometry
+
+    real_store = part_geometry.store_geometry_blob
+
+    def store_after_losing_the_connection(session, part, params, blob):
+        if backend == "postgresql":
+            pid = session.execute(text("SELECT pg_backend_pid()")).scalar_one()
+            with client.app.state.engine.connect() as other:
+                other.execute(text("SELECT pg_terminate_backend(:pid)"), {"pid": pid})
+        return real_store(session, part, params, blob)
+
+    monkeypatch.setattr(part_geometry, "store_geometry_blob", store_after_losing_the_connection)
+    resp = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5})
+    if backend == "postgresql":
+        assert resp.status_code == 503, resp.text
+        assert resp.headers["Retry-After"] and resp.json()["type"].endswith("database-unavailable")
+    else:
+        assert resp.status_code == 200, resp.text
+    monkeypatch.setattr(part_geometry, "store_geometry_blob", real_store)
+    again = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5})
+    assert again.status_code == 200

@@ -61,6 +61,15 @@ def test_small_and_huge_requests_are_not_pooled_and_the_cap_holds():
     assert pool.bytes_held <= 8 * MIB and other.base is not None
 
 
+def test_a_request_that_cannot_fit_with_its_alignment_evicts_nothing():
+    pool = BufferPool(max_bytes=MIB, min_bytes=0)
+    for _ in range(3):
+        pool.empty((1000,), float)                        # three free buffers
+    held = pool.bytes_held
+    just_under = pool.empty((MIB // 8,), float)          # ≤ cap, but not with the 64 alignment bytes
+    assert just_under.nbytes == MIB and pool.bytes_held == held and pool.unpooled == 1
+
+
 def test_every_array_starts_on_a_cache_line():
     """Pooled, recycled, too small and too large alike: the data starts on a 64-byte boundary
     (numpy alone guarantees 16), and views at an offset into the buffer do not shift later ones."""

@@ -31,7 +31,8 @@ class RasterLookup:
     surface_class : (H, W) int8
     distance_to_feasible_mm : (H, W) float
         Euclidean distance from each pixel centre to the nearest feasible pixel centre, 0 on
-        feasible pixels, ``inf`` everywhere when no pixel is feasible.
+        feasible pixels; when no pixel is feasible, the raster's diagonal plus one pitch
+        everywhere (longer than any distance on the raster, and finite).
     nearest_feasible_flat : (H, W) int64
         Flat index (``i * W + j``) of that nearest feasible pixel; -1 when none exists.
     """
@@ -66,8 +67,11 @@ class RasterLookup:
             nearest = (ii.astype(np.int64) * W + jj).astype(np.int64)
             dist_mm = dist_px * float(grid.frame.pitch_mm)
         else:
+            # No feasible pixel: a distance longer than any on the raster (its diagonal plus a
+            # pixel) rather than inf, so violations stay finite, as ``evaluate`` promises (an
+            # inf came out of a property test with a plate a hole left no centre on).
             nearest = np.full(shape, -1, dtype=np.int64)
-            dist_mm = np.full(shape, np.inf)
+            dist_mm = np.full(shape, (np.hypot(H, W) + 1.0) * float(grid.frame.pitch_mm))
         return cls(grid.frame, feasible, ngoi, surface_class, dist_mm, nearest)
 
     # ------------------------------------------------------------------ indexing

@@ -103,3 +103,17 @@ def test_admissible_initial_points_always_give_a_feasible_placement(case):
     start = PlacementProblem(case["grid"], case["p_i"], case["r_max"],
                              clearance_mm=case["clearance"]).evaluate(case["p_i"])
     assert res.fitness <= start.fitness[0] + 1e-12
+
+
+def test_a_plate_without_any_feasible_centre_gives_finite_numbers_and_a_reason():
+    # Found by the property test above: a hole that leaves no centre for a 50 mm cup on a
+    # 120 mm plate made the area violation inf (the distance to an empty feasible set).
+    grid = plate_grid(120.0, 120.0, pitch_mm=2.0, diameter_mm=50.0, holes=((28.0, 59.0, 50.0),), ngoi=0.7,
+                      regions=((60.0, 4, 0.9),))
+    assert not grid.feasible.any()
+    p_i = np.array([[76.43540248, 32.37440565], [4.91682287, 1.98331626]])
+    res = place_cups(grid, p_i, 0.0, clearance_mm=0.0, seed=0, **GA)
+    assert not res.feasible and res.reason
+    assert np.all(np.isfinite([res.fitness, res.f1, res.f2, res.f3, res.violation]))
+    # the stand-in distance is longer than any on the raster: every cup's share exceeds it
+    assert res.violation >= 2 * np.hypot(*grid.frame.shape) * 2.0
