@@ -19,7 +19,8 @@ What the pool holds: at most ``max_bytes`` in all (default 128 MiB per process);
 below ``min_bytes`` (default 256 KiB, which glibc serves from its heap without zeroing) or above
 ``max_bytes`` get a fresh array of their own. A new buffer that does not fit evicts free ones,
 oldest first; when the pool is full of buffers in use, the request gets a fresh array: it never
-waits. Every array handed out, pooled or not, starts on a 64-byte boundary (``ALIGN_BYTES``). Contents of a recycled buffer are whatever its last user left: callers must write every
+waits. Every array handed out, pooled or not, starts on a 64-byte boundary (``ALIGN_BYTES``).
+Contents of a recycled buffer are whatever its last user left: callers must write every
 element (as :func:`gripdb.core.pneumatics.evaluate_grid` does, and its tests check with
 poisoned buffers).
 """
@@ -43,20 +44,25 @@ _FREE_REFCOUNT = 2
 ALIGN_BYTES = 64
 
 
-def _align_offset(buf: np.ndarray) -> int:
-    """Bytes to skip from the start of ``buf`` to the next ``ALIGN_BYTES`` boundary."""
-    return -buf.ctypes.data % ALIGN_BYTES
+def _request(shape, dtype) -> tuple[tuple[int, ...], np.dtype, int]:
+    """``np.empty``'s arguments normalised: (shape tuple, dtype, bytes needed)."""
+    dtype = np.dtype(dtype)
+    shape = (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
+    return shape, dtype, math.prod(shape) * dtype.itemsize
+
+
+def _aligned_view(buf: np.ndarray, shape: tuple[int, ...], dtype: np.dtype, need: int) -> np.ndarray:
+    """The array of ``shape`` and ``dtype`` in byte buffer ``buf`` (≥ need + ALIGN_BYTES bytes),
+    starting at its first ``ALIGN_BYTES`` boundary; ``.base`` is ``buf``."""
+    off = -buf.ctypes.data % ALIGN_BYTES
+    return buf[off:off + need].view(dtype).reshape(shape)
 
 
 def aligned_empty(shape, dtype=float) -> np.ndarray:
     """``np.empty`` whose data starts on an ``ALIGN_BYTES`` boundary (for small temporaries the
     pool does not keep); ``.base`` is the owning byte buffer, as for pooled arrays."""
-    dtype = np.dtype(dtype)
-    shape = (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
-    need = math.prod(shape) * dtype.itemsize
-    buf = np.empty(need + ALIGN_BYTES, dtype=np.uint8)
-    off = _align_offset(buf)
-    return buf[off:off + need].view(dtype).reshape(shape)
+    shape, dtype, need = _request(shape, dtype)
+    return _aligned_view(np.empty(need + ALIGN_BYTES, dtype=np.uint8), shape, dtype, need)
 
 
 class BufferPool:
@@ -87,9 +93,7 @@ class BufferPool:
 
     def empty(self, shape, dtype=float) -> np.ndarray:
         """An uninitialised C-contiguous array of ``shape`` and ``dtype`` (as ``np.empty``)."""
-        dtype = np.dtype(dtype)
-        shape = (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
-        need = math.prod(shape) * dtype.itemsize
+        shape, dtype, need = _request(shape, dtype)
         if need < self.min_bytes or need > self.max_bytes:
             return aligned_empty(shape, dtype)
         with self._lock:
@@ -111,8 +115,7 @@ class BufferPool:
         if buf is None:
             self.unpooled += 1
             return aligned_empty(shape, dtype)
-        off = _align_offset(buf)
-        return buf[off:off + need].view(dtype).reshape(shape)
+        return _aligned_view(buf, shape, dtype, need)
 
     def _new(self, need: int) -> np.ndarray | None:
         """A new pooled buffer of ``need`` bytes, evicting free ones if needed (lock held)."""

@@ -740,6 +740,9 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
                 if m_hi < n_m:
                     for arr in arrays:
                         arr[:, r0:r1, m_hi:] = np.nan
+            # this range's per-configuration terms, indexed by the blocks' local configurations
+            tau_r, inv_leak_r, consumption_r = tau_s[lo:hi], inv_leak[lo:hi], consumption_l_s[lo:hi]
+            no_leak_r, hold_r, t_e_r = no_leak[lo:hi], hold_nan[lo:hi], t_e[lo:hi]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 for r0, r1, m_hi, blocks in bands:
                     if m_hi == 0:
@@ -748,12 +751,11 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
                     log_gap_band, hyst_band = _aligned_copy(log_gap_nan[tm]), _aligned_copy(hyst[tm])
                     for configs, r_hi in blocks:
                         rows = slice(r0, r_hi)
-                        leak_free = no_leak[lo:hi][configs]
+                        leak_free = no_leak_r[configs]
                         results = _grid_block(
-                            scratch, tau_s=tau_s[lo:hi][configs, None, None],
-                            inv_leak=inv_leak[lo:hi][configs, None, None],
-                            consumption_l_s=consumption_l_s[lo:hi][configs, None, None],
-                            hold_s=hold_nan[lo:hi][configs, rows, None], t_e=t_e[lo:hi][configs, rows, None],
+                            scratch, tau_s=tau_r[configs, None, None], inv_leak=inv_leak_r[configs, None, None],
+                            consumption_l_s=consumption_r[configs, None, None],
+                            hold_s=hold_r[configs, rows, None], t_e=t_e_r[configs, rows, None],
                             no_leak=np.flatnonzero(leak_free) if leak_free.any() else None,
                             log_gap_tm=log_gap_band[:, :r_hi - r0], hyst_tm=hyst_band[:, :r_hi - r0],
                             details=details)

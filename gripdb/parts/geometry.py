@@ -31,11 +31,17 @@ def params_for(part: Part, overrides: dict[str, Any]) -> GeometryParams:
     return GeometryParams(**values)
 
 
-def cached_geometry_blob(session: Session, part: Part, params: GeometryParams) -> bytes | None:
-    """The pickled geometry of ``part`` under ``params`` computed by this code version, if cached."""
+def _cache_row(session: Session, part: Part, params: GeometryParams) -> tuple[str, GeometryCache | None]:
+    """The cache key of ``part`` under ``params`` and its row, if any."""
     key = parts.params_key(params.to_dict())
     row = session.execute(select(GeometryCache).where(GeometryCache.part_id == part.id,
                                                       GeometryCache.params_key == key)).scalars().first()
+    return key, row
+
+
+def cached_geometry_blob(session: Session, part: Part, params: GeometryParams) -> bytes | None:
+    """The pickled geometry of ``part`` under ``params`` computed by this code version, if cached."""
+    _, row = _cache_row(session, part, params)
     return row.data if row is not None and row.code_version == code_version() else None
 
 
@@ -44,11 +50,9 @@ def store_geometry_blob(session: Session, part: Part, params: GeometryParams, bl
     same key wins harmlessly. A database that refuses the write (SQLite refuses at once a
     transaction that has read and wants to write while another connection writes; found by
     fuzzing as a 503 on a GET) costs only the cache: the geometry is computed and answered."""
-    key = parts.params_key(params.to_dict())
     try:
         with session.begin_nested():
-            row = session.execute(select(GeometryCache).where(GeometryCache.part_id == part.id,
-                                                              GeometryCache.params_key == key)).scalars().first()
+            key, row = _cache_row(session, part, params)
             if row is not None:
                 row.data, row.code_version = blob, code_version()
             else:
