@@ -228,10 +228,13 @@ class GridConfigurationResult(Output):
     cup_count: int
     dead_volume_cm3: float
     system_leak_rate_mbar_s: float
-    required_minimum_mbar: float = Field(description="Δp_req")
+    required_minimum_mbar: float = Field(description="Δp_req from the force balance")
     oversizing_factor: float | None = Field(description="k = Σ nGOI·A / Σ_ref nGOI·A0 (reference mode)")
     distribution: Distribution
-    unbalanced_moment_nmm: float
+    unbalanced_moment_nmm: float = Field(
+        description="moment of the load the cup layout cannot react (collinear or single cups with the centre "
+                    "of mass off their line), N·mm; > 0: the part tilts, and every cell is infeasible "
+                    "(below_required_minimum)")
     pushed_cups: list[int]
     suction_flow_l_min: float
     air_consumption_l_min: float

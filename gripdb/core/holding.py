@@ -42,6 +42,9 @@ Distribution = Literal["sum", "rigid"]
 _SINGULAR_RTOL = 1e-12
 # A cup share more negative than this fraction of the total counts as "pushed".
 _PUSHED_RTOL = 1e-9
+# An unbalanced moment up to this fraction of F·(1 + ℓ) (ℓ the largest |coordinate|, mm) is
+# rounding, not tilt: exactly collinear cups with the load on their line leave ~1e-13 of it.
+_UNBALANCED_RTOL = 1e-9
 
 
 # --------------------------------------------------------------------------------------------
@@ -223,6 +226,11 @@ class LoadShare:
     unbalanced_moment_nmm: float
     distribution: str
 
+    @property
+    def tilts(self) -> bool:
+        """The layout cannot carry the load's moment: the part is not held at any vacuum."""
+        return self.unbalanced_moment_nmm > 0.0
+
 
 def _cup_arrays(area_mm2, ngoi, n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     area = np.atleast_1d(np.asarray(area_mm2, dtype=float))
@@ -273,7 +281,8 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2, positions_mm, l
     component the layout can carry is balanced, and the component about an axis the cups cannot
     react (the load point off the line of collinear cups, or off a single cup) is returned as
     ``unbalanced_moment_nmm`` instead of being silently spread. A non-zero value means the part
-    would tilt on the cups' lips; the caller reports it.
+    would tilt on the cups' lips: no vacuum holds it (``LoadShare.tilts``). A rounding-level
+    residue (≤ 10⁻⁹ F·(1 + ℓ)) is returned as exactly 0.
 
     required_force_n : float, N
     area_mm2 : (n,) mm² (or scalar, broadcast)
@@ -289,47 +298,62 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2, positions_mm, l
     if not np.all(np.isfinite(positions)):
         raise InvalidInput("cup positions must be finite",
                            errors=[{"field": "positions_mm", "problem": "not finite"}])
-    xy = positions[:, :2]
-    area = np.broadcast_to(np.asarray(area_mm2, dtype=float), (xy.shape[0],))
+    force = _require_positive("required_force_n", required_force_n)
+    area, _ = _cup_arrays(area_mm2, 1.0, positions.shape[0])
     load_point = np.asarray(load_point_mm, dtype=float).reshape(-1)[:2]
     if load_point.shape != (2,) or not np.all(np.isfinite(load_point)):
         raise InvalidInput("the load point must be a finite (x, y) or (x, y, z)",
                            errors=[{"field": "center_of_mass_mm", "problem": "finite 2 or 3 vector"}])
-    force = float(required_force_n)
+    forces, unbalanced = _rigid_forces(force, area, positions[None, :, :2], load_point)
+    return forces[0], float(unbalanced[0])
 
+
+def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`rigid_load_distribution_n` for S layouts of the same cups at once (no validation).
+
+    force : N; area : (n,) mm²; xy : (S, n, 2) mm; load_point : (2,) mm.
+    Returns ``(forces (S, n) N, unbalanced (S,) N·mm)``; an unbalanced moment at rounding level
+    (≤ 10⁻⁹ F·(1 + ℓ)) is returned as 0, so "> 0" means the part tilts.
+    """
     total_area = float(area.sum())
-    centroid = (area[:, None] * xy).sum(axis=0) / total_area
-    u = xy - centroid                                     # (n, 2) offsets from the area centroid
-    second_moment = (area[:, None, None] * u[:, :, None] * u[:, None, :]).sum(axis=0)  # (2, 2)
-    lever = load_point - centroid                         # where the load sits relative to the cups
-    moment_needed = force * lever                         # (2,) the right side J β must match
+    centroid = np.einsum("n,snk->sk", area, xy) / total_area          # (S, 2)
+    u = xy - centroid[:, None, :]                         # (S, n, 2) offsets from the area centroid
+    second_moment = np.einsum("n,sni,snj->sij", area, u, u)           # (S, 2, 2)
+    moment_needed = force * (load_point[None, :] - centroid)          # (S, 2) the right side J β must match
 
-    # Principal axes of the layout; the rank decision on the eigenvalues (criterion above).
-    eigval, eigvec = np.linalg.eigh(second_moment)        # ascending: eigval[1] is the long axis
-    length_sq = float((xy * xy).sum(axis=1).max())
-    spread = eigval[1] > _SINGULAR_RTOL * total_area * length_sq
-    carried = spread & (eigval > _SINGULAR_RTOL * eigval[1])  # (2,) axes the layout can react
-    w = u @ eigvec                                        # (n, 2) offsets in the principal frame
-    load_w = moment_needed @ eigvec                       # (2,) F·(c − p̄) in the principal frame
-    # Moment about the axes the layout cannot react: its size in N·mm.
-    unbalanced = float(np.hypot(*np.where(carried, 0.0, load_w)))     # hypot: no overflow in the squares
+    # Principal axes of each layout; the rank decision on the eigenvalues (criterion above).
+    eigval, eigvec = np.linalg.eigh(second_moment)        # ascending: eigval[:, 1] is the long axis
+    length_sq = (xy * xy).sum(axis=-1).max(axis=-1)       # (S,)
+    spread = eigval[:, 1] > _SINGULAR_RTOL * total_area * length_sq
+    carried = spread[:, None] & (eigval > _SINGULAR_RTOL * eigval[:, 1:])   # (S, 2) axes the layout can react
+    w = np.einsum("sni,sij->snj", u, eigvec)              # (S, n, 2) offsets in the principal frame
+    load_w = np.einsum("si,sij->sj", moment_needed, eigvec)           # (S, 2) F·(c − p̄), principal frame
+    # Moment about the axes the layout cannot react: its size in N·mm (hypot: no overflow).
+    off_axis = np.where(carried, 0.0, load_w)
+    unbalanced = np.hypot(off_axis[:, 0], off_axis[:, 1])
+    scale = force * (1.0 + np.sqrt(length_sq))
+    unbalanced = np.where(unbalanced > _UNBALANCED_RTOL * scale, unbalanced, 0.0)
 
     # Solve [Σf = F, Σ f·w = F·(c − p̄)] (force, and moments about the centroid) for the
-    # coefficients (α, b) of f_i = A_i (α + w_i·b), b only on the carried axes. In the principal
-    # frame the system is nearly diagonal, but its small eigenvalue carries a relative error of
-    # ~eps·λ_1/λ_2 from eigh (4·10⁻⁶ for a layout 10⁻⁵ wide), so one step of iterative refinement
-    # with the balances recomputed from the forces brings them to rounding.
-    keep = np.flatnonzero(carried)
-    basis = np.column_stack([np.ones(len(area)), w[:, keep]])       # (n, 1 + rank)
-    system = (area[:, None] * basis).T @ basis                      # Σ A φφᵀ
-    rhs = np.concatenate([[force], load_w[keep]])
-    coef = np.linalg.solve(system, rhs)
+    # coefficients (α, b) of f_i = A_i (α + w_i·b), b only on the carried axes: a column of an
+    # axis not carried is zero and its equation b = 0 (a 1 on the diagonal), which is the reduced
+    # system padded to 3 × 3 so all layouts solve at once. In the principal frame the system is
+    # nearly diagonal, but its small eigenvalue carries a relative error of ~eps·λ_1/λ_2 from eigh
+    # (4·10⁻⁶ for a layout 10⁻⁵ wide), so two steps of iterative refinement with the balances
+    # recomputed from the forces bring them to rounding.
+    s_count, n = xy.shape[0], xy.shape[1]
+    basis = np.concatenate([np.ones((s_count, n, 1)), np.where(carried[:, None, :], w, 0.0)], axis=-1)  # (S, n, 3)
+    system = np.einsum("n,sni,snj->sij", area, basis, basis)          # Σ A φφᵀ, (S, 3, 3)
+    system[:, 1, 1] += ~carried[:, 0]
+    system[:, 2, 2] += ~carried[:, 1]
+    rhs = np.concatenate([np.full((s_count, 1), force), np.where(carried, load_w, 0.0)], axis=-1)  # (S, 3)
+    coef = np.linalg.solve(system, rhs[..., None])[..., 0]
     for _ in range(2):                                              # refinement: residual from f
-        forces = area * (basis @ coef)
-        residual = rhs - basis.T @ forces
-        coef = coef + np.linalg.solve(system, residual)
-    forces = area * (basis @ coef)
-    return forces, unbalanced
+        forces = area * np.einsum("sni,si->sn", basis, coef)
+        residual = rhs - np.einsum("sni,sn->si", basis, forces)
+        coef = coef + np.linalg.solve(system, residual[..., None])[..., 0]
+    return area * np.einsum("sni,si->sn", basis, coef), unbalanced
 
 
 def load_share(required_force_n: float, area_mm2, ngoi, *, distribution: Distribution = "rigid",
@@ -372,3 +396,33 @@ def load_share(required_force_n: float, area_mm2, ngoi, *, distribution: Distrib
     # on the far edge of the layout) must not be flagged because of a rounding error.
     pushed = forces < -_PUSHED_RTOL * force
     return LoadShare(forces, per_cup, float(per_cup[governing]), governing, pushed, unbalanced, "rigid")
+
+
+def rigid_required_vacuum_mbar(required_force_n: float, area_mm2, ngoi, positions_mm,
+                               load_point_mm=(0.0, 0.0)) -> np.ndarray:
+    """Δp_req of the rigid distribution for S layouts of the same n cups at once (e.g. the
+    perturbed placements of MODEL.md §6.9): ``max_i F_i / (nGOI_i·A_i)`` per layout, as
+    :func:`load_share` with ``"rigid"``, and ``inf`` where the layout tilts (cannot carry the
+    load's moment, so no vacuum holds the part).
+
+    required_force_n : float, N (> 0); area_mm2 : scalar or (n,) mm²
+    ngoi : (S, n) or (n,) nGOI per cup of each layout (≥ 0; 0 where a perturbed cup left the
+           graspable surface: that cup holds nothing, so a layout that loads it is not held, inf)
+    positions_mm : (S, n, 2) mm; load_point_mm : (2,) mm
+    Returns (S,) mbar.
+    """
+    force = _require_positive("required_force_n", required_force_n)
+    xy = np.asarray(positions_mm, dtype=float)
+    if xy.ndim != 3 or xy.shape[1] == 0 or xy.shape[2] != 2 or not np.all(np.isfinite(xy)):
+        raise InvalidInput("layouts must be a finite (S, n, 2) array with n ≥ 1",
+                           errors=[{"field": "positions_mm", "value": list(xy.shape), "problem": "finite (S, n, 2)"}])
+    area, _ = _cup_arrays(area_mm2, 1.0, xy.shape[1])
+    g = np.broadcast_to(np.asarray(ngoi, dtype=float), xy.shape[:2])
+    if not np.all(np.isfinite(g)) or np.any(g < 0):
+        raise InvalidInput("nGOI must be finite and ≥ 0 for every cup",
+                           errors=[{"field": "ngoi", "limit": {"ge": 0}}])
+    forces, unbalanced = _rigid_forces(force, area, xy, np.asarray(load_point_mm, dtype=float)[:2])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        per_cup = np.where(g > 0, forces / (g * area), np.where(forces > 0, np.inf, -np.inf))
+    vacuum = per_cup.max(axis=-1) / MBAR_MM2_TO_N
+    return np.where(unbalanced > 0.0, np.inf, vacuum)

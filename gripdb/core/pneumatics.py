@@ -121,6 +121,14 @@ def _limit(name: str, value, *, gt: float | None = None, ge: float | None = None
     return arr
 
 
+def _scalar(name: str, arr: np.ndarray) -> float:
+    """The one number of a 0-d array; InvalidInput naming ``name`` for anything of another shape."""
+    if np.ndim(arr) != 0:
+        raise InvalidInput(f"{name} must be a single number",
+                           errors=[{"field": name, "value": list(np.shape(arr)), "problem": "scalar"}])
+    return float(arr)
+
+
 def _unresolvable() -> InvalidInput:
     # Reached only for absurd scales (t_R < 1e-300·t_P): a dead volume of ~0 against a huge flow.
     return InvalidInput(
@@ -129,8 +137,8 @@ def _unresolvable() -> InvalidInput:
 
 
 def _check_ambient_and_factor(ambient_mbar, evacuation_factor) -> tuple[float, float]:
-    pa = float(_limit("ambient_mbar", ambient_mbar, gt=0.0))
-    kev = float(_limit("evacuation_factor", evacuation_factor, gt=0.0))
+    pa = _scalar("ambient_mbar", _limit("ambient_mbar", ambient_mbar, gt=0.0))
+    kev = _scalar("evacuation_factor", _limit("evacuation_factor", evacuation_factor, gt=0.0))
     return pa, kev
 
 
@@ -177,6 +185,10 @@ def system_leak_rate_mbar_s(cup_leak_rate_mbar_s, dead_volume_cm3, *, cup_count=
         total, mean = rates.sum(axis=-1), rates.mean(axis=-1)
     else:
         n = _limit("cup_count", cup_count, ge=1.0)
+        if not np.all(n == np.floor(n)):
+            raise InvalidInput("cup_count must be a whole number",
+                               errors=[{"field": "cup_count", "value": float(np.ravel(n[n != np.floor(n)])[0])
+                                        if n.ndim else float(n), "problem": "not an integer"}])
         total, mean = n * rates, rates
     if scaling not in ("inverse", "linear"):
         raise InvalidInput(f"unknown leak scaling {scaling!r}",
@@ -299,17 +311,20 @@ def evaluate_cycle(*, dead_volume_cm3: float, system_leak_rate_mbar_s: float,
     (C in l = 1e-3 m³, kWh = 1e3 Wh, so Wh = l · kWh/m³).
     """
     pa, kev = _check_ambient_and_factor(ambient_mbar, evacuation_factor)
-    target, minimum = (float(v) for v in _check_pressures(target_mbar, minimum_mbar, pa))
-    volume_cm3 = float(_limit("dead_volume_cm3", dead_volume_cm3, gt=0.0))
-    leak = float(_limit("system_leak_rate_mbar_s", system_leak_rate_mbar_s, ge=0.0))
-    suction = float(_limit("suction_flow_l_min", suction_flow_l_min, gt=0.0))
-    consumption = float(_limit("air_consumption_l_min", air_consumption_l_min, ge=0.0))
-    process = float(_limit("process_time_s", process_time_s, gt=0.0))
-    max_vac = float(_limit("max_vacuum_mbar", max_vacuum_mbar, gt=0.0, allow_inf=True))
-    required = float(_limit("required_minimum_mbar", required_minimum_mbar, allow_inf=True))
+    # one operating point: every argument a single number (evaluate_grid takes arrays)
+    target, minimum = (_scalar(name, v) for name, v in
+                       zip(("target_mbar", "minimum_mbar"), _check_pressures(target_mbar, minimum_mbar, pa)))
+    volume_cm3 = _scalar("dead_volume_cm3", _limit("dead_volume_cm3", dead_volume_cm3, gt=0.0))
+    leak = _scalar("system_leak_rate_mbar_s", _limit("system_leak_rate_mbar_s", system_leak_rate_mbar_s, ge=0.0))
+    suction = _scalar("suction_flow_l_min", _limit("suction_flow_l_min", suction_flow_l_min, gt=0.0))
+    consumption = _scalar("air_consumption_l_min", _limit("air_consumption_l_min", air_consumption_l_min, ge=0.0))
+    process = _scalar("process_time_s", _limit("process_time_s", process_time_s, gt=0.0))
+    max_vac = _scalar("max_vacuum_mbar", _limit("max_vacuum_mbar", max_vacuum_mbar, gt=0.0, allow_inf=True))
+    required = _scalar("required_minimum_mbar", _limit("required_minimum_mbar", required_minimum_mbar, allow_inf=True))
     energy_rate = None
     if air_specific_energy_kwh_per_m3 is not None:
-        energy_rate = float(_limit("air_specific_energy_kwh_per_m3", air_specific_energy_kwh_per_m3, ge=0.0))
+        energy_rate = _scalar("air_specific_energy_kwh_per_m3",
+                              _limit("air_specific_energy_kwh_per_m3", air_specific_energy_kwh_per_m3, ge=0.0))
 
     code, t_e, t_r, t_l, x, y, z, t_on = _cycle_point(
         volume_cm3 / CM3_PER_L, leak, suction / S_PER_MIN, target, minimum, process,
@@ -635,6 +650,10 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     pa, kev = _check_ambient_and_factor(ambient_mbar, evacuation_factor)
     target, minimum = _check_pressures(target_mbar, minimum_mbar, pa)
     target, minimum = np.atleast_1d(target).ravel(), np.atleast_1d(minimum).ravel()
+    for name, axis in (("target_mbar", target), ("minimum_mbar", minimum)):
+        if axis.size == 0:
+            raise InvalidInput(f"{name} needs at least one value",
+                               errors=[{"field": name, "value": 0, "limit": {"min_points": 1}}])
     per_config = {
         "dead_volume_cm3": _limit("dead_volume_cm3", dead_volume_cm3, gt=0.0),
         "system_leak_rate_mbar_s": _limit("system_leak_rate_mbar_s", system_leak_rate_mbar_s, ge=0.0),
@@ -644,6 +663,10 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
         "max_vacuum_mbar": _limit("max_vacuum_mbar", max_vacuum_mbar, gt=0.0, allow_inf=True),
         "required_minimum_mbar": _limit("required_minimum_mbar", required_minimum_mbar, allow_inf=True),
     }
+    no_configs = [name for name, v in per_config.items() if np.ndim(v) > 0 and np.size(v) == 0]
+    if no_configs:
+        raise InvalidInput(f"{no_configs[0]} has no configuration",
+                           errors=[{"field": no_configs[0], "value": 0, "limit": {"min_items": 1}}])
     k = max([int(np.size(v)) for v in per_config.values() if np.ndim(v) > 0] or [1])
     cfg = {name: _per_config(name, value, k) for name, value in per_config.items()}
     n_t, n_m = target.size, minimum.size

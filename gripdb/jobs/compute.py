@@ -91,10 +91,14 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
         robust = placement_robustness(grid, cups_xy, tolerance_mm=float(spec["placement_tolerance_mm"]),
                                       samples=samples, holds=capture, seed=int(spec["seed"]))
         lookup = RasterLookup.from_grid(grid)
+        # Δp_req of each perturbed layout per newton of F_req under the rigid distribution (it is
+        # linear in F_req, which is known only when the answer is assembled); None where it tilts.
+        rigid_per_n = holding.rigid_required_vacuum_mbar(1.0, area, captured["ngoi"], captured["positions"])
         robustness = {"samples": samples, "tolerance_mm": float(spec["placement_tolerance_mm"]),
                       "feasible_share": robust.feasible_share,
                       "sample_feasible": lookup.is_feasible(captured["positions"]).all(axis=1).tolist(),
-                      "sample_capacity_mm2": (captured["ngoi"] * area).sum(axis=-1).tolist()}
+                      "sample_capacity_mm2": (captured["ngoi"] * area).sum(axis=-1).tolist(),
+                      "sample_rigid_mbar_per_n": [_f(v) for v in rigid_per_n]}
     result.update({
         "dead_volume_cm3": dead_volume,
         "system_leak_rate_mbar_s": leak,
@@ -141,17 +145,21 @@ def required_force_n(load: dict[str, Any], mass_kg: float) -> float:
 
 def _required_minimum_mbar(config: dict, mode: str, *, reference_capacity: float | None,
                            reference_target_mbar: float | None, force_n: float | None,
-                           distribution: str) -> tuple[float, float | None]:
-    """(Δp_req, oversizing factor k) of one placed configuration."""
+                           distribution: str) -> tuple[float, float | None, float]:
+    """(Δp_req, oversizing factor k, unbalanced moment N·mm) of one placed configuration.
+
+    The moment is > 0 when the layout cannot carry the load's moment about the centre of mass
+    (rigid distribution, cups on a line or a single cup off it): the part tilts at any vacuum.
+    """
     k = None
     if reference_capacity:
         k = config["capacity_mm2"] / reference_capacity
     if mode == "reference":
-        return float(holding.reference_required_vacuum_mbar(reference_target_mbar, k)), k
+        return float(holding.reference_required_vacuum_mbar(reference_target_mbar, k)), k, 0.0
     cups = config["placement"]["cups"]
     share = holding.load_share(force_n, config["area_mm2"], [c["ngoi"] for c in cups], distribution=distribution,
                                positions_mm=np.array([c["frame_xy_mm"] for c in cups]), load_point_mm=(0.0, 0.0))
-    return float(share.required_vacuum_mbar), k
+    return float(share.required_vacuum_mbar), k, float(share.unbalanced_moment_nmm)
 
 
 def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: list[dict[str, Any]],
@@ -187,8 +195,9 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     targets = pneumatics.pressure_axis_mbar(**grid_spec["target_mbar"])
     minima = pneumatics.pressure_axis_mbar(**grid_spec["minimum_mbar"])
     all_configs = [("candidate", c) for c in configs] + ([("reference", reference)] if reference else [])
-    rows = []  # (role, config, ejector, Δp_req, k)
+    rows = []  # (role, config, ejector, Δp_req, k, unbalanced moment)
     out_configs = []
+    warnings = []
     for role, config in all_configs:
         if not config.get("feasible"):
             if role == "candidate":
@@ -196,22 +205,27 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
                                     "diameter_mm": config["diameter_mm"], "ejector_id": None, "feasible": False,
                                     "reason": config.get("reason"), "placement": config["placement"]})
             continue
-        dp_req, k = _required_minimum_mbar(config, mode, reference_capacity=ref_capacity,
-                                           reference_target_mbar=(ref_spec or {}).get("target_mbar"),
-                                           force_n=force, distribution=distribution)
+        dp_req, k, unbalanced = _required_minimum_mbar(config, mode, reference_capacity=ref_capacity,
+                                                       reference_target_mbar=(ref_spec or {}).get("target_mbar"),
+                                                       force_n=force, distribution=distribution)
+        if unbalanced > 0.0:
+            warnings.append(f"{role} {config['cup_count']} × gripper {config['gripper_id']}: the cups cannot carry "
+                            f"{unbalanced:.4g} N·mm of the load's moment about the centre of mass (cups on a line, "
+                            "or one cup, beside it): the part tilts, no cell is feasible")
         for ej in ejectors:
-            rows.append((role, config, ej, dp_req, k))
+            rows.append((role, config, ej, dp_req, k, unbalanced))
     if not rows:
         return {"mode": mode, "best": None, "configurations": out_configs, "reference": None,
                 "savings": {"vs_reference_percent": None, "vs_continuous_percent": None},
-                "warnings": ["no configuration could be placed"], "required_force_n": _f(force)}
+                "warnings": warnings + ["no configuration could be placed"], "required_force_n": _f(force)}
     grid = pneumatics.evaluate_grid(
         dead_volume_cm3=np.array([r[1]["dead_volume_cm3"] for r in rows]),
         system_leak_rate_mbar_s=np.array([r[1]["system_leak_rate_mbar_s"] for r in rows]),
         suction_flow_l_min=np.array([r[2]["suction_flow_l_min"] for r in rows]),
         air_consumption_l_min=np.array([r[2]["air_consumption_l_min"] for r in rows]),
         max_vacuum_mbar=np.array([r[2]["max_vacuum_mbar"] for r in rows]),
-        required_minimum_mbar=np.array([min(r[3], 1e9) for r in rows]),
+        # a layout that tilts holds at no Δp_min: every cell "below_required_minimum"
+        required_minimum_mbar=np.array([math.inf if r[5] > 0.0 else r[3] for r in rows]),
         target_mbar=targets, minimum_mbar=minima, process_time_s=request["process_time_s"],
         ambient_mbar=request["ambient_mbar"], evacuation_factor=request["evacuation_factor"])
     candidates = [i for i, r in enumerate(rows) if r[0] == "candidate"]
@@ -221,13 +235,14 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     ref_best = pneumatics.best_cell(grid, ref_rows) if ref_rows else None
     reasons = pneumatics.REASONS
     entries = []
-    for i, (role, config, ej, dp_req, k) in enumerate(rows):
+    rigid = mode == "load" and distribution == "rigid"
+    for i, (role, config, ej, dp_req, k, unbalanced) in enumerate(rows):
         air = grid.air_consumption_l[i]
         feasible = grid.feasible[i]
         entry = {
             "role": role, "cup_count": config["cup_count"], "gripper_id": config["gripper_id"],
             "diameter_mm": config["diameter_mm"], "ejector_id": ej["id"], "feasible": True,
-            "oversizing_factor": _f(k), "required_minimum_mbar": _f(dp_req),
+            "oversizing_factor": _f(k), "required_minimum_mbar": _f(dp_req), "unbalanced_moment_nmm": unbalanced,
             "dead_volume_cm3": config["dead_volume_cm3"], "system_leak_rate_mbar_s": config["system_leak_rate_mbar_s"],
             "placement": config["placement"],
             "continuous_air_consumption_l": _f(grid.continuous_air_consumption_l[i]),
@@ -244,13 +259,13 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
         entry["best_cell"] = None if cell is None else {"target_mbar": cell.target_mbar, "minimum_mbar": cell.minimum_mbar,
                                                         "air_consumption_l": cell.air_consumption_l,
                                                         "ejector_on_time_s": cell.ejector_on_time_s}
-        entry["robustness"] = _robustness(config, cell, dp_req)
+        entry["robustness"] = _robustness(config, cell, dp_req, rigid_force_n=force if rigid else None)
         entries.append(entry)
 
     def describe(cell):
         if cell is None:
             return None
-        role, config, ej, dp_req, k = rows[cell.configuration]
+        role, config, ej, dp_req, k, _ = rows[cell.configuration]
         return {"cup_count": config["cup_count"], "gripper_id": config["gripper_id"],
                 "diameter_mm": config["diameter_mm"], "ejector_id": ej["id"], "ejector_name": ej["name"],
                 "target_mbar": cell.target_mbar, "minimum_mbar": cell.minimum_mbar,
@@ -261,7 +276,6 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
 
     vs_ref = pneumatics.savings_fraction(best.air_consumption_l, ref_best.air_consumption_l) if best and ref_best else None
     vs_cont = pneumatics.savings_fraction(best.air_consumption_l, best.continuous_air_consumption_l) if best else None
-    warnings = []
     if best is None:
         warnings.append("no feasible cell: no configuration holds the part within the pressure grid")
     return {
@@ -275,15 +289,29 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     }
 
 
-def _robustness(config: dict, cell, required_minimum_mbar: float) -> dict | None:
+def _robustness(config: dict, cell, required_minimum_mbar: float, *, rigid_force_n: float | None = None
+                ) -> dict | None:
     """Share of perturbed placements that stay feasible and still hold at the cell's Δp_min
-    (MODEL.md §6.9). A perturbed layout holds when its Σ nGOI·A still meets the force the
-    nominal layout needs at Δp_req, i.e. capacity_s · Δp_min ≥ capacity · Δp_req."""
+    (MODEL.md §6.9), judged by the rule that gave the nominal Δp_req:
+
+    - sum rule and reference mode (Δp_req ∝ 1/Σ nGOI·A): a perturbed layout holds when its
+      Σ nGOI·A still meets the force the nominal layout needs at Δp_req,
+      capacity_s · Δp_min ≥ capacity · Δp_req;
+    - rigid distribution (``rigid_force_n`` = F_req, N): when its own rigid Δp_req,
+      F_req · ``sample_rigid_mbar_per_n``, is ≤ Δp_min (a layout that tilts never holds).
+    """
     samples = config.get("robustness_samples")
     if not samples or cell is None:
         return None
     feasible = np.asarray(samples["sample_feasible"], dtype=bool)
-    capacity = np.asarray(samples["sample_capacity_mm2"], dtype=float)
-    holds = capacity * cell.minimum_mbar >= config["capacity_mm2"] * required_minimum_mbar * (1 - 1e-12)
+    slack = 1 - 1e-12     # the nominal layout meeting its requirement exactly must not fail on rounding
+    # placements stored before 2026-12-13 lack the rigid requirement: judged by capacity, and said so
+    rule = "rigid" if rigid_force_n is not None and "sample_rigid_mbar_per_n" in samples else "capacity"
+    if rule == "rigid":
+        per_n = np.array([np.inf if v is None else v for v in samples["sample_rigid_mbar_per_n"]], dtype=float)
+        holds = cell.minimum_mbar >= rigid_force_n * per_n * slack
+    else:
+        capacity = np.asarray(samples["sample_capacity_mm2"], dtype=float)
+        holds = capacity * cell.minimum_mbar >= config["capacity_mm2"] * required_minimum_mbar * slack
     return {"share": float((feasible & holds).mean()), "feasible_share": float(feasible.mean()),
-            "samples": int(samples["samples"]), "tolerance_mm": samples["tolerance_mm"]}
+            "samples": int(samples["samples"]), "tolerance_mm": samples["tolerance_mm"], "holding_rule": rule}

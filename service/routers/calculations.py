@@ -263,11 +263,8 @@ def calculate_holding_force(body: HoldingForceRequest, session: SessionDep) -> H
     if share.pushed.any():
         warnings.append(f"cups {np.flatnonzero(share.pushed).tolist()} are pressed onto the part, not pulled: "
                         "the load point lies outside their support")
-    # Tolerance relative to F·(size of the layout): a rounding-level residue is no tilt.
-    scale = force * (1.0 + float(np.abs(positions).max()) if positions is not None else 1.0)
-    residual = _finite("unbalanced_moment_nmm", share.unbalanced_moment_nmm)
-    unbalanced = residual if residual > 1e-9 * scale else 0.0
-    if unbalanced:
+    unbalanced = _finite("unbalanced_moment_nmm", share.unbalanced_moment_nmm)   # 0 unless it tilts
+    if share.tilts:
         warnings.append(f"{unbalanced:.4g} N·mm of the load moment cannot be carried by the cups' normal forces "
                         "(collinear or single cups with the load point off their line): the part would tilt")
     if share.required_vacuum_mbar >= body.ambient_mbar:
@@ -281,7 +278,7 @@ def calculate_holding_force(body: HoldingForceRequest, session: SessionDep) -> H
         load_model=load_model, distribution=distribution,
         required_vacuum_mbar=_finite("required_vacuum_mbar", share.required_vacuum_mbar),
         governing_cup=share.governing_cup, unbalanced_moment_nmm=unbalanced,
-        holdable=bool(share.required_vacuum_mbar < body.ambient_mbar and not unbalanced),
+        holdable=bool(share.required_vacuum_mbar < body.ambient_mbar and not share.tilts),
         warnings=warnings, cups=cups)
 
 
@@ -487,7 +484,8 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
         dead_volume_cm3=column("dead_volume_cm3"), system_leak_rate_mbar_s=column("system_leak_rate_mbar_s"),
         suction_flow_l_min=column("suction_flow_l_min"), air_consumption_l_min=column("air_consumption_l_min"),
         target_mbar=target, minimum_mbar=minimum, process_time_s=body.process_time_s, max_vacuum_mbar=max_vacuum,
-        required_minimum_mbar=np.array([r[0].required_vacuum_mbar for r in requirements]),
+        # a layout that tilts holds at no Δp_min: every cell "below_required_minimum"
+        required_minimum_mbar=np.array([math.inf if r[0].tilts else r[0].required_vacuum_mbar for r in requirements]),
         ambient_mbar=body.ambient_mbar, evacuation_factor=body.evacuation_factor)
     reference_row = len(configs) if reference is not None else body.reference_index
     candidates = list(range(len(configs)))

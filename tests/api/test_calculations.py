@@ -355,6 +355,30 @@ def test_grid_load_mode_from_tables_and_positions(client):
     assert best["air_consumption_l"] == min(values)
 
 
+def test_grid_configuration_that_tilts_is_infeasible_everywhere(client):
+    # Two SAB 50 at (±100, 0), load 100 N at (0, 30) beside their line: 100 N · 30 mm = 3000 N·mm
+    # cannot be carried, so no vacuum holds the part; a third cup at (0, 100) carries it.
+    two = {"gripper_id": gripper_id(client, 50), "surface_class": "plane", "positions_mm": [[100.0, 0.0], [-100.0, 0.0]]}
+    three = dict(two, positions_mm=[[100.0, 0.0], [-100.0, 0.0], [0.0, 100.0]])
+    body = {"configurations": [two, three], "center_of_mass_mm": [0.0, 30.0],
+            "load": {"mass_kg": 10.0, "acceleration_m_s2": 0.0, "gravity_m_s2": 10.0, "load_case": "I",
+                     "safety_factor": 1.0},
+            "roughness_rz_um": 5.0, "ejector_id": ejector_id(client, "compact-1.5"),
+            "target_mbar": {"start": 300.0, "stop": 800.0, "step": 50.0},
+            "minimum_mbar": {"start": 200.0, "stop": 750.0, "step": 50.0}, "process_time_s": 10.0}
+    resp = client.post(f"{URL}/grid", json=body)
+    assert resp.status_code == 200, resp.text
+    tilting, holding = resp.json()["configurations"]
+    assert tilting["unbalanced_moment_nmm"] == pytest.approx(3000.0, rel=1e-9)
+    # force balance alone: 50 N per cup, 50e4 / 1963.495 = 254.6479 mbar
+    assert tilting["required_minimum_mbar"] == pytest.approx(254.6479, rel=1e-6)
+    assert tilting["best"] is None and not any(any(row) for row in tilting["feasible"])
+    below = {r for row in tilting["reason"] for r in row} - {"minimum_not_below_target"}
+    assert below == {"below_required_minimum"}
+    assert holding["unbalanced_moment_nmm"] == 0.0 and holding["best"] is not None
+    assert resp.json()["best"]["configuration"] == 1
+
+
 @pytest.mark.parametrize("over, field", [
     ({"target_mbar": {"start": 100.0, "stop": 1000.0, "step": 100.0}}, "target_mbar.stop"),   # = ambient
     ({"target_mbar": {"start": 0.0, "stop": 600.0, "step": 100.0}}, "target_mbar.start"),

@@ -217,6 +217,10 @@ def test_load_mode_with_rigid_distribution(client, plate_part):
     for cfg in result["configurations"]:
         assert cfg["required_minimum_mbar"] == pytest.approx(
             rigid_required_mbar(cfg["placement"]["cups"], area, 66.645), rel=1e-6)
+        assert cfg["unbalanced_moment_nmm"] == 0.0
+        robustness = cfg["robustness"]
+        assert robustness["holding_rule"] == "rigid" and robustness["samples"] == 50
+        assert 0.0 <= robustness["share"] <= robustness["feasible_share"] <= 1.0
     assert result["reference"] is None and result["savings"]["vs_reference_percent"] is None
     assert result["best"]["minimum_mbar"] >= result["best"]["required_minimum_mbar"]
 

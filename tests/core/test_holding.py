@@ -264,3 +264,44 @@ def test_rigid_exactly_collinear_three_cups_off_the_line():
     forces, unbalanced = holding.rigid_load_distribution_n(300.0, A40, thin, (10.0, 50.0))
     assert_allclose(forces, [25.0, 100.0, 175.0], rtol=1e-9)
     assert_allclose(unbalanced, 3000.0, rtol=1e-6)
+
+
+def test_rigid_required_vacuum_of_many_layouts_by_hand():
+    # Three cups of 1000 mm² on a circle of 100 mm about the load point share 120 N equally:
+    # 40 N / (nGOI 1 · 1000 mm²) · 1e4 = 400 mbar. With the first cup on nGOI 0.5 it still
+    # carries 40 N (the forces do not depend on nGOI) and needs 800 mbar. Two cups at (±100, 20)
+    # leave 120 N · 20 mm unbalanced: no vacuum holds, inf. Two cups at (±100, 0) on the
+    # load point: 60 N each, 600 mbar.
+    angles = np.array([np.pi / 2, 7 * np.pi / 6, 11 * np.pi / 6])
+    ring = 100.0 * np.column_stack([np.cos(angles), np.sin(angles)])
+    layouts = np.stack([ring, ring])
+    got = holding.rigid_required_vacuum_mbar(120.0, 1000.0, [[1.0, 1.0, 1.0], [0.5, 1.0, 1.0]], layouts)
+    assert_allclose(got, [400.0, 800.0], rtol=1e-12)
+    pairs = np.array([[[-100.0, 20.0], [100.0, 20.0]], [[-100.0, 0.0], [100.0, 0.0]]])
+    got = holding.rigid_required_vacuum_mbar(120.0, 1000.0, 1.0, pairs)
+    assert got[0] == math.inf
+    assert_allclose(got[1], 600.0, rtol=1e-12)
+    # a perturbed cup off the graspable surface (nGOI 0) that carries load: not held
+    got = holding.rigid_required_vacuum_mbar(120.0, 1000.0, [[0.0, 1.0, 1.0]], ring[None])
+    assert got[0] == math.inf
+
+
+def test_rigid_rounding_level_moment_is_exactly_zero():
+    # The load on the line of exactly collinear cups: whatever eigh leaves is rounding, not tilt.
+    for load_x in (0.0, 37.0, -99.0):
+        share = holding.load_share(200.0, A40, 1.0, positions_mm=[[100.0, 0.0], [-100.0, 0.0], [10.0, 0.0]],
+                                   load_point_mm=(load_x, 0.0))
+        assert share.unbalanced_moment_nmm == 0.0 and not share.tilts
+    share = holding.load_share(200.0, A40, 1.0, positions_mm=[[100.0, 0.0], [-100.0, 0.0]], load_point_mm=(0.0, 1e-3))
+    assert share.tilts and share.unbalanced_moment_nmm == pytest.approx(0.2, rel=1e-9)
+
+
+@pytest.mark.parametrize("force, area, field", [
+    (float("nan"), 1000.0, "required_force_n"),
+    (0.0, 1000.0, "required_force_n"),
+    (100.0, [1000.0, 0.0], "area_mm2"),
+])
+def test_rigid_distribution_rejects_impossible_input(force, area, field):
+    with pytest.raises(InvalidInput) as err:
+        holding.rigid_load_distribution_n(force, area, [[100.0, 0.0], [-100.0, 0.0]])
+    assert err.value.errors[0]["field"] == field

@@ -159,6 +159,10 @@ def test_below_required_minimum_is_computed_but_infeasible():
     ({"process_time_s": float("inf")}, "process_time_s"),
     ({"ambient_mbar": float("nan")}, "ambient_mbar"),
     ({"evacuation_factor": 0.0}, "evacuation_factor"),
+    # one operating point: arrays belong to evaluate_grid
+    ({"target_mbar": [600.0, 700.0]}, "target_mbar"),
+    ({"dead_volume_cm3": [200.0, 300.0]}, "dead_volume_cm3"),
+    ({"ambient_mbar": [1013.25]}, "ambient_mbar"),
 ])
 def test_impossible_input_raises_naming_the_field(over, field):
     with pytest.raises(InvalidInput) as err:
@@ -206,6 +210,10 @@ def test_scaling_rejects_bad_input():
     with pytest.raises(InvalidInput) as err:
         pn.system_leak_rate_mbar_s(10.0, 100.0, cup_count=1, scaling="quadratic")
     assert err.value.errors[0]["field"] == "leak_scaling"
+    # 2.5 cups: no such configuration
+    with pytest.raises(InvalidInput) as err:
+        pn.system_leak_rate_mbar_s(2.0, 300.0, cup_count=2.5)
+    assert err.value.errors[0]["field"] == "cup_count" and err.value.errors[0]["value"] == 2.5
 
 
 # --- the grid --------------------------------------------------------------------------------
@@ -337,6 +345,20 @@ def test_grid_rejects_target_at_or_above_ambient():
                          air_consumption_l_min=10.0, target_mbar=[500.0, 1013.25], minimum_mbar=[100.0],
                          process_time_s=1.0)
     assert err.value.errors[0]["field"] == "target_mbar"
+
+
+@pytest.mark.parametrize("over, field", [
+    ({"target_mbar": []}, "target_mbar"),
+    ({"minimum_mbar": []}, "minimum_mbar"),
+    ({"dead_volume_cm3": []}, "dead_volume_cm3"),
+])
+def test_grid_rejects_empty_axes_and_no_configurations(over, field):
+    args = dict(dead_volume_cm3=100.0, system_leak_rate_mbar_s=1.0, suction_flow_l_min=10.0,
+                air_consumption_l_min=10.0, target_mbar=[500.0], minimum_mbar=[100.0], process_time_s=1.0)
+    args.update(over)
+    with pytest.raises(InvalidInput) as err:
+        pn.evaluate_grid(**args)
+    assert err.value.errors[0]["field"] == field
 
 
 def test_grid_rejects_mismatched_configuration_lengths():
