@@ -88,7 +88,7 @@ class AirConsumptionResponse(Output):
 # Holding force
 # --------------------------------------------------------------------------------------------
 
-class LoadSpec(HandlingLoad):
+class CalculatorLoad(HandlingLoad):
     """What must be held (load mode, MODEL.md §1): the part's mass and a handling load
     (:class:`gripdb.loads.HandlingLoad`: a Schmalz load case, or seed 000 Eq. 1)."""
 
@@ -107,7 +107,7 @@ class CupSpec(StrictInput):
     position_mm: Position | None = None
 
 
-class HoldingForceRequest(LoadSpec):
+class HoldingForceRequest(CalculatorLoad):
     cups: list[CupSpec] = Field(min_length=1, max_length=MAX_CUPS)
     center_of_mass_mm: Position | None = Field(
         None, description="load point (projected into the grip plane); default the origin of the positions")
@@ -141,7 +141,7 @@ class HoldingForceResponse(Output):
 # The dimensioning grid
 # --------------------------------------------------------------------------------------------
 
-class PressureRange(StrictInput):
+class GridPressureRange(StrictInput):
     start: Pressure
     stop: Pressure
     step: float = Field(gt=0.0, le=2000.0)
@@ -172,7 +172,7 @@ class GridConfiguration(StrictInput):
     ejector_id: int | None = Field(None, ge=1, le=DB_INT_MAX, description="overrides the request's ejector for this one")
 
 
-class ReferenceSpec(StrictInput):
+class GridReference(StrictInput):
     """Reference mode (the paper's): this configuration holds the part at ``target_mbar``."""
 
     configuration: GridConfiguration
@@ -181,16 +181,16 @@ class ReferenceSpec(StrictInput):
 
 class GridRequest(StrictInput):
     configurations: list[GridConfiguration] = Field(min_length=1, max_length=64)
-    reference: ReferenceSpec | None = Field(None, description="reference mode (exactly one of reference, load)")
-    load: LoadSpec | None = Field(None, description="load mode")
+    reference: GridReference | None = Field(None, description="reference mode (exactly one of reference, load)")
+    load: CalculatorLoad | None = Field(None, description="load mode")
     reference_index: int | None = Field(None, ge=0, description="load mode: the configuration to save against")
     distribution: Distribution | None = Field(
         None, description="default: sum in reference mode; in load mode rigid where positions are given")
     center_of_mass_mm: Position | None = Field(None, description="load point and distributor position")
     roughness_rz_um: float | None = Field(None, ge=0.0, le=1e4)
     leak_scaling: LeakScaling = "inverse"
-    target_mbar: PressureRange
-    minimum_mbar: PressureRange
+    target_mbar: GridPressureRange
+    minimum_mbar: GridPressureRange
     process_time_s: float = Field(gt=0.0, le=1e7)
     ejector_id: int | None = Field(None, ge=1, le=DB_INT_MAX)
     suction_flow_l_min: float | None = Field(None, ge=1e-3, le=1e5)

@@ -27,7 +27,7 @@ from gripdb.errors import InvalidInput
 from gripdb.repositories import data as repo
 from service.calculation_schemas import (AirConsumptionRequest, AirConsumptionResponse, CupLoad, CupSpec,
                                          GridCell, GridConfiguration, GridConfigurationResult, GridRequest,
-                                         GridResponse, HoldingForceRequest, HoldingForceResponse, LoadSpec)
+                                         GridResponse, HoldingForceRequest, HoldingForceResponse, CalculatorLoad)
 from service.deps import SessionDep
 from service.problems import problem_responses
 
@@ -96,7 +96,7 @@ def _ejector(session: Session, prefix: str, ejector_id: int | None, suction_flow
     return suction_flow_l_min, air_consumption_l_min, max_vacuum_mbar
 
 
-def _required_force(spec: LoadSpec) -> tuple[float, float, str]:
+def _required_force(spec: CalculatorLoad) -> tuple[float, float, str]:
     """(F_req N, F_res N, load model) of a load spec (MODEL.md §1)."""
     return loads.required_force_n(spec, spec.mass_kg)
 
