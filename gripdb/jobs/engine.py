@@ -26,6 +26,7 @@ from gripdb.models.base import utcnow
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
+from gripdb.provenance import code_version
 
 log = logging.getLogger("gripdb.jobs")
 
@@ -45,6 +46,7 @@ def _configuration_task(geometry, spec: dict[str, Any]) -> dict[str, Any]:
     started = time.perf_counter()
     result = compute.place_configuration(geometry, spec)
     result["seconds"] = time.perf_counter() - started
+    result["code_version"] = code_version()     # the worker's: it may run other code than the API
     return result
 
 
@@ -124,6 +126,11 @@ class JobEngine:
                 job.snapshot_revision = job.revision
             snapshot = job.snapshot
             tasks = service.ensure_tasks(session, job, snapshot)
+            # a job resumed after an upgrade: configurations placed by other code are placed again,
+            # so one result never mixes code versions
+            for t in tasks:
+                if t.status == "done" and (t.result or {}).get("code_version") != code_version():
+                    t.status, t.result, t.seconds = "pending", None, None
             done = [t for t in tasks if t.status == "done"]
             service.mark(session, job, status="running", started_at=job.started_at or utcnow(),
                          attempts=job.attempts + 1, progress_done=len(done))
@@ -168,7 +175,8 @@ class JobEngine:
                                  "assemble_s": time.perf_counter() - t0,
                                  "configuration_s": {f"{t.role}:{t.cup_count}x{t.gripper_id}": t.seconds
                                                      for t in tasks}}
-            service.store_result(session, job, result, service.provenance(snapshot, job))
+            prov = service.provenance(snapshot, job, [t.result.get("code_version") or "unknown" for t in tasks])
+            service.store_result(session, job, result, prov)
             service.mark(session, job, status="succeeded", finished_at=utcnow(), progress_done=job.progress_total)
 
     def _fail(self, job_id: str, message: str) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from gripdb.catalog.schemas import RowId
 from gripdb.loads import HandlingLoad
@@ -112,6 +112,14 @@ class DimensioningRequest(_In):
             raise ValueError("give exactly one of gripper_ids or diameters_mm")
         if self.reference is None and self.load is None:
             raise ValueError("give reference (the paper's mode) and/or load (what must be held)")
-        if len(set(self.cup_counts)) != len(self.cup_counts):
-            raise ValueError("cup_counts has duplicates")
         return self
+
+    @field_validator("cup_counts", "gripper_ids", "diameters_mm", "ejector_ids")
+    @classmethod
+    def _distinct(cls, values):
+        # one task per (n, gripper): a repeated value would only compute the same thing twice
+        if values is not None:
+            repeated = sorted({v for v in values if values.count(v) > 1})
+            if repeated:
+                raise ValueError(f"has duplicates: {repeated}")
+        return values

@@ -17,6 +17,7 @@ from gripdb.provenance import code_version
 from gripdb.catalog.defaults import ILLUSTRATIVE
 from gripdb.catalog.schemas import suction_area_mm2
 from gripdb.catalog.service import dataset_version
+from gripdb.core import pneumatics
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import InvalidInput, NotFound
 from gripdb.jobs.schemas import DimensioningRequest
@@ -25,6 +26,13 @@ from gripdb.models import (Dimensioning, DimensioningResult, DimensioningTask, E
 from gripdb.models.base import utcnow
 from gripdb.parts import service as parts
 from gripdb.repositories import data as repo
+
+
+#: Most grid cells one job may compute and store: configurations × ejectors × targets × minima.
+#: The answer holds every cell (≈ 40 bytes of JSON each, ≈ 40 MB at the limit) and is assembled,
+#: stored and served whole by the API process; the paper's door (10 configurations, 4 ejectors,
+#: 51 × 70 pressures) is 143 000.
+MAX_JOB_CELLS = 1_000_000
 
 
 def request_hash(body: dict[str, Any]) -> str:
@@ -92,7 +100,17 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
         ejectors = repo.list_ejectors(session)
         if not ejectors:
             raise InvalidInput("the ejector table is empty", errors=[{"field": "ejector_ids", "problem": "no ejectors"}])
+    configurations = len(request.cup_counts) * len(grippers) + (1 if request.reference else 0)
+    n_targets = pneumatics.pressure_axis_points(**grid.target_mbar.model_dump())
+    n_minima = pneumatics.pressure_axis_points(**grid.minimum_mbar.model_dump())
+    cells = configurations * len(ejectors) * n_targets * n_minima
+    if cells > MAX_JOB_CELLS:
+        raise InvalidInput(f"the job would compute {configurations} configurations × {len(ejectors)} ejectors × "
+                           f"{n_targets} × {n_minima} pressures = {cells} cells, more than {MAX_JOB_CELLS}: "
+                           "coarsen pressure_grid or give fewer cup_counts, grippers or ejector_ids",
+                           errors=[{"field": "pressure_grid", "value": cells, "limit": {"max_cells": MAX_JOB_CELLS}}])
     all_grippers = {g.id: g for g in grippers + ([ref_gripper] if ref_gripper else [])}
+    illustrative: dict[str, list[int]] = {"grippers": [], "holding_factors": [], "leakage_rates": [], "ejectors": []}
     gripper_data, versions = {}, {"grippers": {}, "holding_factors": {}, "leakage_rates": {}, "ejectors": {}}
     for g in all_grippers.values():
         leak = repo.find_leakage_rate(session, g.id, roughness)
@@ -111,8 +129,16 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
             versions["holding_factors"][str(row.id)] = row.version
         for row in session.execute(select(LeakageRate).where(LeakageRate.gripper_id == g.id)).scalars():
             versions["leakage_rates"][str(row.id)] = row.version
+        # the rows the answer is computed from that still carry the default set's marker
+        if ILLUSTRATIVE in (g.notes or ""):
+            illustrative["grippers"].append(g.id)
+        illustrative["holding_factors"] += [row.id for row in factors.values() if ILLUSTRATIVE in (row.source or "")]
+        if ILLUSTRATIVE in (leak.source or ""):
+            illustrative["leakage_rates"].append(leak.id)
     for e in ejectors:
         versions["ejectors"][str(e.id)] = e.version
+        if ILLUSTRATIVE in (e.source or ""):
+            illustrative["ejectors"].append(e.id)
     geometry = geometry_params_for(part, request)
     return {
         "part": {"id": part.id, "sha256": part.sha256, "mass_kg": part.mass_kg},
@@ -126,7 +152,8 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
         "geometry_params": geometry.to_dict(),
         "data_versions": versions,
         "dataset_version": dataset_version(session),
-        "illustrative_data": any(ILLUSTRATIVE in (g.notes or "") for g in all_grippers.values()),
+        "illustrative_data": any(illustrative.values()),
+        "illustrative_rows": {table: sorted(set(ids)) for table, ids in illustrative.items() if ids},
     }
 
 
@@ -190,6 +217,10 @@ def stale_reasons(provenance: dict[str, Any], current: dict[str, dict[str, int]]
     reasons = []
     if provenance.get("code_version") != code_version():
         reasons.append(f"code version {provenance.get('code_version')} → {code_version()}")
+    # configurations placed by workers running other code (an external cluster not yet upgraded)
+    other = sorted(set(provenance.get("task_code_versions", [])) - {code_version()})
+    if other:
+        reasons.append(f"configurations computed with code version {', '.join(other)}, not {code_version()}")
     for table, rows in provenance.get("data_versions", {}).items():
         for row_id, version in rows.items():
             now = current.get(table, {}).get(row_id)
@@ -197,6 +228,12 @@ def stale_reasons(provenance: dict[str, Any], current: dict[str, dict[str, int]]
                 reasons.append(f"{table} row {row_id} was deleted")
             elif now != version:
                 reasons.append(f"{table} row {row_id} changed (v{version} → v{now})")
+    # a job over every ejector (ejector_ids null) would consider the ones added since
+    if "ejector_ids" in provenance.get("parameters", {}) and provenance["parameters"]["ejector_ids"] is None:
+        recorded = set(provenance.get("data_versions", {}).get("ejectors", {}))
+        added = sorted(int(i) for i in set(current.get("ejectors", {})) - recorded)
+        if added:
+            reasons.append(f"ejectors rows {added} added (the job uses every ejector)")
     if current_gripper_rows:
         for table, per_gripper in current_gripper_rows.items():
             recorded = set(provenance.get("data_versions", {}).get(table, {}))
@@ -278,9 +315,13 @@ def task_spec(job_request: dict[str, Any], snapshot: dict[str, Any], task: Dimen
             "placement_tolerance_mm": job_request["placement_tolerance_mm"]}
 
 
-def provenance(snapshot: dict[str, Any], job: Dimensioning) -> dict[str, Any]:
+def provenance(snapshot: dict[str, Any], job: Dimensioning, task_code_versions: list[str] | None = None
+               ) -> dict[str, Any]:
+    """What the result was computed from. ``task_code_versions``: the code versions the workers
+    reported for the configurations (they may run other code than this process)."""
     return {
         "code_version": code_version(),
+        "task_code_versions": sorted(set(task_code_versions or [])),
         "mesh_sha256": snapshot["part"]["sha256"],
         "data_versions": snapshot["data_versions"],
         "dataset_version": snapshot["dataset_version"],
@@ -289,6 +330,7 @@ def provenance(snapshot: dict[str, Any], job: Dimensioning) -> dict[str, Any]:
         "roughness_rz_um": snapshot["roughness_rz_um"],
         "seed": job.request["seed"],
         "illustrative_data": snapshot["illustrative_data"],
+        "illustrative_rows": snapshot.get("illustrative_rows", {}),
         "data_note": ILLUSTRATIVE if snapshot["illustrative_data"] else None,
         "revision": job.revision,
         "computed_at": utcnow().isoformat(),

@@ -140,6 +140,14 @@ def test_idempotency_key(client, plate_part):
     ({"pressure_grid": {"target_mbar": {"start": 300, "stop": 400, "step": 50},
                         "minimum_mbar": {"start": 500, "stop": 600, "step": 50}}}, "pressure_grid.minimum_mbar.start"),
     ({"process_time_s": float("inf")}, "process_time_s"),
+    # repeated choices: one task row per (n, gripper), so a repeat failed the job with raw SQL
+    ({"diameters_mm": [40.0, 40.0]}, "diameters_mm"),
+    ({"diameters_mm": None, "gripper_ids": [2, 2]}, "gripper_ids"),
+    ({"ejector_ids": [1, 1]}, "ejector_ids"),
+    ({"cup_counts": [3, 3]}, "cup_counts"),
+    # (2 × 2 + 1 reference) configurations × 4 ejectors × 1000 × 999 pressures: 2·10⁷ cells > 10⁶
+    ({"pressure_grid": {"target_mbar": {"start": 1, "stop": 1000, "step": 1},
+                        "minimum_mbar": {"start": 1, "stop": 999, "step": 1}}}, "pressure_grid"),
 ])
 def test_impossible_requests_are_422_now(client, plate_part, over, field):
     import json as _json
@@ -375,3 +383,68 @@ def test_concurrent_posts_with_one_idempotency_key_make_one_job(client, plate_pa
     assert len({a.json()["id"] for a in answers}) == 1
     assert client.get("/v1/dimensionings").json()["total"] == 1
     wait_done(client, answers[0].json()["id"])
+
+
+def test_an_added_ejector_makes_jobs_over_every_ejector_stale(client, plate_part):
+    every = client.post("/v1/dimensionings", json=job_body(plate_part, cup_counts=[3], diameters_mm=[40.0]),
+                        headers=WRITE).json()["id"]
+    first_ejector = client.get("/v1/ejectors").json()["items"][0]["id"]
+    chosen = client.post("/v1/dimensionings", json=job_body(plate_part, cup_counts=[3], diameters_mm=[40.0],
+                                                            ejector_ids=[first_ejector]), headers=WRITE).json()["id"]
+    assert wait_done(client, every)["stale"] is False and wait_done(client, chosen)["stale"] is False
+    resp = client.post("/v1/ejectors", json={"name": "big one", "suction_flow_l_min": 900.0,
+                                             "air_consumption_l_min": 5.0, "max_vacuum_mbar": 900.0,
+                                             "source": "our lab"}, headers=WRITE)
+    assert resp.status_code == 201, resp.text
+    added = resp.json()["id"]
+    job = client.get(f"/v1/dimensionings/{every}").json()
+    assert job["stale"] is True
+    assert job["stale_reasons"] == [f"ejectors rows [{added}] added (the job uses every ejector)"]
+    assert client.get(f"/v1/dimensionings/{chosen}").json()["stale"] is False
+    assert [j["id"] for j in client.get("/v1/dimensionings", params={"stale": True}).json()["items"]] == [every]
+
+
+def test_illustrative_data_is_judged_on_every_row_used(client, plate_part):
+    first_ejector = client.get("/v1/ejectors").json()["items"][0]["id"]
+    body = job_body(plate_part, cup_counts=[3], diameters_mm=[40.0], reference=None, ejector_ids=[first_ejector],
+                    load={"mass_kg": 3.0, "load_case": "I"})
+    prov = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])["provenance"]
+    assert prov["illustrative_data"] is True
+    assert set(prov["illustrative_rows"]) == {"grippers", "holding_factors", "leakage_rates", "ejectors"}
+    # the gripper measured in one's own lab: its nGOI, leakage and ejector rows are still the defaults
+    sab40 = client.get("/v1/grippers", params={"name": "SAB 40"}).json()["items"][0]
+    resp = client.patch(f"/v1/grippers/{sab40['id']}", json={"notes": "measured in our lab"},
+                        headers=WRITE | {"If-Match": f'"v{sab40["version"]}"'})
+    assert resp.status_code == 200
+    prov = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])["provenance"]
+    assert prov["illustrative_data"] is True and prov["data_note"]
+    assert "grippers" not in prov["illustrative_rows"] and prov["illustrative_rows"]["ejectors"] == [first_ejector]
+
+
+def test_a_job_resumed_under_other_code_places_those_configurations_again(client, plate_part, settings, engine,
+                                                                         session_factory):
+    from fastapi.testclient import TestClient
+    from sqlalchemy import select
+
+    from gripdb.models import Dimensioning, DimensioningTask
+    from gripdb.provenance import code_version
+    from service.app import create_app
+
+    job_id = client.post("/v1/dimensionings", json=job_body(plate_part, cup_counts=[3, 4], diameters_mm=[40.0]),
+                         headers=WRITE).json()["id"]
+    assert wait_done(client, job_id)["status"] == "succeeded"
+    # As if the API had stopped mid-job and been upgraded: one configuration was placed by the old
+    # code (marked by an absurd dead volume), the job is still running.
+    with session_factory() as session, session.begin():
+        job = session.get(Dimensioning, job_id)
+        job.status, job.finished_at = "running", None
+        task = session.execute(select(DimensioningTask).where(DimensioningTask.dimensioning_id == job_id,
+                                                              DimensioningTask.role == "candidate",
+                                                              DimensioningTask.cup_count == 4)).scalars().one()
+        task.result = dict(task.result, code_version="0.0.0+000000000000", dead_volume_cm3=9.9e6)
+    with TestClient(create_app(settings, engine=engine), raise_server_exceptions=False) as restarted:
+        job = wait_done(restarted, job_id)
+    assert job["status"] == "succeeded", job["error"]
+    assert job["provenance"]["task_code_versions"] == [code_version()] and job["stale"] is False
+    volumes = {c["cup_count"]: c["dead_volume_cm3"] for c in job["result"]["configurations"] if c["feasible"]}
+    assert volumes[4] < 1000.0           # placed again, not the old task's result
