@@ -108,15 +108,21 @@ def cmd_export(args) -> int:
     from gripdb.catalog import service
 
     settings = _settings(args)
-    spec = service.spec_for(args.table)
+    spec = service.spec_for(args.table)     # an unknown table: main() prints the one-line error
     engine, factory = _session(settings)
-    with factory() as session:
-        text = service.export_csv(session, spec)
-    engine.dispose()
+    try:
+        with factory() as session:
+            text = service.export_csv(session, spec)
+    finally:
+        engine.dispose()
     if args.file in (None, "-"):
         sys.stdout.write(text)
-    else:
+        return 0
+    try:
         Path(args.file).write_text(text, encoding="utf-8", newline="")   # the CSV's line ends as made
+    except OSError as exc:
+        _error(f"export failed: {exc}")
+        return 2
     return 0
 
 
@@ -125,25 +131,35 @@ def cmd_import(args) -> int:
     from gripdb.errors import GripdbError
 
     settings = _settings(args)
-    spec = service.spec_for(args.table)
-    # newline="": the CSV's own line ends and a CR quoted inside a text reach the parser as
-    # written (universal-newline reading turned the CR into a LF)
-    if args.file == "-":
-        text = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8-sig", newline="").read()
-    else:
-        with open(args.file, encoding="utf-8-sig", newline="") as fh:
-            text = fh.read()
+    try:
+        # newline="": the CSV's own line ends and a CR quoted inside a text reach the parser as
+        # written (universal-newline reading turned the CR into a LF)
+        if args.file == "-":
+            text = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8-sig", newline="").read()
+        else:
+            with open(args.file, encoding="utf-8-sig", newline="") as fh:
+                text = fh.read()
+    except (OSError, UnicodeDecodeError) as exc:   # no such file, not UTF-8
+        _error(f"import failed, nothing changed: cannot read {args.file}: {exc}")
+        return 2
     engine, factory = _session(settings)
     try:
+        spec = service.spec_for(args.table)
         with factory() as session, session.begin():
-            summary = service.import_csv(session, spec, text, args.mode)
+            summary = service.import_csv(session, spec, text, args.mode, cascade=args.cascade,
+                                         cascade_option="--cascade")
     except GripdbError as exc:
-        print(f"gripdb: import failed, nothing changed: {exc.detail}", file=sys.stderr)
+        _error(f"import failed, nothing changed: {exc.detail}")
         return 2
     finally:
         engine.dispose()
     print(f"gripdb: imported {spec.name}: {summary}")
     return 0
+
+
+def _error(message: str) -> None:
+    """Print ``gripdb: message`` to stderr on one line (a CSV value quoted in it may hold a line end)."""
+    print("gripdb: " + message.replace("\r", "\\r").replace("\n", "\\n"), file=sys.stderr)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -182,6 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("table")
     p.add_argument("file", help="CSV file or - for standard input")
     p.add_argument("--mode", choices=["upsert", "replace"], default="upsert")
+    p.add_argument("--cascade", action="store_true",
+                   help="with --mode replace: also delete the rows that reference the rows it deletes")
     data_dir(p)
     p.set_defaults(func=cmd_import)
 
@@ -199,8 +217,16 @@ def _extra_commands():
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; a domain error (``gripdb.errors``) a command does not report itself is
+    printed as one line and exits 2, like a usage error: it is the input's fault, not a crash."""
+    from gripdb.errors import GripdbError
+
     args = build_parser().parse_args(argv)
-    return args.func(args) or 0
+    try:
+        return args.func(args) or 0
+    except GripdbError as exc:
+        _error(exc.detail)
+        return 2
 
 
 if __name__ == "__main__":

@@ -100,3 +100,50 @@ def test_placeholder_keys_are_refused():
 
     with pytest.raises(ValidationError):
         Settings(api_keys="changeme")
+
+
+def test_data_command_errors_are_one_line_and_exit_2(tmp_path):
+    # `data export foo` ended in a traceback of gripdb.errors.NotFound (exit 1); so did an
+    # unknown table or a missing file in `data import`.
+    data = tmp_path / "data"
+    assert run(["db", "upgrade"], data).returncode == 0
+    ej = tmp_path / "ej.csv"
+    ej.write_text("name,suction_flow_l_min,air_consumption_l_min,max_vacuum_mbar\nbig,200,300,900\n")
+    for args, says in ((["data", "export", "foo"], "unknown table 'foo'; known: grippers"),
+                       (["data", "export", "foo", str(tmp_path / "out.csv")], "unknown table 'foo'"),
+                       (["data", "import", "foo", str(ej)], "import failed, nothing changed: unknown table 'foo'"),
+                       (["data", "import", "ejectors", str(tmp_path / "missing.csv")], "cannot read"),
+                       (["data", "import", "ejectors", str(ej), "--cascade"], "--cascade applies to mode 'replace'")):
+        out = run(args, data)
+        assert out.returncode == 2, (args, out.stderr)
+        assert out.stderr.startswith("gripdb: ") and out.stderr.count("\n") == 1, (args, out.stderr)
+        assert says in out.stderr and "Traceback" not in out.stderr, (args, out.stderr)
+    assert not (tmp_path / "out.csv").exists()
+
+
+def test_replace_import_with_cascade_and_a_stale_export_from_the_command_line(tmp_path):
+    data = tmp_path / "data"
+    assert run(["data", "load-defaults"], data).returncode == 0
+    export = run(["data", "export", "grippers"], data).stdout
+    two = tmp_path / "gr.csv"
+    two.write_text("".join(line for line in export.splitlines(keepends=True) if "SAB 5" not in line
+                           and "SAB 6" not in line), newline="")
+    refused = run(["data", "import", "grippers", str(two), "--mode", "replace"], data)
+    assert refused.returncode == 2 and "pass --cascade;" in refused.stderr, refused.stderr
+    assert run(["data", "export", "grippers"], data).stdout == export
+    done = run(["data", "import", "grippers", str(two), "--mode", "replace", "--cascade"], data)
+    assert done.returncode == 0 and "'deleted': 2" in done.stdout, done.stderr
+    assert [line.split(",")[2] for line in run(["data", "export", "grippers"], data).stdout.splitlines()[1:]] == \
+        ["SAB 30", "SAB 40"]
+    assert run(["data", "export", "holding-factors"], data).stdout.count("\n") == 1 + 12
+    # an edit made from the old export after the row changed is refused (412 in HTTP)
+    changed = tmp_path / "changed.csv"
+    changed.write_text(two.read_text().replace(",4.4,", ",4.6,"), newline="")
+    edited = run(["data", "import", "grippers", str(changed)], data)
+    assert edited.returncode == 0 and "'updated': 1" in edited.stdout, edited.stderr     # SAB 40 now v2
+    stale = tmp_path / "stale.csv"
+    stale.write_text(two.read_text().replace(",1.9,", ",2.0,").replace(",4.4,", ",4.5,"), newline="")
+    failed = run(["data", "import", "grippers", str(stale)], data)
+    assert failed.returncode == 2 and "CSV row 3, column 'version'" in failed.stderr, failed.stderr
+    assert "at version 2, not 1" in failed.stderr
+    assert ",1.9," in run(["data", "export", "grippers"], data).stdout     # SAB 30's edit was not kept either

@@ -11,7 +11,7 @@ import hashlib
 import io
 import json
 import math
-from typing import Any, Iterable
+from typing import Any, Iterable, NamedTuple
 
 from pydantic import ValidationError
 from sqlalchemy import func, select, update
@@ -19,8 +19,9 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 from sqlalchemy.orm.exc import StaleDataError
 
+from gripdb.catalog.schemas import DB_INT_MAX
 from gripdb.catalog.tables import BY_NAME, TABLES, TableSpec
-from gripdb.errors import Conflict, InvalidInput, NotFound, PreconditionFailed
+from gripdb.errors import Conflict, GripdbError, InvalidInput, NotFound, PreconditionFailed
 from gripdb.models import DatasetState, Gripper, LeakageRate, RowRevision, SurfaceClass
 from gripdb.models.base import utcnow
 
@@ -259,12 +260,15 @@ def update_row(session: Session, spec: TableSpec, row: Any, changes: dict[str, A
 
 
 def delete_row(session: Session, spec: TableSpec, row: Any, expected_version: int | None,
-               cascade: bool = False) -> None:
+               cascade: bool = False, cascade_option: str = "cascade=true") -> None:
+    """Delete ``row``; with ``cascade`` also the rows referencing it, else refuse while any do.
+    ``cascade_option`` is how the caller's interface spells the option (``--cascade`` on the
+    command line), so the refusal names one the caller can pass."""
     check_version(spec, row, expected_version)
     refs = _referencing(session, spec, row)
     if refs and not cascade:
         what = ", ".join(f"{count} {ref.model.__tablename__}" for ref, count in refs)
-        raise Conflict(f"{spec.singular} {row.id} is referenced by {what}; delete those first or pass cascade=true",
+        raise Conflict(f"{spec.singular} {row.id} is referenced by {what}; delete those first or pass {cascade_option}",
                        errors=[{"field": "id", "value": row.id, "problem": f"referenced by {what}"}])
     ds_version = bump_dataset_version(session)
     for ref, _count in refs:
@@ -310,12 +314,23 @@ def export_csv(session: Session, spec: TableSpec, rows: Iterable[Any] | None = N
     return buf.getvalue()
 
 
-def _csv_error(row_number: int, column: str, value: Any, problem: str) -> InvalidInput:
-    return InvalidInput(f"CSV row {row_number}, column {column!r}: {problem}; nothing was imported",
-                        errors=[{"row": row_number, "column": column, "value": value, "problem": problem}])
+def _csv_error(row_number: int, column: str, value: Any, problem: str,
+               error: type[GripdbError] = InvalidInput) -> GripdbError:
+    return error(f"CSV row {row_number}, column {column!r}: {problem}; nothing was imported",
+                 errors=[{"row": row_number, "column": column, "value": value, "problem": problem}])
 
 
-def parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, dict[str, Any]]]:
+class CsvRow(NamedTuple):
+    """One parsed data row: its spreadsheet row number, its validated field values and the
+    ``id`` / ``version`` it was exported with (None where the cell is blank or absent)."""
+
+    row_number: int
+    values: dict[str, Any]
+    row_id: int | None
+    version: int | None
+
+
+def parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
     """Parse and validate every row; raise on the first bad one with its row number (the header
     is row 1, so data rows start at 2, as a spreadsheet shows them)."""
     try:
@@ -325,7 +340,20 @@ def parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, d
                            errors=[{"row": None, "column": None, "problem": str(exc)}]) from None
 
 
-def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, dict[str, Any]]]:
+def _whole_number(row_number: int, column: str, text: str | None) -> int | None:
+    """A blank cell as None, else the cell as an id or version (a whole number ≥ 1)."""
+    if not text:
+        return None
+    try:
+        number = int(text)
+    except ValueError:
+        number = 0
+    if not 1 <= number <= DB_INT_MAX:
+        raise _csv_error(row_number, column, text, f"must be blank or a whole number from 1 to {DB_INT_MAX}")
+    return number
+
+
+def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
     reader = csv.DictReader(io.StringIO(text))
     if reader.fieldnames is None:
         raise InvalidInput("the CSV is empty: a header row is required",
@@ -336,7 +364,7 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, 
         if col not in allowed:
             raise _csv_error(1, col, col, f"unknown column; allowed: {', '.join(csv_columns(spec))}")
     gripper_ids = dict(session.execute(select(Gripper.name, Gripper.id)).all()) if spec.has_gripper else {}
-    parsed: list[tuple[int, dict[str, Any]]] = []
+    parsed: list[CsvRow] = []
     for n, raw in enumerate(reader, start=2):
         if n - 1 > MAX_CSV_ROWS:
             raise _csv_error(n, "", None, f"more than {MAX_CSV_ROWS} rows")
@@ -351,8 +379,8 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, 
             if isinstance(v, str):
                 v = "" if not v.strip() else (v if key in FREE_TEXT_COLUMNS else v.strip())
             row[key] = v
-        row.pop("id", None)
-        row.pop("version", None)
+        row_id = _whole_number(n, "id", row.pop("id", None))
+        version = _whole_number(n, "version", row.pop("version", None))
         if spec.has_gripper:
             name = row.pop("gripper", "") or ""
             if not row.get("gripper_id"):
@@ -375,7 +403,7 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, 
         for key, value in values.items():
             if isinstance(value, float) and not math.isfinite(value):
                 raise _csv_error(n, key, value, "non-finite number")
-        parsed.append((n, values))
+        parsed.append(CsvRow(n, values, row_id, version))
     return parsed
 
 
@@ -383,17 +411,71 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[tuple[int, 
 FREE_TEXT_COLUMNS = frozenset({"family", "material", "notes", "description", "source"})
 
 
-def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert") -> dict[str, int]:
-    """Import rows atomically. ``upsert``: rows matching a natural key are updated, others created.
-    ``replace``: additionally, rows absent from the file are deleted (refused while referenced)."""
+def _key_text(spec: TableSpec, values: dict[str, Any]) -> str:
+    """The natural key of a row's values, e.g. ``name='SAB 30'``."""
+    return ", ".join(f"{k}={values[k]!r}" for k in spec.natural_key)
+
+
+def _check_identity(session: Session, spec: TableSpec, item: CsvRow, existing: Any) -> None:
+    """Refuse a row whose ``id`` names another row than the one its natural key matched: the
+    import matches rows by natural key only, so a changed key under a kept id (a rename) would
+    otherwise create a second row beside the first, and an id that belongs to another row
+    means the file is not an export of this table."""
+    n, given = item.row_number, item.row_id
+    if given is None or (existing is not None and existing.id == given):
+        return
+    blank = "; blank the id cell to match by " + ", ".join(spec.natural_key) + " alone"
+    if existing is not None:
+        stored = _key_text(spec, row_content(spec, existing))
+        raise _csv_error(n, "id", given, f"the stored {spec.singular} with {stored} has id {existing.id}, "
+                         f"not {given}{blank}", Conflict)
+    holder = session.get(spec.model, given)
+    if holder is not None:
+        stored = _key_text(spec, row_content(spec, holder))
+        raise _csv_error(n, "id", given, f"{spec.singular} {given} is stored with {stored}, not "
+                         f"{_key_text(spec, item.values)}: the import cannot change a row's "
+                         f"{', '.join(spec.natural_key)} (use PATCH){blank}", Conflict)
+
+
+def _check_csv_version(spec: TableSpec, item: CsvRow, existing: Any) -> None:
+    """Refuse to overwrite a row changed since the file's version of it was read (the CSV's
+    If-Match): importing an old export would otherwise revert the newer values."""
+    if item.version is not None and item.version != existing.version:
+        raise _csv_error(item.row_number, "version", item.version,
+                         f"{spec.singular} {existing.id} is at version {existing.version}, not {item.version}: "
+                         "it changed since this file was exported; export it again and redo the edit",
+                         PreconditionFailed)
+
+
+def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert", *,
+               cascade: bool = False, cascade_option: str = "cascade=true") -> dict[str, int]:
+    """Import rows atomically and return the counts ``created``, ``updated``, ``unchanged``,
+    ``deleted`` and ``rows``.
+
+    ``upsert``: rows matching a natural key (``name``; ``gripper_id`` + ``surface_class`` for
+    holding factors, ``gripper_id`` + the roughness range for leakage rates) are updated, others
+    created. ``replace``: additionally, rows absent from the file are deleted — refused while
+    other rows reference them unless ``cascade``, which deletes those too, as
+    ``delete_row(cascade=True)`` does; ``cascade_option`` names the option in that refusal.
+
+    The ``id`` and ``version`` columns an export writes make the import optimistic, as If-Match
+    does for the JSON API: a non-blank ``version`` that differs from the stored row's is a 412
+    when the row would change; a non-blank ``id`` must be the id of the row the natural key
+    matched, and may not belong to another row (a rename), else 409. A blank or absent ``id`` /
+    ``version`` matches by natural key alone (upsert by name); an id no stored row has is
+    ignored and the row created under a new id. Any refusal leaves nothing imported."""
     if mode not in ("upsert", "replace"):
         raise InvalidInput(f"mode must be 'upsert' or 'replace', not {mode!r}",
                            errors=[{"field": "mode", "value": mode}])
+    if cascade and mode != "replace":   # nothing to cascade: say so rather than ignore the option
+        raise InvalidInput(f"{cascade_option} applies to mode 'replace' only, not {mode!r}",
+                           errors=[{"field": "cascade", "value": True, "problem": "needs mode 'replace'"}])
     parsed = parse_csv(session, spec, text)
     seen_keys: dict[tuple, int] = {}
     created = updated = unchanged = deleted = 0
     kept_ids: set[int] = set()
-    for n, values in parsed:
+    for item in parsed:
+        n, values = item.row_number, item.values
         key = tuple(values[k] for k in spec.natural_key)
         if key in seen_keys:
             raise _csv_error(n, ",".join(spec.natural_key), list(key), f"duplicate of row {seen_keys[key]}")
@@ -402,6 +484,7 @@ def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert
         for k in spec.natural_key:
             stmt = stmt.where(getattr(spec.model, k) == values[k])
         existing = session.execute(stmt).scalars().first()
+        _check_identity(session, spec, item, existing)
         try:
             if existing is None:
                 row = create_row(session, spec, values)
@@ -411,6 +494,7 @@ def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert
                 if {f: getattr(existing, f) for f in spec.field_names} == values:
                     unchanged += 1
                 else:
+                    _check_csv_version(spec, item, existing)
                     update_row(session, spec, existing, values, None)
                     updated += 1
         except (InvalidInput, Conflict) as exc:
@@ -421,7 +505,7 @@ def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert
         others = session.execute(select(spec.model).where(spec.model.id.not_in(kept_ids or {-1}))).scalars().all()
         for row in others:
             try:
-                delete_row(session, spec, row, None)
+                delete_row(session, spec, row, None, cascade=cascade, cascade_option=cascade_option)
             except Conflict as exc:
                 raise InvalidInput(f"replace would delete {spec.singular} {row.id}, but: {exc.detail}; "
                                    "nothing was imported", errors=exc.errors) from None

@@ -135,11 +135,13 @@ def _add_table_routes(spec: TableSpec) -> None:
         return [Revision.model_validate(r) for r in service.history(session, spec, row_id)]
 
     @router.post(base + ":import", operation_id=f"import_{plural}", tags=[tag], response_model=ImportSummary,
-                 dependencies=[WriteKey], responses=problem_responses(401, 403, 413, 415, 422),
+                 dependencies=[WriteKey], responses=problem_responses(401, 403, 409, 412, 413, 415, 422),
                  openapi_extra={"requestBody": {"required": True, "content": CSV_CONTENT}},
                  summary=f"Import {spec.name} from CSV (atomic: one bad row and nothing changes)")
     async def import_rows(request: Request, session: SessionDep,
-                          mode: Annotated[Literal["upsert", "replace"], Query()] = "upsert"):
+                          mode: Annotated[Literal["upsert", "replace"], Query()] = "upsert",
+                          cascade: Annotated[bool, Query(description="replace: also delete the rows that "
+                                                         "reference the rows it deletes")] = False):
         ctype = request.headers.get("content-type", "")
         if not ctype.startswith(("text/csv", "text/plain")):
             raise UnsupportedMediaType(f"send the CSV as text/csv, not {ctype or 'no content type'}",
@@ -151,7 +153,7 @@ def _add_table_routes(spec: TableSpec) -> None:
             raise InvalidInput(f"the CSV is not UTF-8 (byte {exc.start})",
                                errors=[{"field": "body", "problem": "not UTF-8"}]) from None
         # the import is synchronous database work: keep it off the event loop
-        summary = await run_in_threadpool(service.import_csv, session, spec, text, mode)
+        summary = await run_in_threadpool(service.import_csv, session, spec, text, mode, cascade=cascade)
         return ImportSummary(table=spec.name, dataset_version=service.dataset_version(session), **summary)
 
 

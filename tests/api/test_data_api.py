@@ -317,6 +317,146 @@ def test_csv_with_gripper_names_and_replace_mode(client):
     assert sorted((r["surface_class"], r["ngoi"]) for r in rows) == [("gable", 0.55), ("plane", 0.97)]
 
 
+CSV = WRITE | {"Content-Type": "text/csv"}
+
+
+def edit_csv(text: str, edit, columns: list[str] | None = None) -> str:
+    """``text`` with ``edit(row)`` applied to every row (a dict of cells), written with ``columns``
+    (default the file's own), as a spreadsheet user would."""
+    import csv
+    import io
+
+    rows = list(csv.DictReader(io.StringIO(text)))
+    for row in rows:
+        edit(row)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns or list(rows[0]), lineterminator="\r\n", extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buf.getvalue()
+
+
+def test_importing_an_old_export_over_a_newer_row_is_a_412_and_changes_nothing(client):
+    # The import ignored the export's version column: an old export silently reverted the newer
+    # values of a row ("updated": 1), where the JSON API answers 412.
+    old_export = client.get("/v1/ejectors", params={"format": "csv"}).text
+    stale = client.get("/v1/ejectors", params={"name": "compact-2.5"}).json()["items"][0]
+    resp = client.patch(f"/v1/ejectors/{stale['id']}", json={"air_consumption_l_min": 190.0},
+                        headers=WRITE | {"If-Match": '"v1"'})
+    assert resp.status_code == 200 and resp.json()["version"] == 2, resp.text
+    before = client.get("/v1/ejectors").json()
+    ds_before = client.get("/v1/dataset").json()["version"]
+
+    # row 2 (compact-1.0, still at version 1) is a valid edit; row 4 is the stale compact-2.5
+    def bigger_first(row):
+        if row["name"] == "compact-1.0":
+            row["air_consumption_l_min"] = "50.0"
+
+    edited = edit_csv(old_export, bigger_first)
+    body = assert_problem(client.post("/v1/ejectors:import", content=edited, headers=CSV), 412)
+    assert body["errors"] == [{"row": 4, "column": "version", "value": 1, "problem": body["errors"][0]["problem"]}]
+    assert "version 2, not 1" in body["errors"][0]["problem"]
+    assert "row 4" in body["detail"] and "'version'" in body["detail"]
+    assert client.get("/v1/ejectors").json() == before          # compact-1.0 kept its 45 l/min
+    assert client.get("/v1/dataset").json()["version"] == ds_before
+
+    # a blank version cell, or no version column, is the upsert by name it always was
+    blanked = edit_csv(edited, lambda row: row.update(version=""))
+    resp = client.post("/v1/ejectors:import", content=blanked, headers=CSV)
+    assert resp.status_code == 200, resp.text
+    assert (resp.json()["updated"], resp.json()["unchanged"]) == (2, 1)
+    rows = {r["name"]: r for r in client.get("/v1/ejectors").json()["items"]}
+    assert rows["compact-1.0"]["air_consumption_l_min"] == 50.0 and rows["compact-1.0"]["version"] == 2
+    assert rows["compact-2.5"]["air_consumption_l_min"] == 180.0 and rows["compact-2.5"]["version"] == 3
+    no_column = edit_csv(old_export, lambda row: None, columns=["name", "suction_flow_l_min",
+                                                                "air_consumption_l_min", "max_vacuum_mbar", "source"])
+    resp = client.post("/v1/ejectors:import", content=no_column, headers=CSV)
+    assert resp.status_code == 200 and resp.json()["updated"] == 1, resp.text   # compact-1.0 back to 45
+    # a fresh export (versions current) imports an edit
+    fresh = client.get("/v1/ejectors", params={"format": "csv"}).text
+    resp = client.post("/v1/ejectors:import", content=fresh.replace("180.0", "181.0"), headers=CSV)
+    assert resp.status_code == 200 and resp.json()["updated"] == 1, resp.text
+
+
+def test_an_import_row_whose_id_belongs_to_another_row_is_a_409_and_changes_nothing(client):
+    # The import matched by name only: a row renamed in the export (id kept) was created as a
+    # second row beside the old one, and an id belonging to another row went unnoticed.
+    export = client.get("/v1/ejectors", params={"format": "csv"}).text
+    ids = {r["name"]: r["id"] for r in client.get("/v1/ejectors").json()["items"]}
+    before = client.get("/v1/ejectors").json()
+
+    def swap(row):
+        row["id"] = str(ids["compact-1.5"] if row["name"] == "compact-1.0" else row["id"])
+
+    body = assert_problem(client.post("/v1/ejectors:import", content=edit_csv(export, swap), headers=CSV), 409)
+    assert (body["errors"][0]["row"], body["errors"][0]["column"], body["errors"][0]["value"]) == \
+        (2, "id", ids["compact-1.5"])
+    assert f"has id {ids['compact-1.0']}, not {ids['compact-1.5']}" in body["detail"]
+
+    def rename(row):
+        if row["name"] == "compact-1.5":
+            row["name"], row["suction_flow_l_min"] = "compact-1.5 b", "61.0"
+
+    body = assert_problem(client.post("/v1/ejectors:import", content=edit_csv(export, rename), headers=CSV), 409)
+    assert (body["errors"][0]["row"], body["errors"][0]["column"]) == (3, "id")
+    assert "name='compact-1.5'" in body["detail"] and "name='compact-1.5 b'" in body["detail"]
+    assert client.get("/v1/ejectors").json() == before
+    # a blank id creates the renamed row as a new one, as before
+    blank = edit_csv(export, lambda row: (rename(row), row.update(id="")))
+    resp = client.post("/v1/ejectors:import", content=blank, headers=CSV)
+    assert resp.status_code == 200 and resp.json()["created"] == 1, resp.text
+    # an id that is not a whole number
+    body = assert_problem(client.post("/v1/ejectors:import", content=export.replace(f"\r\n{ids['compact-1.0']},",
+                                                                                    "\r\nx1,"), headers=CSV), 422)
+    assert (body["errors"][0]["row"], body["errors"][0]["column"]) == (2, "id")
+
+
+def test_a_holding_factor_moved_to_another_surface_class_under_its_id_is_a_409(client):
+    # Holding factors are matched by gripper and surface class: a row whose surface class was
+    # edited in the export was created as a new row beside the old one.
+    assert client.post("/v1/surface-classes", json={"name": "saddle"}, headers=WRITE).status_code == 201
+    export = client.get("/v1/holding-factors", params={"format": "csv", "limit": 500}).text
+    first = client.get("/v1/holding-factors").json()["items"][0]
+
+    def move(row):
+        if row["id"] == str(first["id"]):
+            row["surface_class"] = "saddle"
+
+    body = assert_problem(client.post("/v1/holding-factors:import", content=edit_csv(export, move), headers=CSV), 409)
+    assert (body["errors"][0]["row"], body["errors"][0]["column"], body["errors"][0]["value"]) == \
+        (2, "id", first["id"])
+    assert f"surface_class='{first['surface_class']}'" in body["detail"] and "surface_class='saddle'" in body["detail"]
+    assert client.get("/v1/holding-factors").json()["total"] == 24
+
+
+def test_replace_import_of_grippers_deletes_referencing_rows_only_with_cascade(client):
+    # The replace was refused for referenced grippers with "pass cascade=true", which the
+    # import did not accept.
+    export = client.get("/v1/grippers", params={"format": "csv"}).text
+    kept = [line for line in export.splitlines(keepends=True) if ",SAB 50," not in line and ",SAB 60," not in line]
+    assert len(kept) == 3
+    ids = {g["name"]: g["id"] for g in client.get("/v1/grippers").json()["items"]}
+    body = assert_problem(client.post("/v1/grippers:import", params={"mode": "replace"}, content="".join(kept),
+                                      headers=CSV), 422)
+    assert f"gripper {ids['SAB 50']}" in body["detail"] and "cascade=true" in body["detail"]
+    assert client.get("/v1/grippers").json()["total"] == 4
+    assert client.get("/v1/holding-factors").json()["total"] == 24
+    assert client.get("/v1/leakage-rates").json()["total"] == 16
+    assert_problem(client.post("/v1/grippers:import", params={"cascade": True}, content="".join(kept),
+                               headers=CSV), 422)                       # nothing to cascade in an upsert
+    resp = client.post("/v1/grippers:import", params={"mode": "replace", "cascade": True}, content="".join(kept),
+                       headers=CSV)
+    assert resp.status_code == 200, resp.text
+    assert {k: resp.json()[k] for k in ("created", "updated", "unchanged", "deleted")} == \
+        {"created": 0, "updated": 0, "unchanged": 2, "deleted": 2}
+    assert sorted(g["name"] for g in client.get("/v1/grippers").json()["items"]) == ["SAB 30", "SAB 40"]
+    for path, per_gripper in (("/v1/holding-factors", 6), ("/v1/leakage-rates", 4)):
+        rows = client.get(path, params={"limit": 500}).json()["items"]
+        assert sorted(r["gripper_id"] for r in rows) == sorted([ids["SAB 30"], ids["SAB 40"]] * per_gripper), path
+    assert client.get("/v1/surface-classes").json()["total"] == 6 and client.get("/v1/ejectors").json()["total"] == 3
+    assert client.get(f"/v1/grippers/{ids['SAB 60']}/versions").json()[-1]["operation"] == "delete"
+
+
 @pytest.mark.parametrize("bad_cell, column", [("abc", "internal_volume_cm3"), ("nan", "internal_volume_cm3"),
                                               ("-3", "internal_volume_cm3")])
 def test_bad_csv_row_changes_nothing(client, bad_cell, column):
