@@ -75,7 +75,7 @@ def _parse_com(value: Optional[str]) -> Optional[list[float]]:
     except ValueError:
         parts_ = []
     if len(parts_) != 3 or not all(math.isfinite(v) for v in parts_):
-        raise InvalidInput("center_of_mass_mm must be three finite numbers 'x,y,z' in the part's units",
+        raise InvalidInput("center_of_mass_mm must be three finite numbers 'x,y,z' in mm",
                            errors=[{"field": "center_of_mass_mm", "value": value, "problem": "expected x,y,z"}])
     return parts_
 
@@ -92,7 +92,8 @@ async def create_part(
     file_type: Annotated[Optional[str], Form(max_length=8, description="default: the file name's extension")] = None,
     roughness_rz_um: Annotated[Optional[float], Form(ge=0, le=1000, **Finite)] = None,
     mass_kg: Annotated[Optional[float], Form(gt=0, le=10000, **Finite)] = None,
-    center_of_mass_mm: Annotated[Optional[str], Form(description="x,y,z in the part's units")] = None,
+    center_of_mass_mm: Annotated[Optional[str], Form(description="x,y,z in mm, in the file's coordinate "
+                                                     "system, whatever the file's units")] = None,
     grip_side: Annotated[Literal["auto", "+z", "-z"], Form()] = "auto",
 ):
     """Upload a mesh. The bytes are stored with their sha256; the same bytes again return the
@@ -103,11 +104,9 @@ async def create_part(
                               errors=[{"field": "file", "limit": {"max_bytes": settings.max_upload_bytes}}])
     filename = file.filename or ""
     ft = file_type or (filename.rsplit(".", 1)[-1] if "." in filename else "")
+    # in mm as its name says (it was read in the file's units): every length the API takes and
+    # gives is in mm, the mesh is converted to mm on loading
     com = _parse_com(center_of_mass_mm)
-    if com is not None:
-        from gripdb.core.geometry.mesh_io import UNIT_TO_MM
-
-        com = [v * UNIT_TO_MM[units] for v in com]
     part, created = await run_in_threadpool(
         parts.create_part, session, data=data, file_type=ft, name=name or filename or "part", units=units,
         roughness_rz_um=roughness_rz_um, mass_kg=mass_kg, center_of_mass_mm=com, grip_side=grip_side,

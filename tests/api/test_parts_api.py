@@ -177,6 +177,19 @@ def test_placement_that_cannot_fit_says_why(client, plate_id):
                        json={"cup_count": 2, "diameter_mm": 60, "gripper_id": 1}).status_code == 422
 
 
+def test_center_of_mass_is_in_mm_whatever_the_file_units(client):
+    # It was read in the file's units: with units=m, "0.05,0.02,0" became 50 mm, 20 mm, and
+    # "50,20,0" put the centre of mass 50 m away.
+    metres = plate()
+    metres.apply_scale(0.001)                       # the 400 x 300 mm plate written in metres
+    resp = upload(client, stl_bytes(metres), units="m", center_of_mass_mm="50,20,0")
+    assert resp.status_code == 201, resp.text
+    assert resp.json()["center_of_mass_mm"] == [50.0, 20.0, 0.0]
+    geom = client.get(f"/v1/parts/{resp.json()['id']}/geometry", params={"diameter_mm": 40}).json()
+    assert np.allclose(geom["center_of_mass_mm"], [50.0, 20.0, 0.0], atol=1e-9)
+    assert geom["surface_area_mm2"] == pytest.approx(400.0 * 300.0, rel=1e-6)   # the mesh itself in mm
+
+
 def test_rotated_and_translated_upload_gives_the_same_answers(client, plate_id):
     import trimesh.transformations as tf
 
