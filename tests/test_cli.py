@@ -147,3 +147,82 @@ def test_replace_import_with_cascade_and_a_stale_export_from_the_command_line(tm
     assert failed.returncode == 2 and "CSV row 3, column 'version'" in failed.stderr, failed.stderr
     assert "at version 2, not 1" in failed.stderr
     assert ",1.9," in run(["data", "export", "grippers"], data).stdout     # SAB 30's edit was not kept either
+
+
+def test_serve_preparation_skips_an_example_part_over_the_face_limit(tmp_path, capsys):
+    # GRIPDB_MAX_MESH_FACES below the example door's face count made `gripdb serve` die with a
+    # traceback while seeding; the limit stands, the example is skipped with a warning.
+    from sqlalchemy import create_engine, func, select
+
+    from gripdb.cli import prepare_database
+    from gripdb.models import Ejector, Part
+    from gripdb.settings import Settings
+
+    settings = Settings(data_dir=tmp_path / "data", max_mesh_faces=1000)
+    settings.data_dir.mkdir()                   # as `gripdb serve` does before preparing
+    prepare_database(settings)
+    err = capsys.readouterr().err
+    assert "warning: the example part was not loaded" in err and "1000" in err, err
+    engine = create_engine(settings.resolved_database_url)
+    with engine.connect() as conn:
+        assert conn.execute(select(func.count()).select_from(Part)).scalar_one() == 0
+        assert conn.execute(select(func.count()).select_from(Ejector)).scalar_one() == 3   # the data set loaded
+    engine.dispose()
+    prepare_database(settings.model_copy(update={"max_mesh_faces": 4_000_000}))   # a later start with room
+    engine = create_engine(settings.resolved_database_url)
+    with engine.connect() as conn:
+        assert conn.execute(select(func.count()).select_from(Part)).scalar_one() == 1
+    engine.dispose()
+
+
+def test_command_line_runs_leave_other_queued_jobs_to_their_process(tmp_path):
+    # `gripdb dimension` / `recalculate` started a job engine that resumed every queued or
+    # running job in the database: on a live server's database, each such job got a second
+    # coordinator computing it again and racing the server to store the result.
+    import json
+
+    from gripdb.db import make_engine, make_session_factory
+    from gripdb.jobs import service
+    from gripdb.jobs.schemas import DimensioningRequest
+    from gripdb.settings import Settings
+    from tests.meshes import plate, stl_bytes
+
+    data = tmp_path / "data"
+    part = tmp_path / "plate.stl"
+    part.write_bytes(stl_bytes(plate()))
+    small = ["--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:100", "--minimum-mbar",
+             "100:700:100", "--variants", "1", "--parallel", "1", "--json"]
+    first = run(["dimension", str(part), *small], data)
+    assert first.returncode == 0, first.stderr[-2000:]
+    assert json.loads(first.stdout)["status"] == "succeeded"
+    engine = make_engine(Settings(data_dir=data).resolved_database_url)
+    factory = make_session_factory(engine)
+    with factory() as session, session.begin():
+        from gripdb.models import Part
+
+        part_id = session.query(Part.id).filter(Part.name == "plate.stl").scalar()
+        request = DimensioningRequest.model_validate({
+            "part_id": part_id, "cup_counts": [3], "diameters_mm": [40], "segmentation_variants": 1,
+            "reference": {"cup_count": 3, "diameter_mm": 40, "target_mbar": 600},
+            "pressure_grid": {"target_mbar": {"start": 300, "stop": 800, "step": 100},
+                              "minimum_mbar": {"start": 100, "stop": 700, "step": 100}}})
+        queued, _ = service.create_job(session, request, "a server's job")   # as the API queues it
+        queued_id = queued.id
+
+    def status():
+        with factory() as session:
+            job = service.get_job(session, queued_id)
+            return job.status, job.progress_done
+
+    plate_b = tmp_path / "plate_b.stl"
+    plate_b.write_bytes(stl_bytes(plate(width_mm=420.0)))
+    assert run(["dimension", str(plate_b), *small], data).returncode == 0
+    assert status() == ("queued", 0)
+    left = run(["recalculate", "--all", "--parallel", "1"], data)
+    assert left.returncode == 0, left.stderr[-2000:]
+    assert "recalculated 2 job(s)" in left.stdout and "left to the process running them" in left.stderr
+    assert queued_id in left.stderr and status() == ("queued", 0)
+    resumed = run(["recalculate", "--stale", "--resume", "--parallel", "1"], data)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert "recalculated 1 job(s)" in resumed.stdout and status()[0] == "succeeded"
+    engine.dispose()

@@ -54,6 +54,9 @@ def register(sub) -> None:
     group.add_argument("--all", action="store_const", dest="scope", const="all")
     p.set_defaults(scope="stale")
     p.add_argument("--parallel", type=int, default=None, help="Dask workers (default: cores)")
+    p.add_argument("--resume", action="store_true",
+                   help="also run the jobs left queued or running in the database (by an interrupted run); "
+                        "only when no server uses this database, which would be running them itself")
     p.add_argument("--data-dir", type=Path, default=None)
     p.set_defaults(func=cmd_recalculate)
 
@@ -68,13 +71,15 @@ def _parse_reference(text: str) -> dict:
 
 
 async def _run_jobs(settings, factory, job_ids: list[str], parallel: int | None, *, label: str) -> None:
+    """Run exactly ``job_ids`` to the end, with a progress bar; no other job of the database is
+    touched (one queued or running may be a live server's)."""
     from tqdm import tqdm
 
     from gripdb.jobs import service
     from gripdb.jobs.engine import JobEngine
 
     engine = JobEngine(factory, address=settings.dask_address, n_workers=parallel or settings.dask_workers)
-    await engine.start()
+    await engine.start(resume=False)
     try:
         for job_id in job_ids:
             engine.submit(job_id)
@@ -174,8 +179,14 @@ def cmd_recalculate(args) -> int:
     prepare_database(settings, quiet=True)
     engine, factory = _session(settings)
     with factory() as session, session.begin():
+        elsewhere = service.unfinished_jobs(session)      # before this command queues any
         rec = start_recalculation(session, args.scope)
-        job_ids = list(rec.job_ids)
+        job_ids = [j for j in rec.job_ids if j not in elsewhere]
+    if args.resume:
+        job_ids += elsewhere
+    elif elsewhere:
+        print(f"gripdb: {len(elsewhere)} job(s) already queued or running, left to the process running them "
+              "(a server, or --resume after an interrupted run): " + ", ".join(elsewhere), file=sys.stderr)
     if not job_ids:
         print(f"gripdb: nothing to recalculate ({args.scope})")
         engine.dispose()

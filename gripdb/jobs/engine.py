@@ -64,12 +64,16 @@ class JobEngine:
         self._running: dict[str, asyncio.Task] = {}
         self._client_lock: asyncio.Lock | None = None
 
-    async def start(self) -> None:
-        """Resume the jobs that were queued or running when the previous process stopped. The
-        cluster itself starts with the first job, so a process that serves only data costs nothing."""
+    async def start(self, *, resume: bool = True) -> None:
+        """With ``resume`` (the API's engine), resume the jobs that were queued or running when the
+        previous process stopped. A command-line run passes ``resume=False``: jobs queued or
+        running in the database may be a live server's, and a second coordinator would compute
+        them twice and race it to store the result. The cluster itself starts with the first
+        job, so a process that serves only data costs nothing."""
         self._client_lock = asyncio.Lock()
-        for job_id in await asyncio.to_thread(self._unfinished):
-            self.submit(job_id)
+        if resume:
+            for job_id in await asyncio.to_thread(self._unfinished):
+                self.submit(job_id)
 
     async def ensure_client(self):
         from distributed import Client, LocalCluster

@@ -12,15 +12,28 @@ EXAMPLE_MASS_KG = 6.0
 EXAMPLE_ROUGHNESS_RZ_UM = 2.0
 
 
-def seed_example_part(settings, session_factory, *, quiet: bool = False) -> None:
+def seed_example_part(settings, session_factory, *, quiet: bool = False) -> bool:
+    """Store the example part when the parts table is empty; True when it was stored now.
+
+    A configuration that refuses the example (``GRIPDB_MAX_MESH_FACES`` below its face count)
+    skips it with a warning on stderr: the operator's limit stands, and the service still starts
+    (it crashed ``gripdb serve`` before)."""
+    import sys
+
     from gripdb.core.geometry.example_part import example_part_stl_bytes
+    from gripdb.errors import GripdbError
     from gripdb.parts import service as parts
 
     with session_factory() as session, session.begin():
         if session.execute(select(func.count()).select_from(Part)).scalar_one():
-            return
-        part, _ = parts.create_part(session, data=example_part_stl_bytes(), file_type="stl", name=EXAMPLE_NAME,
-                                    units="mm", roughness_rz_um=EXAMPLE_ROUGHNESS_RZ_UM, mass_kg=EXAMPLE_MASS_KG,
-                                    max_faces=settings.max_mesh_faces)
+            return False
+        try:
+            part, _ = parts.create_part(session, data=example_part_stl_bytes(), file_type="stl", name=EXAMPLE_NAME,
+                                        units="mm", roughness_rz_um=EXAMPLE_ROUGHNESS_RZ_UM,
+                                        mass_kg=EXAMPLE_MASS_KG, max_faces=settings.max_mesh_faces)
+        except GripdbError as exc:
+            print(f"gripdb: warning: the example part was not loaded: {exc.detail}", file=sys.stderr)
+            return False
         if not quiet:
             print(f"gripdb: loaded the example part as part {part.id} ({part.face_count} faces)")
+        return True
