@@ -315,9 +315,20 @@ def export_csv(session: Session, spec: TableSpec, rows: Iterable[Any] | None = N
 
 
 def _csv_error(row_number: int, column: str, value: Any, problem: str,
-               error: type[GripdbError] = InvalidInput) -> GripdbError:
-    return error(f"CSV row {row_number}, column {column!r}: {problem}; nothing was imported",
-                 errors=[{"row": row_number, "column": column, "value": value, "problem": problem}])
+               error: type[GripdbError] = InvalidInput, limit: dict[str, Any] | None = None) -> GripdbError:
+    """The error of one CSV cell: row, column, value, problem and, where a bound was broken, the
+    ``limit`` (``{"ge": 0}``, ``{"max_rows": 100000}``), as the JSON API's 422s give it."""
+    entry = {"row": row_number, "column": column, "value": value, "problem": problem}
+    if limit:
+        entry["limit"] = limit
+    return error(f"CSV row {row_number}, column {column!r}: {problem}; nothing was imported", errors=[entry])
+
+
+def _pydantic_limit(err: dict[str, Any]) -> dict[str, Any] | None:
+    """The bound a pydantic error reports in its ``ctx`` (gt, ge, lt, le, lengths), if any."""
+    ctx = err.get("ctx") or {}
+    found = {k: ctx[k] for k in ("gt", "ge", "lt", "le", "max_length", "min_length") if k in ctx}
+    return found or None
 
 
 class CsvRow(NamedTuple):
@@ -349,7 +360,8 @@ def _whole_number(row_number: int, column: str, text: str | None) -> int | None:
     except ValueError:
         number = 0
     if not 1 <= number <= DB_INT_MAX:
-        raise _csv_error(row_number, column, text, f"must be blank or a whole number from 1 to {DB_INT_MAX}")
+        raise _csv_error(row_number, column, text, f"must be blank or a whole number from 1 to {DB_INT_MAX}",
+                         limit={"ge": 1, "le": DB_INT_MAX})
     return number
 
 
@@ -367,7 +379,7 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
     parsed: list[CsvRow] = []
     for n, raw in enumerate(reader, start=2):
         if n - 1 > MAX_CSV_ROWS:
-            raise _csv_error(n, "", None, f"more than {MAX_CSV_ROWS} rows")
+            raise _csv_error(n, "", None, f"more than {MAX_CSV_ROWS} rows", limit={"max_rows": MAX_CSV_ROWS})
         if None in raw:  # more cells than header columns
             raise _csv_error(n, "", raw[None], "more cells than header columns")
         # Blanks around names, references and numbers are dropped (hand-written "SAB 30, plane,
@@ -398,7 +410,7 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
         except ValidationError as exc:
             err = exc.errors()[0]
             column = ".".join(str(p) for p in err.get("loc", ())) or "(row)"
-            raise _csv_error(n, column, data.get(column, None), err["msg"]) from None
+            raise _csv_error(n, column, data.get(column, None), err["msg"], limit=_pydantic_limit(err)) from None
         values = model.model_dump()
         for key, value in values.items():
             if isinstance(value, float) and not math.isfinite(value):

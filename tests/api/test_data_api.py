@@ -409,6 +409,7 @@ def test_an_import_row_whose_id_belongs_to_another_row_is_a_409_and_changes_noth
     body = assert_problem(client.post("/v1/ejectors:import", content=export.replace(f"\r\n{ids['compact-1.0']},",
                                                                                     "\r\nx1,"), headers=CSV), 422)
     assert (body["errors"][0]["row"], body["errors"][0]["column"]) == (2, "id")
+    assert body["errors"][0]["limit"] == {"ge": 1, "le": 2**31 - 1}      # PostgreSQL's integer
 
 
 def test_a_holding_factor_moved_to_another_surface_class_under_its_id_is_a_409(client):
@@ -457,9 +458,11 @@ def test_replace_import_of_grippers_deletes_referencing_rows_only_with_cascade(c
     assert client.get(f"/v1/grippers/{ids['SAB 60']}/versions").json()[-1]["operation"] == "delete"
 
 
-@pytest.mark.parametrize("bad_cell, column", [("abc", "internal_volume_cm3"), ("nan", "internal_volume_cm3"),
-                                              ("-3", "internal_volume_cm3")])
-def test_bad_csv_row_changes_nothing(client, bad_cell, column):
+@pytest.mark.parametrize("bad_cell, column, limit", [("abc", "internal_volume_cm3", None),
+                                                     ("nan", "internal_volume_cm3", None),
+                                                     ("-3", "internal_volume_cm3", {"ge": 0}),
+                                                     ("10001", "internal_volume_cm3", {"le": 10000})])
+def test_bad_csv_row_changes_nothing(client, bad_cell, column, limit):
     before = client.get("/v1/grippers", params={"format": "csv"}).text
     ds_before = client.get("/v1/dataset").json()["version"]
     csv_text = ("name,family,diameter_mm,internal_volume_cm3\n"
@@ -469,6 +472,7 @@ def test_bad_csv_row_changes_nothing(client, bad_cell, column):
     body = assert_problem(client.post("/v1/grippers:import", content=csv_text,
                                       headers=WRITE | {"Content-Type": "text/csv"}), 422)
     assert body["errors"][0]["row"] == 4 and body["errors"][0]["column"] == column
+    assert body["errors"][0].get("limit") == limit        # the bound broken, as the JSON API gives it
     assert "row 4" in body["detail"]
     assert client.get("/v1/grippers", params={"format": "csv"}).text == before
     assert client.get("/v1/dataset").json()["version"] == ds_before
