@@ -17,6 +17,7 @@ from gripdb import __version__
 from gripdb.auth import ensure_api_keys
 from gripdb.db import make_engine, make_session_factory
 from gripdb.settings import Settings, get_settings
+from service.http import if_match_required_openapi
 from service.limits import BodySizeLimit
 from service.problems import install_problem_handlers, problem, problem_openapi, problem_responses
 
@@ -107,7 +108,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
 
     def openapi() -> dict:
         if app.openapi_schema is None:
-            app.openapi_schema = problem_openapi(default_openapi())
+            app.openapi_schema = if_match_required_openapi(problem_openapi(default_openapi()))
         return app.openapi_schema
 
     app.openapi = openapi

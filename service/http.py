@@ -11,6 +11,20 @@ from gripdb.errors import PreconditionFailed, PreconditionRequired
 _ETAG = re.compile(r'^(?:W/)?"v(\d+)"$')
 
 
+def if_match_required_openapi(schema: dict) -> dict:
+    """Declare If-Match required in the OpenAPI document, as the service behaves: every
+    operation taking it writes an existing row and answers 428 without it. The route takes it
+    as optional only so that its absence is that 428 (RFC 6585) and not a validation 422; a
+    generated client that read "optional" built calls that could only fail."""
+    for operations in schema.get("paths", {}).values():
+        for operation in operations.values():
+            for param in operation.get("parameters", []) if isinstance(operation, dict) else []:
+                if param.get("in") == "header" and param.get("name", "").lower() == "if-match":
+                    param["required"] = True
+                    param["schema"] = {"type": "string", "title": "If-Match"}
+    return schema
+
+
 def etag(version: int) -> str:
     return f'"v{version}"'
 

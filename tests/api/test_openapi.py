@@ -19,3 +19,25 @@ def test_schema_names_and_titles_are_plain_and_unique(client):
         assert name in schemas
     grid = spec["paths"]["/v1/calculations/grid"]["post"]["requestBody"]["content"]["application/json"]["schema"]
     assert grid["$ref"] == "#/components/schemas/GridRequest"
+
+
+def test_if_match_is_declared_required_on_every_write_to_an_existing_row(client):
+    # It was declared optional (anyOf string/null), so a generated client let callers leave it
+    # out, and every such call was a 428.
+    spec = client.get("/openapi.json").json()
+    seen = []
+    for path, operations in spec["paths"].items():
+        for method, operation in operations.items():
+            for param in operation.get("parameters", []):
+                if param["in"] == "header" and param["name"] == "If-Match":
+                    seen.append((method, path))
+                    assert param["required"] is True and param["schema"]["type"] == "string", (method, path)
+                    assert "428" in operation["responses"] and "412" in operation["responses"], (method, path)
+    assert {m for m, _ in seen} == {"put", "patch", "delete"}
+    assert ("delete", "/v1/grippers/{row_id}") in seen and len(seen) == 3 * 5   # three writes × five tables
+    # and the service still answers its absence with the 428 the document declares
+    gripper = client.get("/v1/grippers").json()["items"][0]
+    from tests.conftest import WRITE
+
+    resp = client.patch(f"/v1/grippers/{gripper['id']}", json={"notes": "x"}, headers=WRITE)
+    assert resp.status_code == 428 and resp.headers["content-type"].startswith("application/problem+json")
