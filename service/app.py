@@ -9,7 +9,7 @@ import importlib
 import logging
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI, Request
+from fastapi import Depends, FastAPI, Request
 from fastapi.middleware.cors import CORSMiddleware
 from sqlalchemy import Engine, text
 
@@ -17,6 +17,7 @@ from gripdb import __version__
 from gripdb.auth import ensure_api_keys
 from gripdb.db import make_engine, make_session_factory
 from gripdb.settings import Settings, get_settings
+from service.deps import reject_unknown_query_parameters
 from service.http import if_match_required_openapi
 from service.limits import BodySizeLimit
 from service.problems import install_problem_handlers, problem, problem_openapi, problem_responses
@@ -75,8 +76,10 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
                      "problem documents."),
         openapi_tags=TAGS,
         lifespan=lifespan,
+        dependencies=[Depends(reject_unknown_query_parameters)],
     )
     app.state.settings = settings
+    app.state.query_parameter_names = {}
     app.state.startup_hooks = []
     app.state.shutdown_hooks = []
     install_problem_handlers(app)

@@ -10,7 +10,7 @@ from fastapi.security import APIKeyHeader
 from sqlalchemy.orm import Session
 
 from gripdb.auth import key_matches
-from gripdb.errors import Forbidden, Unauthorized
+from gripdb.errors import Forbidden, InvalidInput, Unauthorized
 from gripdb.settings import Settings
 
 
@@ -53,3 +53,31 @@ def get_settings_dep(request: Request) -> Settings:
 
 SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
 IfMatch = Annotated[str | None, Header(alias="If-Match", description='ETag of the version you read, e.g. "v3"')]
+
+
+async def reject_unknown_query_parameters(request: Request) -> None:
+    """A 422 naming every query parameter the operation does not declare: a misspelt filter
+    (``/v1/grippers?nmae=SAB 30``) was ignored and answered with the whole table, as if it had
+    matched. The declared names are read from the app's own OpenAPI document (one source of
+    truth with what clients are generated from), once per operation. ``async`` so the check costs
+    no thread-pool hop on the calculator endpoints."""
+    if not request.query_params:
+        return
+    route = request.scope.get("route")
+    path = getattr(route, "path_format", None)
+    if path is None:        # no route matched: the 404/405 handler answers
+        return
+    method = "get" if request.method == "HEAD" else request.method.lower()
+    known: dict[tuple[str, str], frozenset[str]] = request.app.state.query_parameter_names
+    names = known.get((path, method))
+    if names is None:
+        operation = request.app.openapi().get("paths", {}).get(path, {}).get(method, {})
+        names = frozenset(p["name"] for p in operation.get("parameters", []) if p.get("in") == "query")
+        known[(path, method)] = names
+    unknown = sorted(set(request.query_params) - names)
+    if unknown:
+        allowed = ", ".join(sorted(names)) or "none"
+        raise InvalidInput(f"unknown query parameter(s) {', '.join(unknown)}; this operation takes: {allowed}",
+                           errors=[{"field": name, "value": request.query_params.get(name),
+                                    "problem": "unknown query parameter", "limit": {"allowed": sorted(names)}}
+                                   for name in unknown])

@@ -594,3 +594,20 @@ def test_restart_keeps_the_data(database_url, settings, session_factory):
                 rows = c.get("/v1/ejectors", params={"name": "big-one"}).json()["items"]
                 assert [r["suction_flow_l_min"] for r in rows] == [200.0]
         engine.dispose()
+
+
+def test_unknown_query_parameters_are_a_422_naming_them(client):
+    # A misspelt filter was ignored: /v1/grippers?nmae=SAB 30 answered with every gripper.
+    body = assert_problem(client.get("/v1/grippers", params={"nmae": "SAB 30"}), 422)
+    assert body["errors"] == [{"field": "nmae", "value": "SAB 30", "problem": "unknown query parameter",
+                               "limit": {"allowed": ["diameter_mm", "family", "format", "limit", "name", "offset"]}}]
+    assert "nmae" in body["detail"]
+    # the declared ones still work, on every kind of operation
+    assert client.get("/v1/grippers", params={"name": "SAB 30"}).json()["total"] == 1
+    assert client.get("/v1/holding-factors", params={"surface_class": "plane", "limit": 2}).status_code == 200
+    row = client.get("/v1/ejectors").json()["items"][0]
+    assert_problem(client.get(f"/v1/ejectors/{row['id']}", params={"verbose": "1"}), 422)
+    assert_problem(client.delete(f"/v1/ejectors/{row['id']}", params={"cascde": "true"},
+                                 headers=WRITE | {"If-Match": f'"v{row["version"]}"'}), 422)
+    assert client.get(f"/v1/ejectors/{row['id']}").status_code == 200          # nothing was deleted
+    assert_problem(client.post("/v1/calculations/air-consumption", params={"debug": "1"}, json={}), 422)
