@@ -22,7 +22,8 @@ router = APIRouter(tags=["dimensionings"])
 
 
 def _finished(session, job_id: str):
-    """(job, current result row); 404 for an unknown job, 409 while it has no result."""
+    """(job, current result row, stale reasons: [] when up to date); 404 for an unknown job, 409
+    while it has no result."""
     job = jobs.get_job(session, job_id)
     row = jobs.current_result(session, job)
     if row is None:
@@ -30,7 +31,13 @@ def _finished(session, job_id: str):
         if job.status == "failed":
             detail = f"dimensioning {job_id} failed without a result: {job.error or 'no error recorded'}"
         raise Conflict(detail, errors=[{"field": "job_id", "value": job_id, "problem": f"status {job.status}"}])
-    return job, row
+    return job, row, jobs.job_staleness(session, [job])[job.id] or []
+
+
+def _stale_headers(stale: list[str]) -> dict[str, str]:
+    """``Gripdb-Stale: true|false`` on every report and layout: a file saved from a result whose
+    data has changed since must say so, as the job's own JSON does."""
+    return {"Gripdb-Stale": "true" if stale else "false"}
 
 
 def _best_layout(job_id: str, result: dict[str, Any]) -> tuple[list[dict[str, Any]], float]:
@@ -41,8 +48,8 @@ def _best_layout(job_id: str, result: dict[str, Any]) -> tuple[list[dict[str, An
     return config["placement"]["cups"], float(result["best"]["diameter_mm"])
 
 
-def _figure_inputs(session, job_id: str) -> tuple[dict[str, Any], Any, str, str | None]:
-    job, row = _finished(session, job_id)
+def _figure_inputs(session, job_id: str) -> tuple[dict[str, Any], Any, str, str | None, list[str]]:
+    job, row, stale = _finished(session, job_id)
     part = parts.get_part(session, job.part_id)
     params = GeometryParams.from_dict(row.provenance["geometry_parameters"])
     geometry = part_geometry.analysed(session, part, params)
@@ -52,14 +59,18 @@ def _figure_inputs(session, job_id: str) -> tuple[dict[str, Any], Any, str, str 
              f"computed {prov.get('computed_at')}"]
     if prov.get("data_note"):
         notes.append(str(prov["data_note"]))
-    return row.result, geometry.outline, title, "\n".join(notes)
+    if stale:
+        title = "STALE — " + title
+        notes.append("STALE: the data it was computed from changed since (" + "; ".join(stale)
+                     + "); POST /v1/recalculations recomputes it")
+    return row.result, geometry.outline, title, "\n".join(notes), stale
 
 
 def _mesh_inputs(session, job_id: str):
-    job, row = _finished(session, job_id)
+    job, row, stale = _finished(session, job_id)
     cups, diameter = _best_layout(job_id, row.result)
     vertices, faces = parts.load_mesh(session, parts.get_part(session, job.part_id))
-    return job, vertices, faces, cups, diameter
+    return job, vertices, faces, cups, diameter, stale
 
 
 def _image(content_type: str) -> dict:
@@ -72,16 +83,18 @@ def get_report_svg(job_id: str, session: SessionDep):
     """The report figure: (a) the chosen layout on the part outline, (b) air consumption over
     (Δp, Δp − Δp_min) for the chosen configuration (paper Fig. 11), (c) the least air consumption
     per (n, d). 409 while the job has no result."""
-    result, outline, title, note = _figure_inputs(session, job_id)
-    return Response(report.render_report_svg(result, outline, title=title, footnote=note), media_type="image/svg+xml")
+    result, outline, title, note, stale = _figure_inputs(session, job_id)
+    return Response(report.render_report_svg(result, outline, title=title, footnote=note), media_type="image/svg+xml",
+                    headers=_stale_headers(stale))
 
 
 @router.get("/v1/dimensionings/{job_id}/report.png", operation_id="get_dimensioning_report_png",
             response_class=Response, responses=_image("image/png"))
 def get_report_png(job_id: str, session: SessionDep):
     """The report figure of ``report.svg`` as PNG."""
-    result, outline, title, note = _figure_inputs(session, job_id)
-    return Response(report.render_report_png(result, outline, title=title, footnote=note), media_type="image/png")
+    result, outline, title, note, stale = _figure_inputs(session, job_id)
+    return Response(report.render_report_png(result, outline, title=title, footnote=note), media_type="image/png",
+                    headers=_stale_headers(stale))
 
 
 @router.get("/v1/dimensionings/{job_id}/layout.glb", operation_id="get_dimensioning_layout_glb",
@@ -90,9 +103,10 @@ def get_layout_glb(job_id: str, session: SessionDep):
     """The part with one cylinder per cup of the best configuration (binary glTF; nodes ``part``
     and ``cup-<i>``; vertex data in the part's original mm, node scale 0.001 to glTF metres).
     409 while the job has no result or when it found no feasible configuration."""
-    job, vertices, faces, cups, diameter = _mesh_inputs(session, job_id)
+    job, vertices, faces, cups, diameter, stale = _mesh_inputs(session, job_id)
     return Response(report.layout_glb(vertices, faces, cups, diameter), media_type="model/gltf-binary",
-                    headers={"Content-Disposition": f'attachment; filename="dimensioning-{job.id}-layout.glb"'})
+                    headers={"Content-Disposition": f'attachment; filename="dimensioning-{job.id}-layout.glb"',
+                             **_stale_headers(stale)})
 
 
 @router.get("/v1/dimensionings/{job_id}/layout.stl", operation_id="get_dimensioning_layout_stl",
@@ -100,6 +114,7 @@ def get_layout_glb(job_id: str, session: SessionDep):
 def get_layout_stl(job_id: str, session: SessionDep):
     """The same layout as one binary STL in the part's original coordinates (mm): the part's faces
     first, then the cups' cylinders. 409 as for ``layout.glb``."""
-    job, vertices, faces, cups, diameter = _mesh_inputs(session, job_id)
+    job, vertices, faces, cups, diameter, stale = _mesh_inputs(session, job_id)
     return Response(report.layout_stl(vertices, faces, cups, diameter), media_type="model/stl",
-                    headers={"Content-Disposition": f'attachment; filename="dimensioning-{job.id}-layout.stl"'})
+                    headers={"Content-Disposition": f'attachment; filename="dimensioning-{job.id}-layout.stl"',
+                             **_stale_headers(stale)})

@@ -252,3 +252,24 @@ def test_operation_ids(client):
         assert path == "/v1/dimensionings/{job_id}/" + suffix
         assert list(op["responses"]["200"]["content"]) == [media]
         assert {"404", "409"} <= set(op["responses"])
+
+
+def test_reports_of_a_stale_result_say_so(client, finished):
+    # A report saved from a result whose data had changed since looked like a current one.
+    job_id = finished["id"]
+    for endpoint in ENDPOINTS:
+        assert client.get(f"/v1/dimensionings/{job_id}/{endpoint}").headers["Gripdb-Stale"] == "false", endpoint
+    root = ET.fromstring(client.get(f"/v1/dimensionings/{job_id}/report.svg").content)
+    assert "STALE" not in " ".join("".join(t.itertext()) for t in root.iter(SVG + "text"))
+    # change the leakage row of the best configuration's gripper: the result is stale
+    gripper_id = finished["result"]["best"]["gripper_id"]
+    leak = client.get("/v1/leakage-rates", params={"gripper_id": gripper_id}).json()["items"][0]
+    resp = client.patch(f"/v1/leakage-rates/{leak['id']}", json={"leak_rate_mbar_s": leak["leak_rate_mbar_s"] * 2},
+                        headers=WRITE | {"If-Match": f'"v{leak["version"]}"'})
+    assert resp.status_code == 200, resp.text
+    assert client.get(f"/v1/dimensionings/{job_id}").json()["stale"] is True
+    for endpoint in ENDPOINTS:
+        assert client.get(f"/v1/dimensionings/{job_id}/{endpoint}").headers["Gripdb-Stale"] == "true", endpoint
+    root = ET.fromstring(client.get(f"/v1/dimensionings/{job_id}/report.svg").content)
+    texts = " ".join("".join(t.itertext()) for t in root.iter(SVG + "text"))
+    assert texts.count("STALE") == 2 and f"leakage_rates row {leak['id']}" in texts, texts
