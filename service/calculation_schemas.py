@@ -255,5 +255,7 @@ class GridResponse(Output):
     reference: GridConfigurationResult | None
     best: GridCell | None = Field(description="least air among the feasible cells of all configurations")
     reference_best: GridCell | None
-    savings_vs_reference: float | None = Field(description="1 − C_best / C_reference,best")
-    savings_vs_continuous: float | None = Field(description="1 − C_best / (C_EJ·t_P) of the best configuration")
+    savings_vs_reference_percent: float | None = Field(
+        description="100·(1 − C_best / C_reference,best), in percent as a dimensioning job's savings")
+    savings_vs_continuous_percent: float | None = Field(
+        description="100·(1 − C_best / (C_EJ·t_P)) of the best configuration, in percent")

@@ -59,6 +59,11 @@ def _fields_under(prefix: str) -> Iterator[None]:
         raise
 
 
+def _percent(name: str, fraction: float | None) -> float | None:
+    """A saving given as a fraction (``pneumatics.GridChoice``) in percent, None for None."""
+    return None if fraction is None else _finite(name, 100.0 * fraction)
+
+
 def _finite(name: str, value: float | None) -> float | None:
     """A finite float, None for None; an overflow is refused rather than serialised as null."""
     if value is None:
@@ -520,7 +525,8 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
         reference=result(len(configs)) if reference is not None else None,
         best=_cell(grid, choice.best, evaluated, body.air_specific_energy_kwh_per_m3),
         reference_best=_cell(grid, choice.reference_best, evaluated, body.air_specific_energy_kwh_per_m3),
-        savings_vs_reference=_finite("savings_vs_reference", choice.savings_vs_reference),
-        savings_vs_continuous=_finite("savings_vs_continuous", choice.savings_vs_continuous))
+        # percent, as a job's savings (the fraction here was read as percent, 0.17 for 17 %)
+        savings_vs_reference_percent=_percent("savings_vs_reference_percent", choice.savings_vs_reference),
+        savings_vs_continuous_percent=_percent("savings_vs_continuous_percent", choice.savings_vs_continuous))
     # A Response is passed through as is; response_model above still documents the schema.
     return Response(content=GridResponse.__pydantic_serializer__.to_json(response), media_type="application/json")

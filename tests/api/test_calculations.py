@@ -317,9 +317,9 @@ def test_grid_reference_mode_by_hand(client):
     assert best["air_consumption_l"] == pytest.approx(1.6501529, rel=1e-6)
     assert best["energy_wh"] == pytest.approx(0.16501529, rel=1e-6)               # 1.65 l · 0.1 kWh/m³
     assert (ref_best["configuration"], ref_best["target_mbar"], ref_best["minimum_mbar"]) == (-1, 600.0, 500.0)
-    # savings: 1 − 1.6501529/2 = 0.1749236; vs continuous 1 − 1.6501529/(2 l/s · 5 s) = 0.8349847
-    assert out["savings_vs_reference"] == pytest.approx(0.1749236, rel=1e-5)
-    assert out["savings_vs_continuous"] == pytest.approx(0.8349847, rel=1e-6)
+    # savings: 1 − 1.6501529/2 = 17.49236 %; vs continuous 1 − 1.6501529/(2 l/s · 5 s) = 83.49847 %
+    assert out["savings_vs_reference_percent"] == pytest.approx(17.49236, rel=1e-5)
+    assert out["savings_vs_continuous_percent"] == pytest.approx(83.49847, rel=1e-6)
 
 
 def test_grid_load_mode_from_tables_and_positions(client):
@@ -345,7 +345,7 @@ def test_grid_load_mode_from_tables_and_positions(client):
     assert cfg["required_minimum_mbar"] == pytest.approx(254.6479, rel=1e-6)
     assert cfg["pushed_cups"] == [] and cfg["unbalanced_moment_nmm"] == pytest.approx(0.0, abs=1e-6)
     assert (cfg["suction_flow_l_min"], cfg["air_consumption_l_min"], cfg["max_vacuum_mbar"]) == (60.0, 90.0, 850.0)
-    assert out["reference"] is None and out["savings_vs_reference"] is None
+    assert out["reference"] is None and out["savings_vs_reference_percent"] is None
     # every feasible cell has Δp_min ≥ 254.6 → the first minimum column (200, 250) is never feasible
     assert not any(row[0] or row[1] for row in cfg["feasible"])
     best = out["best"]
@@ -432,7 +432,7 @@ def test_grid_configuration_errors_name_the_nested_field(client):
 def test_grid_infeasible_everywhere_is_200(client):
     # t_P = 0.1 s: no target is reached in time anywhere
     out = client.post(f"{URL}/grid", json=hand_grid_request(process_time_s=0.1)).json()
-    assert out["best"] is None and out["savings_vs_continuous"] is None
+    assert out["best"] is None and out["savings_vs_continuous_percent"] is None
     assert all(not f for row in out["configurations"][0]["feasible"] for f in row)
 
 
