@@ -322,19 +322,25 @@ def test_grid_reference_mode_by_hand(client):
     assert out["savings_vs_continuous_percent"] == pytest.approx(83.49847, rel=1e-6)
 
 
+def load_mode_grid(client, configurations: list[dict], **extra) -> dict:
+    """A grid request in load mode: 10 kg at 10 m/s² (load case I, safety 1: 100 N), Rz 5 µm,
+    ejector compact-1.5, Δp 300–800 and Δp_min 200–750 mbar in 50 mbar steps, t_P 10 s."""
+    return {"configurations": configurations,
+            "load": {"mass_kg": 10.0, "acceleration_m_s2": 0.0, "gravity_m_s2": 10.0, "load_case": "I",
+                     "safety_factor": 1.0},
+            "roughness_rz_um": 5.0, "ejector_id": ejector_id(client, "compact-1.5"),
+            "target_mbar": {"start": 300.0, "stop": 800.0, "step": 50.0},
+            "minimum_mbar": {"start": 200.0, "stop": 750.0, "step": 50.0}, "process_time_s": 10.0, **extra}
+
+
 def test_grid_load_mode_from_tables_and_positions(client):
     # 3 × SAB 50 (8.7 cm³ each) at (±100, 0) and (0, 100), distributor at the origin: each hose
     # 100 + 100 mm · 28.27433 mm² = 5.654867 cm³ → V = 40 + 3·(8.7 + 5.654867) = 83.064600 cm³.
     # Rz 5 µm: 8.0 mbar/s at 85 cm³ → L_sys = 3·8·85/83.0646 = 24.559198 mbar/s.
     # Load 10 kg · 10 m/s² · 1 = 100 N at the origin, which lies on the line of cups 1 and 2:
     # rigid → 50 N, 50 N, 0 N; Δp_req = 50e4/1963.495 = 254.6479 mbar (plane, nGOI 1).
-    body = {"configurations": [{"gripper_id": gripper_id(client, 50), "surface_class": "plane",
-                                "positions_mm": [[100.0, 0.0], [-100.0, 0.0], [0.0, 100.0]]}],
-            "load": {"mass_kg": 10.0, "acceleration_m_s2": 0.0, "gravity_m_s2": 10.0, "load_case": "I",
-                     "safety_factor": 1.0},
-            "roughness_rz_um": 5.0, "ejector_id": ejector_id(client, "compact-1.5"),
-            "target_mbar": {"start": 300.0, "stop": 800.0, "step": 50.0},
-            "minimum_mbar": {"start": 200.0, "stop": 750.0, "step": 50.0}, "process_time_s": 10.0}
+    body = load_mode_grid(client, [{"gripper_id": gripper_id(client, 50), "surface_class": "plane",
+                                    "positions_mm": [[100.0, 0.0], [-100.0, 0.0], [0.0, 100.0]]}])
     resp = client.post(f"{URL}/grid", json=body)
     assert resp.status_code == 200, resp.text
     out = resp.json()
@@ -360,12 +366,7 @@ def test_grid_configuration_that_tilts_is_infeasible_everywhere(client):
     # cannot be carried, so no vacuum holds the part; a third cup at (0, 100) carries it.
     two = {"gripper_id": gripper_id(client, 50), "surface_class": "plane", "positions_mm": [[100.0, 0.0], [-100.0, 0.0]]}
     three = dict(two, positions_mm=[[100.0, 0.0], [-100.0, 0.0], [0.0, 100.0]])
-    body = {"configurations": [two, three], "center_of_mass_mm": [0.0, 30.0],
-            "load": {"mass_kg": 10.0, "acceleration_m_s2": 0.0, "gravity_m_s2": 10.0, "load_case": "I",
-                     "safety_factor": 1.0},
-            "roughness_rz_um": 5.0, "ejector_id": ejector_id(client, "compact-1.5"),
-            "target_mbar": {"start": 300.0, "stop": 800.0, "step": 50.0},
-            "minimum_mbar": {"start": 200.0, "stop": 750.0, "step": 50.0}, "process_time_s": 10.0}
+    body = load_mode_grid(client, [two, three], center_of_mass_mm=[0.0, 30.0])
     resp = client.post(f"{URL}/grid", json=body)
     assert resp.status_code == 200, resp.text
     tilting, holding = resp.json()["configurations"]
