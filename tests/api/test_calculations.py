@@ -57,6 +57,47 @@ def test_air_consumption_hand_cycle(client):
     assert "energy_wh" not in body                                        # not asked
 
 
+def test_air_consumption_defaults_ambient_and_leak_reference_volume(client):
+    # HAND without ambient_mbar and leak_reference_volume_cm3: p_a = 1013.25 mbar, 50 mbar/s per
+    # cup at 85 cm³ → L_sys = 4·50·85/600 = 28.333333 mbar/s; t_L = 100/28.333333 = 3.5294118 s;
+    # t_E = 1.3·0.6 l·ln(1013.25/413.25)/1 l/s = 0.6995551 s; t_R = 0.78·ln(513.25/413.25) = 0.1690340 s;
+    # t_P − t_E = 4.3004449 = 1·(t_L + t_R) + 0.6019991, Δt < t_L (Eq. 8) → x = 1, y = 0.1705664, z = 0;
+    # t_on = t_E + t_R = 0.8685892 s; C = 2 l/s · t_on = 1.7371783 l; continuous 2 l/s · 5 s = 10 l.
+    body = {k: v for k, v in HAND.items() if k not in ("ambient_mbar", "leak_reference_volume_cm3")}
+    resp = client.post(f"{URL}/air-consumption", json=body)
+    assert resp.status_code == 200, resp.text
+    out = resp.json()
+    assert out["system_leak_rate_mbar_s"] == pytest.approx(28.333333, rel=1e-7)
+    assert out["evacuation_time_s"] == pytest.approx(0.6995551, rel=1e-6)
+    assert out["reevacuation_time_s"] == pytest.approx(0.1690340, rel=1e-6)
+    assert out["leak_phase_time_s"] == pytest.approx(3.5294118, rel=1e-7)
+    assert (out["full_cycles"], out["reevacuation_fraction"]) == (1, 0.0)
+    assert out["leak_fraction"] == pytest.approx(0.1705664, rel=1e-6)
+    assert out["ejector_on_time_s"] == pytest.approx(0.8685892, rel=1e-6)
+    assert out["air_consumption_l"] == pytest.approx(1.7371783, rel=1e-6)
+    assert out["continuous_air_consumption_l"] == pytest.approx(10.0)
+
+
+def test_target_at_the_ejector_maximum_is_feasible_and_above_it_is_not(client):
+    # The ejector's maximum is reachable (Δp ≤ Δp_max), in the scalar and the grid alike.
+    # Grid cell (650, 500) of the hand request (V 600 cm³, S 1 l/s, p_a 1000, L_sys 50, t_P 5):
+    # t_E = 0.78·ln(1000/350) = 0.8188613 s, t_R = 0.78·ln(500/350) = 0.2782065 s, t_L = 150/50 = 3 s;
+    # 5 − t_E = 4.1811387 = 1·(t_L + t_R) + 0.9029323 < t_L → x = 1, z = 0; t_on = 1.0970677 s;
+    # C = 2.1941354 l.
+    at_max = air(client, max_vacuum_mbar=650.0, target_mbar=650.0).json()
+    assert at_max["feasible"] is True and at_max["reason"] == "ok"
+    over = air(client, max_vacuum_mbar=650.0, target_mbar=650.5).json()
+    assert over["feasible"] is False and over["reason"] == "above_ejector_max"
+    out = client.post(f"{URL}/grid", json=hand_grid_request(
+        target_mbar={"start": 500.0, "stop": 800.0, "step": 150.0})).json()
+    assert out["target_mbar"] == [500.0, 650.0, 800.0]
+    cand = out["configurations"][0]
+    assert cand["feasible"][1] == [True, True, True]            # Δp_min 400, 500, 600 all below 650
+    assert cand["air_consumption_l"][1][1] == pytest.approx(2.1941354, rel=1e-6)
+    assert cand["ejector_on_time_s"][1][1] == pytest.approx(1.0970677, rel=1e-6)
+    assert cand["reason"][2] == ["above_ejector_max"] * 3
+
+
 def test_air_consumption_energy_when_asked(client):
     # 2.0 l = 0.002 m³ at 0.11 kWh/m³ = 0.22 Wh
     body = air(client, air_specific_energy_kwh_per_m3=0.11).json()
@@ -442,6 +483,7 @@ def test_outputs_are_finite_json(client):
     import json
 
     for resp in (air(client), client.post(f"{URL}/grid", json=hand_grid_request())):
+        assert resp.status_code == 200, resp.text
         json.loads(resp.text, parse_constant=lambda token: pytest.fail(f"non-finite {token} in response"))
 
 
