@@ -254,6 +254,12 @@ def _cup_arrays(area_mm2, ngoi, n: int | None = None) -> tuple[np.ndarray, np.nd
         # A cup with nGOI 0 holds nothing on this surface: the configuration is ungraspable there.
         raise InvalidInput("nGOI must be positive and finite for every cup (0 = not graspable)",
                            errors=[{"field": "ngoi", "value": g.tolist(), "limit": {"gt": 0}}])
+    if np.any(g * area <= 0):
+        # each positive, the product underflowed (nGOI 5e-324 on a 0.1 mm cup): it divides F_req
+        cup = int(np.flatnonzero(g * area <= 0)[0])
+        raise InvalidInput(f"nGOI·area of cup {cup} is too small to hold anything (it underflows to 0 mm²)",
+                           errors=[{"field": "ngoi", "cup_index": cup, "value": float(g[cup]),
+                                    "problem": "nGOI·area underflows; nGOI this small holds nothing"}])
     return area, g
 
 

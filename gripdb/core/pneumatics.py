@@ -326,8 +326,13 @@ def evaluate_cycle(*, dead_volume_cm3: float, system_leak_rate_mbar_s: float,
         energy_rate = _scalar("air_specific_energy_kwh_per_m3",
                               _limit("air_specific_energy_kwh_per_m3", air_specific_energy_kwh_per_m3, ge=0.0))
 
+    suction_l_s = suction / S_PER_MIN
+    if not suction_l_s > 0.0:       # positive in l/min, underflowed to 0 in l/s (5e-324 l/min)
+        raise InvalidInput("suction_flow_l_min is too small: it underflows to 0 l/s",
+                           errors=[{"field": "suction_flow_l_min", "value": suction,
+                                    "problem": "underflows to 0 in l/s", "limit": {"gt": 0}}])
     code, t_e, t_r, t_l, x, y, z, t_on = _cycle_point(
-        volume_cm3 / CM3_PER_L, leak, suction / S_PER_MIN, target, minimum, process,
+        volume_cm3 / CM3_PER_L, leak, suction_l_s, target, minimum, process,
         pa, kev, max_vac, required)
     consumption_l_s = consumption / S_PER_MIN
     air_l = None if t_on is None else consumption_l_s * t_on
@@ -436,7 +441,12 @@ def pressure_axis_points(start: float, stop: float, step: float) -> int:
     if stop < start:
         raise InvalidInput("a pressure range needs stop ≥ start",
                            errors=[{"field": "stop", "value": stop, "limit": {"ge": start}}])
-    return int(math.floor((stop - start) / step + 1e-9)) + 1
+    intervals = (stop - start) / step
+    if not intervals < 2.0**53:     # a step of 1e-310 over 800 mbar: inf points, no integer count
+        raise InvalidInput(f"a pressure step of {step!r} mbar gives too many points from {start:g} to {stop:g} mbar",
+                           errors=[{"field": "step", "value": step, "problem": "too small for the range",
+                                    "limit": {"ge": (stop - start) / 2.0**53}}])
+    return int(math.floor(intervals + 1e-9)) + 1
 
 
 def pressure_axis_mbar(start: float, stop: float, step: float, *, max_points: int | None = None) -> np.ndarray:

@@ -258,8 +258,14 @@ def calculate_holding_force(body: HoldingForceRequest, session: SessionDep) -> H
     _check_cups_apart(placed_xy, areas[placed], lambda j: f"cups.{placed[j]}.position_mm")
     positions = placed_xy if distribution == "rigid" else None      # rigid: every cup is placed
     load_point = (0.0, 0.0) if body.center_of_mass_mm is None else tuple(body.center_of_mass_mm[:2])
-    share = holding.load_share(force, areas, ngois, distribution=distribution, positions_mm=positions,
-                               load_point_mm=load_point)
+    try:
+        share = holding.load_share(force, areas, ngois, distribution=distribution, positions_mm=positions,
+                                   load_point_mm=load_point)
+    except InvalidInput as exc:
+        for error in exc.errors:        # the core names the cup by index: name the request's field
+            if error.get("field") == "ngoi" and "cup_index" in error:
+                error["field"] = f"cups.{error.pop('cup_index')}.ngoi"
+        raise
 
     warnings = []
     if distribution == "sum" and body.center_of_mass_mm is not None:
@@ -460,7 +466,6 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
 
     # --- what must be held, and each configuration's Δp_req -----------------------------------
     if body.reference is not None:
-        reference_capacity = float(np.sum(reference.ngoi * reference.areas_mm2))
         required_force = holding.reference_required_force_n(body.reference.target_mbar, reference.ngoi,
                                                             reference.areas_mm2)
     else:
@@ -474,11 +479,20 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
         distribution = body.distribution or ("sum" if body.reference is not None or c.positions_mm is None else "rigid")
         if distribution == "rigid" and c.positions_mm is None:
             raise _invalid(prefix + "positions_mm", "the rigid distribution needs the cup positions", problem="missing")
-        share = holding.load_share(required_force, c.areas_mm2, c.ngoi, distribution=distribution,
-                                   positions_mm=None if c.positions_mm is None else c.positions_mm[:, :2],
-                                   load_point_mm=load_point)
-        k_over = (float(np.sum(c.ngoi * c.areas_mm2)) / reference_capacity) if body.reference is not None else None
-        requirements.append((share, distribution, k_over))
+        with _fields_under(prefix):
+            share = holding.load_share(required_force, c.areas_mm2, c.ngoi, distribution=distribution,
+                                       positions_mm=None if c.positions_mm is None else c.positions_mm[:, :2],
+                                       load_point_mm=load_point)
+        k_over = None
+        required_mbar = share.required_vacuum_mbar
+        if body.reference is not None:
+            k_over = holding.oversizing_factor(c.ngoi, c.areas_mm2, reference.ngoi, reference.areas_mm2)
+            if distribution == "sum":
+                # Δp_req = Δp_ref / k (MODEL.md §1), as a job computes it: the round trip through
+                # F_req gave 600.0000000000001 mbar for a copy of a 600 mbar reference, and
+                # its own (Δp, 600) cells were "below_required_minimum"
+                required_mbar = float(holding.reference_required_vacuum_mbar(body.reference.target_mbar, k_over))
+        requirements.append((share, distribution, k_over, required_mbar))
 
     # --- the grid ---------------------------------------------------------------------------
     def column(attr):
@@ -490,14 +504,14 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
         suction_flow_l_min=column("suction_flow_l_min"), air_consumption_l_min=column("air_consumption_l_min"),
         target_mbar=target, minimum_mbar=minimum, process_time_s=body.process_time_s, max_vacuum_mbar=max_vacuum,
         # a layout that tilts holds at no Δp_min: every cell "below_required_minimum"
-        required_minimum_mbar=np.array([math.inf if r[0].tilts else r[0].required_vacuum_mbar for r in requirements]),
+        required_minimum_mbar=np.array([math.inf if r[0].tilts else r[3] for r in requirements]),
         ambient_mbar=body.ambient_mbar, evacuation_factor=body.evacuation_factor)
     reference_row = len(configs) if reference is not None else body.reference_index
     candidates = list(range(len(configs)))
     choice = pneumatics.choose_best(grid, reference_configuration=reference_row, candidate_configurations=candidates)
 
     def result(row: int) -> GridConfigurationResult:
-        c, (share, distribution, k_over) = evaluated[row], requirements[row]
+        c, (share, distribution, k_over, required_mbar) = evaluated[row], requirements[row]
         feasible = grid.feasible[row]
         # Built without re-validation (model_construct): every number was checked finite above
         # and the arrays come from the core as Python floats/bools/strings; validating ~10⁵
@@ -505,7 +519,7 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
         return GridConfigurationResult.model_construct(
             index=c.index, name=c.name, cup_count=c.cup_count, dead_volume_cm3=_finite("dead_volume_cm3", c.dead_volume_cm3),
             system_leak_rate_mbar_s=_finite("system_leak_rate_mbar_s", c.system_leak_rate_mbar_s),
-            required_minimum_mbar=_finite("required_minimum_mbar", share.required_vacuum_mbar),
+            required_minimum_mbar=_finite("required_minimum_mbar", required_mbar),
             oversizing_factor=_finite("oversizing_factor", k_over), distribution=distribution,
             unbalanced_moment_nmm=_finite("unbalanced_moment_nmm", share.unbalanced_moment_nmm),
             pushed_cups=np.flatnonzero(share.pushed).tolist(),

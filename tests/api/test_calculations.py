@@ -174,6 +174,7 @@ def test_infeasible_points_are_200_with_reason(client, over, reason, null_fields
     ({"max_vacuum_mbar": 1000.0}, "max_vacuum_mbar"),         # an ejector cannot pull below 0 mbar absolute
     ({"dead_volume_cm3": 5e-324}, "dead_volume_cm3"),         # L_sys = 4·50·150/V overflows: the volume is named
     ({"leak_scaling": "linear", "leak_reference_volume_cm3": 5e-324}, "leak_reference_volume_cm3"),
+    ({"suction_flow_l_min": 5e-324}, "suction_flow_l_min"),  # > 0 in l/min, 0 in l/s: was a ZeroDivisionError (500)
 ])
 def test_impossible_or_malformed_input_is_422_naming_the_field(client, over, field):
     assert field in problem_fields(air(client, **over))
@@ -278,6 +279,7 @@ def test_holding_force_collinear_cups_report_tilt(client):
     # two d 40 cups 10 mm apart overlap (radii need 40 mm); the second one is named
     ({"cups": [{"diameter_mm": 40.0, "position_mm": [0.0, 0.0]}, {"diameter_mm": 40.0, "position_mm": [10.0, 0.0]}]},
      "cups.1.position_mm"),
+    ({"cups": [{"diameter_mm": 0.1, "ngoi": 5e-324}]}, "cups.0.ngoi"),   # nGOI·A underflows: was a 500
 ])
 def test_holding_force_422(client, over, field):
     body = {"mass_kg": 10.0, "load_case": "I", "cups": [{"diameter_mm": 40.0}], **over}
@@ -434,6 +436,9 @@ def test_grid_configuration_that_tilts_is_infeasible_everywhere(client):
     ({"reference": {"target_mbar": 1000.0, "configuration": {
         "diameter_mm": 40.0, "cup_count": 2, "dead_volume_cm3": 600.0, "leak_rate_mbar_s": 50.0}}},
      "reference.target_mbar"),
+    ({"target_mbar": {"start": 100.0, "stop": 900.0, "step": 1e-310}}, "target_mbar.step"),  # inf points: was a 500
+    ({"configurations": [{"name": "4x0.1", "diameter_mm": 0.1, "ngoi": 5e-324, "cup_count": 4,
+                          "dead_volume_cm3": 600.0, "leak_rate_mbar_s": 50.0}]}, "configurations.0.ngoi"),
 ])
 def test_grid_422(client, over, field):
     fields = problem_fields(client.post(f"{URL}/grid", json=hand_grid_request(**over)))
@@ -493,3 +498,18 @@ def test_operation_ids(client):
     assert paths[f"{URL}/holding-force"]["post"]["operationId"] == "calculate_holding_force"
     assert paths[f"{URL}/grid"]["post"]["operationId"] == "calculate_grid"
     assert "422" in paths[f"{URL}/grid"]["post"]["responses"]
+
+
+def test_a_copy_of_the_reference_needs_exactly_its_vacuum(client):
+    # Δp_req = Δp_ref / k with k = 1 is 600 mbar exactly; the round trip through F_req gave
+    # 600.0000000000001, and the copy's own (650, 600) cell was "below_required_minimum".
+    same = {"diameter_mm": 30.0, "cup_count": 4, "dead_volume_cm3": 50.0, "leak_rate_mbar_s": 1.0}
+    body = hand_grid_request(configurations=[dict(same, name="copy")],
+                             reference={"target_mbar": 600.0, "configuration": same},
+                             target_mbar={"start": 650.0, "stop": 650.0, "step": 10.0},
+                             minimum_mbar={"start": 590.0, "stop": 610.0, "step": 10.0}, max_vacuum_mbar=900.0)
+    out = client.post(f"{URL}/grid", json=body).json()
+    copy = out["configurations"][0]
+    assert copy["oversizing_factor"] == 1.0 and copy["required_minimum_mbar"] == 600.0
+    assert copy["reason"] == [["below_required_minimum", "ok", "ok"]]
+    assert out["reference"]["required_minimum_mbar"] == 600.0

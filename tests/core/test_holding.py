@@ -305,3 +305,12 @@ def test_rigid_distribution_rejects_impossible_input(force, area, field):
     with pytest.raises(InvalidInput) as err:
         holding.rigid_load_distribution_n(force, area, [[100.0, 0.0], [-100.0, 0.0]])
     assert err.value.errors[0]["field"] == field
+
+
+def test_an_underflowing_ngoi_area_product_is_invalid_input():
+    # nGOI 5e-324 on a 0.1 mm cup: each factor > 0, the product 0 mm², which divided F_req (a 500).
+    area = math.pi * 0.1**2 / 4
+    for distribution, positions in (("sum", None), ("rigid", [[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])):
+        with pytest.raises(InvalidInput) as exc:
+            holding.load_share(10.0, area, [1.0, 5e-324, 1.0], distribution=distribution, positions_mm=positions)
+        assert (exc.value.errors[0]["field"], exc.value.errors[0]["cup_index"]) == ("ngoi", 1)

@@ -451,3 +451,17 @@ def test_grid_pickles_with_its_cycle_details():
                  "evacuation_time_s", "continuous_air_consumption_l"):
         assert_allclose(getattr(again, name), getattr(grid, name), rtol=0, atol=0, equal_nan=True)
     assert (again.reason == grid.reason).all() and (again.feasible == grid.feasible).all()
+
+
+def test_underflowing_inputs_are_invalid_input_not_arithmetic_errors():
+    # Found by fuzzing: a step of 1e-310 mbar made the point count int(inf) (OverflowError), and
+    # a suction flow of 5e-324 l/min, positive, became 0 l/s and divided the volume (ZeroDivisionError).
+    with pytest.raises(InvalidInput) as exc:
+        pn.pressure_axis_points(100.0, 900.0, 1e-310)
+    assert exc.value.errors[0]["field"] == "step"
+    assert pn.pressure_axis_points(100.0, 900.0, 800.0 / 2.0**52) == 2**52 + 1    # a huge count, but a count
+    with pytest.raises(InvalidInput) as exc:
+        pn.evaluate_cycle(dead_volume_cm3=100.0, system_leak_rate_mbar_s=1.0,
+                          suction_flow_l_min=5e-324, air_consumption_l_min=10.0, target_mbar=600.0,
+                          minimum_mbar=400.0, process_time_s=5.0)
+    assert exc.value.errors[0]["field"] == "suction_flow_l_min"
