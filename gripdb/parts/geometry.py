@@ -86,6 +86,17 @@ def require_graspable(grid, diameter_mm: float) -> None:
             errors=[{"field": "diameter_mm", "value": diameter_mm, "problem": "no graspable area for this diameter"}])
 
 
+def pitch_warnings(geometry: pipeline.PartGeometry) -> list[str]:
+    """A warning when the raster pitch used is coarser than the one asked for: the pitch is raised
+    so the part's raster stays within ``max_raster_pixels`` (MODEL.md §6.4), and a caller who
+    asked for 0.25 mm must not read the answer as resolved to 0.25 mm."""
+    asked, used = float(geometry.params.pitch_mm), float(geometry.pitch_mm)
+    if used <= asked * (1 + 1e-9):
+        return []
+    return [f"pitch_mm raised from {asked:g} to {used:g} mm: at {asked:g} mm the part's raster would exceed "
+            f"max_raster_pixels ({geometry.params.max_raster_pixels}); areas and edges are resolved to {used:g} mm"]
+
+
 def geometry_document(geometry: pipeline.PartGeometry, diameter_mm: float | None,
                       ngoi_by_class: dict[str, float] | None = None) -> dict[str, Any]:
     """The JSON of ``GET /v1/parts/{id}/geometry``."""
@@ -104,6 +115,7 @@ def geometry_document(geometry: pipeline.PartGeometry, diameter_mm: float | None
         "graspable": pipeline.graspable_geojson(geometry, diameter_mm),
         "parameters": geometry.params.to_dict(),
         "summary": summary,
+        "warnings": pitch_warnings(geometry),
     }
     if diameter_mm is not None:
         areas = pipeline.surface_class_areas(geometry, diameter_mm)

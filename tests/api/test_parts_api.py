@@ -310,3 +310,15 @@ def test_a_connection_lost_during_the_cache_write_is_a_503_not_a_500(client, pla
     monkeypatch.setattr(part_geometry, "store_geometry_blob", real_store)
     again = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5})
     assert again.status_code == 200
+
+
+def test_a_raised_pitch_is_reported(client):
+    # The raster pitch was raised silently: asked for 0.25 mm, a 1000 × 600 mm panel needs
+    # 4000 × 2400 = 9.6 M pixels > 2 M, so it was computed at a coarser pitch with no word of it.
+    panel = upload(client, stl_bytes(plate(width_mm=1000.0, height_mm=600.0, step_mm=50.0))).json()["id"]
+    fine = client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 0.25}).json()
+    assert fine["parameters"]["pitch_mm"] == 0.25
+    # the smallest pitch whose raster fits: 1000·600/p² ≤ 2e6 → p ≥ 0.548 mm (a little more for the pad)
+    assert 0.548 < fine["pitch_mm"] < 0.6
+    assert len(fine["warnings"]) == 1 and "pitch_mm raised from 0.25 to" in fine["warnings"][0]
+    assert client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 2.0}).json()["warnings"] == []
