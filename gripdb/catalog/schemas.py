@@ -16,7 +16,17 @@ from pydantic import BaseModel, ConfigDict, Field, computed_field, model_validat
 Name = Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9]([A-Za-z0-9 _.\-/+]*[A-Za-z0-9_.\-/+])?$")]
 Text = Annotated[str, Field(max_length=4000)]
 SurfaceClassName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[a-z][a-z0-9_]*$")]
-PositiveMm = Annotated[float, Field(gt=0, le=2000)]
+# Physical floors, not just "> 0": a row of 5e-324 (denormal garbage, seen in fuzzing) was stored
+# and every calculation using it underflowed. The floors lie far below any real suction cup or
+# ejector, so no measurement is refused.
+#: a cup diameter, mm: micro cups start near 1 mm
+CupDiameterMm = Annotated[float, Field(ge=0.1, le=2000)]
+#: an effective suction area, mm² (π·(0.1 mm)²/4 ≈ 0.008 mm²)
+EffectiveAreaMm2 = Annotated[float, Field(ge=0.005, le=4e6)]
+#: an ejector flow, l/min
+FlowLMin = Annotated[float, Field(ge=0.001, le=100000)]
+#: nGOI (MODEL.md §1: 0 < nGOI ≤ 1.5); below 0.001 a cup holds nothing worth computing
+Ngoi = Annotated[float, Field(ge=0.001, le=1.5, description="force on this geometry / manufacturer's force")]
 #: ids are 32-bit integers in every database; larger values are rejected, not overflowed
 DB_INT_MAX = 2**31 - 1
 RowId = Annotated[int, Field(ge=1, le=DB_INT_MAX)]
@@ -40,8 +50,8 @@ class GripperFields(_In):
     name: Name
     family: Annotated[str, Field(max_length=64)] = ""
     shape: Literal["circular"] = "circular"
-    diameter_mm: PositiveMm
-    effective_area_mm2: Annotated[float, Field(gt=0, le=4e6)] | None = Field(
+    diameter_mm: CupDiameterMm
+    effective_area_mm2: EffectiveAreaMm2 | None = Field(
         default=None, description="Effective suction area; default π·d²/4")
     internal_volume_cm3: Annotated[float, Field(ge=0, le=10000)]
     material: Annotated[str, Field(max_length=64)] = ""
@@ -52,8 +62,8 @@ class GripperPatch(_In):
     name: Name | None = None
     family: Annotated[str, Field(max_length=64)] | None = None
     shape: Literal["circular"] | None = None
-    diameter_mm: PositiveMm | None = None
-    effective_area_mm2: Annotated[float, Field(gt=0, le=4e6)] | None = None
+    diameter_mm: CupDiameterMm | None = None
+    effective_area_mm2: EffectiveAreaMm2 | None = None
     internal_volume_cm3: Annotated[float, Field(ge=0, le=10000)] | None = None
     material: Annotated[str, Field(max_length=64)] | None = None
     notes: Text | None = None
@@ -102,7 +112,7 @@ class SurfaceClassOut(_Out):
 class HoldingFactorFields(_In):
     gripper_id: RowId
     surface_class: SurfaceClassName
-    ngoi: Annotated[float, Field(gt=0, le=1.5, description="force on this geometry / manufacturer's force")]
+    ngoi: Ngoi
     sample_count: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
     std_dev: Annotated[float, Field(ge=0, le=10)] | None = None
     source: Text = ""
@@ -111,7 +121,7 @@ class HoldingFactorFields(_In):
 class HoldingFactorPatch(_In):
     gripper_id: RowId | None = None
     surface_class: SurfaceClassName | None = None
-    ngoi: Annotated[float, Field(gt=0, le=1.5)] | None = None
+    ngoi: Ngoi | None = None
     sample_count: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
     std_dev: Annotated[float, Field(ge=0, le=10)] | None = None
     source: Text | None = None
@@ -168,17 +178,17 @@ class LeakageRateOut(_Out):
 
 class EjectorFields(_In):
     name: Name
-    suction_flow_l_min: Annotated[float, Field(gt=0, le=100000)]
-    air_consumption_l_min: Annotated[float, Field(gt=0, le=100000)]
-    max_vacuum_mbar: Annotated[float, Field(gt=0, lt=1013.25)]
+    suction_flow_l_min: FlowLMin
+    air_consumption_l_min: FlowLMin
+    max_vacuum_mbar: Annotated[float, Field(ge=1, lt=1013.25)]
     source: Text = ""
 
 
 class EjectorPatch(_In):
     name: Name | None = None
-    suction_flow_l_min: Annotated[float, Field(gt=0, le=100000)] | None = None
-    air_consumption_l_min: Annotated[float, Field(gt=0, le=100000)] | None = None
-    max_vacuum_mbar: Annotated[float, Field(gt=0, lt=1013.25)] | None = None
+    suction_flow_l_min: FlowLMin | None = None
+    air_consumption_l_min: FlowLMin | None = None
+    max_vacuum_mbar: Annotated[float, Field(ge=1, lt=1013.25)] | None = None
     source: Text | None = None
 
 

@@ -611,3 +611,32 @@ def test_unknown_query_parameters_are_a_422_naming_them(client):
                                  headers=WRITE | {"If-Match": f'"v{row["version"]}"'}), 422)
     assert client.get(f"/v1/ejectors/{row['id']}").status_code == 200          # nothing was deleted
     assert_problem(client.post("/v1/calculations/air-consumption", params={"debug": "1"}, json={}), 422)
+
+
+@pytest.mark.parametrize("path, body, field, limit", [
+    ("/v1/grippers", {"name": "dust", "diameter_mm": 7e-127, "internal_volume_cm3": 1.0}, "diameter_mm", {"ge": 0.1}),
+    ("/v1/grippers", {"name": "dust", "diameter_mm": 30.0, "effective_area_mm2": 1e-300, "internal_volume_cm3": 1.0},
+     "effective_area_mm2", {"ge": 0.005}),
+    ("/v1/ejectors", {"name": "none", "suction_flow_l_min": 5e-324, "air_consumption_l_min": 10.0,
+                      "max_vacuum_mbar": 800.0}, "suction_flow_l_min", {"ge": 0.001}),
+    ("/v1/ejectors", {"name": "none", "suction_flow_l_min": 50.0, "air_consumption_l_min": 2.2e-308,
+                      "max_vacuum_mbar": 800.0}, "air_consumption_l_min", {"ge": 0.001}),
+    ("/v1/ejectors", {"name": "none", "suction_flow_l_min": 50.0, "air_consumption_l_min": 10.0,
+                      "max_vacuum_mbar": 1e-9}, "max_vacuum_mbar", {"ge": 1}),
+])
+def test_rows_below_physical_floors_are_refused(client, path, body, field, limit):
+    # Fuzzing stored a gripper of 7e-127 mm and an ejector of 5e-324 l/min ("> 0" was the only
+    # bound); every calculation using them underflowed, some into a 500.
+    total = client.get(path).json()["total"]
+    problem = assert_problem(client.post(path, json=body, headers=WRITE), 422)
+    assert [(e["field"], e["limit"]) for e in problem["errors"]] == [(field, limit)]
+    assert client.get(path).json()["total"] == total
+
+
+def test_an_ngoi_below_its_floor_is_refused(client):
+    gripper = client.get("/v1/grippers").json()["items"][0]
+    assert client.post("/v1/surface-classes", json={"name": "felt"}, headers=WRITE).status_code == 201
+    body = {"gripper_id": gripper["id"], "surface_class": "felt", "ngoi": 5e-324}
+    problem = assert_problem(client.post("/v1/holding-factors", json=body, headers=WRITE), 422)
+    assert [(e["field"], e["limit"]) for e in problem["errors"]] == [("ngoi", {"ge": 0.001})]
+    assert client.post("/v1/holding-factors", json=body | {"ngoi": 0.001}, headers=WRITE).status_code == 201
