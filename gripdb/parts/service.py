@@ -55,6 +55,8 @@ def create_part(session: Session, *, data: bytes, file_type: str, name: str, uni
     ft = mesh_io.normalise_file_type(file_type)
     loader = mesh_io.load_mesh_in_subprocess if in_subprocess else mesh_io.load_mesh
     vertices, faces = loader(data, ft, units, max_faces)
+    if center_of_mass_mm is not None:
+        _check_center_of_mass(center_of_mass_mm, vertices)
     part = Part(name=name, sha256=sha, file_type=ft, units=units, size_bytes=len(data),
                 face_count=int(len(faces)), vertex_count=int(len(vertices)), roughness_rz_um=roughness_rz_um,
                 mass_kg=mass_kg, center_of_mass_mm=center_of_mass_mm, grip_side=grip_side, summary={})
@@ -71,6 +73,24 @@ def create_part(session: Session, *, data: bytes, file_type: str, name: str, uni
             raise
         return existing, False
     return part, True
+
+
+def _check_center_of_mass(center_of_mass_mm: list[float], vertices: np.ndarray) -> None:
+    """The centre of mass of a body lies in the convex hull of its material, so within its
+    bounding box (with 1 % of the largest side for rounding); one outside (1e308, or 1 000 km off
+    a 60 mm part, both accepted before) is a wrong unit or a typo, and broke every later step."""
+    low, high = vertices.min(axis=0), vertices.max(axis=0)
+    slack = 0.01 * float((high - low).max())
+    com = np.asarray(center_of_mass_mm, dtype=float)
+    if np.all(com >= low - slack) and np.all(com <= high + slack):
+        return
+    raise InvalidInput(
+        f"center_of_mass_mm {[float(v) for v in com]} lies outside the part's bounding box "
+        f"{[round(float(v), 3) for v in low]}–{[round(float(v), 3) for v in high]} mm: a centre of mass "
+        "lies within the part (give it in mm, in the file's coordinate system)",
+        errors=[{"field": "center_of_mass_mm", "value": [float(v) for v in com],
+                 "problem": "outside the part's bounding box",
+                 "limit": {"min": [float(v) for v in low - slack], "max": [float(v) for v in high + slack]}}])
 
 
 def list_parts(session: Session, limit: int, offset: int) -> tuple[list[Part], int]:

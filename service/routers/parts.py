@@ -91,7 +91,8 @@ async def create_part(
     units: Annotated[Literal["mm", "m", "in"], Form()] = "mm",
     file_type: Annotated[Optional[str], Form(max_length=8, description="default: the file name's extension")] = None,
     roughness_rz_um: Annotated[Optional[float], Form(ge=0, le=1000, **Finite)] = None,
-    mass_kg: Annotated[Optional[float], Form(gt=0, le=10000, **Finite)] = None,
+    mass_kg: Annotated[Optional[float], Form(ge=0.001, le=10000, **Finite,
+                                             description="kg, 0.001 (1 g) to 10 000")] = None,
     center_of_mass_mm: Annotated[Optional[str], Form(description="x,y,z in mm, in the file's coordinate "
                                                      "system, whatever the file's units")] = None,
     grip_side: Annotated[Literal["auto", "+z", "-z"], Form()] = "auto",
@@ -216,11 +217,33 @@ class PlacementIn(StrictInput):
         return self
 
 
+#: GA fitness evaluations one synchronous placement may run: population × (generations + 1) ×
+#: variants. The schema's maxima allow 1000 × 5001 × 32 = 160 M, about 20 minutes of a request
+#: thread on these machines (4 M took 23 s); 1 M is a few seconds. A larger search is a
+#: dimensioning job, which runs on the Dask workers.
+MAX_SYNC_GA_EVALUATIONS = 1_000_000
+
+
+def _check_ga_budget(body: PlacementIn) -> None:
+    evaluations = body.population * (body.generations + 1) * body.variants
+    if evaluations > MAX_SYNC_GA_EVALUATIONS:
+        raise InvalidInput(
+            f"population × (generations + 1) × variants = {body.population} × {body.generations + 1} × "
+            f"{body.variants} = {evaluations} GA evaluations, more than {MAX_SYNC_GA_EVALUATIONS} for a synchronous "
+            "placement: lower one of them, or run a dimensioning job (POST /v1/dimensionings)",
+            errors=[{"field": name, "value": getattr(body, name),
+                     "limit": {"max_evaluations": MAX_SYNC_GA_EVALUATIONS}}
+                    for name in ("population", "generations", "variants")])
+
+
 @router.post("/v1/parts/{part_id}/placements", operation_id="place_cups", responses=problem_responses(404, 422))
 def place(part_id: RowIdPath, body: PlacementIn, session: SessionDep) -> dict:
-    """Place n cups of one gripper by the constrained GA (MODEL.md §6.8), synchronously."""
+    """Place n cups of one gripper by the constrained GA (MODEL.md §6.8), synchronously; at most
+    ``MAX_SYNC_GA_EVALUATIONS`` (1 000 000) fitness evaluations, population × (generations + 1) × variants."""
     from gripdb.catalog.schemas import suction_area_mm2
     from gripdb.jobs import compute
+
+    _check_ga_budget(body)
 
     part, geom = _geometry(session, part_id, body.geometry.model_dump())
     gripper = (repo.get_gripper(session, body.gripper_id) if body.gripper_id is not None

@@ -148,6 +148,10 @@ def test_idempotency_key(client, plate_part):
     # (2 × 2 + 1 reference) configurations × 4 ejectors × 1000 × 999 pressures: 2·10⁷ cells > 10⁶
     ({"pressure_grid": {"target_mbar": {"start": 1, "stop": 1000, "step": 1},
                         "minimum_mbar": {"start": 1, "stop": 999, "step": 1}}}, "pressure_grid"),
+    # below the physical floors: accepted before, and "best" results computed from them
+    ({"reference": {"cup_count": 3, "diameter_mm": 30.0, "target_mbar": 5e-324}}, "reference.target_mbar"),
+    ({"load": {"mass_kg": 5e-324, "load_case": "I"}}, "load.mass_kg"),
+    ({"hose": {"inner_diameter_mm": 5e-324}}, "hose.inner_diameter_mm"),
 ])
 def test_impossible_requests_are_422_now(client, plate_part, over, field):
     import json as _json

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+import trimesh
 
 from tests.conftest import WRITE
 from tests.meshes import plate, stl_bytes
@@ -322,3 +323,55 @@ def test_a_raised_pitch_is_reported(client):
     assert 0.548 < fine["pitch_mm"] < 0.6
     assert len(fine["warnings"]) == 1 and "pitch_mm raised from 0.25 to" in fine["warnings"][0]
     assert client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 2.0}).json()["warnings"] == []
+
+
+@pytest.mark.parametrize("scale, units, extent", [(1.0, "m", 400_000.0), (1e-4, "mm", 0.04)])
+def test_a_part_outside_the_size_range_is_422(client, scale, units, extent):
+    # A 400 × 300 mm plate declared in metres (400 m) and one of 0.04 mm: both were stored, and
+    # two triangles 1e12 mm apart were a "part" segmented at ±5e11 mm.
+    mesh = plate()
+    mesh.apply_scale(scale)
+    body = upload(client, stl_bytes(mesh), units=units)
+    assert body.status_code == 422, body.text
+    err = body.json()["errors"][0]
+    assert err["field"] == "file" and err["limit"] == {"ge": 1.0, "le": 100_000.0}
+    assert err["value"] == pytest.approx(extent, rel=1e-6)
+    assert client.get("/v1/parts").json()["total"] == 0
+
+
+def test_a_far_away_triangle_makes_the_part_422(client):
+    far = trimesh.Trimesh(vertices=np.vstack([plate().vertices, [[1e12, 0, 0], [1e12 + 10, 0, 0], [1e12, 10, 0]]]),
+                          faces=np.vstack([plate().faces, [[len(plate().vertices) + i for i in range(3)]]]),
+                          process=False)
+    ascii_stl = trimesh.exchange.stl.export_stl_ascii(far).encode()
+    resp = upload(client, ascii_stl, filename="far.stl")
+    assert resp.status_code == 422 and resp.json()["errors"][0]["field"] == "file", resp.text
+
+
+@pytest.mark.parametrize("com", ["1e308,1e308,1e308", "1e9,0,0", "0,0,250"])
+def test_a_center_of_mass_outside_the_part_is_422(client, com):
+    # 1e308 was stored; its preview.png was a 500 and its jobs failed ("initial points must be
+    # finite"). The plate spans ±200 × ±150 × 0 mm: z = 250 is 250 mm off its plane.
+    resp = upload(client, stl_bytes(plate()), center_of_mass_mm=com)
+    assert resp.status_code == 422, resp.text
+    err = resp.json()["errors"][0]
+    assert err["field"] == "center_of_mass_mm" and err["problem"] == "outside the part's bounding box"
+    assert err["limit"]["min"] == pytest.approx([-204.0, -154.0, -4.0]) and \
+        err["limit"]["max"] == pytest.approx([204.0, 154.0, 4.0])     # slack: 1 % of the 400 mm side
+    assert client.get("/v1/parts").json()["total"] == 0
+    assert upload(client, stl_bytes(plate()), center_of_mass_mm="203,-153,3.9").status_code == 201
+
+
+def test_a_mass_below_one_gram_is_422(client):
+    resp = upload(client, stl_bytes(plate()), mass_kg=5e-324)
+    assert resp.status_code == 422 and resp.json()["errors"][0]["field"] == "mass_kg", resp.text
+
+
+def test_a_synchronous_placement_over_its_evaluation_budget_is_422(client, plate_id):
+    # 1000 × 1001 × 4 evaluations ran 23 s in the request thread; the schema allowed 160 M (≈ 20 min).
+    body = {"cup_count": 3, "diameter_mm": 40, "population": 1000, "generations": 1000, "variants": 4}
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json=body)
+    assert resp.status_code == 422, resp.text
+    errors = resp.json()["errors"]
+    assert [e["field"] for e in errors] == ["population", "generations", "variants"]
+    assert errors[0]["limit"] == {"max_evaluations": 1_000_000} and "4004000" in resp.json()["detail"]

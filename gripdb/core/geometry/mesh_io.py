@@ -29,6 +29,12 @@ from gripdb.errors import GripdbError, InvalidInput, PayloadTooLarge, Unsupporte
 SUPPORTED_FILE_TYPES: tuple[str, ...] = ("stl", "ply", "obj", "step", "stp")
 #: length units accepted and their factor to mm
 UNIT_TO_MM: dict[str, float] = {"mm": 1.0, "m": 1000.0, "in": 25.4}
+#: Bounds on a part's largest bounding-box side, mm. Nothing a suction gripper handles is
+#: smaller than 1 mm or larger than 100 m (a wind-turbine blade); a file outside them is in
+#: other units than declared, or has stray geometry (two triangles 1e12 mm apart were accepted,
+#: and their "part" segmented at ±5e11 mm).
+MIN_PART_EXTENT_MM = 1.0
+MAX_PART_EXTENT_MM = 100_000.0
 
 _STL_HEADER_BYTES = 80
 _STL_RECORD = np.dtype([("normal", "<f4", (3,)), ("v", "<f4", (3, 3)), ("attr", "<u2")])  # 50 bytes
@@ -72,7 +78,8 @@ def load_mesh(data: bytes, file_type: str, units: str = "mm", max_faces: int = 4
     UnsupportedMediaType   file type not in :data:`SUPPORTED_FILE_TYPES`
     PayloadTooLarge        more than ``max_faces`` triangles
     InvalidInput           empty, unparseable, lying header, non-finite coordinates, indices out
-                           of range, only zero-area faces, a single triangle, bad ``units``
+                           of range, only zero-area faces, a single triangle, bad ``units``, a
+                           largest side outside [MIN_PART_EXTENT_MM, MAX_PART_EXTENT_MM]
     """
     ft = normalise_file_type(file_type)
     scale = _unit_scale(units)
@@ -94,7 +101,13 @@ def load_mesh(data: bytes, file_type: str, units: str = "mm", max_faces: int = 4
         if ft == "step":  # a STEP file declares its unit; cascadio hands over metres
             scale = file_scale
     vertices = vertices * scale if scale != 1.0 else vertices
-    validate_mesh_arrays(vertices, faces, max_faces=max_faces)
+    _, extent_mm = checked_face_areas(vertices, faces, max_faces=max_faces)
+    if not MIN_PART_EXTENT_MM <= extent_mm <= MAX_PART_EXTENT_MM:
+        raise InvalidInput(
+            f"the part's largest side is {extent_mm:.4g} mm in units {units!r}, outside "
+            f"{MIN_PART_EXTENT_MM:g}–{MAX_PART_EXTENT_MM:g} mm: check the units, or remove stray geometry",
+            errors=[{"field": "file", "value": extent_mm, "problem": "part extent out of range (mm)",
+                     "limit": {"ge": MIN_PART_EXTENT_MM, "le": MAX_PART_EXTENT_MM}}])
     return vertices, faces
 
 

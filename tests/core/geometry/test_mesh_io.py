@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gripdb.core.geometry import load_mesh, load_mesh_in_subprocess, sha256_hex, validate_mesh_arrays
-from gripdb.core.geometry.mesh_io import face_areas
+from gripdb.core.geometry.mesh_io import MAX_PART_EXTENT_MM, MIN_PART_EXTENT_MM, face_areas
 from gripdb.errors import InvalidInput, PayloadTooLarge, UnsupportedMediaType
 
 from .meshes import binary_stl, plate_facts, plate_with_hole
@@ -64,10 +64,26 @@ def test_binary_stl_loads_with_area_and_units(plate_stl):
     assert v.dtype == np.float64 and f.dtype == np.int64 and f.shape[1] == 3
     # float32 storage: area of the plate minus its (polygonal) hole to 1e-5
     assert face_areas(v, f).sum() == pytest.approx(plate_facts()["area"], rel=1e-4)
-    v_m, _ = load_mesh(plate_stl, "STL", "m")
     v_in, _ = load_mesh(plate_stl, ".stl", "in")
-    np.testing.assert_allclose(v_m, 1000.0 * v)
     np.testing.assert_allclose(v_in, 25.4 * v)
+    # in metres the plate would be hundreds of metres long (over MAX_PART_EXTENT_MM): a 10 mm
+    # pair of triangles stands in, as 10 m
+    v_mm, _ = load_mesh(ASCII_STL, "stl", "mm")
+    v_m, _ = load_mesh(ASCII_STL, "STL", "m")
+    np.testing.assert_allclose(v_m, 1000.0 * v_mm)
+
+
+def test_part_extent_bounds(plate_stl):
+    v, _ = load_mesh(plate_stl, "stl", "mm")
+    side = float((v.max(axis=0) - v.min(axis=0)).max())
+    with pytest.raises(InvalidInput) as exc:
+        load_mesh(plate_stl, "stl", "m")                       # 1000 × side mm > 100 m
+    assert exc.value.errors[0]["value"] == pytest.approx(1000.0 * side)
+    assert exc.value.errors[0]["limit"] == {"ge": MIN_PART_EXTENT_MM, "le": MAX_PART_EXTENT_MM}
+    tiny = ASCII_STL.replace(b"10 ", b"0.0001 ")                # 0.1 µm-sized triangles
+    assert tiny != ASCII_STL
+    with pytest.raises(InvalidInput, match="largest side"):
+        load_mesh(tiny, "stl", "mm")
 
 
 @pytest.mark.parametrize("data, ft", [(ASCII_STL, "stl"), (TWO_TRIANGLES_OBJ, "obj"), (ASCII_PLY, "ply")])
@@ -217,8 +233,8 @@ def test_validate_arrays_names_the_fault():
 
 # ---------------------------------------------------------------------------------- subprocess
 def test_subprocess_parse_returns_arrays_and_errors(plate_stl):
-    v, f = load_mesh_in_subprocess(plate_stl, "stl", "m", 100_000)
-    v_local, f_local = load_mesh(plate_stl, "stl", "m", 100_000)
+    v, f = load_mesh_in_subprocess(plate_stl, "stl", "in", 100_000)
+    v_local, f_local = load_mesh(plate_stl, "stl", "in", 100_000)
     np.testing.assert_array_equal(v, v_local)
     np.testing.assert_array_equal(f, f_local)
     n = int.from_bytes(plate_stl[80:84], "little")
