@@ -7,7 +7,7 @@ from fastapi.concurrency import run_in_threadpool
 from pydantic import Field, model_validator
 
 from gripdb.catalog.schemas import DB_INT_MAX
-from gripdb.errors import InvalidInput, PayloadTooLarge
+from gripdb.errors import Conflict, InvalidInput, PayloadTooLarge
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 from gripdb.repositories import data as repo
@@ -83,22 +83,24 @@ def _parse_com(value: Optional[str]) -> Optional[list[float]]:
 @router.post("/v1/parts", operation_id="create_part", status_code=201, response_model=PartOut,
              dependencies=[WriteKey], responses={200: {"description": "the same bytes were stored before",
                                                        "model": PartOut},
-                                                 **problem_responses(401, 403, 413, 415, 422)})
+                                                 **problem_responses(401, 403, 409, 413, 415, 422)})
 async def create_part(
     response: Response, session: SessionDep, settings: SettingsDep,
     file: Annotated[UploadFile, File(description="STL (binary/ASCII), PLY, OBJ or STEP")],
     name: Annotated[Optional[str], Form(max_length=200)] = None,
-    units: Annotated[Literal["mm", "m", "in"], Form()] = "mm",
+    units: Annotated[Optional[Literal["mm", "m", "in"]], Form(description="default mm")] = None,
     file_type: Annotated[Optional[str], Form(max_length=8, description="default: the file name's extension")] = None,
     roughness_rz_um: Annotated[Optional[float], Form(ge=0, le=1000, **Finite)] = None,
     mass_kg: Annotated[Optional[float], Form(ge=0.001, le=10000, **Finite,
                                              description="kg, 0.001 (1 g) to 10 000")] = None,
     center_of_mass_mm: Annotated[Optional[str], Form(description="x,y,z in mm, in the file's coordinate "
                                                      "system, whatever the file's units")] = None,
-    grip_side: Annotated[Literal["auto", "+z", "-z"], Form()] = "auto",
+    grip_side: Annotated[Optional[Literal["auto", "+z", "-z"]], Form(description="default auto")] = None,
 ):
     """Upload a mesh. The bytes are stored with their sha256; the same bytes again return the
-    stored part (200). Parsing runs in a child process with a memory cap."""
+    stored part (200), unless a field given with them differs from the stored part's (409: the
+    stored part is not changed, and the new values would not be used). Parsing runs in a child
+    process with a memory cap."""
     data = await file.read(settings.max_upload_bytes + 1)
     if len(data) > settings.max_upload_bytes:
         raise PayloadTooLarge(f"the file exceeds {settings.max_upload_bytes} bytes",
@@ -109,13 +111,29 @@ async def create_part(
     # gives is in mm, the mesh is converted to mm on loading
     com = _parse_com(center_of_mass_mm)
     part, created = await run_in_threadpool(
-        parts.create_part, session, data=data, file_type=ft, name=name or filename or "part", units=units,
-        roughness_rz_um=roughness_rz_um, mass_kg=mass_kg, center_of_mass_mm=com, grip_side=grip_side,
+        parts.create_part, session, data=data, file_type=ft, name=name or filename or "part", units=units or "mm",
+        roughness_rz_um=roughness_rz_um, mass_kg=mass_kg, center_of_mass_mm=com, grip_side=grip_side or "auto",
         max_faces=settings.max_mesh_faces)
     if not created:
+        _same_as_stored(part, {"units": units, "roughness_rz_um": roughness_rz_um, "mass_kg": mass_kg,
+                               "center_of_mass_mm": com, "grip_side": grip_side})
         response.status_code = 200
     response.headers["Location"] = f"/v1/parts/{part.id}"
     return PartOut.model_validate(part)
+
+
+def _same_as_stored(part, given: dict) -> None:
+    """409 when the same bytes come with other values than the stored part has: they were
+    dropped without a word (the same file in m instead of mm is a part 1000 times larger). The
+    name is not compared: a file is often uploaded again under another name."""
+    differ = [{"field": field, "value": value, "problem": f"part {part.id} (the same bytes) has {getattr(part, field)!r}",
+               "stored": getattr(part, field)}
+              for field, value in given.items() if value is not None and value != getattr(part, field)]
+    if differ:
+        fields = ", ".join(d["field"] for d in differ)
+        raise Conflict(f"these bytes are stored as part {part.id} with other {fields}; the stored part is kept "
+                       "unchanged. Upload without those fields to use it as stored, or delete it first",
+                       errors=differ)
 
 
 @router.get("/v1/parts", operation_id="list_parts", response_model=PartPage)

@@ -375,3 +375,19 @@ def test_a_synchronous_placement_over_its_evaluation_budget_is_422(client, plate
     errors = resp.json()["errors"]
     assert [e["field"] for e in errors] == ["population", "generations", "variants"]
     assert errors[0]["limit"] == {"max_evaluations": 1_000_000} and "4004000" in resp.json()["detail"]
+
+
+def test_the_same_bytes_with_other_values_are_a_409_and_the_stored_part_is_kept(client, plate_id):
+    # Re-uploading the bytes as units=m with a mass answered 200 with the stored mm part, mass
+    # 3 kg: the new values were dropped without a word.
+    data = stl_bytes(plate())
+    stored = client.get(f"/v1/parts/{plate_id}").json()
+    resp = upload(client, data, units="in", mass_kg=4.5, roughness_rz_um=2.0)
+    assert resp.status_code == 409, resp.text
+    errors = {e["field"]: e for e in resp.json()["errors"]}
+    assert set(errors) == {"units", "mass_kg"}                       # roughness 2.0 is what is stored
+    assert (errors["units"]["value"], errors["units"]["stored"]) == ("in", "mm")
+    assert (errors["mass_kg"]["value"], errors["mass_kg"]["stored"]) == (4.5, 3.0)
+    assert client.get(f"/v1/parts/{plate_id}").json() == stored
+    same = upload(client, data, mass_kg=3.0, name="another name")     # equal values, other name: the part
+    assert same.status_code == 200 and same.json()["id"] == plate_id
