@@ -128,6 +128,18 @@ def validation_errors(exc_errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 broken["position"] = loc[-1]
             out.append(broken)
             continue
+        ctx = err.get("ctx") or {}
+        if ctx.get("fields"):
+            # a cross-field rule (gripdb.validation.cross_field_error): one entry per field it
+            # concerns, under the model's location, with that field's value
+            given = err.get("input") if isinstance(err.get("input"), dict) else {}
+            for name in ctx["fields"]:
+                entry = {"field": _field_path((*loc, name)), "problem": err.get("msg", "invalid"),
+                         "code": err.get("type", "invalid")}
+                if name in given:
+                    entry["value"] = given[name]
+                out.append(entry)
+            continue
         entry: dict[str, Any] = {
             "field": _field_path(loc),
             "problem": err.get("msg", "invalid"),
@@ -135,7 +147,6 @@ def validation_errors(exc_errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
         }
         if "input" in err and err.get("type") != "missing":
             entry["value"] = err["input"]
-        ctx = err.get("ctx") or {}
         for key in ("gt", "ge", "lt", "le", "max_length", "min_length", "expected"):
             if key in ctx:
                 entry["limit"] = {key: ctx[key]}

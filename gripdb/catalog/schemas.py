@@ -12,6 +12,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, computed_field, model_validator
 
+from gripdb.validation import cross_field_error
+
 # a name starts and ends with a letter, digit or mark, so no name is changed by trimming it
 Name = Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9]([A-Za-z0-9 _.\-/+]*[A-Za-z0-9_.\-/+])?$")]
 Text = Annotated[str, Field(max_length=4000)]
@@ -143,7 +145,7 @@ class _RzRange:
     def _range(self):
         lo, hi = getattr(self, "rz_min_um"), getattr(self, "rz_max_um")
         if lo is not None and hi is not None and not hi > lo:
-            raise ValueError(f"rz_max_um ({hi}) must exceed rz_min_um ({lo})")
+            raise cross_field_error(f"rz_max_um ({hi}) must exceed rz_min_um ({lo})", "rz_max_um", "rz_min_um")
         return self
 
 

@@ -409,7 +409,9 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
             model = spec.fields.model_validate(data, strict=False)
         except ValidationError as exc:
             err = exc.errors()[0]
-            column = ".".join(str(p) for p in err.get("loc", ())) or "(row)"
+            # a cross-field rule names its fields in ctx (gripdb.validation): the first is the cell to fix
+            fields = (err.get("ctx") or {}).get("fields") or []
+            column = ".".join(str(p) for p in err.get("loc", ())) or (fields[0] if fields else "(row)")
             raise _csv_error(n, column, data.get(column, None), err["msg"], limit=_pydantic_limit(err)) from None
         values = model.model_dump()
         for key, value in values.items():

@@ -8,6 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from gripdb.catalog.schemas import RowId
 from gripdb.loads import HandlingLoad
+from gripdb.validation import cross_field_error
 
 
 class _In(BaseModel):
@@ -24,9 +25,9 @@ class PressureRange(_In):
     @model_validator(mode="after")
     def _order(self):
         if self.stop < self.start:
-            raise ValueError(f"stop ({self.stop}) must not be below start ({self.start})")
+            raise cross_field_error(f"stop ({self.stop}) must not be below start ({self.start})", "stop", "start")
         if (self.stop - self.start) / self.step > 2000:
-            raise ValueError("more than 2000 points on one pressure axis")
+            raise cross_field_error("more than 2000 points on one pressure axis", "step")
         return self
 
 
@@ -47,7 +48,7 @@ class ReferenceSpec(_In):
     @model_validator(mode="after")
     def _one_gripper(self):
         if (self.gripper_id is None) == (self.diameter_mm is None):
-            raise ValueError("give exactly one of gripper_id or diameter_mm")
+            raise cross_field_error("give exactly one of gripper_id or diameter_mm", "gripper_id", "diameter_mm")
         return self
 
 
@@ -112,9 +113,10 @@ class DimensioningRequest(_In):
     @model_validator(mode="after")
     def _choices(self):
         if (self.gripper_ids is None) == (self.diameters_mm is None):
-            raise ValueError("give exactly one of gripper_ids or diameters_mm")
+            raise cross_field_error("give exactly one of gripper_ids or diameters_mm", "gripper_ids", "diameters_mm")
         if self.reference is None and self.load is None:
-            raise ValueError("give reference (the paper's mode) and/or load (what must be held)")
+            raise cross_field_error("give reference (the paper's mode) and/or load (what must be held)",
+                                    "reference", "load")
         return self
 
     @field_validator("cup_counts", "gripper_ids", "diameters_mm", "ejector_ids")

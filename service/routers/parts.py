@@ -11,6 +11,7 @@ from gripdb.errors import Conflict, InvalidInput, PayloadTooLarge
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 from gripdb.repositories import data as repo
+from gripdb.validation import cross_field_error
 from service.deps import SessionDep, SettingsDep, WriteKey
 from service.problems import problem_responses
 from service.schemas import Offset, Output, RowIdPath, StrictInput
@@ -231,7 +232,7 @@ class PlacementIn(StrictInput):
     @model_validator(mode="after")
     def _one(self):
         if (self.gripper_id is None) == (self.diameter_mm is None):
-            raise ValueError("give exactly one of gripper_id or diameter_mm")
+            raise cross_field_error("give exactly one of gripper_id or diameter_mm", "gripper_id", "diameter_mm")
         return self
 
 

@@ -133,7 +133,7 @@ def test_idempotency_key(client, plate_part):
     ({"diameters_mm": [33.0]}, "diameters_mm[0]"),
     ({"ejector_ids": [999]}, "ejector_ids[0]"),
     ({"part_id": 999}, "part_id"),
-    ({"reference": None, "load": None}, "body"),
+    ({"reference": None, "load": None}, "reference"),       # and "load": the rule names both
     ({"load": {"mass_kg": 3.0, "acceleration_m_s2": -9.81}}, "load.acceleration_m_s2"),
     ({"load": {"mass_kg": 3.0, "load_case": "I", "load_angle_deg": 30.0}}, "load.load_angle_deg"),
     ({"load": {"load_case": "I"}, "reference": None, "part_id": "PART_WITHOUT_MASS"}, "load.mass_kg"),
@@ -452,3 +452,34 @@ def test_a_job_resumed_under_other_code_places_those_configurations_again(client
     assert job["provenance"]["task_code_versions"] == [code_version()] and job["stale"] is False
     volumes = {c["cup_count"]: c["dead_volume_cm3"] for c in job["result"]["configurations"] if c["feasible"]}
     assert volumes[4] < 1000.0           # placed again, not the old task's result
+
+
+def test_cross_field_rules_name_their_fields(client, plate_part):
+    # A rule across fields ("give exactly one of gripper_ids or diameters_mm") came out as the
+    # field "body", pointing at nothing a client could highlight.
+    both = job_body(plate_part, gripper_ids=[1])
+    resp = client.post("/v1/dimensionings", json=both, headers=WRITE)
+    assert resp.status_code == 422, resp.text
+    errors = resp.json()["errors"]
+    assert [(e["field"], e.get("value")) for e in errors] == [("gripper_ids", [1]), ("diameters_mm", [30.0, 40.0])]
+    assert errors[0]["problem"] == "give exactly one of gripper_ids or diameters_mm"
+    ref = job_body(plate_part, reference={"cup_count": 3, "target_mbar": 600.0})
+    fields = [e["field"] for e in client.post("/v1/dimensionings", json=ref, headers=WRITE).json()["errors"]]
+    assert fields == ["reference.gripper_id", "reference.diameter_mm"]
+    grid = job_body(plate_part, pressure_grid={"target_mbar": {"start": 600, "stop": 500, "step": 50}})
+    fields = [e["field"] for e in client.post("/v1/dimensionings", json=grid, headers=WRITE).json()["errors"]]
+    assert fields == ["pressure_grid.target_mbar.stop", "pressure_grid.target_mbar.start"]
+    placement = client.post(f"/v1/parts/{plate_part}/placements", json={"cup_count": 3})
+    assert [e["field"] for e in placement.json()["errors"]] == ["gripper_id", "diameter_mm"]
+    assert client.get("/v1/dimensionings").json()["total"] == 0
+
+
+def test_a_reversed_roughness_range_names_its_column(client):
+    gripper = client.get("/v1/grippers").json()["items"][0]
+    body = {"gripper_id": gripper["id"], "rz_min_um": 50.0, "rz_max_um": 40.0, "leak_rate_mbar_s": 1.0}
+    resp = client.post("/v1/leakage-rates", json=body, headers=WRITE)
+    assert resp.status_code == 422
+    assert [(e["field"], e["value"]) for e in resp.json()["errors"]] == [("rz_max_um", 40.0), ("rz_min_um", 50.0)]
+    csv_text = f"gripper_id,rz_min_um,rz_max_um,leak_rate_mbar_s\n{gripper['id']},50,40,1\n"
+    resp = client.post("/v1/leakage-rates:import", content=csv_text, headers=WRITE | {"Content-Type": "text/csv"})
+    assert resp.status_code == 422 and resp.json()["errors"][0]["column"] == "rz_max_um", resp.text
