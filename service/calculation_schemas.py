@@ -27,7 +27,7 @@ Distribution = Literal["sum", "rigid"]
 Pressure = Annotated[float, Field(ge=0.0, le=2000.0)]
 Position = Annotated[list[Annotated[float, Field(ge=-1e5, le=1e5)]], Field(min_length=2, max_length=3)]
 SurfaceClassName = Annotated[str, Field(min_length=1, max_length=64)]
-Ngoi = Annotated[float, Field(gt=0.0, le=1.5)]
+Ngoi = Annotated[float, Field(ge=0.001, le=1.5)]     # the data tables' floor
 MAX_CUPS = 1000
 
 
@@ -102,7 +102,7 @@ class CupSpec(StrictInput):
 
     diameter_mm: float | None = Field(None, ge=0.1, le=5000.0)
     gripper_id: int | None = Field(None, ge=1, le=DB_INT_MAX)
-    ngoi: float | None = Field(None, gt=0.0, le=1.5)
+    ngoi: float | None = Field(None, ge=0.001, le=1.5)      # the data tables' floor
     surface_class: str | None = Field(None, min_length=1, max_length=64)
     position_mm: Position | None = None
 
@@ -176,7 +176,7 @@ class GridReference(StrictInput):
     """Reference mode (the paper's): this configuration holds the part at ``target_mbar``."""
 
     configuration: GridConfiguration
-    target_mbar: float = Field(gt=0.0, le=2000.0, description="Δp_ref")
+    target_mbar: float = Field(ge=1.0, le=2000.0, description="Δp_ref (≥ 1 mbar, as a job's)")
 
 
 class GridRequest(StrictInput):

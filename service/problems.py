@@ -112,8 +112,14 @@ def _json_safe(value: Any) -> Any:
     return str(value)
 
 
+#: pydantic's tags of union members in an error's location (``ngoi.constrained-float``,
+#: ``ngoi.list[constrained-float]``): not fields, so not part of the field path
+_UNION_TAGS = frozenset({"float", "int", "str", "bool", "list", "dict", "none"})
+
+
 def _field_path(loc: tuple[Any, ...]) -> str:
-    parts = [str(p) for p in loc if p not in ("body",)]
+    parts = [str(p) for p in loc if p not in ("body",)
+             and not (isinstance(p, str) and (p in _UNION_TAGS or not p.isidentifier()))]
     return ".".join(parts) if parts else "body"
 
 
@@ -151,7 +157,10 @@ def validation_errors(exc_errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
             if key in ctx:
                 entry["limit"] = {key: ctx[key]}
         out.append(entry)
-    return out
+    # a value failing every member of a union (nGOI as a number or a list) gave one entry per
+    # member; with the tags dropped they name the same field: keep the first (the scalar's)
+    seen: set[str] = set()
+    return [e for e in out if e["field"] == "body" or not (e["field"] in seen or seen.add(e["field"]))]
 
 
 def install_problem_handlers(app: FastAPI) -> None:

@@ -56,15 +56,15 @@ class LoadSpec(HandlingLoad):
     """What must be held, from the handling task (MODEL.md §1): a vendor load case or seed 000
     Eq. 1, read exactly as the calculators read it (:func:`gripdb.loads.required_force_n`)."""
 
-    mass_kg: Annotated[float, Field(ge=0.001, le=10000)] | None = Field(
+    mass_kg: Annotated[float, Field(ge=1e-6, le=10000)] | None = Field(
         default=None, description="default: the part's mass_kg")
     distribution: Literal["sum", "rigid"] = "rigid"
 
 
 class HoseSpec(_In):
-    # ≥ 1 mm: the model counts a hose's volume, not its flow resistance, so a hair-thin hose
+    # ≥ 0.5 mm: the model counts a hose's volume, not its flow resistance, so a hair-thin hose
     # would look like a saving (5e-324 mm "won" with less air than the 6 mm default)
-    inner_diameter_mm: Annotated[float, Field(ge=1, le=100)] = 6.0
+    inner_diameter_mm: Annotated[float, Field(ge=0.5, le=100)] = 6.0
     extra_length_mm: Annotated[float, Field(ge=0, le=100000)] = 100.0
     distributor_volume_cm3: Annotated[float, Field(ge=0, le=100000)] = 40.0
     fitting_volume_cm3: Annotated[float, Field(ge=0, le=10000)] = 0.0

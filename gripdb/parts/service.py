@@ -76,11 +76,13 @@ def create_part(session: Session, *, data: bytes, file_type: str, name: str, uni
 
 
 def _check_center_of_mass(center_of_mass_mm: list[float], vertices: np.ndarray) -> None:
-    """The centre of mass of a body lies in the convex hull of its material, so within its
-    bounding box (with 1 % of the largest side for rounding); one outside (1e308, or 1 000 km off
-    a 60 mm part, both accepted before) is a wrong unit or a typo, and broke every later step."""
+    """The centre of mass of a body lies in the convex hull of its material, so near the bounding
+    box of its surface mesh; one far outside (1e308, or 1 000 km off a 60 mm part, both accepted
+    before) is a wrong unit or a typo, and broke every later step. The slack is a quarter of the
+    largest side: a mesh is often one surface of a sheet part (the example door, a plate at
+    z = 0), whose centre of mass lies off that surface by half the sheet's thickness."""
     low, high = vertices.min(axis=0), vertices.max(axis=0)
-    slack = 0.01 * float((high - low).max())
+    slack = 0.25 * float((high - low).max())
     com = np.asarray(center_of_mass_mm, dtype=float)
     if np.all(com >= low - slack) and np.all(com <= high + slack):
         return

@@ -468,6 +468,12 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
     if body.reference is not None:
         required_force = holding.reference_required_force_n(body.reference.target_mbar, reference.ngoi,
                                                             reference.areas_mm2)
+        if not (math.isfinite(required_force) and required_force > 0):
+            # the reference's nGOI·A·Δp_ref underflowed (or overflowed): it is the reference's
+            # fault, not the first configuration's, which load_share below would have named
+            raise _invalid("reference.configuration", f"the reference holds {required_force!r} N at "
+                           f"{body.reference.target_mbar:g} mbar: its cups' nGOI·area is too small or too large",
+                           value=required_force, problem="reference force not positive and finite")
     else:
         with _fields_under("load."):
             required_force, _, _ = _required_force(body.load)

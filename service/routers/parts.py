@@ -92,8 +92,8 @@ async def create_part(
     units: Annotated[Optional[Literal["mm", "m", "in"]], Form(description="default mm")] = None,
     file_type: Annotated[Optional[str], Form(max_length=8, description="default: the file name's extension")] = None,
     roughness_rz_um: Annotated[Optional[float], Form(ge=0, le=1000, **Finite)] = None,
-    mass_kg: Annotated[Optional[float], Form(ge=0.001, le=10000, **Finite,
-                                             description="kg, 0.001 (1 g) to 10 000")] = None,
+    mass_kg: Annotated[Optional[float], Form(ge=1e-6, le=10000, **Finite,
+                                             description="kg, 1e-6 (1 mg) to 10 000")] = None,
     center_of_mass_mm: Annotated[Optional[str], Form(description="x,y,z in mm, in the file's coordinate "
                                                      "system, whatever the file's units")] = None,
     grip_side: Annotated[Optional[Literal["auto", "+z", "-z"]], Form(description="default auto")] = None,
@@ -116,7 +116,9 @@ async def create_part(
         roughness_rz_um=roughness_rz_um, mass_kg=mass_kg, center_of_mass_mm=com, grip_side=grip_side or "auto",
         max_faces=settings.max_mesh_faces)
     if not created:
-        _same_as_stored(part, {"units": units, "roughness_rz_um": roughness_rz_um, "mass_kg": mass_kg,
+        # a STEP file declares its own unit, which wins over ``units``: not a difference
+        given_units = None if part.file_type == "step" else units
+        _same_as_stored(part, {"units": given_units, "roughness_rz_um": roughness_rz_um, "mass_kg": mass_kg,
                                "center_of_mass_mm": com, "grip_side": grip_side})
         response.status_code = 200
     response.headers["Location"] = f"/v1/parts/{part.id}"

@@ -513,3 +513,26 @@ def test_a_copy_of_the_reference_needs_exactly_its_vacuum(client):
     assert copy["oversizing_factor"] == 1.0 and copy["required_minimum_mbar"] == 600.0
     assert copy["reason"] == [["below_required_minimum", "ok", "ok"]]
     assert out["reference"]["required_minimum_mbar"] == 600.0
+
+
+def test_a_reference_that_holds_nothing_is_named(client):
+    # A reference of 0.1 nm cups: nGOI·A·Δp_ref underflows to 0 N, and the 422 named
+    # configurations.0.required_force_n, a field of another configuration that does not exist.
+    # (with the floors on nGOI and Δp_ref the cup's own area underflows first, and is named)
+    tiny = {"diameter_mm": 1e-160, "cup_count": 2, "dead_volume_cm3": 600.0, "leak_rate_mbar_s": 50.0}
+    body = hand_grid_request(reference={"target_mbar": 500.0, "configuration": tiny})
+    fields = problem_fields(client.post(f"{URL}/grid", json=body))
+    assert fields and all(f.startswith("reference.configuration") for f in fields), fields
+    low = hand_grid_request()
+    low["reference"]["target_mbar"] = 0.5
+    assert problem_fields(client.post(f"{URL}/grid", json=low)) == ["reference.target_mbar"]
+
+
+def test_a_value_failing_a_union_is_one_error_under_its_own_field(client):
+    # nGOI may be a number or a list: 2.0 failed both members and came out as two errors,
+    # configurations.0.ngoi.constrained-float and configurations.0.ngoi.list[constrained-float].
+    body = hand_grid_request()
+    body["configurations"][0]["ngoi"] = 2.0
+    resp = client.post(f"{URL}/grid", json=body)
+    errors = [e for e in resp.json()["errors"] if e["field"].startswith("configurations.0.ngoi")]
+    assert [(e["field"], e["value"], e["limit"]) for e in errors] == [("configurations.0.ngoi", 2.0, {"le": 1.5})]

@@ -234,6 +234,9 @@ def test_step_upload_through_cascadio(client):
     assert part["file_type"] == "step"
     doc = client.get(f"/v1/parts/{part['id']}/geometry").json()
     assert doc["surface_area_mm2"] == pytest.approx(100 * 50, rel=1e-6)
+    # a STEP file declares its own unit, which wins over units=: sending another is no conflict
+    again = upload(client, step.read_bytes(), filename="plate.step", units="m")
+    assert again.status_code == 200 and again.json()["id"] == part["id"], again.text
 
 
 def test_a_geometry_read_is_answered_when_sqlite_refuses_the_cache_write(settings, tmp_path, monkeypatch):
@@ -334,7 +337,7 @@ def test_a_part_outside_the_size_range_is_422(client, scale, units, extent):
     body = upload(client, stl_bytes(mesh), units=units)
     assert body.status_code == 422, body.text
     err = body.json()["errors"][0]
-    assert err["field"] == "file" and err["limit"] == {"ge": 1.0, "le": 100_000.0}
+    assert err["field"] == "file" and err["limit"] == {"ge": 0.1, "le": 100_000.0}
     assert err["value"] == pytest.approx(extent, rel=1e-6)
     assert client.get("/v1/parts").json()["total"] == 0
 
@@ -348,23 +351,32 @@ def test_a_far_away_triangle_makes_the_part_422(client):
     assert resp.status_code == 422 and resp.json()["errors"][0]["field"] == "file", resp.text
 
 
-@pytest.mark.parametrize("com", ["1e308,1e308,1e308", "1e9,0,0", "0,0,250"])
+@pytest.mark.parametrize("com", ["1e308,1e308,1e308", "1e9,0,0", "0,0,250", "310,0,0"])
 def test_a_center_of_mass_outside_the_part_is_422(client, com):
     # 1e308 was stored; its preview.png was a 500 and its jobs failed ("initial points must be
-    # finite"). The plate spans ±200 × ±150 × 0 mm: z = 250 is 250 mm off its plane.
+    # finite"). The plate spans ±200 × ±150 × 0 mm; the slack is a quarter of its 400 mm side.
     resp = upload(client, stl_bytes(plate()), center_of_mass_mm=com)
     assert resp.status_code == 422, resp.text
     err = resp.json()["errors"][0]
     assert err["field"] == "center_of_mass_mm" and err["problem"] == "outside the part's bounding box"
-    assert err["limit"]["min"] == pytest.approx([-204.0, -154.0, -4.0]) and \
-        err["limit"]["max"] == pytest.approx([204.0, 154.0, 4.0])     # slack: 1 % of the 400 mm side
+    assert err["limit"]["min"] == pytest.approx([-300.0, -250.0, -100.0]) and \
+        err["limit"]["max"] == pytest.approx([300.0, 250.0, 100.0])
     assert client.get("/v1/parts").json()["total"] == 0
-    assert upload(client, stl_bytes(plate()), center_of_mass_mm="203,-153,3.9").status_code == 201
 
 
-def test_a_mass_below_one_gram_is_422(client):
+def test_a_center_of_mass_off_a_sheet_mesh_is_accepted(client):
+    # A surface mesh of a sheet part: the centre of mass of a 10 mm plate lies 5 mm off the
+    # z = 0 mesh, outside the mesh's (flat) bounding box; the first bounding-box check refused it.
+    resp = upload(client, stl_bytes(plate()), center_of_mass_mm="20,-10,-5")
+    assert resp.status_code == 201, resp.text
+    assert resp.json()["center_of_mass_mm"] == [20.0, -10.0, -5.0]
+
+
+def test_a_mass_below_one_milligram_is_422(client):
     resp = upload(client, stl_bytes(plate()), mass_kg=5e-324)
     assert resp.status_code == 422 and resp.json()["errors"][0]["field"] == "mass_kg", resp.text
+    assert resp.json()["errors"][0]["limit"] == {"ge": 1e-6}
+    assert upload(client, stl_bytes(plate()), mass_kg=0.0005).status_code == 201      # a 0.5 g tablet
 
 
 def test_a_synchronous_placement_over_its_evaluation_budget_is_422(client, plate_id):

@@ -30,10 +30,11 @@ SUPPORTED_FILE_TYPES: tuple[str, ...] = ("stl", "ply", "obj", "step", "stp")
 #: length units accepted and their factor to mm
 UNIT_TO_MM: dict[str, float] = {"mm": 1.0, "m": 1000.0, "in": 25.4}
 #: Bounds on a part's largest bounding-box side, mm. Nothing a suction gripper handles is
-#: smaller than 1 mm or larger than 100 m (a wind-turbine blade); a file outside them is in
-#: other units than declared, or has stray geometry (two triangles 1e12 mm apart were accepted,
-#: and their "part" segmented at ±5e11 mm).
-MIN_PART_EXTENT_MM = 1.0
+#: smaller than 0.1 mm (an 0201 component is 0.6 mm long; the smallest cup in the data tables is
+#: 0.1 mm) or larger than 100 m (a wind-turbine blade); a file outside them is in other units
+#: than declared, or has stray geometry (two triangles 1e12 mm apart were accepted, and their
+#: "part" segmented at ±5e11 mm).
+MIN_PART_EXTENT_MM = 0.1
 MAX_PART_EXTENT_MM = 100_000.0
 
 _STL_HEADER_BYTES = 80
@@ -103,8 +104,9 @@ def load_mesh(data: bytes, file_type: str, units: str = "mm", max_faces: int = 4
     vertices = vertices * scale if scale != 1.0 else vertices
     _, extent_mm = checked_face_areas(vertices, faces, max_faces=max_faces)
     if not MIN_PART_EXTENT_MM <= extent_mm <= MAX_PART_EXTENT_MM:
+        declared = "in the STEP file's own unit" if ft == "step" else f"in units {units!r}"
         raise InvalidInput(
-            f"the part's largest side is {extent_mm:.4g} mm in units {units!r}, outside "
+            f"the part's largest side is {extent_mm:.4g} mm {declared}, outside "
             f"{MIN_PART_EXTENT_MM:g}–{MAX_PART_EXTENT_MM:g} mm: check the units, or remove stray geometry",
             errors=[{"field": "file", "value": extent_mm, "problem": "part extent out of range (mm)",
                      "limit": {"ge": MIN_PART_EXTENT_MM, "le": MAX_PART_EXTENT_MM}}])
