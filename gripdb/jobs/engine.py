@@ -20,6 +20,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
+from gripdb.errors import InvalidInput
 from gripdb.jobs import compute, service
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.base import utcnow
@@ -48,6 +49,22 @@ def _configuration_task(geometry, spec: dict[str, Any]) -> dict[str, Any]:
     result["seconds"] = time.perf_counter() - started
     result["code_version"] = code_version()     # the worker's: it may run other code than the API
     return result
+
+
+def _stored_request(body: dict[str, Any]) -> DimensioningRequest:
+    """A stored request, validated under this version's rules. One accepted by an earlier
+    version may break a rule added since (a floor, the cell limit): its recalculation then fails
+    with that said in words, and the job's earlier results stay."""
+    from pydantic import ValidationError
+
+    try:
+        return DimensioningRequest.model_validate(body)
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'request'}: {e['msg']}" for e in exc.errors())
+        raise InvalidInput(f"the stored request no longer passes this version's rules ({problems}); "
+                           "earlier results are kept: submit a corrected request as a new job",
+                           errors=[{"field": ".".join(str(p) for p in e["loc"]), "problem": e["msg"]}
+                                   for e in exc.errors()]) from None
 
 
 class JobEngine:
@@ -125,7 +142,7 @@ class JobEngine:
         with self.session_factory() as session, session.begin():
             job = service.get_job(session, job_id)
             if job.snapshot is None or job.snapshot_revision != job.revision:
-                request = DimensioningRequest.model_validate(job.request)
+                request = _stored_request(job.request)
                 job.snapshot = service.validate_request(session, request)
                 job.snapshot_revision = job.revision
             snapshot = job.snapshot

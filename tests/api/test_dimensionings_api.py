@@ -483,3 +483,22 @@ def test_a_reversed_roughness_range_names_its_column(client):
     csv_text = f"gripper_id,rz_min_um,rz_max_um,leak_rate_mbar_s\n{gripper['id']},50,40,1\n"
     resp = client.post("/v1/leakage-rates:import", content=csv_text, headers=WRITE | {"Content-Type": "text/csv"})
     assert resp.status_code == 422 and resp.json()["errors"][0]["column"] == "rz_max_um", resp.text
+
+
+def test_a_stored_request_broken_by_a_newer_rule_fails_its_recalculation_in_words(client, plate_part):
+    # A job accepted before a floor was added (a 0.3 mm hose) failed its recalculation with a
+    # pydantic traceback text; it must say which rule and keep the earlier result.
+    from gripdb.models import Dimensioning
+
+    job_id = client.post("/v1/dimensionings", json=job_body(plate_part, cup_counts=[3], diameters_mm=[40.0]),
+                         headers=WRITE).json()["id"]
+    assert wait_done(client, job_id)["status"] == "succeeded"
+    with client.app.state.session_factory() as session, session.begin():
+        job = session.get(Dimensioning, job_id)
+        job.request = job.request | {"hose": {**job.request["hose"], "inner_diameter_mm": 0.3}}
+    assert client.post("/v1/recalculations", json={"scope": "all"}, headers=WRITE).status_code == 202
+    failed = wait_done(client, job_id)
+    assert failed["status"] == "failed" and failed["revision"] == 2
+    assert "no longer passes this version's rules" in failed["error"]
+    assert "hose.inner_diameter_mm" in failed["error"] and "Traceback" not in failed["error"]
+    assert [r["revision"] for r in client.get(f"/v1/dimensionings/{job_id}/results").json()] == [1]
