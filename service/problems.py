@@ -17,6 +17,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gripdb.errors import GripdbError
+from gripdb.validation import BOUND_KEYS, error_fields, error_limit
 
 PROBLEM_JSON = "application/problem+json"
 TYPE_BASE = "https://gripdb.dev/problems/"
@@ -134,12 +135,12 @@ def validation_errors(exc_errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 broken["position"] = loc[-1]
             out.append(broken)
             continue
-        ctx = err.get("ctx") or {}
-        if ctx.get("fields"):
+        fields = error_fields(err)
+        if fields:
             # a cross-field rule (gripdb.validation.cross_field_error): one entry per field it
             # concerns, under the model's location, with that field's value
             given = err.get("input") if isinstance(err.get("input"), dict) else {}
-            for name in ctx["fields"]:
+            for name in fields:
                 entry = {"field": _field_path((*loc, name)), "problem": err.get("msg", "invalid"),
                          "code": err.get("type", "invalid")}
                 if name in given:
@@ -153,9 +154,9 @@ def validation_errors(exc_errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
         }
         if "input" in err and err.get("type") != "missing":
             entry["value"] = err["input"]
-        for key in ("gt", "ge", "lt", "le", "max_length", "min_length", "expected"):
-            if key in ctx:
-                entry["limit"] = {key: ctx[key]}
+        limit = error_limit(err, BOUND_KEYS + ("expected",))
+        if limit:
+            entry["limit"] = limit
         out.append(entry)
     # a value failing every member of a union (nGOI as a number or a list) gave one entry per
     # member; with the tags dropped they name the same field: keep the first (the scalar's)

@@ -24,6 +24,7 @@ from gripdb.catalog.tables import BY_NAME, TABLES, TableSpec
 from gripdb.errors import Conflict, GripdbError, InvalidInput, NotFound, PreconditionFailed
 from gripdb.models import DatasetState, Gripper, LeakageRate, RowRevision, SurfaceClass
 from gripdb.models.base import utcnow
+from gripdb.validation import error_fields, error_limit
 
 MAX_CSV_ROWS = 100_000
 
@@ -324,13 +325,6 @@ def _csv_error(row_number: int, column: str, value: Any, problem: str,
     return error(f"CSV row {row_number}, column {column!r}: {problem}; nothing was imported", errors=[entry])
 
 
-def _pydantic_limit(err: dict[str, Any]) -> dict[str, Any] | None:
-    """The bound a pydantic error reports in its ``ctx`` (gt, ge, lt, le, lengths), if any."""
-    ctx = err.get("ctx") or {}
-    found = {k: ctx[k] for k in ("gt", "ge", "lt", "le", "max_length", "min_length") if k in ctx}
-    return found or None
-
-
 class CsvRow(NamedTuple):
     """One parsed data row: its spreadsheet row number, its validated field values and the
     ``id`` / ``version`` it was exported with (None where the cell is blank or absent)."""
@@ -409,10 +403,10 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
             model = spec.fields.model_validate(data, strict=False)
         except ValidationError as exc:
             err = exc.errors()[0]
-            # a cross-field rule names its fields in ctx (gripdb.validation): the first is the cell to fix
-            fields = (err.get("ctx") or {}).get("fields") or []
+            # a cross-field rule names its fields (gripdb.validation): the first is the cell to fix
+            fields = error_fields(err)
             column = ".".join(str(p) for p in err.get("loc", ())) or (fields[0] if fields else "(row)")
-            raise _csv_error(n, column, data.get(column, None), err["msg"], limit=_pydantic_limit(err)) from None
+            raise _csv_error(n, column, data.get(column, None), err["msg"], limit=error_limit(err)) from None
         values = model.model_dump()
         for key, value in values.items():
             if isinstance(value, float) and not math.isfinite(value):
