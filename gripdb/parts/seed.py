@@ -12,8 +12,8 @@ EXAMPLE_MASS_KG = 6.0
 EXAMPLE_ROUGHNESS_RZ_UM = 2.0
 
 
-def seed_example_part(settings, session_factory, *, quiet: bool = False) -> bool:
-    """Store the example part when the parts table is empty; True when it was stored now.
+def seed_example_part(settings, session_factory, *, quiet: bool = False) -> None:
+    """Store the example part when the parts table is empty.
 
     A configuration that refuses the example (``GRIPDB_MAX_MESH_FACES`` below its face count)
     skips it with a warning on stderr: the operator's limit stands, and the service still starts
@@ -26,14 +26,13 @@ def seed_example_part(settings, session_factory, *, quiet: bool = False) -> bool
 
     with session_factory() as session, session.begin():
         if session.execute(select(func.count()).select_from(Part)).scalar_one():
-            return False
+            return
         try:
             part, _ = parts.create_part(session, data=example_part_stl_bytes(), file_type="stl", name=EXAMPLE_NAME,
                                         units="mm", roughness_rz_um=EXAMPLE_ROUGHNESS_RZ_UM,
                                         mass_kg=EXAMPLE_MASS_KG, max_faces=settings.max_mesh_faces)
         except GripdbError as exc:
             print(f"gripdb: warning: the example part was not loaded: {exc.detail}", file=sys.stderr)
-            return False
+            return
         if not quiet:
             print(f"gripdb: loaded the example part as part {part.id} ({part.face_count} faces)")
-        return True

@@ -314,6 +314,18 @@ class _Config:
     max_vacuum_mbar: float | None
 
 
+@dataclasses.dataclass(frozen=True)
+class _Requirement:
+    """What one configuration must hold: its load share, the rule that shared it, the
+    oversizing factor k (reference mode, else None) and Δp_req, mbar (the force balance's, also
+    where the layout tilts: the grid holds a tilting layout at no Δp_min, from ``share.tilts``)."""
+
+    share: holding.LoadShare
+    distribution: str
+    oversizing_factor: float | None
+    required_minimum_mbar: float
+
+
 def _per_cup(value, n: int, field: str) -> list:
     values = value if isinstance(value, list) else [value] * n
     if len(values) != n:
@@ -498,7 +510,7 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
                 # F_req gave 600.0000000000001 mbar for a copy of a 600 mbar reference, and
                 # its own (Δp, 600) cells were "below_required_minimum"
                 required_mbar = float(holding.reference_required_vacuum_mbar(body.reference.target_mbar, k_over))
-        requirements.append((share, distribution, k_over, required_mbar))
+        requirements.append(_Requirement(share, distribution, k_over, required_mbar))
 
     # --- the grid ---------------------------------------------------------------------------
     def column(attr):
@@ -510,14 +522,16 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
         suction_flow_l_min=column("suction_flow_l_min"), air_consumption_l_min=column("air_consumption_l_min"),
         target_mbar=target, minimum_mbar=minimum, process_time_s=body.process_time_s, max_vacuum_mbar=max_vacuum,
         # a layout that tilts holds at no Δp_min: every cell "below_required_minimum"
-        required_minimum_mbar=np.array([math.inf if r[0].tilts else r[3] for r in requirements]),
+        required_minimum_mbar=np.array([math.inf if r.share.tilts else r.required_minimum_mbar
+                                        for r in requirements]),
         ambient_mbar=body.ambient_mbar, evacuation_factor=body.evacuation_factor)
     reference_row = len(configs) if reference is not None else body.reference_index
     candidates = list(range(len(configs)))
     choice = pneumatics.choose_best(grid, reference_configuration=reference_row, candidate_configurations=candidates)
 
     def result(row: int) -> GridConfigurationResult:
-        c, (share, distribution, k_over, required_mbar) = evaluated[row], requirements[row]
+        c, need = evaluated[row], requirements[row]
+        share = need.share
         feasible = grid.feasible[row]
         # Built without re-validation (model_construct): every number was checked finite above
         # and the arrays come from the core as Python floats/bools/strings; validating ~10⁵
@@ -525,8 +539,8 @@ def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
         return GridConfigurationResult.model_construct(
             index=c.index, name=c.name, cup_count=c.cup_count, dead_volume_cm3=_finite("dead_volume_cm3", c.dead_volume_cm3),
             system_leak_rate_mbar_s=_finite("system_leak_rate_mbar_s", c.system_leak_rate_mbar_s),
-            required_minimum_mbar=_finite("required_minimum_mbar", required_mbar),
-            oversizing_factor=_finite("oversizing_factor", k_over), distribution=distribution,
+            required_minimum_mbar=_finite("required_minimum_mbar", need.required_minimum_mbar),
+            oversizing_factor=_finite("oversizing_factor", need.oversizing_factor), distribution=need.distribution,
             unbalanced_moment_nmm=_finite("unbalanced_moment_nmm", share.unbalanced_moment_nmm),
             pushed_cups=np.flatnonzero(share.pushed).tolist(),
             suction_flow_l_min=c.suction_flow_l_min, air_consumption_l_min=c.air_consumption_l_min,
