@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("GRIPDB_")}
     env["GRIPDB_DATA_DIR"] = data_dir
-    server = subprocess.Popen([sys.executable, "-m", "gripdb.cli", "serve", "--port", str(port),
+    server = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port),
                                "--log-level", "warning"], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
     rows = []

@@ -59,7 +59,7 @@ def main() -> int:
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("GRIPDB_")}
     env.update({"GRIPDB_DATA_DIR": data_dir, "GRIPDB_DASK_WORKERS": "2"})
-    server = subprocess.Popen([sys.executable, "-m", "gripdb.cli", "serve", "--port", str(port),
+    server = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port),
                                "--log-level", "warning"], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"

@@ -1,64 +1,40 @@
-"""The domain's exception root. Each error carries its HTTP status; the service renders it
-as an RFC 9457 problem body (``service/problems.py``), the CLI as a message.
-
-``errors`` is a list of ``{"field": ..., "value": ..., "limit"/"problem": ...}`` entries so a
-client can point at the offending input.
+"""The domain's errors: the core's (:mod:`gripdb.core.errors`) and those of stored data and
+access. None carries a transport status; ``service/problems.py`` maps each class to one.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from gripdb.core.errors import GripdbError, InvalidInput, PayloadTooLarge, UnsupportedMediaType
 
-
-class GripdbError(Exception):
-    status: int = 400
-    title: str = "Bad request"
-    type_slug: str = "bad-request"
-
-    def __init__(self, detail: str, *, errors: list[dict[str, Any]] | None = None,
-                 headers: dict[str, str] | None = None) -> None:
-        super().__init__(detail)
-        self.detail = detail
-        self.errors = errors or []
-        self.headers = headers or {}
-
-
-class InvalidInput(GripdbError):
-    """Input that is well-formed but physically or logically impossible (422)."""
-    status, title, type_slug = 422, "Invalid input", "invalid-input"
+__all__ = ["GripdbError", "InvalidInput", "PayloadTooLarge", "UnsupportedMediaType", "NotFound", "Conflict",
+           "PreconditionFailed", "PreconditionRequired", "Unauthorized", "Forbidden", "invalid"]
 
 
 class NotFound(GripdbError):
-    status, title, type_slug = 404, "Not found", "not-found"
+    """A stored row, part or job that does not exist."""
 
 
 class Conflict(GripdbError):
-    status, title, type_slug = 409, "Conflict", "conflict"
+    """A write that contradicts what is stored (a duplicate key, a rename under a kept id)."""
 
 
 class PreconditionFailed(GripdbError):
-    status, title, type_slug = 412, "Precondition failed", "precondition-failed"
+    """A write based on a version of the row that is no longer the stored one."""
 
 
 class PreconditionRequired(GripdbError):
-    status, title, type_slug = 428, "Precondition required", "precondition-required"
+    """A write to an existing row that does not say which version it is based on."""
 
 
 class Unauthorized(GripdbError):
-    status, title, type_slug = 401, "Unauthorized", "unauthorized"
+    """An operation that needs a key, asked without one."""
 
 
 class Forbidden(GripdbError):
-    status, title, type_slug = 403, "Forbidden", "forbidden"
+    """A key that is not valid."""
 
 
-class PayloadTooLarge(GripdbError):
-    status, title, type_slug = 413, "Payload too large", "payload-too-large"
-
-
-class UnsupportedMediaType(GripdbError):
-    status, title, type_slug = 415, "Unsupported media type", "unsupported-media-type"
-
-
-class ServiceUnavailable(GripdbError):
-    status, title, type_slug = 503, "Service unavailable", "service-unavailable"
+def invalid(field: str, detail: str, **entry: object) -> InvalidInput:
+    """An :class:`InvalidInput` with one error entry for ``field``: ``entry`` gives its value,
+    problem and limit (the detail is the problem when none is given)."""
+    return InvalidInput(detail, errors=[{"field": field, **(entry or {"problem": detail})}])

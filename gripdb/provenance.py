@@ -1,29 +1,41 @@
-"""The code version a result is computed with.
+"""The declared version of the computation, by which stored results and cached geometry go stale.
 
-The package version alone does not change between commits, so a nightly recalculation could
-not tell that the computation changed. ``code_version()`` is the package version plus a digest of
-the source of everything that computes a result (the numeric core, the job computation and the
-load model): any edit there makes earlier results stale and cached geometry invalid."""
+A result is stale when what it would be computed from changed: its data rows (see
+:func:`gripdb.jobs.service.stale_reasons`) or the computation. The computation's version is
+declared here, not derived from the bytes of the source, so a comment, a rename or a module moved
+to another file changes nothing stored, while a change of what is computed changes it:
+
+- :data:`GEOMETRY_VERSION` — mesh and geometry parameters → part geometry (docs/model.md §6.1–6.6:
+  mass points, PCA frame, projection, graspable area, surface classes). Keys the geometry cache.
+- :data:`MODEL_VERSION` — part geometry and data → answer (§1–§5, §6.7–6.9: segmentation,
+  placement, robustness, load distribution, dead volume, leakage, the cycle, the grid, the choice).
+
+**Bump** the version whose outputs can change, in the same commit as the change. The guard is
+``tests/test_computation_version.py``: it recomputes a fixed set of reference computations and
+fails when their outputs differ from those recorded for the declared versions
+(``tests/data/computation_reference.json``), so an unannounced change of the numbers cannot pass;
+``python -m tests.computation_reference`` records the outputs anew after a bump.
+"""
 
 from __future__ import annotations
 
-import hashlib
-from functools import lru_cache
-from pathlib import Path
-
 from gripdb import __version__
 
-_PACKAGE = Path(__file__).resolve().parent
-COMPUTING_SOURCES = ("core", "jobs/compute.py", "loads.py")
+GEOMETRY_VERSION = "g1"
+MODEL_VERSION = "m1"
 
 
-@lru_cache(maxsize=1)
+def geometry_version() -> str:
+    """The version cached geometry is valid for."""
+    return GEOMETRY_VERSION
+
+
 def code_version() -> str:
-    digest = hashlib.sha256()
-    for entry in COMPUTING_SOURCES:
-        path = _PACKAGE / entry
-        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
-        for file in files:
-            digest.update(str(file.relative_to(_PACKAGE)).encode())
-            digest.update(file.read_bytes())
-    return f"{__version__}+{digest.hexdigest()[:12]}"
+    """The version a dimensioning result records as ``code_version``: the computation's, geometry
+    and model (the package version is recorded beside it as ``package_version``, and does not make
+    anything stale)."""
+    return f"{GEOMETRY_VERSION}.{MODEL_VERSION}"
+
+
+def package_version() -> str:
+    return __version__

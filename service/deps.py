@@ -38,8 +38,7 @@ _api_key_header = APIKeyHeader(name="X-API-Key", auto_error=False,
 def require_write_key(request: Request, key: Annotated[str | None, Depends(_api_key_header)]) -> None:
     if not key:
         raise Unauthorized("this operation needs a write key in the X-API-Key header",
-                           errors=[{"field": "X-API-Key", "problem": "missing"}],
-                           headers={"WWW-Authenticate": "ApiKey"})
+                           errors=[{"field": "X-API-Key", "problem": "missing"}])
     if not key_matches(key, request.app.state.api_keys):
         raise Forbidden("the X-API-Key is not valid", errors=[{"field": "X-API-Key", "problem": "not a valid key"}])
 

@@ -16,7 +16,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from gripdb.errors import GripdbError
+from gripdb.errors import (Conflict, Forbidden, GripdbError, InvalidInput, NotFound, PayloadTooLarge,
+                           PreconditionFailed, PreconditionRequired, Unauthorized, UnsupportedMediaType)
 from gripdb.validation import BOUND_KEYS, error_fields, error_limit
 
 PROBLEM_JSON = "application/problem+json"
@@ -41,6 +42,41 @@ PROBLEM_SCHEMA = {
         }
     }
 }
+
+
+#: HTTP status, title and type slug of each domain error class (looked up along the class's MRO,
+#: so a subclass inherits its parent's status). The domain raises; only the service knows HTTP.
+ERROR_STATUS: dict[type[GripdbError], tuple[int, str, str]] = {
+    InvalidInput: (422, "Invalid input", "invalid-input"),
+    NotFound: (404, "Not found", "not-found"),
+    Conflict: (409, "Conflict", "conflict"),
+    PreconditionFailed: (412, "Precondition failed", "precondition-failed"),
+    PreconditionRequired: (428, "Precondition required", "precondition-required"),
+    Unauthorized: (401, "Unauthorized", "unauthorized"),
+    Forbidden: (403, "Forbidden", "forbidden"),
+    PayloadTooLarge: (413, "Payload too large", "payload-too-large"),
+    UnsupportedMediaType: (415, "Unsupported media type", "unsupported-media-type"),
+    GripdbError: (400, "Bad request", "bad-request"),
+}
+
+
+def error_status(exc: GripdbError) -> tuple[int, str, str]:
+    """(status, title, slug) of a domain error: the entry of the nearest class in its MRO."""
+    for cls in type(exc).__mro__:
+        if cls in ERROR_STATUS:
+            return ERROR_STATUS[cls]
+    raise TypeError(f"{type(exc).__name__} is not a GripdbError")
+
+
+def error_headers(exc: GripdbError) -> dict[str, str] | None:
+    """Response headers a domain error implies: the challenge of a 401 (RFC 9110 §11.6.1),
+    ``Retry-After`` (whole seconds, rounded up) of a transient refusal."""
+    headers: dict[str, str] = {}
+    if isinstance(exc, Unauthorized):
+        headers["WWW-Authenticate"] = "ApiKey"
+    if exc.retry_after_s is not None:
+        headers["Retry-After"] = str(max(1, math.ceil(exc.retry_after_s)))
+    return headers or None
 
 
 #: The detail of FastAPI's HTTPException for a request body it cannot decode.
@@ -167,8 +203,9 @@ def validation_errors(exc_errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def install_problem_handlers(app: FastAPI) -> None:
     @app.exception_handler(GripdbError)
     async def _domain(request: Request, exc: GripdbError) -> JSONResponse:
-        return problem(exc.status, exc.title, exc.detail, slug=exc.type_slug,
-                       instance=str(request.url.path), errors=exc.errors, headers=exc.headers)
+        status, title, slug = error_status(exc)
+        return problem(status, title, exc.detail, slug=slug, instance=str(request.url.path), errors=exc.errors,
+                       headers=error_headers(exc))
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:

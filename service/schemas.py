@@ -12,22 +12,14 @@ from typing import Annotated
 from fastapi import Path, Query
 from pydantic import BaseModel, ConfigDict
 
-from gripdb.catalog.schemas import DB_INT_MAX
+from gripdb.parameters import DB_INT_MAX, StrictInput
+
+__all__ = ["Offset", "Output", "RowIdPath", "StrictInput"]
 
 #: a row id in a path; beyond the database integer range is a 422, not an overflow
 RowIdPath = Annotated[int, Path(ge=1, le=DB_INT_MAX)]
 Offset = Annotated[int, Query(ge=0, le=DB_INT_MAX)]
 
 
-class StrictInput(BaseModel):
-    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
-
-
 class Output(BaseModel):
     model_config = ConfigDict(allow_inf_nan=False, from_attributes=True)
-
-
-class Page(Output):
-    total: int
-    limit: int
-    offset: int

@@ -9,7 +9,7 @@ import sys
 
 def run(args, data_dir, **kw):
     env = {k: v for k, v in os.environ.items() if not k.startswith("GRIPDB_")} | {"GRIPDB_DATA_DIR": str(data_dir)}
-    return subprocess.run([sys.executable, "-m", "gripdb.cli", *args], env=env, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "service.cli", *args], env=env, capture_output=True, text=True,
                           timeout=120, **kw)
 
 
@@ -154,7 +154,7 @@ def test_serve_preparation_skips_an_example_part_over_the_face_limit(tmp_path, c
     # traceback while seeding; the limit stands, the example is skipped with a warning.
     from sqlalchemy import create_engine, func, select
 
-    from gripdb.cli import prepare_database
+    from gripdb.commands import prepare_database
     from gripdb.models import Ejector, Part
     from gripdb.settings import Settings
 

@@ -19,12 +19,18 @@ from typing import Literal
 
 import numpy as np
 
-from gripdb.errors import InvalidInput
+from gripdb.core.errors import InvalidInput
 
 #: Standard gravity used by the vendors' load-case formulas (Schmalz uses 9.81 m/s²).
 STANDARD_GRAVITY_M_S2 = 9.81
 #: Acceleration to assume when nothing better is known: emergency stop (Seegräber, seed 000 §3.1).
 DEFAULT_ACCELERATION_M_S2 = 25.0
+#: S of the vendors' load cases and S1, S2 of seed 000 Eq. 1 (S2 > S1: sliding is the worse failure).
+DEFAULT_SAFETY_FACTOR = 1.5
+DEFAULT_SAFETY_FALLING_OFF = 1.5
+DEFAULT_SAFETY_SLIDING = 2.0
+#: μ of dry metal, the vendors' default.
+DEFAULT_FRICTION_COEFFICIENT = 0.5
 #: mbar·mm² → N.
 MBAR_MM2_TO_N = 1e-4
 
@@ -94,8 +100,8 @@ def _require_positive(name: str, value: float, *, allow_zero: bool = False) -> f
 
 def required_force_load_case_n(mass_kg: float, *, load_case: LoadCase,
                                acceleration_m_s2: float = DEFAULT_ACCELERATION_M_S2,
-                               safety_factor: float = 1.5,
-                               friction_coefficient: float = 0.5,
+                               safety_factor: float = DEFAULT_SAFETY_FACTOR,
+                               friction_coefficient: float = DEFAULT_FRICTION_COEFFICIENT,
                                gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
     """Required holding force from the vendors' (Schmalz) load cases, in N.
 
@@ -128,8 +134,9 @@ def required_force_load_case_n(mass_kg: float, *, load_case: LoadCase,
 
 
 def required_force_general_n(mass_kg: float, *, acceleration_m_s2: float = DEFAULT_ACCELERATION_M_S2,
-                             safety_falling_off: float = 1.5, safety_sliding: float = 2.0,
-                             load_angle_deg: float = 0.0, friction_coefficient: float = 0.5,
+                             safety_falling_off: float = DEFAULT_SAFETY_FALLING_OFF,
+                             safety_sliding: float = DEFAULT_SAFETY_SLIDING, load_angle_deg: float = 0.0,
+                             friction_coefficient: float = DEFAULT_FRICTION_COEFFICIENT,
                              gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
     """Required holding force after Monkman (seed 000 Eq. 1), in N.
 

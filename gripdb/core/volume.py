@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gripdb.errors import InvalidInput
+from gripdb.core.errors import InvalidInput
 
 #: Defaults of MODEL.md §2. The paper's 85 cm³ reference volume is 3 m of 8/6 mm tubing.
 DEFAULT_HOSE_INNER_DIAMETER_MM = 6.0

@@ -101,15 +101,15 @@ async def _run_jobs(settings, factory, job_ids: list[str], parallel: int | None,
 
 
 def cmd_dimension(args) -> int:
-    from gripdb.cli import _session, _settings, prepare_database
+    from gripdb.commands import open_database, prepare_database, settings_for
     from gripdb.errors import GripdbError
     from gripdb.jobs import service
     from gripdb.jobs.schemas import DimensioningRequest
     from gripdb.parts import service as parts
 
-    settings = _settings(args)
+    settings = settings_for(args)
     prepare_database(settings, quiet=True)
-    engine, factory = _session(settings)
+    engine, factory = open_database(settings)
     body = {"cup_counts": args.cup_counts, "diameters_mm": args.diameters_mm,
             "reference": _parse_reference(args.reference),
             "pressure_grid": {"target_mbar": args.target_mbar, "minimum_mbar": args.minimum_mbar},
@@ -171,13 +171,13 @@ def _print_summary(job: dict, seconds: float) -> None:
 
 
 def cmd_recalculate(args) -> int:
-    from gripdb.cli import _session, _settings, prepare_database
+    from gripdb.commands import open_database, prepare_database, settings_for
     from gripdb.jobs import service
     from gripdb.jobs.recalc import start_recalculation
 
-    settings = _settings(args)
+    settings = settings_for(args)
     prepare_database(settings, quiet=True)
-    engine, factory = _session(settings)
+    engine, factory = open_database(settings)
     with factory() as session, session.begin():
         elsewhere = service.unfinished_jobs(session)      # before this command queues any
         rec = start_recalculation(session, args.scope)

@@ -1,6 +1,6 @@
 """The dimensioning computation as pure functions (no database, no HTTP): what a Dask task runs.
 
-- :func:`analyse` — mesh (npz bytes) → part geometry (MODEL.md §6.1–6.5), once per job;
+- :func:`analyse` — mesh (npz bytes) → part geometry (docs/model.md §6.1–6.5), once per job;
 - :func:`place_configuration` — one (n, gripper): placement by the GA over the segmentation
   variants (§6.7–6.8), dead volume (§2), system leak rate (§3), robustness samples (§6.9);
 - :func:`assemble` — all configurations × ejectors × (Δp, Δp_min): the requirement (§1), the
@@ -16,12 +16,16 @@ from typing import Any
 
 import numpy as np
 
+from gripdb.calculation import loads
+from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, choose, evaluate, percent,
+                                      reference_task, requirement, robustness)
 from gripdb.core import holding, pneumatics, volume
 from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.core.placement import place_cups, placement_robustness
 from gripdb.core.placement.raster import RasterLookup
 from gripdb.core.types import SURFACE_CLASSES
+from gripdb.errors import invalid
 
 
 def _f(value) -> float | None:
@@ -110,7 +114,7 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
 
 
 def placement_summary(geometry, placement, grid) -> dict[str, Any]:
-    """The placement as returned by the API (MODEL.md §6.10)."""
+    """The placement as returned by the API (docs/model.md §6.10)."""
     cups_xy = np.asarray(placement.cups_xy_mm, dtype=float)
     cups = []
     if len(cups_xy):
@@ -136,35 +140,33 @@ def placement_summary(geometry, placement, grid) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------
 
 def required_force_n(load: dict[str, Any], mass_kg: float) -> float:
-    """F_req of the job's ``load`` (MODEL.md §1), as the calculators compute it."""
+    """F_req of the job's ``load`` (docs/model.md §1), as the calculators compute it."""
     from gripdb.jobs.schemas import LoadSpec
-    from gripdb.loads import required_force_n as load_force
 
-    return load_force(LoadSpec.model_validate(load), mass_kg)[0]
+    return loads.required_force_n(LoadSpec.model_validate(load), mass_kg)[0]
 
 
-def _required_minimum_mbar(config: dict, mode: str, *, reference_capacity: float | None,
-                           reference_target_mbar: float | None, force_n: float | None,
-                           distribution: str) -> tuple[float, float | None, float]:
-    """(Δp_req, oversizing factor k, unbalanced moment N·mm) of one placed configuration.
-
-    The moment is > 0 when the layout cannot carry the load's moment about the centre of mass
-    (rigid distribution, cups on a line or a single cup off it): the part tilts at any vacuum.
-    """
-    k = None
-    if reference_capacity:
-        k = config["capacity_mm2"] / reference_capacity
-    if mode == "reference":
-        return float(holding.reference_required_vacuum_mbar(reference_target_mbar, k)), k, 0.0
+def placed_configuration(config: dict[str, Any]) -> Configuration:
+    """A placed configuration (:func:`place_configuration`'s result) as the calculation's numbers."""
     cups = config["placement"]["cups"]
-    share = holding.load_share(force_n, config["area_mm2"], [c["ngoi"] for c in cups], distribution=distribution,
-                               positions_mm=np.array([c["frame_xy_mm"] for c in cups]), load_point_mm=(0.0, 0.0))
-    return float(share.required_vacuum_mbar), k, float(share.unbalanced_moment_nmm)
+    return Configuration(areas_mm2=np.full(len(cups), float(config["area_mm2"])),
+                         ngoi=np.array([c["ngoi"] for c in cups], dtype=float),
+                         positions_mm=np.array([c["frame_xy_mm"] for c in cups], dtype=float).reshape(-1, 2),
+                         dead_volume_cm3=float(config["dead_volume_cm3"]),
+                         system_leak_rate_mbar_s=float(config["system_leak_rate_mbar_s"]))
+
+
+def _no_answer(mode: str, configurations: list[dict[str, Any]], warnings: list[str],
+               force: float | None) -> dict[str, Any]:
+    return {"mode": mode, "best": None, "configurations": configurations, "reference": None,
+            "savings": {"vs_reference_percent": None, "vs_continuous_percent": None},
+            "warnings": warnings, "required_force_n": _f(force)}
 
 
 def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: list[dict[str, Any]],
              reference: dict[str, Any] | None, *, mass_kg: float | None) -> dict[str, Any]:
-    """The job's answer from the placed configurations (MODEL.md §5).
+    """The job's answer from the placed configurations (docs/model.md §5), through
+    :mod:`gripdb.calculation.model` as the calculators compute theirs.
 
     configs : results of :func:`place_configuration` for every (n, gripper) candidate
     reference : the same for the reference configuration, or None (load mode without reference)
@@ -173,29 +175,24 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     load = request.get("load")
     ref_spec = request.get("reference")
     mode = "load" if load else "reference"
-    distribution = (load or {}).get("distribution", "sum")
-    force = None
+    placed_reference = placed_configuration(reference) if reference and reference.get("feasible") else None
+    if mode == "reference" and placed_reference is None:
+        reason = (reference or {}).get("reason") or "reference not placeable"
+        return _no_answer(mode, [], [f"the reference configuration could not be placed: {reason}"], None)
     if load:
         if mass_kg is None:
-            from gripdb.errors import InvalidInput
-            raise InvalidInput("load mode needs load.mass_kg or the part's mass_kg",
-                               errors=[{"field": "load.mass_kg", "problem": "missing"}])
-        force = required_force_n(load, mass_kg)
-    ref_capacity = reference["capacity_mm2"] if reference and reference.get("feasible") else None
-    if mode == "reference" and not ref_capacity:
-        reason = (reference or {}).get("reason") or "reference not placeable"
-        return {"mode": mode, "best": None, "configurations": [], "reference": None,
-                "savings": {"vs_reference_percent": None, "vs_continuous_percent": None},
-                "warnings": [f"the reference configuration could not be placed: {reason}"],
-                "required_force_n": None}
-    if mode == "reference":
-        force = holding.reference_required_force_n(ref_spec["target_mbar"], 1.0, ref_capacity)
+            raise invalid("load.mass_kg", "load mode needs load.mass_kg or the part's mass_kg", problem="missing")
+        task = HoldingTask(mode="load", required_force_n=required_force_n(load, mass_kg), reference=placed_reference,
+                           distribution=load.get("distribution"))
+    else:
+        task = reference_task(placed_reference, ref_spec["target_mbar"])
 
     grid_spec = request["pressure_grid"]
     targets = pneumatics.pressure_axis_mbar(**grid_spec["target_mbar"])
     minima = pneumatics.pressure_axis_mbar(**grid_spec["minimum_mbar"])
     all_configs = [("candidate", c) for c in configs] + ([("reference", reference)] if reference else [])
-    rows = []  # (role, config, ejector, Δp_req, k, unbalanced moment)
+    rows: list[tuple[str, dict[str, Any], dict[str, Any], Requirement]] = []
+    numbers: list[tuple[Configuration, Ejector, Requirement]] = []
     out_configs = []
     warnings = []
     for role, config in all_configs:
@@ -205,44 +202,33 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
                                     "diameter_mm": config["diameter_mm"], "ejector_id": None, "feasible": False,
                                     "reason": config.get("reason"), "placement": config["placement"]})
             continue
-        dp_req, k, unbalanced = _required_minimum_mbar(config, mode, reference_capacity=ref_capacity,
-                                                       reference_target_mbar=(ref_spec or {}).get("target_mbar"),
-                                                       force_n=force, distribution=distribution)
-        if unbalanced > 0.0:
+        placed = placed_configuration(config)
+        need = requirement(placed, task)
+        if need.tilts:
             warnings.append(f"{role} {config['cup_count']} × gripper {config['gripper_id']}: the cups cannot carry "
-                            f"{unbalanced:.4g} N·mm of the load's moment about the centre of mass (cups on a line, "
-                            "or one cup, beside it): the part tilts, no cell is feasible")
+                            f"{need.share.unbalanced_moment_nmm:.4g} N·mm of the load's moment about the centre of "
+                            "mass (cups on a line, or one cup, beside it): the part tilts, no cell is feasible")
         for ej in ejectors:
-            rows.append((role, config, ej, dp_req, k, unbalanced))
+            rows.append((role, config, ej, need))
+            numbers.append((placed, Ejector(ej["suction_flow_l_min"], ej["air_consumption_l_min"],
+                                            ej["max_vacuum_mbar"], ej["id"], ej["name"]), need))
     if not rows:
-        return {"mode": mode, "best": None, "configurations": out_configs, "reference": None,
-                "savings": {"vs_reference_percent": None, "vs_continuous_percent": None},
-                "warnings": warnings + ["no configuration could be placed"], "required_force_n": _f(force)}
-    grid = pneumatics.evaluate_grid(
-        dead_volume_cm3=np.array([r[1]["dead_volume_cm3"] for r in rows]),
-        system_leak_rate_mbar_s=np.array([r[1]["system_leak_rate_mbar_s"] for r in rows]),
-        suction_flow_l_min=np.array([r[2]["suction_flow_l_min"] for r in rows]),
-        air_consumption_l_min=np.array([r[2]["air_consumption_l_min"] for r in rows]),
-        max_vacuum_mbar=np.array([r[2]["max_vacuum_mbar"] for r in rows]),
-        # a layout that tilts holds at no Δp_min: every cell "below_required_minimum"
-        required_minimum_mbar=np.array([math.inf if r[5] > 0.0 else r[3] for r in rows]),
-        target_mbar=targets, minimum_mbar=minima, process_time_s=request["process_time_s"],
-        ambient_mbar=request["ambient_mbar"], evacuation_factor=request["evacuation_factor"])
-    candidates = [i for i, r in enumerate(rows) if r[0] == "candidate"]
-    ref_rows = [i for i, r in enumerate(rows) if r[0] == "reference"]
-    choice = pneumatics.choose_best(grid, reference_configuration=None, candidate_configurations=candidates)
-    best = choice.best
-    ref_best = pneumatics.best_cell(grid, ref_rows) if ref_rows else None
+        return _no_answer(mode, out_configs, warnings + ["no configuration could be placed"], task.required_force_n)
+    grid = evaluate(numbers, target_mbar=targets, minimum_mbar=minima, process_time_s=request["process_time_s"],
+                    ambient_mbar=request["ambient_mbar"], evacuation_factor=request["evacuation_factor"])
+    choice = choose(grid, candidates=[i for i, r in enumerate(rows) if r[0] == "candidate"],
+                    references=[i for i, r in enumerate(rows) if r[0] == "reference"])
     reasons = pneumatics.REASONS
+    rigid_force = task.required_force_n if task.mode == "load" else None
     entries = []
-    rigid = mode == "load" and distribution == "rigid"
-    for i, (role, config, ej, dp_req, k, unbalanced) in enumerate(rows):
+    for i, (role, config, ej, need) in enumerate(rows):
         air = grid.air_consumption_l[i]
         feasible = grid.feasible[i]
         entry = {
             "role": role, "cup_count": config["cup_count"], "gripper_id": config["gripper_id"],
             "diameter_mm": config["diameter_mm"], "ejector_id": ej["id"], "feasible": True,
-            "oversizing_factor": _f(k), "required_minimum_mbar": _f(dp_req), "unbalanced_moment_nmm": unbalanced,
+            "oversizing_factor": _f(need.oversizing_factor), "required_minimum_mbar": _f(need.required_minimum_mbar),
+            "unbalanced_moment_nmm": float(need.share.unbalanced_moment_nmm),
             "dead_volume_cm3": config["dead_volume_cm3"], "system_leak_rate_mbar_s": config["system_leak_rate_mbar_s"],
             "placement": config["placement"],
             "continuous_air_consumption_l": _f(grid.continuous_air_consumption_l[i]),
@@ -259,59 +245,32 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
         entry["best_cell"] = None if cell is None else {"target_mbar": cell.target_mbar, "minimum_mbar": cell.minimum_mbar,
                                                         "air_consumption_l": cell.air_consumption_l,
                                                         "ejector_on_time_s": cell.ejector_on_time_s}
-        entry["robustness"] = _robustness(config, cell, dp_req, rigid_force_n=force if rigid else None)
+        entry["robustness"] = robustness(
+            config.get("robustness_samples"), float(config["capacity_mm2"]), need,
+            None if cell is None else cell.minimum_mbar,
+            rigid_force_n=rigid_force if need.distribution == "rigid" else None)
         entries.append(entry)
 
-    def describe(cell):
+    def describe(cell: pneumatics.BestCell | None) -> dict[str, Any] | None:
         if cell is None:
             return None
-        role, config, ej, dp_req, k, _ = rows[cell.configuration]
+        _, config, ej, need = rows[cell.configuration]
         return {"cup_count": config["cup_count"], "gripper_id": config["gripper_id"],
                 "diameter_mm": config["diameter_mm"], "ejector_id": ej["id"], "ejector_name": ej["name"],
                 "target_mbar": cell.target_mbar, "minimum_mbar": cell.minimum_mbar,
                 "air_consumption_l": cell.air_consumption_l, "ejector_on_time_s": cell.ejector_on_time_s,
                 "continuous_air_consumption_l": cell.continuous_air_consumption_l,
-                "required_minimum_mbar": _f(dp_req), "oversizing_factor": _f(k),
+                "required_minimum_mbar": _f(need.required_minimum_mbar), "oversizing_factor": _f(need.oversizing_factor),
                 "robustness": entries[cell.configuration]["robustness"]}
 
-    vs_ref = pneumatics.savings_fraction(best.air_consumption_l, ref_best.air_consumption_l) if best and ref_best else None
-    vs_cont = pneumatics.savings_fraction(best.air_consumption_l, best.continuous_air_consumption_l) if best else None
-    if best is None:
+    if choice.best is None:
         warnings.append("no feasible cell: no configuration holds the part within the pressure grid")
     return {
-        "mode": mode, "required_force_n": _f(force),
-        "best": describe(best), "reference": describe(ref_best),
+        "mode": mode, "required_force_n": _f(task.required_force_n),
+        "best": describe(choice.best), "reference": describe(choice.reference_best),
         "configurations": [e for e in entries if e["role"] == "candidate"] + out_configs,
         "reference_configurations": [e for e in entries if e["role"] == "reference"],
-        "savings": {"vs_reference_percent": None if vs_ref is None else 100.0 * vs_ref,
-                    "vs_continuous_percent": None if vs_cont is None else 100.0 * vs_cont},
+        "savings": {"vs_reference_percent": percent(choice.savings_vs_reference),
+                    "vs_continuous_percent": percent(choice.savings_vs_continuous)},
         "warnings": warnings,
     }
-
-
-def _robustness(config: dict, cell, required_minimum_mbar: float, *, rigid_force_n: float | None = None
-                ) -> dict | None:
-    """Share of perturbed placements that stay feasible and still hold at the cell's Δp_min
-    (MODEL.md §6.9), judged by the rule that gave the nominal Δp_req:
-
-    - sum rule and reference mode (Δp_req ∝ 1/Σ nGOI·A): a perturbed layout holds when its
-      Σ nGOI·A still meets the force the nominal layout needs at Δp_req,
-      capacity_s · Δp_min ≥ capacity · Δp_req;
-    - rigid distribution (``rigid_force_n`` = F_req, N): when its own rigid Δp_req,
-      F_req · ``sample_rigid_mbar_per_n``, is ≤ Δp_min (a layout that tilts never holds).
-    """
-    samples = config.get("robustness_samples")
-    if not samples or cell is None:
-        return None
-    feasible = np.asarray(samples["sample_feasible"], dtype=bool)
-    slack = 1 - 1e-12     # the nominal layout meeting its requirement exactly must not fail on rounding
-    # placements stored before 2026-12-13 lack the rigid requirement: judged by capacity, and said so
-    rule = "rigid" if rigid_force_n is not None and "sample_rigid_mbar_per_n" in samples else "capacity"
-    if rule == "rigid":
-        per_n = np.array([np.inf if v is None else v for v in samples["sample_rigid_mbar_per_n"]], dtype=float)
-        holds = cell.minimum_mbar >= rigid_force_n * per_n * slack
-    else:
-        capacity = np.asarray(samples["sample_capacity_mm2"], dtype=float)
-        holds = capacity * cell.minimum_mbar >= config["capacity_mm2"] * required_minimum_mbar * slack
-    return {"share": float((feasible & holds).mean()), "feasible_share": float(feasible.mean()),
-            "samples": int(samples["samples"]), "tolerance_mm": samples["tolerance_mm"], "holding_rule": rule}

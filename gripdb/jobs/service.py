@@ -12,14 +12,15 @@ from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from gripdb import loads
-from gripdb.provenance import code_version
+from gripdb.calculation import loads
+from gripdb.provenance import code_version, package_version
 from gripdb.catalog.defaults import ILLUSTRATIVE
 from gripdb.catalog.schemas import suction_area_mm2
 from gripdb.catalog.service import dataset_version
 from gripdb.core import pneumatics
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import InvalidInput, NotFound
+from gripdb.core.pneumatics import DEFAULT_LEAK_REFERENCE_VOLUME_CM3
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models import (Dimensioning, DimensioningResult, DimensioningTask, Ejector, Gripper, HoldingFactor,
                            LeakageRate, Part)
@@ -116,13 +117,7 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
         leak = repo.find_leakage_rate(session, g.id, roughness)
         factors = repo.holding_factors_by_class(session, g.id)
         # keyed by str(id): the snapshot is stored as JSON, whose object keys are strings
-        gripper_data[str(g.id)] = {
-            "id": g.id, "name": g.name, "diameter_mm": g.diameter_mm,
-            "area_mm2": suction_area_mm2(g.diameter_mm, g.effective_area_mm2),
-            "internal_volume_cm3": g.internal_volume_cm3,
-            "ngoi_by_class": {name: row.ngoi for name, row in factors.items()},
-            "leak_rate_mbar_s": leak.leak_rate_mbar_s, "leak_reference_volume_cm3": leak.reference_volume_cm3,
-        }
+        gripper_data[str(g.id)] = gripper_snapshot(g, factors, leak)
         versions["grippers"][str(g.id)] = g.version
         # every nGOI and leakage row of the gripper: a row added or changed can change the answer
         for row in factors.values():
@@ -307,12 +302,32 @@ def ensure_tasks(session: Session, job: Dimensioning, snapshot: dict[str, Any]) 
     return tasks
 
 
+def gripper_snapshot(gripper: Gripper, factors: dict[str, HoldingFactor], leak: LeakageRate | None
+                     ) -> dict[str, Any]:
+    """A gripper as a placement task sees it (JSON-able): diameter, effective area, internal
+    volume, nGOI by surface class and the leakage row for the part's roughness (None: leak-free,
+    for a placement that computes no air)."""
+    return {"id": gripper.id, "name": gripper.name, "diameter_mm": gripper.diameter_mm,
+            "area_mm2": suction_area_mm2(gripper.diameter_mm, gripper.effective_area_mm2),
+            "internal_volume_cm3": gripper.internal_volume_cm3,
+            "ngoi_by_class": {name: row.ngoi for name, row in factors.items()},
+            "leak_rate_mbar_s": 0.0 if leak is None else leak.leak_rate_mbar_s,
+            "leak_reference_volume_cm3": (DEFAULT_LEAK_REFERENCE_VOLUME_CM3 if leak is None
+                                          else leak.reference_volume_cm3)}
+
+
+def placement_spec(options: dict[str, Any], gripper: dict[str, Any], cup_count: int) -> dict[str, Any]:
+    """What one placement task computes from (:func:`gripdb.jobs.compute.place_configuration`):
+    the :class:`PlacementOptions` of a job request (stored, as a dict) or of a synchronous
+    placement, and one gripper's snapshot (:func:`gripper_snapshot`)."""
+    return {"cup_count": cup_count, "gripper": gripper, "ga": options["ga"], "hose": options["hose"],
+            "seed": options["seed"], "variants": options["segmentation_variants"],
+            "leak_scaling": options["leak_scaling"], "robustness_samples": options["robustness_samples"],
+            "placement_tolerance_mm": options["placement_tolerance_mm"]}
+
+
 def task_spec(job_request: dict[str, Any], snapshot: dict[str, Any], task: DimensioningTask) -> dict[str, Any]:
-    return {"cup_count": task.cup_count, "gripper": snapshot["grippers"][str(task.gripper_id)],
-            "ga": job_request["ga"], "hose": job_request["hose"], "seed": job_request["seed"],
-            "variants": job_request["segmentation_variants"], "leak_scaling": job_request["leak_scaling"],
-            "robustness_samples": job_request["robustness_samples"],
-            "placement_tolerance_mm": job_request["placement_tolerance_mm"]}
+    return placement_spec(job_request, snapshot["grippers"][str(task.gripper_id)], task.cup_count)
 
 
 def provenance(snapshot: dict[str, Any], job: Dimensioning, task_code_versions: list[str] | None = None
@@ -321,6 +336,7 @@ def provenance(snapshot: dict[str, Any], job: Dimensioning, task_code_versions: 
     reported for the configurations (they may run other code than this process)."""
     return {
         "code_version": code_version(),
+        "package_version": package_version(),
         "task_code_versions": sorted(set(task_code_versions or [])),
         "mesh_sha256": snapshot["part"]["sha256"],
         "data_versions": snapshot["data_versions"],

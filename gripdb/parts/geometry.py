@@ -12,7 +12,7 @@ from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError, OperationalError
 from sqlalchemy.orm import Session
 
-from gripdb.provenance import code_version
+from gripdb.provenance import geometry_version
 from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import InvalidInput
@@ -42,7 +42,7 @@ def _cache_row(session: Session, part: Part, params: GeometryParams) -> tuple[st
 def cached_geometry_blob(session: Session, part: Part, params: GeometryParams) -> bytes | None:
     """The pickled geometry of ``part`` under ``params`` computed by this code version, if cached."""
     _, row = _cache_row(session, part, params)
-    return row.data if row is not None and row.code_version == code_version() else None
+    return row.data if row is not None and row.code_version == geometry_version() else None
 
 
 def store_geometry_blob(session: Session, part: Part, params: GeometryParams, blob: bytes) -> bool:
@@ -54,9 +54,9 @@ def store_geometry_blob(session: Session, part: Part, params: GeometryParams, bl
         with session.begin_nested():
             key, row = _cache_row(session, part, params)
             if row is not None:
-                row.data, row.code_version = blob, code_version()
+                row.data, row.code_version = blob, geometry_version()
             else:
-                session.add(GeometryCache(part_id=part.id, params_key=key, code_version=code_version(), data=blob))
+                session.add(GeometryCache(part_id=part.id, params_key=key, code_version=geometry_version(), data=blob))
     except IntegrityError:  # the same key was cached concurrently: theirs is as good
         return False
     except OperationalError as exc:

@@ -16,7 +16,7 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from gripdb.provenance import code_version
+from gripdb.provenance import geometry_version
 from gripdb.core.geometry import mesh_io
 from gripdb.errors import Conflict, InvalidInput, NotFound
 from gripdb.models import GeometryCache, Part, PartFile
@@ -137,5 +137,5 @@ def original_bytes(session: Session, part: Part) -> bytes:
 
 def params_key(params_dict: dict[str, Any]) -> str:
     """Cache key of derived geometry: the parameters and the code version."""
-    blob = json.dumps({"params": params_dict, "code": code_version()}, sort_keys=True, default=str)
+    blob = json.dumps({"params": params_dict, "code": geometry_version()}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()

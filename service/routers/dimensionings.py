@@ -10,7 +10,7 @@ from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models import Dimensioning, Recalculation
 from service.deps import SessionDep, WriteKey
 from service.problems import problem_responses
-from gripdb.catalog.schemas import DB_INT_MAX
+from gripdb.parameters import DB_INT_MAX
 from service.schemas import Offset, Output, StrictInput
 
 router = APIRouter(tags=["dimensionings"])

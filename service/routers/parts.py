@@ -6,8 +6,9 @@ from fastapi import APIRouter, Depends, File, Form, Query, Response, UploadFile
 from fastapi.concurrency import run_in_threadpool
 from pydantic import Field, model_validator
 
-from gripdb.catalog.schemas import DB_INT_MAX
+from gripdb import parameters as P
 from gripdb.errors import Conflict, InvalidInput, PayloadTooLarge
+from gripdb.jobs.schemas import GASpec, PlacementOptions
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 from gripdb.repositories import data as repo
@@ -44,21 +45,12 @@ class PartPage(Output):
     offset: int
 
 
-class GeometryQuery(StrictInput):
-    """Geometry parameters accepted by every part endpoint (MODEL.md §6)."""
-
-    grip_side: Optional[Literal["auto", "+z", "-z"]] = None
-    tilt_limit_deg: Optional[Annotated[float, Field(gt=0, lt=90)]] = None
-    edge_margin_mm: Optional[Annotated[float, Field(ge=0, le=500)]] = None
-    tolerance_zone_mm: Optional[Annotated[float, Field(ge=0, le=500)]] = None
-    pitch_mm: Optional[Annotated[float, Field(ge=0.25, le=50)]] = None
-
-
-def geometry_query(grip_side: Annotated[Optional[Literal["auto", "+z", "-z"]], Query()] = None,
-                   tilt_limit_deg: Annotated[Optional[float], Query(gt=0, lt=90, **Finite)] = None,
-                   edge_margin_mm: Annotated[Optional[float], Query(ge=0, le=500, **Finite)] = None,
-                   tolerance_zone_mm: Annotated[Optional[float], Query(ge=0, le=500, **Finite)] = None,
-                   pitch_mm: Annotated[Optional[float], Query(ge=0.25, le=50, **Finite)] = None) -> dict:
+def geometry_query(grip_side: Annotated[Optional[P.GripSide], Query()] = None,
+                   tilt_limit_deg: Annotated[Optional[P.TiltLimitDeg], Query(**Finite)] = None,
+                   edge_margin_mm: Annotated[Optional[P.MarginMm], Query(**Finite)] = None,
+                   tolerance_zone_mm: Annotated[Optional[P.MarginMm], Query(**Finite)] = None,
+                   pitch_mm: Annotated[Optional[P.PitchMm], Query(**Finite)] = None) -> dict:
+    """The geometry parameters of :class:`gripdb.parameters.GeometryOptions` as query parameters."""
     return {"grip_side": grip_side, "tilt_limit_deg": tilt_limit_deg, "edge_margin_mm": edge_margin_mm,
             "tolerance_zone_mm": tolerance_zone_mm, "pitch_mm": pitch_mm}
 
@@ -194,17 +186,18 @@ def preview_png(part_id: RowIdPath, session: SessionDep, geometry: GeometryParam
 
 
 class SegmentationIn(StrictInput):
-    cup_count: Annotated[int, Field(ge=1, le=24)]
-    variants: Annotated[int, Field(ge=1, le=32)] = 1
+    cup_count: P.PlacedCupCount
+    variants: P.Variants = Field(1, description="variants to return (a placement tries "
+                                                f"{P.VARIANTS_DEFAULT} by default)")
     start_angle_deg: Optional[Annotated[float, Field(ge=-360, le=360)]] = None
-    diameter_mm: Optional[Annotated[float, Field(gt=0, le=500)]] = Field(
+    diameter_mm: Optional[P.CupDiameterMm] = Field(
         default=None, description="decides whether the centre of mass is a feasible centre (the disc segment)")
-    geometry: GeometryQuery = GeometryQuery()
+    geometry: P.GeometryOptions = P.GeometryOptions()
 
 
 @router.post("/v1/parts/{part_id}/segmentation", operation_id="segment_part", responses=problem_responses(404, 422))
 def segment(part_id: RowIdPath, body: SegmentationIn, session: SessionDep) -> dict:
-    """Segments and initial grasp points P_I (MODEL.md §6.7), one entry per variant."""
+    """Segments and initial grasp points P_I (docs/model.md §6.7), one entry per variant."""
     from gripdb.core.geometry import pipeline
 
     _, geom = _geometry(session, part_id, body.geometry.model_dump())
@@ -216,20 +209,29 @@ def segment(part_id: RowIdPath, body: SegmentationIn, session: SessionDep) -> di
 
 
 class PlacementIn(StrictInput):
-    cup_count: Annotated[int, Field(ge=1, le=24)]
-    gripper_id: Optional[Annotated[int, Field(ge=1, le=DB_INT_MAX)]] = None
-    diameter_mm: Optional[Annotated[float, Field(gt=0, le=500)]] = None
-    population: Annotated[int, Field(ge=4, le=1000)] = 80
-    generations: Annotated[int, Field(ge=1, le=5000)] = 150
-    stall_generations: Annotated[int, Field(ge=1, le=5000)] = 30
-    weights: Annotated[list[Annotated[float, Field(ge=0, le=1000)]], Field(min_length=3, max_length=3)] = [1.0, 1.0, 1.0]
-    r_max_mm: Optional[Annotated[float, Field(gt=0, le=5000)]] = None
-    clearance_mm: Annotated[float, Field(ge=0, le=1000)] = 5.0
-    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
-    variants: Annotated[int, Field(ge=1, le=32)] = 4
-    robustness_samples: Annotated[int, Field(ge=1, le=10000)] = 200
-    placement_tolerance_mm: Annotated[float, Field(ge=0, le=100)] = 2.0
-    geometry: GeometryQuery = GeometryQuery()
+    cup_count: P.PlacedCupCount
+    gripper_id: Optional[P.RowId] = None
+    diameter_mm: Optional[P.CupDiameterMm] = None
+    population: P.Population = P.POPULATION_DEFAULT
+    generations: P.Generations = P.GENERATIONS_DEFAULT
+    stall_generations: P.Generations = P.STALL_GENERATIONS_DEFAULT
+    weights: P.Weights = P.WEIGHTS_DEFAULT
+    r_max_mm: Optional[P.RMaxMm] = None
+    clearance_mm: P.ClearanceMm = P.CLEARANCE_DEFAULT
+    seed: P.Seed = 0
+    variants: P.Variants = P.VARIANTS_DEFAULT
+    robustness_samples: P.RobustnessSamples = P.ROBUSTNESS_SAMPLES_DEFAULT
+    placement_tolerance_mm: P.PlacementToleranceMm = P.PLACEMENT_TOLERANCE_DEFAULT
+    geometry: P.GeometryOptions = P.GeometryOptions()
+
+    def options(self) -> PlacementOptions:
+        """The job's placement options these fields stand for (no hose: a placement computes no air)."""
+        return PlacementOptions(ga=GASpec(population=self.population, generations=self.generations,
+                                          stall_generations=self.stall_generations, weights=self.weights,
+                                          clearance_mm=self.clearance_mm, r_max_mm=self.r_max_mm),
+                                geometry=self.geometry, seed=self.seed, segmentation_variants=self.variants,
+                                robustness_samples=self.robustness_samples,
+                                placement_tolerance_mm=self.placement_tolerance_mm)
 
     @model_validator(mode="after")
     def _one(self):
@@ -259,29 +261,19 @@ def _check_ga_budget(body: PlacementIn) -> None:
 
 @router.post("/v1/parts/{part_id}/placements", operation_id="place_cups", responses=problem_responses(404, 422))
 def place(part_id: RowIdPath, body: PlacementIn, session: SessionDep) -> dict:
-    """Place n cups of one gripper by the constrained GA (MODEL.md §6.8), synchronously; at most
+    """Place n cups of one gripper by the constrained GA (docs/model.md §6.8), synchronously; at most
     ``MAX_SYNC_GA_EVALUATIONS`` (1 000 000) fitness evaluations, population × (generations + 1) × variants."""
-    from gripdb.catalog.schemas import suction_area_mm2
     from gripdb.jobs import compute
+    from gripdb.jobs import service as jobs
 
     _check_ga_budget(body)
 
     part, geom = _geometry(session, part_id, body.geometry.model_dump())
     gripper = (repo.get_gripper(session, body.gripper_id) if body.gripper_id is not None
                else repo.get_gripper_by_diameter(session, body.diameter_mm))
-    factors = {name: row.ngoi for name, row in repo.holding_factors_by_class(session, gripper.id).items()}
-    spec = {"cup_count": body.cup_count,
-            "gripper": {"id": gripper.id, "diameter_mm": gripper.diameter_mm,
-                        "area_mm2": suction_area_mm2(gripper.diameter_mm, gripper.effective_area_mm2),
-                        "internal_volume_cm3": gripper.internal_volume_cm3, "ngoi_by_class": factors,
-                        "leak_rate_mbar_s": 0.0, "leak_reference_volume_cm3": 85.0},
-            "ga": {"population": body.population, "generations": body.generations,
-                   "stall_generations": body.stall_generations, "weights": body.weights,
-                   "clearance_mm": body.clearance_mm, "r_max_mm": body.r_max_mm},
-            "hose": {"inner_diameter_mm": 6.0, "extra_length_mm": 100.0, "distributor_volume_cm3": 40.0,
-                     "fitting_volume_cm3": 0.0},
-            "seed": body.seed, "variants": body.variants, "leak_scaling": "inverse",
-            "robustness_samples": body.robustness_samples, "placement_tolerance_mm": body.placement_tolerance_mm}
+    snapshot = jobs.gripper_snapshot(gripper, repo.holding_factors_by_class(session, gripper.id), None)
+    factors = snapshot["ngoi_by_class"]
+    spec = jobs.placement_spec(body.options().model_dump(), snapshot, body.cup_count)
     from gripdb.core.geometry import pipeline
 
     grid = pipeline.placement_grid(geom, gripper.diameter_mm, factors)

@@ -167,7 +167,6 @@ def test_below_required_minimum_is_computed_but_infeasible():
 def test_impossible_input_raises_naming_the_field(over, field):
     with pytest.raises(InvalidInput) as err:
         cycle(**over)
-    assert err.value.status == 422
     assert err.value.errors[0]["field"] == field
 
 
@@ -388,7 +387,7 @@ def test_choose_best_and_savings_by_hand():
     c = [[[0.76, 0.9], [1.0, 1.2]], [[0.1, 0.25], [0.4, 0.5]], [[0.3, 0.35], [0.6, 0.7]]]
     f = [[[True, True], [True, True]], [[False, True], [True, True]], [[True, True], [True, True]]]
     grid = _hand_grid(c, f, [4.0, 5.0, 6.0])
-    choice = pn.choose_best(grid, reference_configuration=0)
+    choice = pn.choose_best(grid, reference_configurations=[0])
     assert (choice.best.configuration, choice.best.target_index, choice.best.minimum_index) == (1, 0, 1)
     assert (choice.best.target_mbar, choice.best.minimum_mbar) == (300.0, 100.0)
     assert choice.reference_best.air_consumption_l == 0.76

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from gripdb.errors import GripdbError, InvalidInput, PayloadTooLarge, UnsupportedMediaType
+from gripdb.core.errors import GripdbError, InvalidInput, PayloadTooLarge, UnsupportedMediaType
 
 #: file types accepted (``stp`` is an alias of ``step``)
 SUPPORTED_FILE_TYPES: tuple[str, ...] = ("stl", "ply", "obj", "step", "stp")

@@ -12,7 +12,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from gripdb.errors import InvalidInput
+from gripdb.core.errors import InvalidInput
 
 GRIP_SIDES = ("+z", "-z", "auto")
 MASS_MODELS = ("surface", "vertices")

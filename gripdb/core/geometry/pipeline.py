@@ -31,7 +31,7 @@ from gripdb.core.geometry.raster import choose_raster, zbuffer
 from gripdb.core.geometry.segmentation import Segmentation, segmentation_variants
 from gripdb.core.geometry.surface import EXCLUSION_NAMES, SideView, edge_distance, side_view
 from gripdb.core.types import SURFACE_CLASSES, UNGRASPABLE, PlacementGrid, RasterFrame
-from gripdb.errors import InvalidInput
+from gripdb.core.errors import InvalidInput
 
 
 _MAX_FINE_PIXELS = 16_000_000   # cap of the supersampled coverage raster (edge distances)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gripdb.errors import InvalidInput
+from gripdb.core.errors import InvalidInput
 
 
 @dataclass(frozen=True, eq=False)

@@ -28,7 +28,7 @@ from gripdb.core.placement.problem import (
 )
 from gripdb.core.placement.raster import RasterLookup
 from gripdb.core.types import SURFACE_CLASSES, PlacementGrid
-from gripdb.errors import InvalidInput
+from gripdb.core.errors import InvalidInput
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ from scipy import ndimage
 
 from gripdb.core.placement.raster import RasterLookup
 from gripdb.core.types import PlacementGrid
-from gripdb.errors import InvalidInput
+from gripdb.core.errors import InvalidInput
 
 #: Default clearance between neighbouring cup rims (mm): room for the fittings and the
 #: placement tolerance of the robot, so cups of diameter d sit at least d + 5 mm apart.

@@ -16,7 +16,7 @@ import numpy as np
 from scipy import ndimage
 
 from gripdb.core.types import UNGRASPABLE, PlacementGrid, RasterFrame
-from gripdb.errors import InvalidInput
+from gripdb.core.errors import InvalidInput
 
 
 @dataclass(frozen=True)

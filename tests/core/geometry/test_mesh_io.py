@@ -123,10 +123,9 @@ def test_sha256_hex():
 
 
 # ------------------------------------------------------------------------------------ bad files
-def test_unsupported_type_is_415():
+def test_unsupported_type_is_unsupported_media_type():
     with pytest.raises(UnsupportedMediaType) as e:
         load_mesh(b"0 0 0", "xyz")
-    assert e.value.status == 415
     assert e.value.errors[0]["field"] == "file_type"
 
 
@@ -148,7 +147,7 @@ def test_random_bytes(ft):
     data = rng.bytes(5000)
     with pytest.raises(InvalidInput) as e:
         load_mesh(data, ft)
-    assert e.value.status == 422
+    assert e.value.errors[0]["field"] == "file"
 
 
 def test_random_bytes_as_step(capfd):

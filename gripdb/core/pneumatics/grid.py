@@ -1,354 +1,20 @@
-"""Leakage, evacuation and the compressed-air cycle of a vacuum gripping system.
-
-MODEL.md §3–§5, reconstructing paper Eqs. 4–10 (Gabriel et al., Machines 2021, 9(8):149).
-
-Units at the interface (the API's): pressures and pressure differences in mbar (Δp is vacuum below
-ambient ``p_a``), dead volume in cm³, flows in l/min (normal litres), leak rates in mbar/s, times in
-s, air in normal litres (l). Internally volumes go to litres (``/1000``) and flows to l/s (``/60``)
-so that ``V[l] / S[l/s]`` is in seconds.
-
-The cycle (one configuration, one operating point Δp, Δp_min)::
-
-    t_E = k_ev · V · ln(p_a / (p_a − Δp)) / S                   initial evacuation          (4)
-    C_E = C_EJ · t_E                                                                         (5)
-    t_R = k_ev · V · ln((p_a − Δp_min) / (p_a − Δp)) / S        one re-evacuation
-    t_L = (Δp − Δp_min) / L_sys                                 one leakage phase (ejector off)
-    t_P = t_E + t_L·(x + y) + t_R·(x + z)                                                    (6)
-    Δt  = (t_P − t_E) mod (t_L + t_R),  x = floor((t_P − t_E) / (t_L + t_R))                 (7)
-    Δt < t_L :  y = Δt / t_L,  z = 0                                                         (8)
-    else     :  y = 1,         z = (Δt − t_L) / t_R                                          (9)
-    C   = C_EJ · (t_E + (x + z)·t_R)                                                        (10)
-    t_on = C / C_EJ   (ejector operating time)
-
-Edge cases (MODEL.md §4), as reason codes rather than exceptions, because they are valid questions
-with a "no" answer:
-
-=====  ====================================  ==============================================
-code   reason                                meaning
-=====  ====================================  ==============================================
-0      ``ok``                                feasible
-1      ``minimum_not_below_target``          Δp_min ≥ Δp (to 1e-6 mbar): no hysteresis, not a
-                                             cell of the grid (continuous suction is the
-                                             separate baseline)
-2      ``above_ejector_max``                 Δp above the ejector's maximum vacuum
-3      ``target_not_reached_in_process_time``  t_P ≤ t_E: the target is never reached
-4      ``below_required_minimum``            Δp_min < Δp_req: the part is not held safely
-                                             throughout the leak phase (MODEL.md §5)
-=====  ====================================  ==============================================
-
-When several apply, the lowest code > 0 wins (the order above: first what makes the cycle
-undefined, then what makes it unsafe). Codes 1–3 leave the cycle undefined (``None`` in the scalar
-result, NaN in the grid); under code 4 the cycle is computed (the paper draws such cells,
-transparent, in its Fig. 11) but the cell is not feasible. ``L_sys = 0`` is no edge case for
-feasibility: no re-evacuation, ``C = C_E``, ``x = y = z = 0`` and the leak phase is endless
-(``leak_phase_time_s`` None in the scalar result).
-
-Input that is physically impossible (Δp ≥ p_a, negative volume, flow ≤ 0, non-finite numbers...)
-raises :class:`gripdb.errors.InvalidInput` naming the argument, which uses the API's field names.
-"""
+"""The cycle for many configurations × (Δp, Δp_min) at once, by numpy broadcasting (docs/model.md §5)."""
 
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Literal
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from gripdb.core.buffers import BufferPool, aligned_empty
-from gripdb.errors import InvalidInput
-
-DEFAULT_AMBIENT_MBAR = 1013.25
-#: Schmalz's allowance for the ejector's suction flow falling with the vacuum; lengthens t_E, t_R.
-DEFAULT_EVACUATION_FACTOR = 1.3
-#: Dead volume at which the paper measured its leak rates (3 m of 8/6 mm tubing).
-DEFAULT_LEAK_REFERENCE_VOLUME_CM3 = 85.0
-CM3_PER_L = 1000.0
-S_PER_MIN = 60.0
-#: Leak rates below this count as leak-free. The floor keeps t_L = (Δp − Δp_min)/L finite
-#: (≤ 1013 mbar / 1e-12 mbar/s ≈ 3·10⁷ years), so no inf·0 can appear in Eq. 7.
-MIN_LEAK_RATE_MBAR_S = 1e-12
-#: A hysteresis Δp − Δp_min below this is zero hysteresis (reason ``minimum_not_below_target``):
-#: far below any gauge's resolution, and it keeps t_L, t_R and the cycle count x finite.
-PRESSURE_RESOLUTION_MBAR = 1e-6
-
-LeakScaling = Literal["inverse", "linear"]
-
-REASON_OK = 0
-REASON_MINIMUM_NOT_BELOW_TARGET = 1
-REASON_ABOVE_EJECTOR_MAX = 2
-REASON_TARGET_NOT_REACHED = 3
-REASON_BELOW_REQUIRED_MINIMUM = 4
-#: Reason code → string, index = code. Stable: the API exposes the strings.
-REASONS: tuple[str, ...] = (
-    "ok",
-    "minimum_not_below_target",
-    "above_ejector_max",
-    "target_not_reached_in_process_time",
-    "below_required_minimum",
-)
-
-
-# --------------------------------------------------------------------------------------------
-# Validation shared by the scalar and the grid evaluators
-# --------------------------------------------------------------------------------------------
-
-def _finite_array(name: str, value) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"{name} must be numeric", errors=[{"field": name, "problem": "not numeric"}]) from None
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInput(f"{name} must be finite", errors=[{"field": name, "problem": "not finite"}])
-    return arr
-
-
-def _limit(name: str, value, *, gt: float | None = None, ge: float | None = None,
-           lt: float | None = None, allow_inf: bool = False) -> np.ndarray:
-    """Check bounds, raising InvalidInput with the violated limit; returns the float array."""
-    arr = np.asarray(value, dtype=float) if allow_inf else _finite_array(name, value)
-    if allow_inf and np.any(np.isnan(arr)):
-        raise InvalidInput(f"{name} must not be NaN", errors=[{"field": name, "problem": "not a number"}])
-    checks = (("gt", gt, lambda a, b: a > b), ("ge", ge, lambda a, b: a >= b), ("lt", lt, lambda a, b: a < b))
-    for key, bound, ok in checks:
-        if bound is not None and not np.all(ok(arr, bound)):
-            bad = arr[~ok(arr, bound)] if arr.ndim else arr
-            raise InvalidInput(f"{name} must be {key} {bound:g}",
-                               errors=[{"field": name, "value": float(np.ravel(bad)[0]),
-                                        "limit": {key: float(bound)}}])
-    return arr
-
-
-def _scalar(name: str, arr: np.ndarray) -> float:
-    """The one number of a 0-d array; InvalidInput naming ``name`` for anything of another shape."""
-    if np.ndim(arr) != 0:
-        raise InvalidInput(f"{name} must be a single number",
-                           errors=[{"field": name, "value": list(np.shape(arr)), "problem": "scalar"}])
-    return float(arr)
-
-
-def _unresolvable() -> InvalidInput:
-    # Reached only for absurd scales (t_R < 1e-300·t_P): a dead volume of ~0 against a huge flow.
-    return InvalidInput(
-        "dead volume and suction flow give a re-evacuation time too short to count the cycles",
-        errors=[{"field": "dead_volume_cm3", "problem": "too small relative to suction_flow_l_min to resolve"}])
-
-
-def _check_ambient_and_factor(ambient_mbar, evacuation_factor) -> tuple[float, float]:
-    pa = _scalar("ambient_mbar", _limit("ambient_mbar", ambient_mbar, gt=0.0))
-    kev = _scalar("evacuation_factor", _limit("evacuation_factor", evacuation_factor, gt=0.0))
-    return pa, kev
-
-
-def _check_pressures(target_mbar, minimum_mbar, ambient_mbar: float) -> tuple[np.ndarray, np.ndarray]:
-    # A vacuum of p_a or more would mean zero or negative absolute pressure: impossible, not infeasible.
-    target = _limit("target_mbar", target_mbar, gt=0.0, lt=ambient_mbar)
-    minimum = _limit("minimum_mbar", minimum_mbar, ge=0.0, lt=ambient_mbar)
-    return target, minimum
-
-
-# --------------------------------------------------------------------------------------------
-# Leakage scaling (MODEL.md §3)
-# --------------------------------------------------------------------------------------------
-
-def system_leak_rate_mbar_s(cup_leak_rate_mbar_s, dead_volume_cm3, *, cup_count=None,
-                            reference_volume_cm3=DEFAULT_LEAK_REFERENCE_VOLUME_CM3,
-                            scaling: LeakScaling = "inverse"):
-    """Pressure-drop rate of the whole system from the per-cup reference leak rates, mbar/s.
-
-    ``inverse`` (default, MODEL.md §3 Decision): a leak of fixed geometry passes a fixed air
-    throughput ``q_i = L_ref,i · V_ref``, draining the whole volume: ``L_sys = Σ_i L_ref,i · V_ref / V``.
-    ``linear`` (the paper's literal wording): each cup is associated with ``V/n`` and the rate
-    scales linearly with it, ``L_sys = L_ref · (V/n) / V_ref``; for mixed cups ``L_ref`` is their
-    mean (which reduces to the formula for identical cups).
-
-    Two call forms:
-    - ``cup_count=None``: ``cup_leak_rate_mbar_s`` is (..., n), one reference rate per cup, and
-      ``dead_volume_cm3`` broadcasts against (...).
-    - ``cup_count`` given: ``cup_leak_rate_mbar_s`` is the rate of one cup of n identical cups; it,
-      ``cup_count`` and ``dead_volume_cm3`` broadcast together (e.g. (K,) configurations).
-
-    reference_volume_cm3 : the dead volume the rates were measured with (85 cm³ in the paper).
-    """
-    volume = _limit("dead_volume_cm3", dead_volume_cm3, gt=0.0)
-    v_ref = _limit("leak_reference_volume_cm3", reference_volume_cm3, gt=0.0)
-    rates = _limit("leak_rate_mbar_s", cup_leak_rate_mbar_s, ge=0.0)
-    if cup_count is None:
-        if rates.ndim == 0:
-            rates = rates[None]
-        n = rates.shape[-1]
-        if n == 0:
-            raise InvalidInput("a configuration needs at least one cup",
-                               errors=[{"field": "cup_count", "value": 0, "limit": {"ge": 1}}])
-        total, mean = rates.sum(axis=-1), rates.mean(axis=-1)
-    else:
-        n = _limit("cup_count", cup_count, ge=1.0)
-        if not np.all(n == np.floor(n)):
-            raise InvalidInput("cup_count must be a whole number",
-                               errors=[{"field": "cup_count", "value": float(np.ravel(n[n != np.floor(n)])[0])
-                                        if n.ndim else float(n), "problem": "not an integer"}])
-        total, mean = n * rates, rates
-    if scaling not in ("inverse", "linear"):
-        raise InvalidInput(f"unknown leak scaling {scaling!r}",
-                           errors=[{"field": "leak_scaling", "value": scaling, "problem": "one of inverse, linear"}])
-    with np.errstate(over="ignore"):         # an overflow is reported below, naming the input
-        result = total * v_ref / volume if scaling == "inverse" else mean * (volume / n) / v_ref
-    if not np.all(np.isfinite(result)):
-        # Only for volumes of ~1e-300 cm³ against real ones: name the input, not the product.
-        name = "dead_volume_cm3" if scaling == "inverse" else "leak_reference_volume_cm3"
-        raise InvalidInput(f"{name} is too small: the system leak rate overflows",
-                           errors=[{"field": name, "problem": "too small for the other volume"}])
-    return float(result) if np.ndim(result) == 0 else result
-
-
-# --------------------------------------------------------------------------------------------
-# One operating point
-# --------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class CycleResult:
-    """Compressed-air use of one configuration at one operating point (paper Eqs. 4–10).
-
-    ``None`` marks a quantity that does not exist at this point (see the module's reason table).
-    """
-
-    system_leak_rate_mbar_s: float
-    evacuation_time_s: float | None          # t_E, Eq. 4
-    reevacuation_time_s: float | None        # t_R
-    leak_phase_time_s: float | None          # t_L (None also when L_sys = 0: the phase never ends)
-    full_cycles: int | None                  # x, Eq. 7
-    leak_fraction: float | None              # y, Eqs. 8/9
-    reevacuation_fraction: float | None      # z, Eqs. 8/9
-    ejector_on_time_s: float | None          # t_on = t_E + (x + z)·t_R
-    air_consumption_l: float | None          # C, Eq. 10, normal litres
-    continuous_air_consumption_l: float      # baseline C_EJ·t_P (ejector never switched off)
-    feasible: bool
-    reason: str
-    energy_wh: float | None = None           # C·e_air when e_air was given
-
-
-def _cycle_point(dead_volume_l: float, leak_rate_mbar_s: float, suction_flow_l_s: float,
-                 target_mbar: float, minimum_mbar: float, process_time_s: float,
-                 ambient_mbar: float, evacuation_factor: float, max_vacuum_mbar: float,
-                 required_minimum_mbar: float, details: bool = True) -> tuple:
-    """The cycle at one point in plain Python floats (no validation, no unit conversion).
-
-    Returns ``(code, t_E, t_R, t_L, x, y, z, t_on)``; undefined entries are ``None``. This is the
-    reference the vectorised grid is tested against and the loop the benchmark times, so it does
-    the same arithmetic in the same order as :func:`_grid_block`. ``details=False`` skips Δt, y
-    and z (returned as None), as the grid does unless its x, y, z are asked for: the benchmark's
-    like-for-like loop.
-    """
-    above_max = target_mbar > max_vacuum_mbar
-    hysteresis_mbar = target_mbar - minimum_mbar
-    if hysteresis_mbar < PRESSURE_RESOLUTION_MBAR:
-        code = REASON_MINIMUM_NOT_BELOW_TARGET
-    elif above_max:
-        code = REASON_ABOVE_EJECTOR_MAX
-    else:
-        code = REASON_OK
-    tau_s = evacuation_factor * dead_volume_l / suction_flow_l_s       # time constant k_ev·V/S
-    # ln(p_a/(p_a − Δp)) = log1p(Δp/(p_a − Δp)): no cancellation for small Δp.
-    absolute_mbar = ambient_mbar - target_mbar                          # p_e, absolute pressure
-    t_e = tau_s * math.log1p(target_mbar / absolute_mbar)               # Eq. 4
-    hold_s = process_time_s - t_e
-    if code == REASON_OK and hold_s <= 0.0:
-        code = REASON_TARGET_NOT_REACHED
-    if code != REASON_OK:
-        # The ejector never reaches a target above its maximum: no evacuation time exists.
-        return code, None if above_max else t_e, None, None, None, None, None, None
-    # ln((p_a − Δp_min)/(p_a − Δp)) = log1p((Δp − Δp_min)/(p_a − Δp)): stays > 0 for any
-    # hysteresis > 0, where a difference of two logarithms of ~p_a can round to 0.
-    t_r = tau_s * math.log1p(hysteresis_mbar / absolute_mbar)          # one re-evacuation
-    if t_r <= 0.0 or not math.isfinite(hold_s / t_r):
-        raise _unresolvable()
-    if leak_rate_mbar_s >= MIN_LEAK_RATE_MBAR_S:
-        t_l = hysteresis_mbar * (1.0 / leak_rate_mbar_s)                # one leak phase
-        period_s = t_l + t_r
-        x = math.floor(hold_s / period_s)                               # Eq. 7
-        if details:
-            dt = hold_s - x * period_s
-            # Eqs. 8/9 in one line each (y < 1 ⇔ z = 0). The clamps only matter when x is so
-            # large (≳ 1e15 cycles) that Δt is lost to rounding; they keep y, z in [0, 1].
-            y = min(max(dt / t_l, 0.0), 1.0)
-            z = min(max(dt - t_l, 0.0) / t_r, 1.0)
-        else:
-            y = z = None
-        # The ejector's re-evacuation time (x + z)·t_R of Eq. 10, without z: z·t_R = Δt − t_L where
-        # positive (Eq. 9) and Δt = hold − x·(t_L + t_R) (Eq. 7) give x·t_R + z·t_R =
-        # max(x·t_R, hold − (x + 1)·t_L). It is continuous where rounding moves x by one at a
-        # whole number of cycles, and it is what the grid computes (two passes fewer).
-        reevacuating_s = max(x * t_r, hold_s - (x + 1) * t_l)
-    else:
-        t_l, x, y, z = None, 0, 0.0, 0.0                                # no leak: hold forever
-        reevacuating_s = 0.0
-    t_on = t_e + reevacuating_s                                         # Eq. 10 / C_EJ
-    if minimum_mbar < required_minimum_mbar:
-        code = REASON_BELOW_REQUIRED_MINIMUM
-    return code, t_e, t_r, t_l, x, y, z, t_on
-
-
-def evaluate_cycle(*, dead_volume_cm3: float, system_leak_rate_mbar_s: float,
-                   suction_flow_l_min: float, air_consumption_l_min: float,
-                   target_mbar: float, minimum_mbar: float, process_time_s: float,
-                   ambient_mbar: float = DEFAULT_AMBIENT_MBAR,
-                   evacuation_factor: float = DEFAULT_EVACUATION_FACTOR,
-                   max_vacuum_mbar: float = math.inf, required_minimum_mbar: float = 0.0,
-                   air_specific_energy_kwh_per_m3: float | None = None) -> CycleResult:
-    """Air consumption of one configuration at one operating point (paper Eqs. 4–10).
-
-    dead_volume_cm3 : V, cm³ (> 0)
-    system_leak_rate_mbar_s : L_sys, mbar/s (≥ 0), already scaled to V (:func:`system_leak_rate_mbar_s`)
-    suction_flow_l_min : S, l/min (> 0);  air_consumption_l_min : C_EJ, l/min (≥ 0)
-    target_mbar : Δp (0 < Δp < p_a);  minimum_mbar : Δp_min (0 ≤ Δp_min < p_a)
-    process_time_s : t_P, holding duration counted from the start of evacuation (> 0)
-    ambient_mbar : p_a;  evacuation_factor : k_ev
-    max_vacuum_mbar : the ejector's maximum vacuum (default: no limit)
-    required_minimum_mbar : Δp_req; the point is infeasible when Δp_min < Δp_req (default 0)
-    air_specific_energy_kwh_per_m3 : e_air; when given, ``energy_wh = C · e_air``
-    (C in l = 1e-3 m³, kWh = 1e3 Wh, so Wh = l · kWh/m³).
-    """
-    pa, kev = _check_ambient_and_factor(ambient_mbar, evacuation_factor)
-    # one operating point: every argument a single number (evaluate_grid takes arrays)
-    target, minimum = (_scalar(name, v) for name, v in
-                       zip(("target_mbar", "minimum_mbar"), _check_pressures(target_mbar, minimum_mbar, pa)))
-    volume_cm3 = _scalar("dead_volume_cm3", _limit("dead_volume_cm3", dead_volume_cm3, gt=0.0))
-    leak = _scalar("system_leak_rate_mbar_s", _limit("system_leak_rate_mbar_s", system_leak_rate_mbar_s, ge=0.0))
-    suction = _scalar("suction_flow_l_min", _limit("suction_flow_l_min", suction_flow_l_min, gt=0.0))
-    consumption = _scalar("air_consumption_l_min", _limit("air_consumption_l_min", air_consumption_l_min, ge=0.0))
-    process = _scalar("process_time_s", _limit("process_time_s", process_time_s, gt=0.0))
-    max_vac = _scalar("max_vacuum_mbar", _limit("max_vacuum_mbar", max_vacuum_mbar, gt=0.0, allow_inf=True))
-    required = _scalar("required_minimum_mbar", _limit("required_minimum_mbar", required_minimum_mbar, allow_inf=True))
-    energy_rate = None
-    if air_specific_energy_kwh_per_m3 is not None:
-        energy_rate = _scalar("air_specific_energy_kwh_per_m3",
-                              _limit("air_specific_energy_kwh_per_m3", air_specific_energy_kwh_per_m3, ge=0.0))
-
-    suction_l_s = suction / S_PER_MIN
-    if not suction_l_s > 0.0:       # positive in l/min, underflowed to 0 in l/s (5e-324 l/min)
-        raise InvalidInput("suction_flow_l_min is too small: it underflows to 0 l/s",
-                           errors=[{"field": "suction_flow_l_min", "value": suction,
-                                    "problem": "underflows to 0 in l/s", "limit": {"gt": 0}}])
-    code, t_e, t_r, t_l, x, y, z, t_on = _cycle_point(
-        volume_cm3 / CM3_PER_L, leak, suction_l_s, target, minimum, process,
-        pa, kev, max_vac, required)
-    consumption_l_s = consumption / S_PER_MIN
-    air_l = None if t_on is None else consumption_l_s * t_on
-    continuous_l = consumption_l_s * process
-    energy = None if (energy_rate is None or air_l is None) else air_l * energy_rate
-    return CycleResult(
-        system_leak_rate_mbar_s=leak, evacuation_time_s=t_e, reevacuation_time_s=t_r,
-        leak_phase_time_s=t_l, full_cycles=None if x is None else int(x), leak_fraction=y,
-        reevacuation_fraction=z, ejector_on_time_s=t_on, air_consumption_l=air_l,
-        continuous_air_consumption_l=continuous_l, feasible=code == REASON_OK,
-        reason=REASONS[code], energy_wh=energy)
-
-
-# --------------------------------------------------------------------------------------------
-# The grid: many configurations × (Δp, Δp_min), by broadcasting (MODEL.md §5)
-# --------------------------------------------------------------------------------------------
+from gripdb.core.errors import InvalidInput
+from gripdb.core.pneumatics.common import (CM3_PER_L, DEFAULT_AMBIENT_MBAR, DEFAULT_EVACUATION_FACTOR,
+                                           MIN_LEAK_RATE_MBAR_S, PRESSURE_RESOLUTION_MBAR, REASON_ABOVE_EJECTOR_MAX,
+                                           REASON_BELOW_REQUIRED_MINIMUM, REASON_MINIMUM_NOT_BELOW_TARGET,
+                                           REASON_TARGET_NOT_REACHED, S_PER_MIN, check_ambient_and_factor,
+                                           check_pressures, limit, unresolvable)
 
 class CycleGrid:
     """Eqs. 4–10 evaluated for K configurations on a T × M grid of (Δp, Δp_min).
@@ -644,7 +310,7 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     configurations in that many threads (numpy releases the GIL in its loops); the default 1 suits
     callers that are themselves parallel (API worker threads, Dask tasks).
     A cell agrees with :func:`evaluate_cycle` at the same point to rounding.
-    Feasible: Δp_min < Δp, Δp ≤ max vacuum, t_P > t_E, Δp_min ≥ Δp_req (MODEL.md §5).
+    Feasible: Δp_min < Δp, Δp ≤ max vacuum, t_P > t_E, Δp_min ≥ Δp_req (docs/model.md §5).
     ``cycle_details``: also write x, y, z in this pass; by default they are evaluated again on
     first access to ``CycleGrid.full_cycles`` & co. (the dimensioning reads only C, t_on,
     feasible and reason; three more (K,T,M) arrays made the grid ≈ 1.5× slower).
@@ -657,21 +323,21 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     same saving as ``out=`` without the caller's bookkeeping); None for fresh ``np.empty``.
     Returns a :class:`CycleGrid`.
     """
-    pa, kev = _check_ambient_and_factor(ambient_mbar, evacuation_factor)
-    target, minimum = _check_pressures(target_mbar, minimum_mbar, pa)
+    pa, kev = check_ambient_and_factor(ambient_mbar, evacuation_factor)
+    target, minimum = check_pressures(target_mbar, minimum_mbar, pa)
     target, minimum = np.atleast_1d(target).ravel(), np.atleast_1d(minimum).ravel()
     for name, axis in (("target_mbar", target), ("minimum_mbar", minimum)):
         if axis.size == 0:
             raise InvalidInput(f"{name} needs at least one value",
                                errors=[{"field": name, "value": 0, "limit": {"min_points": 1}}])
     per_config = {
-        "dead_volume_cm3": _limit("dead_volume_cm3", dead_volume_cm3, gt=0.0),
-        "system_leak_rate_mbar_s": _limit("system_leak_rate_mbar_s", system_leak_rate_mbar_s, ge=0.0),
-        "suction_flow_l_min": _limit("suction_flow_l_min", suction_flow_l_min, gt=0.0),
-        "air_consumption_l_min": _limit("air_consumption_l_min", air_consumption_l_min, ge=0.0),
-        "process_time_s": _limit("process_time_s", process_time_s, gt=0.0),
-        "max_vacuum_mbar": _limit("max_vacuum_mbar", max_vacuum_mbar, gt=0.0, allow_inf=True),
-        "required_minimum_mbar": _limit("required_minimum_mbar", required_minimum_mbar, allow_inf=True),
+        "dead_volume_cm3": limit("dead_volume_cm3", dead_volume_cm3, gt=0.0),
+        "system_leak_rate_mbar_s": limit("system_leak_rate_mbar_s", system_leak_rate_mbar_s, ge=0.0),
+        "suction_flow_l_min": limit("suction_flow_l_min", suction_flow_l_min, gt=0.0),
+        "air_consumption_l_min": limit("air_consumption_l_min", air_consumption_l_min, ge=0.0),
+        "process_time_s": limit("process_time_s", process_time_s, gt=0.0),
+        "max_vacuum_mbar": limit("max_vacuum_mbar", max_vacuum_mbar, gt=0.0, allow_inf=True),
+        "required_minimum_mbar": limit("required_minimum_mbar", required_minimum_mbar, allow_inf=True),
     }
     no_configs = [name for name, v in per_config.items() if np.ndim(v) > 0 and np.size(v) == 0]
     if no_configs:
@@ -700,7 +366,7 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
         shortest_t_r = float(tau_s.min()) * float(log_gap[~not_below].min())
         with np.errstate(divide="ignore", over="ignore"):
             if shortest_t_r <= 0.0 or not math.isfinite(max(float(hold_s.max()), 0.0) / shortest_t_r):
-                raise _unresolvable()
+                raise unresolvable()
     above_max = target[None, :] > cfg["max_vacuum_mbar"][:, None]                              # (K,T)
     not_reached = hold_s <= 0.0                                                                # (K,T)
     req_ok = minimum[None, :] >= cfg["required_minimum_mbar"][:, None]                         # (K,M)
@@ -824,97 +490,3 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
                      evacuation_time_s=t_e_out, continuous_air_consumption_l=continuous_l,
                      **(xyz or {"details": details}))
 
-
-
-# --------------------------------------------------------------------------------------------
-# The choice (MODEL.md §5)
-# --------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class BestCell:
-    """The feasible cell of least air consumption."""
-
-    configuration: int
-    target_index: int
-    minimum_index: int
-    target_mbar: float
-    minimum_mbar: float
-    air_consumption_l: float
-    ejector_on_time_s: float
-    continuous_air_consumption_l: float
-
-
-@dataclass(frozen=True)
-class GridChoice:
-    """The best cell overall, the reference's own best cell, and the savings.
-
-    savings_vs_reference = 1 − C_best / C_ref,best (None without a feasible reference cell);
-    savings_vs_continuous = 1 − C_best / (C_EJ·t_P of the best configuration) (None when that is 0).
-    """
-
-    best: BestCell | None
-    reference_best: BestCell | None
-    savings_vs_reference: float | None
-    savings_vs_continuous: float | None
-
-
-def best_cell(grid: CycleGrid, configurations=None) -> BestCell | None:
-    """Least C among the feasible cells of ``grid`` (optionally of some configurations only).
-
-    configurations : iterable of configuration indices, default all. Ties go to the first cell in
-    (configuration, target, minimum) order, i.e. the earlier configuration and the lower Δp —
-    deterministic, so a repeated request gives the same answer. None when no cell is feasible.
-    """
-    index = np.arange(grid.shape[0]) if configurations is None else np.asarray(list(configurations), dtype=int)
-    if index.size == 0:
-        return None
-    if index.size == grid.shape[0] and (index == np.arange(index.size)).all():
-        feasible, air_l = grid.feasible, grid.air_consumption_l     # all of them: no copies
-    else:
-        feasible, air_l = grid.feasible[index], grid.air_consumption_l[index]
-    consumption = np.where(feasible, air_l, np.inf)
-    flat = int(np.argmin(consumption))
-    if not np.isfinite(consumption.flat[flat]):
-        return None
-    ci, ti, mi = np.unravel_index(flat, consumption.shape)
-    c = int(index[ci])
-    return BestCell(configuration=c, target_index=int(ti), minimum_index=int(mi),
-                    target_mbar=float(grid.target_mbar[ti]), minimum_mbar=float(grid.minimum_mbar[mi]),
-                    air_consumption_l=float(grid.air_consumption_l[c, ti, mi]),
-                    ejector_on_time_s=float(grid.ejector_on_time_s[c, ti, mi]),
-                    continuous_air_consumption_l=float(grid.continuous_air_consumption_l[c]))
-
-
-def savings_fraction(air_consumption_l: float, baseline_l: float) -> float | None:
-    """``1 − C / C_baseline`` (0.67 = 67 % less air); None when the baseline is 0 or not finite."""
-    if not (math.isfinite(baseline_l) and baseline_l > 0):
-        return None
-    return 1.0 - float(air_consumption_l) / float(baseline_l)
-
-
-def choose_best(grid: CycleGrid, *, reference_configuration: int | None = None,
-                candidate_configurations=None) -> GridChoice:
-    """The dimensioning answer of MODEL.md §5 from an evaluated grid.
-
-    reference_configuration : index of the reference configuration in ``grid``; its own best
-        admissible cell is the baseline of ``savings_vs_reference``. It is excluded from the
-        candidates unless ``candidate_configurations`` names it.
-    candidate_configurations : indices to choose among (default all but the reference).
-    """
-    k = grid.shape[0]
-    if candidate_configurations is None:
-        candidate_configurations = [c for c in range(k) if c != reference_configuration] or list(range(k))
-    best = best_cell(grid, candidate_configurations)
-    reference = None if reference_configuration is None else best_cell(grid, [reference_configuration])
-    vs_reference = vs_continuous = None
-    if best is not None:
-        vs_continuous = savings_fraction(best.air_consumption_l, best.continuous_air_consumption_l)
-        if reference is not None:
-            vs_reference = savings_fraction(best.air_consumption_l, reference.air_consumption_l)
-    return GridChoice(best=best, reference_best=reference, savings_vs_reference=vs_reference,
-                      savings_vs_continuous=vs_continuous)
-
-
-def energy_wh(air_consumption_l, air_specific_energy_kwh_per_m3):
-    """Energy of the compressed air, ``E = C · e_air`` in Wh (l · kWh/m³ = Wh). Broadcasts."""
-    return np.asarray(air_consumption_l, dtype=float) * float(air_specific_energy_kwh_per_m3)

@@ -1,0 +1,235 @@
+"""One calculation: a configuration resolved to numbers, what it must hold, the grid, the choice.
+
+The calculators (``/v1/calculations``) and the dimensioning jobs both go through these functions,
+so a configuration gives the same numbers whichever way it is asked (``tests/test_calculation.py``).
+The steps (docs/model.md §1–§5):
+
+1. :class:`Configuration` — the cups (area, nGOI, positions in the grip plane), the dead volume
+   V (§2) and the system leak rate L_sys (§3); :class:`Ejector` — S, C_EJ and the maximum vacuum.
+2. :func:`requirement` — what one configuration must hold under a :class:`HoldingTask`: the load
+   share and Δp_req (§1), in reference mode Δp_ref / k, ``inf`` where the layout tilts.
+3. :func:`evaluate` — the (Δp, Δp_min) grid of Eqs. 4–10 for every (configuration, ejector) row.
+4. :func:`choose` — the least-air feasible cell among the candidates, the reference's own best
+   cell and the savings (§5).
+
+Everything here works on numbers; looking rows up in the database is
+:mod:`gripdb.calculation.calculators`' (the calculators) or the job snapshot's (the jobs) business.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from gripdb.core import holding, pneumatics
+from gripdb.core.holding import LoadShare
+from gripdb.core.pneumatics import CycleGrid, GridChoice
+from gripdb.errors import InvalidInput, invalid
+
+Mode = Literal["reference", "load"]
+Distribution = Literal["sum", "rigid"]
+
+
+@dataclass(frozen=True)
+class Ejector:
+    """An ejector as the cycle sees it: suction flow S and consumption C_EJ (l/min), maximum
+    vacuum (mbar, None = no limit); ``id`` and ``name`` when it is a table row."""
+
+    suction_flow_l_min: float
+    air_consumption_l_min: float
+    max_vacuum_mbar: float | None
+    id: int | None = None
+    name: str | None = None
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """A configuration resolved to numbers.
+
+    areas_mm2 : (n,) effective cup areas, mm²;  ngoi : (n,) nGOI per cup
+    positions_mm : (n, 2) cup centres in the grip plane, mm, or None (positions unknown)
+    dead_volume_cm3 : V (§2);  system_leak_rate_mbar_s : L_sys scaled to V (§3)
+    """
+
+    areas_mm2: np.ndarray
+    ngoi: np.ndarray
+    positions_mm: np.ndarray | None
+    dead_volume_cm3: float
+    system_leak_rate_mbar_s: float
+
+    @property
+    def cup_count(self) -> int:
+        return int(self.areas_mm2.size)
+
+
+@dataclass(frozen=True)
+class HoldingTask:
+    """What must be held (docs/model.md §1).
+
+    mode : ``reference`` (the reference configuration holds the part at Δp_ref) or ``load``
+    required_force_n : F_req, N (reference mode: Δp_ref · Σ_ref nGOI·A0)
+    reference : the reference configuration (reference mode), else None
+    reference_target_mbar : Δp_ref (reference mode), else None
+    distribution : the caller's choice, or None for :func:`default_distribution`'s
+    load_point_mm : (2,) the centre of mass projected into the grip plane, mm
+    """
+
+    mode: Mode
+    required_force_n: float
+    reference: Configuration | None = None
+    reference_target_mbar: float | None = None
+    distribution: Distribution | None = None
+    load_point_mm: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Requirement:
+    """What one configuration must hold: its load share, the rule that shared it, the oversizing
+    factor k (whenever a reference is known, else None) and Δp_req, mbar (the force balance's,
+    also where the layout tilts)."""
+
+    share: LoadShare
+    distribution: Distribution
+    oversizing_factor: float | None
+    required_minimum_mbar: float
+
+    @property
+    def tilts(self) -> bool:
+        return self.share.tilts
+
+    @property
+    def grid_minimum_mbar(self) -> float:
+        """Δp_req as the grid uses it: a layout that tilts holds at no Δp_min, so every cell of it
+        is ``below_required_minimum``."""
+        return math.inf if self.tilts else self.required_minimum_mbar
+
+
+def default_distribution(mode: Mode, explicit: Distribution | None, has_positions: bool) -> Distribution:
+    """The load distribution of docs/model.md §1: the caller's, else ``sum`` in reference mode
+    and wherever positions are unknown, else ``rigid``."""
+    if explicit is not None:
+        return explicit
+    return "rigid" if mode == "load" and has_positions else "sum"
+
+
+def reference_task(reference: Configuration, target_mbar: float, *, distribution: Distribution | None = None,
+                   load_point_mm: tuple[float, float] = (0.0, 0.0)) -> HoldingTask:
+    """Reference mode: F_req = Δp_ref · Σ_ref nGOI·A0. A reference whose force under- or overflows
+    is the reference's fault, and named so."""
+    force = holding.reference_required_force_n(target_mbar, reference.ngoi, reference.areas_mm2)
+    if not (math.isfinite(force) and force > 0):
+        raise invalid("reference.configuration", f"the reference holds {force!r} N at {target_mbar:g} mbar: its "
+                      "cups' nGOI·area is too small or too large", value=force,
+                      problem="reference force not positive and finite")
+    return HoldingTask(mode="reference", required_force_n=force, reference=reference,
+                       reference_target_mbar=float(target_mbar), distribution=distribution,
+                       load_point_mm=load_point_mm)
+
+
+def requirement(config: Configuration, task: HoldingTask) -> Requirement:
+    """Δp_req of ``config`` under ``task`` (docs/model.md §1).
+
+    The force F_req is shared by the distribution (:func:`default_distribution`); in reference
+    mode with the sum rule Δp_req = Δp_ref / k directly, k = Σ nGOI·A / Σ_ref nGOI·A0 (the round
+    trip through F_req gave 600.0000000000001 mbar for a copy of a 600 mbar reference, whose own
+    (Δp, 600) cells then failed as below the required minimum).
+    """
+    distribution = default_distribution(task.mode, task.distribution, config.positions_mm is not None)
+    if distribution == "rigid" and config.positions_mm is None:
+        raise invalid("positions_mm", "the rigid distribution needs the cup positions", problem="missing")
+    share = holding.load_share(task.required_force_n, config.areas_mm2, config.ngoi, distribution=distribution,
+                               positions_mm=config.positions_mm if distribution == "rigid" else None,
+                               load_point_mm=task.load_point_mm)
+    k = None
+    required = share.required_vacuum_mbar
+    if task.reference is not None:
+        k = holding.oversizing_factor(config.ngoi, config.areas_mm2, task.reference.ngoi, task.reference.areas_mm2)
+        if task.mode == "reference" and distribution == "sum":
+            required = float(holding.reference_required_vacuum_mbar(task.reference_target_mbar, k))
+    return Requirement(share=share, distribution=distribution, oversizing_factor=k,
+                       required_minimum_mbar=float(required))
+
+
+def evaluate(rows: Sequence[tuple[Configuration, Ejector, Requirement]], *, target_mbar: np.ndarray,
+             minimum_mbar: np.ndarray, process_time_s: float, ambient_mbar: float,
+             evacuation_factor: float) -> CycleGrid:
+    """Eqs. 4–10 for every (configuration, ejector, requirement) row over the (Δp, Δp_min) axes
+    (mbar): a (K, T, M) :class:`CycleGrid`, K = len(rows), row order kept."""
+    def column(values: list[float]) -> np.ndarray:
+        return np.array(values, dtype=float)
+
+    return pneumatics.evaluate_grid(
+        dead_volume_cm3=column([c.dead_volume_cm3 for c, _, _ in rows]),
+        system_leak_rate_mbar_s=column([c.system_leak_rate_mbar_s for c, _, _ in rows]),
+        suction_flow_l_min=column([e.suction_flow_l_min for _, e, _ in rows]),
+        air_consumption_l_min=column([e.air_consumption_l_min for _, e, _ in rows]),
+        max_vacuum_mbar=column([math.inf if e.max_vacuum_mbar is None else e.max_vacuum_mbar for _, e, _ in rows]),
+        required_minimum_mbar=column([r.grid_minimum_mbar for _, _, r in rows]),
+        target_mbar=target_mbar, minimum_mbar=minimum_mbar, process_time_s=process_time_s,
+        ambient_mbar=ambient_mbar, evacuation_factor=evacuation_factor)
+
+
+def choose(grid: CycleGrid, *, candidates: Sequence[int], references: Sequence[int] = ()) -> GridChoice:
+    """The answer of docs/model.md §5: the least-air feasible cell among the ``candidates`` rows,
+    the best cell among the ``references`` rows (the reference design with each ejector) and the
+    savings of the first against the second and against continuous suction."""
+    return pneumatics.choose_best(grid, candidate_configurations=list(candidates),
+                                  reference_configurations=list(references))
+
+
+def percent(fraction: float | None) -> float | None:
+    """A saving given as a fraction in percent, None for None."""
+    return None if fraction is None else 100.0 * fraction
+
+
+def finite(name: str, value: float | None) -> float | None:
+    """A finite float, None for None. An overflow is refused naming the output rather than sent
+    as ``null`` behind the client's back."""
+    if value is None:
+        return None
+    value = float(value)
+    if not math.isfinite(value):
+        raise invalid(name, f"the inputs make {name} overflow", problem="not finite")
+    return value
+
+
+def name_cup_fields(exc: InvalidInput) -> InvalidInput:
+    """The core names a cup by index (``ngoi`` with ``cup_index`` 3): name the request's field
+    ``cups.3.ngoi`` instead."""
+    for error in exc.errors:
+        if error.get("field") == "ngoi" and "cup_index" in error:
+            error["field"] = f"cups.{error.pop('cup_index')}.ngoi"
+    return exc
+
+
+def robustness(samples: dict[str, Any] | None, capacity_mm2: float, requirement_: Requirement,
+               minimum_mbar: float | None, *, rigid_force_n: float | None) -> dict[str, Any] | None:
+    """Share of perturbed placements (docs/model.md §6.9) that stay feasible and still hold at the
+    chosen Δp_min, judged by the rule that gave the nominal Δp_req:
+
+    - sum rule and reference mode (Δp_req ∝ 1/Σ nGOI·A): a perturbed layout holds when its
+      Σ nGOI·A still meets the force the nominal layout needs at Δp_req,
+      capacity_s · Δp_min ≥ capacity · Δp_req;
+    - rigid distribution (``rigid_force_n`` = F_req, N): when its own rigid Δp_req,
+      F_req · ``sample_rigid_mbar_per_n``, is ≤ Δp_min (a layout that tilts never holds).
+
+    samples : the placement's ``robustness_samples`` (or None: not sampled); minimum_mbar : the
+    chosen cell's Δp_min (None: no feasible cell). Returns None when either is missing.
+    """
+    if not samples or minimum_mbar is None:
+        return None
+    feasible = np.asarray(samples["sample_feasible"], dtype=bool)
+    slack = 1 - 1e-12     # the nominal layout meeting its requirement exactly must not fail on rounding
+    rule = "rigid" if rigid_force_n is not None and "sample_rigid_mbar_per_n" in samples else "capacity"
+    if rule == "rigid":
+        per_n = np.array([np.inf if v is None else v for v in samples["sample_rigid_mbar_per_n"]], dtype=float)
+        holds = minimum_mbar >= rigid_force_n * per_n * slack
+    else:
+        capacity = np.asarray(samples["sample_capacity_mm2"], dtype=float)
+        holds = capacity * minimum_mbar >= capacity_mm2 * requirement_.required_minimum_mbar * slack
+    return {"share": float((feasible & holds).mean()), "feasible_share": float(feasible.mean()),
+            "samples": int(samples["samples"]), "tolerance_mm": samples["tolerance_mm"], "holding_rule": rule}

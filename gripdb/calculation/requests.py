@@ -1,0 +1,141 @@
+"""What the synchronous calculators take (``/v1/calculations``): the inputs of one operating point,
+of a holding-force question and of an explicit grid.
+
+Units are in the field names (docs/model.md): pressures in mbar (``*_mbar`` is a vacuum below
+ambient, except ``ambient_mbar``), volumes in cm³, flows in l/min, times in s, forces in N, mass in
+kg, lengths in mm. Every bound and default comes from :mod:`gripdb.parameters`. Choices between
+alternatives ("a value or a table row") are checked by :mod:`gripdb.calculation.calculators`,
+which names the offending field.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field
+
+from gripdb.calculation.loads import Load
+from gripdb.parameters import (AMBIENT_DEFAULT, DISTRIBUTOR_VOLUME_DEFAULT, EVACUATION_FACTOR_DEFAULT,
+                               EXTRA_HOSE_LENGTH_DEFAULT, FITTING_VOLUME_DEFAULT, HOSE_INNER_DIAMETER_DEFAULT,
+                               LEAK_REFERENCE_VOLUME_DEFAULT, MAX_CUPS, AirSpecificEnergy, AmbientMbar, CupDiameterMm,
+                               CupInternalVolumeCm3, DeadVolumeCm3, Distribution, DistributorVolumeCm3,
+                               EvacuationFactor, ExtraHoseLengthMm, FittingVolumeCm3, FlowLMin, HoseInnerDiameterMm,
+                               LeakRateMbarS, LeakReferenceVolumeCm3, LeakScaling, Ngoi, PositionMm,
+                               PressureStepMbar, ProcessTimeS, RoughnessRzUm, RowId, StrictInput,
+                               SurfaceClassName, TargetMbar, VacuumMbar)
+
+CupCount = Annotated[int, Field(ge=1, le=MAX_CUPS, description="number of cups (identical)")]
+
+
+class AirConsumptionRequest(StrictInput):
+    """One configuration at one operating point (paper Eqs. 4–10).
+
+    Leakage: ``leak_rate_mbar_s`` (per cup, measured at ``leak_reference_volume_cm3``) **or**
+    ``gripper_id`` + ``roughness_rz_um`` (the leakage table's row). Ejector: ``suction_flow_l_min``
+    + ``air_consumption_l_min`` (+ optional ``max_vacuum_mbar``) **or** ``ejector_id``.
+    """
+
+    cup_count: CupCount
+    dead_volume_cm3: DeadVolumeCm3 = Field(description="total dead volume V of the system")
+    leak_rate_mbar_s: LeakRateMbarS | None = None
+    leak_reference_volume_cm3: LeakReferenceVolumeCm3 = LEAK_REFERENCE_VOLUME_DEFAULT
+    gripper_id: RowId | None = Field(None, description="take the leak rate from this gripper's table")
+    roughness_rz_um: RoughnessRzUm | None = None
+    leak_scaling: LeakScaling = Field("inverse", description="docs/model.md §3: inverse (default) or linear")
+    suction_flow_l_min: FlowLMin | None = Field(None, description="ejector suction flow S")
+    air_consumption_l_min: FlowLMin | None = Field(None, description="ejector compressed-air consumption C_EJ "
+                                                                    "while on")
+    max_vacuum_mbar: TargetMbar | None = Field(None, description="ejector maximum vacuum")
+    ejector_id: RowId | None = Field(None, description="take S, C_EJ and the maximum from this ejector")
+    target_mbar: TargetMbar = Field(description="target vacuum Δp (< ambient_mbar)")
+    minimum_mbar: VacuumMbar = Field(description="re-evacuation threshold Δp_min")
+    process_time_s: ProcessTimeS
+    ambient_mbar: AmbientMbar = AMBIENT_DEFAULT
+    evacuation_factor: EvacuationFactor = EVACUATION_FACTOR_DEFAULT
+    air_specific_energy_kwh_per_m3: AirSpecificEnergy | None = Field(
+        None, description="e_air; when given the answer carries energy_wh = C·e_air")
+
+
+class CupSpec(StrictInput):
+    """One cup: ``diameter_mm`` or ``gripper_id``; ``ngoi`` or ``surface_class`` (needs ``gripper_id``;
+    default nGOI 1 = the manufacturer's value); ``position_mm`` in the grip plane (needed by the
+    rigid distribution)."""
+
+    diameter_mm: CupDiameterMm | None = None
+    gripper_id: RowId | None = None
+    ngoi: Ngoi | None = None
+    surface_class: SurfaceClassName | None = None
+    position_mm: PositionMm | None = None
+
+
+class HoldingForceRequest(Load):
+    cups: list[CupSpec] = Field(min_length=1, max_length=MAX_CUPS)
+    center_of_mass_mm: PositionMm | None = Field(
+        None, description="load point (projected into the grip plane); default the origin of the positions")
+    distribution: Distribution | None = Field(
+        None, description="rigid (needs every position) or sum; default rigid when all positions are given")
+    ambient_mbar: AmbientMbar = AMBIENT_DEFAULT
+
+
+class GridPressureRange(StrictInput):
+    start: VacuumMbar
+    stop: VacuumMbar
+    step: PressureStepMbar
+
+
+class GridConfiguration(StrictInput):
+    """One candidate configuration, given explicitly.
+
+    Cups: ``gripper_id`` (diameter, area, internal volume and, with the request's
+    ``roughness_rz_um``, the leak rate from the tables) or ``diameter_mm`` + ``leak_rate_mbar_s``
+    (+ ``cup_internal_volume_cm3`` when the dead volume comes from positions).
+    Count: ``cup_count`` or the length of ``positions_mm``. Dead volume: ``dead_volume_cm3`` or
+    from ``positions_mm`` (docs/model.md §2). nGOI: ``ngoi`` (one value or one per cup) or
+    ``surface_class`` (one or one per cup, needs ``gripper_id``); default 1.
+    """
+
+    name: str | None = Field(None, max_length=100)
+    cup_count: CupCount | None = None
+    gripper_id: RowId | None = None
+    diameter_mm: CupDiameterMm | None = None
+    leak_rate_mbar_s: LeakRateMbarS | None = None
+    leak_reference_volume_cm3: LeakReferenceVolumeCm3 | None = None
+    cup_internal_volume_cm3: CupInternalVolumeCm3 | None = None
+    ngoi: Ngoi | list[Ngoi] | None = None
+    surface_class: SurfaceClassName | list[SurfaceClassName] | None = None
+    positions_mm: list[PositionMm] | None = Field(None, min_length=1, max_length=MAX_CUPS)
+    dead_volume_cm3: DeadVolumeCm3 | None = None
+    ejector_id: RowId | None = Field(None, description="overrides the request's ejector for this one")
+
+
+class GridReference(StrictInput):
+    """Reference mode (the paper's): this configuration holds the part at ``target_mbar``."""
+
+    configuration: GridConfiguration
+    target_mbar: TargetMbar = Field(description="Δp_ref")
+
+
+class GridRequest(StrictInput):
+    configurations: list[GridConfiguration] = Field(min_length=1, max_length=64)
+    reference: GridReference | None = Field(None, description="reference mode (exactly one of reference, load)")
+    load: Load | None = Field(None, description="load mode")
+    reference_index: int | None = Field(None, ge=0, description="load mode: the configuration to save against")
+    distribution: Distribution | None = Field(
+        None, description="default: sum in reference mode; in load mode rigid where positions are given")
+    center_of_mass_mm: PositionMm | None = Field(None, description="load point and distributor position")
+    roughness_rz_um: RoughnessRzUm | None = None
+    leak_scaling: LeakScaling = "inverse"
+    target_mbar: GridPressureRange
+    minimum_mbar: GridPressureRange
+    process_time_s: ProcessTimeS
+    ejector_id: RowId | None = None
+    suction_flow_l_min: FlowLMin | None = None
+    air_consumption_l_min: FlowLMin | None = None
+    max_vacuum_mbar: TargetMbar | None = None
+    ambient_mbar: AmbientMbar = AMBIENT_DEFAULT
+    evacuation_factor: EvacuationFactor = EVACUATION_FACTOR_DEFAULT
+    hose_inner_diameter_mm: HoseInnerDiameterMm = HOSE_INNER_DIAMETER_DEFAULT
+    extra_hose_length_mm: ExtraHoseLengthMm = EXTRA_HOSE_LENGTH_DEFAULT
+    distributor_volume_cm3: DistributorVolumeCm3 = DISTRIBUTOR_VOLUME_DEFAULT
+    fitting_volume_cm3: FittingVolumeCm3 = FITTING_VOLUME_DEFAULT
+    air_specific_energy_kwh_per_m3: AirSpecificEnergy | None = None

@@ -1,0 +1,134 @@
+"""Request parameters: one definition of each, with its unit, bounds and default.
+
+Every operation that takes a parameter of a given name and meaning (the calculators, the
+dimensioning jobs, the part routes, the CLI) takes it from here, so its bounds and its default
+cannot drift apart between operations; ``tests/api/test_parameters.py`` reads the OpenAPI document
+and fails when two fields of one name disagree. Defaults are the numeric core's constants.
+
+The bounds are physical floors and ceilings, generous for any real gripper and tight enough that
+nothing valid overflows a float64:
+
+- ambient pressure 500–1100 mbar: sea level ± weather up to ≈ 5 000 m altitude;
+- a vacuum (``*_mbar`` other than ambient) at most 1100 mbar, and below the request's ambient
+  pressure (checked where both are known, :mod:`gripdb.calculation`);
+- a hose of at least 0.5 mm inner diameter (the thinnest vacuum tubing sold is 2 mm);
+- a mass of at least 1 mg, a holding process of at most a day.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from gripdb.core import volume
+from gripdb.core.geometry.params import GeometryParams
+from gripdb.core.placement import ga, problem, robustness
+from gripdb.core.pneumatics import DEFAULT_AMBIENT_MBAR, DEFAULT_EVACUATION_FACTOR, DEFAULT_LEAK_REFERENCE_VOLUME_CM3
+
+#: Largest value of a signed 32-bit integer column: ids beyond it are a 422, not an overflow.
+DB_INT_MAX = 2**31 - 1
+
+
+class StrictInput(BaseModel):
+    """Base of every request body: no ``true`` for a number, no ``"1.5"``, no unknown field, no
+    NaN or Infinity."""
+
+    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
+
+
+RowId = Annotated[int, Field(ge=1, le=DB_INT_MAX)]
+
+# --- pressures, mbar ------------------------------------------------------------------------
+MAX_AMBIENT_MBAR = 1100.0
+AmbientMbar = Annotated[float, Field(gt=500.0, le=MAX_AMBIENT_MBAR, description="ambient pressure p_a (absolute), mbar")]
+AMBIENT_DEFAULT = DEFAULT_AMBIENT_MBAR
+#: A vacuum Δp below ambient, mbar (0 allowed: a threshold Δp_min of 0).
+VacuumMbar = Annotated[float, Field(ge=0.0, le=MAX_AMBIENT_MBAR)]
+#: A target vacuum, mbar: ≥ 1 mbar (a target of 5e-324 mbar holds nothing and saves everything).
+TargetMbar = Annotated[float, Field(ge=1.0, le=MAX_AMBIENT_MBAR)]
+PressureStepMbar = Annotated[float, Field(gt=0.0, le=1000.0)]
+#: Points of one pressure axis.
+MAX_AXIS_POINTS = 2001
+EvacuationFactor = Annotated[float, Field(ge=1.0, le=10.0, description="k_ev (≥ 1: no ejector beats its own "
+                                                                          "nominal flow), lengthens t_E and t_R")]
+EVACUATION_FACTOR_DEFAULT = DEFAULT_EVACUATION_FACTOR
+
+# --- volumes, flows, leaks --------------------------------------------------------------------
+DeadVolumeCm3 = Annotated[float, Field(gt=0.0, le=1e7)]
+LeakRateMbarS = Annotated[float, Field(ge=0.0, le=1e4, description="pressure-drop rate of ONE cup at the "
+                                                                    "leak reference volume, mbar/s")]
+LeakReferenceVolumeCm3 = Annotated[float, Field(gt=0.0, le=1e5, description="dead volume at which the leak rate "
+                                                                            "was measured, cm³")]
+LEAK_REFERENCE_VOLUME_DEFAULT = DEFAULT_LEAK_REFERENCE_VOLUME_CM3
+CupInternalVolumeCm3 = Annotated[float, Field(ge=0.0, le=1e4)]
+FlowLMin = Annotated[float, Field(ge=1e-3, le=1e5)]
+RoughnessRzUm = Annotated[float, Field(ge=0.0, le=1000.0, description="the part's roughness Rz, µm")]
+LeakScaling = Literal["inverse", "linear"]
+Distribution = Literal["sum", "rigid"]
+
+# --- hoses (MODEL.md §2) --------------------------------------------------------------------
+#: ≥ 0.5 mm: the model counts a hose's volume, not its flow resistance, so a hair-thin hose would
+#: look like a saving (5e-324 mm "won" with less air than the 6 mm default).
+HoseInnerDiameterMm = Annotated[float, Field(ge=0.5, le=100.0)]
+HOSE_INNER_DIAMETER_DEFAULT = volume.DEFAULT_HOSE_INNER_DIAMETER_MM
+ExtraHoseLengthMm = Annotated[float, Field(ge=0.0, le=1e5)]
+EXTRA_HOSE_LENGTH_DEFAULT = volume.DEFAULT_EXTRA_HOSE_LENGTH_MM
+DistributorVolumeCm3 = Annotated[float, Field(ge=0.0, le=1e5)]
+DISTRIBUTOR_VOLUME_DEFAULT = volume.DEFAULT_DISTRIBUTOR_VOLUME_CM3
+FittingVolumeCm3 = Annotated[float, Field(ge=0.0, le=1e4)]
+FITTING_VOLUME_DEFAULT = volume.DEFAULT_FITTING_VOLUME_CM3
+
+# --- cups and loads ---------------------------------------------------------------------------
+CupDiameterMm = Annotated[float, Field(ge=0.1, le=2000.0)]
+Ngoi = Annotated[float, Field(ge=0.001, le=1.5, description="force on this geometry / manufacturer's force")]
+SurfaceClassName = Annotated[str, Field(min_length=1, max_length=64)]
+#: Cups counted by a calculator (no placement).
+MAX_CUPS = 1000
+#: Cups placed by the genetic algorithm: its cost grows with n², and no real gripper has more.
+MAX_PLACED_CUPS = 24
+PlacedCupCount = Annotated[int, Field(ge=1, le=MAX_PLACED_CUPS)]
+MassKg = Annotated[float, Field(ge=1e-6, le=1e4, description="mass of the part, kg (≥ 1 mg)")]
+ProcessTimeS = Annotated[float, Field(gt=0.0, le=86400.0, description="holding duration t_P from the start of "
+                                                                      "evacuation, s")]
+PROCESS_TIME_DEFAULT = 2.0
+Coordinate = Annotated[float, Field(ge=-1e5, le=1e5)]
+PositionMm = Annotated[list[Coordinate], Field(min_length=2, max_length=3)]
+AirSpecificEnergy = Annotated[float, Field(ge=0.0, le=10.0, description="e_air, kWh per normal m³")]
+
+# --- the genetic algorithm (MODEL.md §6.8) -------------------------------------------------------
+Population = Annotated[int, Field(ge=4, le=1000)]
+POPULATION_DEFAULT = ga.DEFAULT_POPULATION
+Generations = Annotated[int, Field(ge=1, le=5000)]
+GENERATIONS_DEFAULT = ga.DEFAULT_GENERATIONS
+STALL_GENERATIONS_DEFAULT = ga.DEFAULT_STALL_GENERATIONS
+Weights = Annotated[list[Annotated[float, Field(ge=0.0, le=1000.0)]], Field(min_length=3, max_length=3)]
+WEIGHTS_DEFAULT = list(problem.DEFAULT_WEIGHTS)
+ClearanceMm = Annotated[float, Field(ge=0.0, le=1000.0)]
+CLEARANCE_DEFAULT = problem.DEFAULT_CLEARANCE_MM
+RMaxMm = Annotated[float, Field(gt=0.0, le=5000.0)]
+Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]
+Variants = Annotated[int, Field(ge=1, le=32)]
+VARIANTS_DEFAULT = 4
+RobustnessSamples = Annotated[int, Field(ge=0, le=10000)]
+ROBUSTNESS_SAMPLES_DEFAULT = 200
+PlacementToleranceMm = Annotated[float, Field(ge=0.0, le=100.0)]
+PLACEMENT_TOLERANCE_DEFAULT = robustness.DEFAULT_TOLERANCE_MM
+
+# --- geometry (MODEL.md §6.4–6.5); None = the part's or the pipeline's default ----------------------
+GripSide = Literal["auto", "+z", "-z"]
+TiltLimitDeg = Annotated[float, Field(gt=0.0, le=89.0)]
+MarginMm = Annotated[float, Field(ge=0.0, le=500.0)]
+PitchMm = Annotated[float, Field(ge=0.25, le=50.0)]
+GEOMETRY_DEFAULTS = GeometryParams()
+
+
+class GeometryOptions(StrictInput):
+    """Geometry parameters a request may set (MODEL.md §6.4–6.5); unset ones are the part's
+    (grip side) or the pipeline's defaults."""
+
+    grip_side: GripSide | None = Field(None, description="default: the part's")
+    tilt_limit_deg: TiltLimitDeg | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.tilt_limit_deg:g}°")
+    edge_margin_mm: MarginMm | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.edge_margin_mm:g} mm")
+    tolerance_zone_mm: MarginMm | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.tolerance_zone_mm:g} mm")
+    pitch_mm: PitchMm | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.pitch_mm:g} mm")
