@@ -189,13 +189,13 @@ def run_pymoo(problem, x0, seed):
         def __init__(self):
             super().__init__(n_var=2 * n, n_obj=1, n_ieq_constr=1, xl=lo, xu=hi, elementwise=False)
 
-        def _evaluate(self, X, out, *args, **kwargs):
+        def _evaluate(self, X, out, *args, **kwargs):  # noqa: ARG002 - pymoo's signature
             ev = problem.evaluate(X.reshape(-1, n, 2))
             out["F"] = ev.fitness
             out["G"] = ev.violation   # >= 0, 0 feasible: pymoo's G <= 0 convention
 
     class PmRepair(Repair):
-        def _do(self, _problem, X, **kwargs):
+        def _do(self, _problem, X, **kwargs):  # noqa: ARG002 - pymoo's signature
             return problem.repair(X.reshape(-1, n, 2)).reshape(len(X), -1)
 
     algo = GA(pop_size=POPULATION, sampling=x0.reshape(POPULATION, -1), repair=PmRepair(),

@@ -47,6 +47,8 @@ AMBIENT_DEFAULT = DEFAULT_AMBIENT_MBAR
 VacuumMbar = Annotated[float, Field(ge=0.0, le=MAX_AMBIENT_MBAR)]
 #: A target vacuum, mbar: ≥ 1 mbar (a target of 5e-324 mbar holds nothing and saves everything).
 TargetMbar = Annotated[float, Field(ge=1.0, le=MAX_AMBIENT_MBAR)]
+#: An ejector's maximum vacuum, as data sheets state it: against the standard atmosphere.
+MaxVacuumMbar = Annotated[float, Field(ge=1.0, lt=DEFAULT_AMBIENT_MBAR, description="ejector maximum vacuum, mbar")]
 PressureStepMbar = Annotated[float, Field(gt=0.0, le=1000.0)]
 #: Points of one pressure axis.
 MAX_AXIS_POINTS = 2001

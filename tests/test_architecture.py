@@ -1,34 +1,51 @@
-"""The numeric core imports neither the web framework nor the ORM (STYLE.md)."""
+"""The layering service → gripdb → gripdb.core, checked by import-linter (its contracts are in
+pyproject.toml; relative imports count as any other), and the contract kept complete."""
 
 from __future__ import annotations
 
-import ast
+import shutil
+import subprocess
+import sys
+import tomllib
 from pathlib import Path
 
-import gripdb.core
+import gripdb
 
-FORBIDDEN = ("fastapi", "starlette", "sqlalchemy", "service")
-
-
-def _imports(path: Path):
-    tree = ast.parse(path.read_text(), filename=str(path))
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            yield from (alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            yield node.module
+ROOT = Path(__file__).resolve().parent.parent
+LINT_IMPORTS = str(Path(sys.executable).parent / "lint-imports")
 
 
-def test_core_imports_no_web_or_orm_module():
-    core_dir = Path(gripdb.core.__file__).parent
-    files = sorted(core_dir.rglob("*.py"))
-    assert files, "the core package has no modules?"
-    offenders = [(str(f.relative_to(core_dir)), name) for f in files for name in _imports(f)
-                 if name.split(".")[0] in FORBIDDEN]
-    assert offenders == []
+def _lint(config: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([LINT_IMPORTS, "--config", str(config), "--no-cache"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
 
 
-def test_architecture_check_detects_a_forbidden_import(tmp_path):
-    bad = tmp_path / "bad.py"
-    bad.write_text("import numpy\nfrom sqlalchemy.orm import Session\n")
-    assert [n for n in _imports(bad) if n.split(".")[0] in FORBIDDEN] == ["sqlalchemy.orm"]
+def test_import_contracts_are_kept():
+    result = _lint(ROOT / "pyproject.toml")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "0 broken" in result.stdout
+
+
+def test_import_linter_sees_a_relative_import_upwards(tmp_path):
+    # a copy of the two packages with one relative import from the core up into the domain: the
+    # contracts must break on it (the old AST check looked at absolute imports only)
+    for name in ("gripdb", "service"):
+        shutil.copytree(ROOT / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__"))
+    (tmp_path / "gripdb" / "core" / "leak.py").write_text("from .. import provenance\n")
+    config = tmp_path / "pyproject.toml"
+    config.write_text((ROOT / "pyproject.toml").read_text())
+    result = subprocess.run([LINT_IMPORTS, "--config", str(config), "--no-cache"], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=300, env={"PYTHONPATH": str(tmp_path),
+                                                                                "PATH": "/usr/bin:/bin"})
+    assert result.returncode != 0
+    assert "gripdb.core.leak -> gripdb.provenance" in result.stdout
+
+
+def test_the_core_contract_names_every_other_part_of_gripdb():
+    contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+    forbidden = next(c for c in contracts if c["name"] == "the numeric core imports nothing else of gripdb")
+    package = Path(gripdb.__file__).parent
+    modules = {f"gripdb.{p.stem}" for p in package.glob("*.py") if p.stem != "__init__"}
+    modules |= {f"gripdb.{p.name}" for p in package.iterdir() if (p / "__init__.py").exists()}
+    missing = sorted(modules - {"gripdb.core"} - set(forbidden["forbidden_modules"]))
+    assert missing == [], f"add {missing} to the core contract in pyproject.toml"

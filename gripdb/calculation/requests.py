@@ -20,7 +20,7 @@ from gripdb.parameters import (AMBIENT_DEFAULT, DISTRIBUTOR_VOLUME_DEFAULT, EVAC
                                LEAK_REFERENCE_VOLUME_DEFAULT, MAX_CUPS, AirSpecificEnergy, AmbientMbar, CupDiameterMm,
                                CupInternalVolumeCm3, DeadVolumeCm3, Distribution, DistributorVolumeCm3,
                                EvacuationFactor, ExtraHoseLengthMm, FittingVolumeCm3, FlowLMin, HoseInnerDiameterMm,
-                               LeakRateMbarS, LeakReferenceVolumeCm3, LeakScaling, Ngoi, PositionMm,
+                               LeakRateMbarS, LeakReferenceVolumeCm3, LeakScaling, MaxVacuumMbar, Ngoi, PositionMm,
                                PressureStepMbar, ProcessTimeS, RoughnessRzUm, RowId, StrictInput,
                                SurfaceClassName, TargetMbar, VacuumMbar)
 
@@ -45,7 +45,7 @@ class AirConsumptionRequest(StrictInput):
     suction_flow_l_min: FlowLMin | None = Field(None, description="ejector suction flow S")
     air_consumption_l_min: FlowLMin | None = Field(None, description="ejector compressed-air consumption C_EJ "
                                                                     "while on")
-    max_vacuum_mbar: TargetMbar | None = Field(None, description="ejector maximum vacuum")
+    max_vacuum_mbar: MaxVacuumMbar | None = None
     ejector_id: RowId | None = Field(None, description="take S, C_EJ and the maximum from this ejector")
     target_mbar: TargetMbar = Field(description="target vacuum Δp (< ambient_mbar)")
     minimum_mbar: VacuumMbar = Field(description="re-evacuation threshold Δp_min")
@@ -131,7 +131,7 @@ class GridRequest(StrictInput):
     ejector_id: RowId | None = None
     suction_flow_l_min: FlowLMin | None = None
     air_consumption_l_min: FlowLMin | None = None
-    max_vacuum_mbar: TargetMbar | None = None
+    max_vacuum_mbar: MaxVacuumMbar | None = None
     ambient_mbar: AmbientMbar = AMBIENT_DEFAULT
     evacuation_factor: EvacuationFactor = EVACUATION_FACTOR_DEFAULT
     hose_inner_diameter_mm: HoseInnerDiameterMm = HOSE_INNER_DIAMETER_DEFAULT

@@ -69,7 +69,7 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
     result: dict[str, Any] = {
         "cup_count": n, "gripper_id": gripper["id"], "diameter_mm": d,
         "feasible": bool(placement.feasible), "reason": placement.reason,
-        "placement": placement_summary(geometry, placement, grid),
+        "placement": placement_summary(geometry, placement),
     }
     if not placement.feasible:
         return result
@@ -113,7 +113,7 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
     return result
 
 
-def placement_summary(geometry, placement, grid) -> dict[str, Any]:
+def placement_summary(geometry: pipeline.PartGeometry, placement: Any) -> dict[str, Any]:
     """The placement as returned by the API (docs/model.md §6.10)."""
     cups_xy = np.asarray(placement.cups_xy_mm, dtype=float)
     cups = []

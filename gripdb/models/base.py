@@ -42,7 +42,7 @@ class UTCDateTime(TypeDecorator):
             value = value.astimezone(dt.timezone.utc).replace(tzinfo=None)
         return value
 
-    def process_result_value(self, value, dialect):
+    def process_result_value(self, value, dialect):  # noqa: ARG002 - SQLAlchemy's signature
         if value is None:
             return None
         # naive from SQLite (stored as UTC); PostgreSQL answers in the session's time zone

@@ -97,8 +97,7 @@ def pitch_warnings(geometry: pipeline.PartGeometry) -> list[str]:
             f"max_raster_pixels ({geometry.params.max_raster_pixels}); areas and edges are resolved to {used:g} mm"]
 
 
-def geometry_document(geometry: pipeline.PartGeometry, diameter_mm: float | None,
-                      ngoi_by_class: dict[str, float] | None = None) -> dict[str, Any]:
+def geometry_document(geometry: pipeline.PartGeometry, diameter_mm: float | None) -> dict[str, Any]:
     """The JSON of ``GET /v1/parts/{id}/geometry``."""
     summary = geometry.summary()
     doc = {

@@ -158,7 +158,7 @@ def _geometry(session, part_id: RowIdPath, overrides: dict):
 
 @router.get("/v1/parts/{part_id}/geometry", operation_id="get_part_geometry", responses=problem_responses(404, 422))
 def get_geometry(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
-                 diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None) -> dict:
+                 diameter_mm: Annotated[Optional[P.CupDiameterMm], Query(**Finite)] = None) -> dict:
     """Frame, area, centre of mass, outline and graspable area (GeoJSON, frame coordinates, mm)
     and, for a diameter, the area of each surface class where a cup centre may go."""
     _, geom = _geometry(session, part_id, geometry)
@@ -168,7 +168,7 @@ def get_geometry(part_id: RowIdPath, session: SessionDep, geometry: GeometryPara
 @router.get("/v1/parts/{part_id}/preview.svg", operation_id="get_part_preview_svg",
             responses={200: {"content": {"image/svg+xml": {}}}, **problem_responses(404, 422)})
 def preview_svg(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
-                diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None):
+                diameter_mm: Annotated[Optional[P.CupDiameterMm], Query(**Finite)] = None):
     from gripdb.core.geometry import preview
 
     _, geom = _geometry(session, part_id, geometry)
@@ -178,7 +178,7 @@ def preview_svg(part_id: RowIdPath, session: SessionDep, geometry: GeometryParam
 @router.get("/v1/parts/{part_id}/preview.png", operation_id="get_part_preview_png",
             responses={200: {"content": {"image/png": {}}}, **problem_responses(404, 422)})
 def preview_png(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
-                diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None):
+                diameter_mm: Annotated[Optional[P.CupDiameterMm], Query(**Finite)] = None):
     from gripdb.core.geometry import preview
 
     _, geom = _geometry(session, part_id, geometry)

@@ -274,7 +274,7 @@ def test_example_part_with_the_default_data(client, settings):
 def test_a_task_that_raises_fails_the_job_with_the_reason(client, plate_part, monkeypatch):
     from gripdb.jobs import compute
 
-    def broken(geometry, spec):
+    def broken(_geometry, spec):
         raise RuntimeError(f"placement exploded for n = {spec['cup_count']}")
 
     # the test cluster runs its workers as threads of this process, so the patch reaches them
@@ -301,39 +301,20 @@ def test_a_part_with_jobs_cannot_be_deleted(client, plate_part):
     assert client.get(f"/v1/parts/{other}").status_code == 404
 
 
-def test_a_code_change_makes_results_stale(client, plate_part, monkeypatch):
+def test_a_declared_computation_change_makes_results_stale(client, plate_part, monkeypatch):
+    from gripdb import provenance
     from gripdb.jobs import service as job_service
-    from gripdb.provenance import code_version
 
     job_id = client.post("/v1/dimensionings", json=job_body(plate_part, cup_counts=[3], diameters_mm=[40.0]),
                          headers=WRITE).json()["id"]
     job = wait_done(client, job_id)
-    assert job["provenance"]["code_version"] == code_version() and job["stale"] is False
-    assert "+" in code_version()  # package version + digest of the computing source
-    monkeypatch.setattr(job_service, "code_version", lambda: "9.9.9+000000000000")
+    declared = f"{provenance.GEOMETRY_VERSION}.{provenance.MODEL_VERSION}"
+    assert job["provenance"]["code_version"] == declared and job["stale"] is False
+    assert job["provenance"]["package_version"] == provenance.package_version()
+    # the model version bumped (what a change of the computation does): stale, saying why
+    monkeypatch.setattr(job_service, "code_version", lambda: f"{provenance.GEOMETRY_VERSION}.m999")
     stale = client.get(f"/v1/dimensionings/{job_id}").json()
     assert stale["stale"] is True and any("code version" in r for r in stale["stale_reasons"])
-
-
-def test_code_version_tracks_the_computing_source(tmp_path, monkeypatch):
-    import shutil
-
-    from gripdb import provenance
-
-    fake = tmp_path / "gripdb"
-    for entry in provenance.COMPUTING_SOURCES:
-        src = provenance._PACKAGE / entry
-        dst = fake / entry
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copytree(src, dst) if src.is_dir() else shutil.copy(src, dst)
-    monkeypatch.setattr(provenance, "_PACKAGE", fake)
-    provenance.code_version.cache_clear()
-    before = provenance.code_version()
-    (fake / "loads.py").write_text((fake / "loads.py").read_text() + "\n# a change\n")
-    provenance.code_version.cache_clear()
-    after = provenance.code_version()
-    provenance.code_version.cache_clear()
-    assert before != after and before.split("+")[0] == after.split("+")[0]
 
 
 def test_jobs_fill_and_reuse_the_geometry_cache(client, plate_part):

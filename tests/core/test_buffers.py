@@ -50,6 +50,7 @@ def test_small_and_huge_requests_are_not_pooled_and_the_cap_holds():
     pool = BufferPool(max_bytes=8 * MIB, min_bytes=MIB)
     small = pool.empty((10,), float)
     huge = pool.empty((2 * MIB,), float)             # 16 MB > cap
+    assert small.shape == (10,) and huge.shape == (2 * MIB,)
     assert pool.allocated == 0 and pool.bytes_held == 0
     live = [pool.empty((MIB // 8 * 3,), float) for _ in range(4)]      # 3 MB each; only two fit
     assert pool.bytes_held <= 8 * MIB

@@ -62,7 +62,7 @@ def ngoi_sum_holds(required: float, cup_weights: np.ndarray | float = 1.0) -> Ho
     """
     w = np.asarray(cup_weights, dtype=float)
 
-    def holds(positions: np.ndarray, ngoi: np.ndarray) -> np.ndarray:
+    def holds(positions: np.ndarray, ngoi: np.ndarray) -> np.ndarray:  # noqa: ARG001 - the HoldsFn signature
         return np.sum(w * ngoi, axis=-1) >= required * (1.0 - 1e-12)
 
     return holds
