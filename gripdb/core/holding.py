@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.errors import InvalidInput
 
@@ -57,25 +58,29 @@ _UNBALANCED_RTOL = 1e-9
 # Forces of a cup
 # --------------------------------------------------------------------------------------------
 
-def cup_area_mm2(diameter_mm):
+def cup_area_mm2(diameter_mm: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """Nominal suction area ``A = π d² / 4`` of a round cup.
 
     diameter_mm : float or (...) array, mm  ->  same shape, mm².
     """
-    d = np.asarray(diameter_mm, dtype=float)
-    return np.pi * d * d / 4.0
+    d = np.asarray(diameter_mm, dtype=np.float64)
+    area: npt.NDArray[np.float64] = np.pi * d * d / 4.0
+    return area
 
 
-def theoretical_force_n(vacuum_mbar, area_mm2):
+def theoretical_force_n(vacuum_mbar: npt.ArrayLike, area_mm2: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """Theoretical holding force ``F_th = Δp · A`` (MODEL.md §1), in N.
 
     vacuum_mbar : float or array, mbar;  area_mm2 : float or array, mm²  (broadcast together).
     Check: 600 mbar on d = 60 mm (2827.4 mm²) gives 169.6 N.
     """
-    return np.asarray(vacuum_mbar, dtype=float) * np.asarray(area_mm2, dtype=float) * MBAR_MM2_TO_N
+    force: npt.NDArray[np.float64] = (np.asarray(vacuum_mbar, dtype=np.float64)
+                                      * np.asarray(area_mm2, dtype=np.float64) * MBAR_MM2_TO_N)
+    return force
 
 
-def achievable_force_n(vacuum_mbar, area_mm2, ngoi):
+def achievable_force_n(vacuum_mbar: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike
+                       ) -> npt.NDArray[np.float64]:
     """Achievable force on the real object ``F = nGOI · Δp · A`` (MODEL.md §1), in N.
 
     ngoi : dimensionless gripper-object interaction factor (1 = manufacturer's value).
@@ -169,7 +174,8 @@ def required_force_general_n(mass_kg: float, *, acceleration_m_s2: float = DEFAU
 # Reference mode
 # --------------------------------------------------------------------------------------------
 
-def reference_required_force_n(reference_vacuum_mbar: float, reference_ngoi, reference_area_mm2) -> float:
+def reference_required_force_n(reference_vacuum_mbar: float, reference_ngoi: npt.ArrayLike,
+                               reference_area_mm2: npt.ArrayLike) -> float:
     """Force the reference configuration holds at Δp_ref: ``F_req = Δp_ref · Σ_ref nGOI·A0`` (N).
 
     reference_ngoi, reference_area_mm2 : (n0,) arrays or scalars broadcast to the reference cups.
@@ -178,7 +184,8 @@ def reference_required_force_n(reference_vacuum_mbar: float, reference_ngoi, ref
     return float(reference_vacuum_mbar) * float(capacity) * MBAR_MM2_TO_N
 
 
-def oversizing_factor(ngoi, area_mm2, reference_ngoi, reference_area_mm2) -> float:
+def oversizing_factor(ngoi: npt.ArrayLike, area_mm2: npt.ArrayLike, reference_ngoi: npt.ArrayLike,
+                      reference_area_mm2: npt.ArrayLike) -> float:
     """Oversizing factor ``k = Σ nGOI_i·A_i / Σ_ref nGOI·A0`` (MODEL.md §1, a Decision).
 
     ngoi, area_mm2 : (n,) per cup of the configuration (or scalars, broadcast);
@@ -193,7 +200,8 @@ def oversizing_factor(ngoi, area_mm2, reference_ngoi, reference_area_mm2) -> flo
     return capacity / reference
 
 
-def reference_required_vacuum_mbar(reference_vacuum_mbar, oversizing):
+def reference_required_vacuum_mbar(reference_vacuum_mbar: npt.ArrayLike, oversizing: npt.ArrayLike
+                                   ) -> npt.NDArray[np.float64]:
     """Lowest admissible vacuum in reference mode: ``Δp_req = Δp_ref / k`` (mbar).
 
     Broadcasts over arrays of oversizing factors (one per configuration).
@@ -239,7 +247,8 @@ class LoadShare:
         return self.unbalanced_moment_nmm > 0.0
 
 
-def _cup_arrays(area_mm2, ngoi, n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _cup_arrays(area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike, n: int | None = None
+                ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     area = np.atleast_1d(np.asarray(area_mm2, dtype=float))
     g = np.atleast_1d(np.asarray(ngoi, dtype=float))
     if n is None:
@@ -270,8 +279,8 @@ def _cup_arrays(area_mm2, ngoi, n: int | None = None) -> tuple[np.ndarray, np.nd
     return area, g
 
 
-def rigid_load_distribution_n(required_force_n: float, area_mm2, positions_mm, load_point_mm=(0.0, 0.0)
-                              ) -> tuple[np.ndarray, float]:
+def rigid_load_distribution_n(required_force_n: float, area_mm2: npt.ArrayLike, positions_mm: npt.ArrayLike,
+                              load_point_mm: npt.ArrayLike = (0.0, 0.0)) -> tuple[npt.NDArray[np.float64], float]:
     """Normal load per cup for a rigid gripper body on cups of stiffness ∝ area (MODEL.md §1).
 
     ``F_i = A_i·(α + β·(p_i − p̄))`` with ``p̄ = Σ A_i p_i / Σ A_i`` the area centroid of the cups.
@@ -369,8 +378,9 @@ def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np
     return area * np.einsum("sni,si->sn", basis, coef), unbalanced
 
 
-def load_share(required_force_n: float, area_mm2, ngoi, *, distribution: Distribution = "rigid",
-               positions_mm=None, load_point_mm=(0.0, 0.0)) -> LoadShare:
+def load_share(required_force_n: float, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike, *,
+               distribution: Distribution = "rigid", positions_mm: npt.ArrayLike | None = None,
+               load_point_mm: npt.ArrayLike = (0.0, 0.0)) -> LoadShare:
     """Share ``required_force_n`` among the cups and derive the required vacuum Δp_req (MODEL.md §1).
 
     - ``"sum"``: every cup at the same vacuum, ``Δp_req = F_req / Σ nGOI_i·A_i`` (paper's rule);
@@ -411,8 +421,9 @@ def load_share(required_force_n: float, area_mm2, ngoi, *, distribution: Distrib
     return LoadShare(forces, per_cup, float(per_cup[governing]), governing, pushed, unbalanced, "rigid")
 
 
-def rigid_required_vacuum_mbar(required_force_n: float, area_mm2, ngoi, positions_mm,
-                               load_point_mm=(0.0, 0.0)) -> np.ndarray:
+def rigid_required_vacuum_mbar(required_force_n: float, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike,
+                               positions_mm: npt.ArrayLike, load_point_mm: npt.ArrayLike = (0.0, 0.0)
+                               ) -> npt.NDArray[np.float64]:
     """Δp_req of the rigid distribution for S layouts of the same n cups at once (e.g. the
     perturbed placements of MODEL.md §6.9): ``max_i F_i / (nGOI_i·A_i)`` per layout, as
     :func:`load_share` with ``"rigid"``, and ``inf`` where the layout tilts (cannot carry the

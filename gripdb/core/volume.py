@@ -11,6 +11,7 @@ Units: positions and lengths in mm, hose inner diameter in mm, volumes in cm³
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.errors import InvalidInput
 
@@ -22,13 +23,14 @@ DEFAULT_FITTING_VOLUME_CM3 = 0.0
 MM3_PER_CM3 = 1000.0
 
 
-def hose_cross_section_mm2(inner_diameter_mm):
+def hose_cross_section_mm2(inner_diameter_mm: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """Inner cross-section ``a_hose = π·ID²/4`` of a hose, mm² (6 mm ID → 28.27 mm² = 28.3 cm³/m)."""
-    d = np.asarray(inner_diameter_mm, dtype=float)
-    return np.pi * d * d / 4.0
+    d = np.asarray(inner_diameter_mm, dtype=np.float64)
+    area: npt.NDArray[np.float64] = np.pi * d * d / 4.0
+    return area
 
 
-def _check_non_negative(name: str, value) -> np.ndarray:
+def _check_non_negative(name: str, value: npt.ArrayLike) -> npt.NDArray[np.float64]:
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise InvalidInput(f"{name} must be non-negative and finite",
@@ -36,8 +38,8 @@ def _check_non_negative(name: str, value) -> np.ndarray:
     return arr
 
 
-def hose_lengths_mm(cup_positions_mm, distributor_position_mm=None, *,
-                    extra_hose_length_mm: float = DEFAULT_EXTRA_HOSE_LENGTH_MM):
+def hose_lengths_mm(cup_positions_mm: npt.ArrayLike, distributor_position_mm: npt.ArrayLike | None = None, *,
+                    extra_hose_length_mm: float = DEFAULT_EXTRA_HOSE_LENGTH_MM) -> npt.NDArray[np.float64]:
     """Hose length per cup ``L_extra + ‖P_i − P_dist‖``, mm.
 
     cup_positions_mm : (..., n, 2) or (..., n, 3) cup centres, mm (leading axes: a batch of
@@ -67,14 +69,16 @@ def hose_lengths_mm(cup_positions_mm, distributor_position_mm=None, *,
             dist = dist[None, :]                      # one distributor for every cup
         offsets = positions - dist
     extra = _check_non_negative("extra_hose_length_mm", extra_hose_length_mm)
-    return extra + np.linalg.norm(offsets, axis=-1)
+    lengths: npt.NDArray[np.float64] = extra + np.linalg.norm(offsets, axis=-1)
+    return lengths
 
 
-def dead_volume_cm3(cup_positions_mm, cup_internal_volume_cm3, *, distributor_position_mm=None,
+def dead_volume_cm3(cup_positions_mm: npt.ArrayLike, cup_internal_volume_cm3: npt.ArrayLike, *,
+                    distributor_position_mm: npt.ArrayLike | None = None,
                     hose_inner_diameter_mm: float = DEFAULT_HOSE_INNER_DIAMETER_MM,
                     extra_hose_length_mm: float = DEFAULT_EXTRA_HOSE_LENGTH_MM,
                     distributor_volume_cm3: float = DEFAULT_DISTRIBUTOR_VOLUME_CM3,
-                    fitting_volume_cm3: float = DEFAULT_FITTING_VOLUME_CM3):
+                    fitting_volume_cm3: float = DEFAULT_FITTING_VOLUME_CM3) -> float | npt.NDArray[np.float64]:
     """Total dead volume of the gripping system, cm³ (MODEL.md §2).
 
     ``V = V_dist + Σ_i [V_cup,i + V_fitting + a_hose·(L_extra + ‖P_i − P_dist‖)]``

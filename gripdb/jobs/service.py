@@ -89,6 +89,12 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
         raise InvalidInput("every minimum_mbar is at or above every target_mbar: the grid has no cell",
                            errors=[{"field": "pressure_grid.minimum_mbar.start", "value": grid.minimum_mbar.start,
                                     "limit": {"lt": grid.target_mbar.stop}}])
+    for axis in ("target_mbar", "minimum_mbar"):
+        stop = getattr(grid, axis).stop
+        if stop >= request.ambient_mbar:
+            raise InvalidInput(f"pressure_grid.{axis}.stop must be below ambient_mbar",
+                               errors=[{"field": f"pressure_grid.{axis}.stop", "value": stop,
+                                        "limit": {"lt": request.ambient_mbar}}])
     if request.reference and request.reference.target_mbar >= request.ambient_mbar:
         raise InvalidInput("reference.target_mbar must be below ambient_mbar",
                            errors=[{"field": "reference.target_mbar", "value": request.reference.target_mbar,

@@ -131,10 +131,6 @@ def load_mesh(session: Session, part: Part) -> tuple[np.ndarray, np.ndarray]:
     return mesh_from_npz(stored_mesh_npz(session, part))
 
 
-def original_bytes(session: Session, part: Part) -> bytes:
-    return session.execute(select(PartFile.data).where(PartFile.part_id == part.id)).scalar_one()
-
-
 def params_key(params_dict: dict[str, Any]) -> str:
     """Cache key of derived geometry: the parameters and the code version."""
     blob = json.dumps({"params": params_dict, "code": geometry_version()}, sort_keys=True, default=str)

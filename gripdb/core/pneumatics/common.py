@@ -9,9 +9,11 @@ so that ``V[l] / S[l/s]`` is in seconds. The reason codes are explained in
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.errors import InvalidInput
 
@@ -46,7 +48,11 @@ REASONS: tuple[str, ...] = (
 )
 
 
-def finite_array(name: str, value) -> np.ndarray:
+#: A float64 array of any shape (0-d for a scalar).
+FloatArray = npt.NDArray[np.float64]
+
+
+def finite_array(name: str, value: npt.ArrayLike) -> FloatArray:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -56,13 +62,14 @@ def finite_array(name: str, value) -> np.ndarray:
     return arr
 
 
-def limit(name: str, value, *, gt: float | None = None, ge: float | None = None,
-           lt: float | None = None, allow_inf: bool = False) -> np.ndarray:
+def limit(name: str, value: npt.ArrayLike, *, gt: float | None = None, ge: float | None = None,
+          lt: float | None = None, allow_inf: bool = False) -> FloatArray:
     """Check bounds, raising InvalidInput with the violated limit; returns the float array."""
     arr = np.asarray(value, dtype=float) if allow_inf else finite_array(name, value)
     if allow_inf and np.any(np.isnan(arr)):
         raise InvalidInput(f"{name} must not be NaN", errors=[{"field": name, "problem": "not a number"}])
-    checks = (("gt", gt, lambda a, b: a > b), ("ge", ge, lambda a, b: a >= b), ("lt", lt, lambda a, b: a < b))
+    checks: tuple[tuple[str, float | None, Callable[[FloatArray, float], npt.NDArray[np.bool_]]], ...] = (
+        ("gt", gt, np.greater), ("ge", ge, np.greater_equal), ("lt", lt, np.less))
     for key, bound, ok in checks:
         if bound is not None and not np.all(ok(arr, bound)):
             bad = arr[~ok(arr, bound)] if arr.ndim else arr
@@ -72,7 +79,7 @@ def limit(name: str, value, *, gt: float | None = None, ge: float | None = None,
     return arr
 
 
-def scalar(name: str, arr: np.ndarray) -> float:
+def scalar(name: str, arr: FloatArray) -> float:
     """The one number of a 0-d array; InvalidInput naming ``name`` for anything of another shape."""
     if np.ndim(arr) != 0:
         raise InvalidInput(f"{name} must be a single number",
@@ -87,13 +94,14 @@ def unresolvable() -> InvalidInput:
         errors=[{"field": "dead_volume_cm3", "problem": "too small relative to suction_flow_l_min to resolve"}])
 
 
-def check_ambient_and_factor(ambient_mbar, evacuation_factor) -> tuple[float, float]:
+def check_ambient_and_factor(ambient_mbar: float, evacuation_factor: float) -> tuple[float, float]:
     pa = scalar("ambient_mbar", limit("ambient_mbar", ambient_mbar, gt=0.0))
     kev = scalar("evacuation_factor", limit("evacuation_factor", evacuation_factor, gt=0.0))
     return pa, kev
 
 
-def check_pressures(target_mbar, minimum_mbar, ambient_mbar: float) -> tuple[np.ndarray, np.ndarray]:
+def check_pressures(target_mbar: npt.ArrayLike, minimum_mbar: npt.ArrayLike, ambient_mbar: float
+                    ) -> tuple[FloatArray, FloatArray]:
     # A vacuum of p_a or more would mean zero or negative absolute pressure: impossible, not infeasible.
     target = limit("target_mbar", target_mbar, gt=0.0, lt=ambient_mbar)
     minimum = limit("minimum_mbar", minimum_mbar, ge=0.0, lt=ambient_mbar)

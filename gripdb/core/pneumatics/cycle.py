@@ -34,10 +34,14 @@ class CycleResult:
     energy_wh: float | None = None           # C·e_air when e_air was given
 
 
+#: ``(code, t_E, t_R, t_L, x, y, z, t_on)`` of :func:`cycle_point`.
+CyclePoint = tuple[int, float | None, float | None, float | None, int | None, float | None, float | None, float | None]
+
+
 def cycle_point(dead_volume_l: float, leak_rate_mbar_s: float, suction_flow_l_s: float,
-                 target_mbar: float, minimum_mbar: float, process_time_s: float,
-                 ambient_mbar: float, evacuation_factor: float, max_vacuum_mbar: float,
-                 required_minimum_mbar: float, details: bool = True) -> tuple:
+                target_mbar: float, minimum_mbar: float, process_time_s: float,
+                ambient_mbar: float, evacuation_factor: float, max_vacuum_mbar: float,
+                required_minimum_mbar: float, details: bool = True) -> CyclePoint:
     """The cycle at one point in plain Python floats (no validation, no unit conversion).
 
     Returns ``(code, t_E, t_R, t_L, x, y, z, t_on)``; undefined entries are ``None``. This is the
@@ -69,6 +73,9 @@ def cycle_point(dead_volume_l: float, leak_rate_mbar_s: float, suction_flow_l_s:
     t_r = tau_s * math.log1p(hysteresis_mbar / absolute_mbar)          # one re-evacuation
     if t_r <= 0.0 or not math.isfinite(hold_s / t_r):
         raise unresolvable()
+    t_l: float | None
+    y: float | None
+    z: float | None
     if leak_rate_mbar_s >= MIN_LEAK_RATE_MBAR_S:
         t_l = hysteresis_mbar * (1.0 / leak_rate_mbar_s)                # one leak phase
         period_s = t_l + t_r

@@ -5,8 +5,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.buffers import BufferPool, aligned_empty
 from gripdb.core.errors import InvalidInput
@@ -15,6 +17,14 @@ from gripdb.core.pneumatics.common import (CM3_PER_L, DEFAULT_AMBIENT_MBAR, DEFA
                                            REASON_BELOW_REQUIRED_MINIMUM, REASON_MINIMUM_NOT_BELOW_TARGET,
                                            REASON_TARGET_NOT_REACHED, S_PER_MIN, check_ambient_and_factor,
                                            check_pressures, limit, unresolvable)
+
+#: An array of any dtype; the grid's arrays are float64 but for ``reason`` (int8) and ``feasible``.
+Array = npt.NDArray[Any]
+#: Where arrays come from: ``np.empty``-like (shape, dtype) → array.
+Allocator = Callable[..., Array]
+#: x, y, z of Eqs. 7–9, (K, T, M) each.
+CycleDetails = tuple[Array, Array, Array]
+
 
 class CycleGrid:
     """Eqs. 4–10 evaluated for K configurations on a T × M grid of (Δp, Δp_min).
@@ -38,11 +48,22 @@ class CycleGrid:
 
     __slots__ = ("target_mbar", "minimum_mbar", "air_consumption_l", "ejector_on_time_s", "feasible", "reason",
                  "evacuation_time_s", "continuous_air_consumption_l", "_xyz", "_details")
+    target_mbar: Array
+    minimum_mbar: Array
+    air_consumption_l: Array
+    ejector_on_time_s: Array
+    feasible: Array
+    reason: Array
+    evacuation_time_s: Array
+    continuous_air_consumption_l: Array
+    _xyz: CycleDetails | None
+    _details: Callable[[], CycleDetails] | None
 
-    def __init__(self, *, target_mbar, minimum_mbar, air_consumption_l, ejector_on_time_s, feasible, reason,
-                 evacuation_time_s, continuous_air_consumption_l, full_cycles=None, leak_fraction=None,
-                 reevacuation_fraction=None,
-                 details: Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None) -> None:
+    def __init__(self, *, target_mbar: Array, minimum_mbar: Array, air_consumption_l: Array,
+                 ejector_on_time_s: Array, feasible: Array, reason: Array, evacuation_time_s: Array,
+                 continuous_air_consumption_l: Array, full_cycles: Array | None = None,
+                 leak_fraction: Array | None = None, reevacuation_fraction: Array | None = None,
+                 details: Callable[[], CycleDetails] | None = None) -> None:
         given = (full_cycles, leak_fraction, reevacuation_fraction)
         missing = [v is None for v in given]
         if (details is None and any(missing)) or (details is not None and not all(missing)):
@@ -54,48 +75,60 @@ class CycleGrid:
         for name, value in values.items():
             object.__setattr__(self, name, value)
 
-    def __setattr__(self, name, value):
+    def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"CycleGrid is read-only ({name})")
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Callable[..., CycleGrid], tuple[Array, ...]]:
         # Pickled (e.g. between Dask workers) with x, y, z evaluated: the lazy closure is local.
-        fields = {name: getattr(self, name) for name in (
-            "target_mbar", "minimum_mbar", "air_consumption_l", "ejector_on_time_s", "feasible", "reason",
-            "evacuation_time_s", "continuous_air_consumption_l", "full_cycles", "leak_fraction",
-            "reevacuation_fraction")}
-        return _rebuild_cycle_grid, (fields,)
+        return _rebuild_cycle_grid, tuple(getattr(self, name) for name in _PICKLED)
 
     def __repr__(self) -> str:
         return f"CycleGrid(shape={self.shape}, feasible={int(np.count_nonzero(self.feasible))})"
 
     @property
     def shape(self) -> tuple[int, int, int]:
-        return self.air_consumption_l.shape
+        k, t, m = self.air_consumption_l.shape
+        return int(k), int(t), int(m)
 
-    def _cycle_details(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _cycle_details(self) -> CycleDetails:
         # Two threads may both compute it on first access; they get identical arrays.
-        if self._xyz is None:
-            object.__setattr__(self, "_xyz", tuple(self._details()))
-        return self._xyz
+        xyz = self._xyz
+        if xyz is None:
+            assert self._details is not None        # __init__ took one or the other
+            xyz = self._details()
+            object.__setattr__(self, "_xyz", xyz)
+        return xyz
 
     @property
-    def full_cycles(self) -> np.ndarray:
+    def full_cycles(self) -> Array:
         """(K, T, M) float: x, Eq. 7 (NaN where the cycle is undefined)."""
         return self._cycle_details()[0]
 
     @property
-    def leak_fraction(self) -> np.ndarray:
+    def leak_fraction(self) -> Array:
         """(K, T, M) float: y, Eqs. 8/9."""
         return self._cycle_details()[1]
 
     @property
-    def reevacuation_fraction(self) -> np.ndarray:
+    def reevacuation_fraction(self) -> Array:
         """(K, T, M) float: z, Eqs. 8/9."""
         return self._cycle_details()[2]
 
 
-def _rebuild_cycle_grid(fields: dict) -> CycleGrid:
-    return CycleGrid(**fields)
+_PICKLED = ("target_mbar", "minimum_mbar", "air_consumption_l", "ejector_on_time_s", "feasible", "reason",
+            "evacuation_time_s", "continuous_air_consumption_l", "full_cycles", "leak_fraction",
+            "reevacuation_fraction")
+
+
+def _rebuild_cycle_grid(target_mbar: Array, minimum_mbar: Array, air_consumption_l: Array, ejector_on_time_s: Array,
+                        feasible: Array, reason: Array, evacuation_time_s: Array,
+                        continuous_air_consumption_l: Array, full_cycles: Array, leak_fraction: Array,
+                        reevacuation_fraction: Array) -> CycleGrid:
+    """A pickled grid back (the arguments in the order of ``_PICKLED``)."""
+    return CycleGrid(target_mbar=target_mbar, minimum_mbar=minimum_mbar, air_consumption_l=air_consumption_l,
+                     ejector_on_time_s=ejector_on_time_s, feasible=feasible, reason=reason,
+                     evacuation_time_s=evacuation_time_s, continuous_air_consumption_l=continuous_air_consumption_l,
+                     full_cycles=full_cycles, leak_fraction=leak_fraction, reevacuation_fraction=reevacuation_fraction)
 
 
 def pressure_axis_points(start: float, stop: float, step: float) -> int:
@@ -115,7 +148,7 @@ def pressure_axis_points(start: float, stop: float, step: float) -> int:
     return int(math.floor(intervals + 1e-9)) + 1
 
 
-def pressure_axis_mbar(start: float, stop: float, step: float, *, max_points: int | None = None) -> np.ndarray:
+def pressure_axis_mbar(start: float, stop: float, step: float, *, max_points: int | None = None) -> Array:
     """Inclusive axis ``start, start+step, ..., ≤ stop`` (mbar), robust to rounding of ``step``.
 
     ``stop`` is included when it lies on the lattice within 1e-9 of a step. ``max_points``
@@ -130,7 +163,7 @@ def pressure_axis_mbar(start: float, stop: float, step: float, *, max_points: in
     return start + step * np.arange(count, dtype=float)
 
 
-def _per_config(name: str, value, k: int) -> np.ndarray:
+def _per_config(name: str, value: npt.ArrayLike, k: int) -> Array:
     arr = np.asarray(value, dtype=float)
     if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] not in (1, k)):
         raise InvalidInput(f"{name} must be a scalar or one value per configuration",
@@ -150,17 +183,17 @@ DEFAULT_BLOCK_CELLS = 65_536
 GRID_BUFFERS = BufferPool()
 
 
-def _allocator(buffers: BufferPool | None):
+def _allocator(buffers: BufferPool | None) -> Allocator:
     # Aligned to a cache line either way (see gripdb.core.buffers.ALIGN_BYTES: split vector
     # loads made the contiguous passes twice as slow).
     return aligned_empty if buffers is None else buffers.empty
 
 
-def _count(configs) -> int:
-    return configs.stop - configs.start if isinstance(configs, slice) else configs.size
+def _count(configs: slice | Array) -> int:
+    return int(configs.stop - configs.start) if isinstance(configs, slice) else int(configs.size)
 
 
-def _aligned_copy(a: np.ndarray) -> np.ndarray:
+def _aligned_copy(a: Array) -> Array:
     out = aligned_empty(a.shape, a.dtype)
     np.copyto(out, a)
     return out
@@ -177,17 +210,18 @@ class _Scratch:
     NAMES = ("t_r", "t_l", "a", "b")
     DETAIL_NAMES = ("x", "y", "z")
 
-    def __init__(self, cells: int, empty=np.empty, details: bool = False) -> None:
+    def __init__(self, cells: int, empty: Allocator = np.empty, details: bool = False) -> None:
         names = self.NAMES + (self.DETAIL_NAMES if details else ())
         self._buffers = [empty((cells,), float) for _ in names]
 
-    def views(self, shape: tuple[int, ...]):
+    def views(self, shape: tuple[int, ...]) -> list[Array]:
         n = math.prod(shape)
         return [b[:n].reshape(shape) for b in self._buffers]
 
 
-def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, t_e, log_gap_tm, hyst_tm,
-                no_leak, details: bool) -> dict[str, np.ndarray]:
+def _grid_block(scratch: _Scratch, *, tau_s: Array, inv_leak: Array, consumption_l_s: Array, hold_s: Array,
+                t_e: Array, log_gap_tm: Array, hyst_tm: Array, no_leak: Array | None, details: bool
+                ) -> dict[str, Array]:
     """Eqs. 6–10 on one block of C configurations × R targets × M minima.
 
     Per configuration (C, 1, 1): tau_s = k_ev·V/S (s), inv_leak = 1/L_sys (s/mbar, 0 =
@@ -242,7 +276,7 @@ def _grid_block(scratch: _Scratch, *, tau_s, inv_leak, consumption_l_s, hold_s, 
     return result
 
 
-def _extent(mask: np.ndarray) -> np.ndarray:
+def _extent(mask: Array) -> Array:
     """(A, B) bool -> (A,) int: one past the last True of each row (0 for a row without any).
 
     Everything at or beyond the extent is False, whatever the order of the axis: the extents
@@ -252,7 +286,11 @@ def _extent(mask: np.ndarray) -> np.ndarray:
     return np.where(mask.any(axis=1), last, 0)
 
 
-def _blocks(row_extent: np.ndarray, col_extent: np.ndarray, n_t: int, n_m: int, block_cells: int):
+Block = tuple[slice | Array, int]
+Band = tuple[int, int, int, list[Block]]
+
+
+def _blocks(row_extent: Array, col_extent: Array, n_t: int, n_m: int, block_cells: int) -> list[Band]:
     """Cover the region where a cycle can exist: bands ``(r0, r1, m_hi, blocks)``, each block
     ``(configs, r_hi)``.
 
@@ -285,9 +323,11 @@ def _blocks(row_extent: np.ndarray, col_extent: np.ndarray, n_t: int, n_m: int, 
     return out
 
 
-def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_min, air_consumption_l_min,
-                  target_mbar, minimum_mbar, process_time_s, max_vacuum_mbar=math.inf,
-                  required_minimum_mbar=0.0, ambient_mbar: float = DEFAULT_AMBIENT_MBAR,
+def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: npt.ArrayLike,
+                  suction_flow_l_min: npt.ArrayLike, air_consumption_l_min: npt.ArrayLike,
+                  target_mbar: npt.ArrayLike, minimum_mbar: npt.ArrayLike, process_time_s: npt.ArrayLike,
+                  max_vacuum_mbar: npt.ArrayLike = math.inf, required_minimum_mbar: npt.ArrayLike = 0.0,
+                  ambient_mbar: float = DEFAULT_AMBIENT_MBAR,
                   evacuation_factor: float = DEFAULT_EVACUATION_FACTOR,
                   block_cells: int = DEFAULT_BLOCK_CELLS, workers: int = 1,
                   cycle_details: bool = False, out: CycleGrid | None = None,
@@ -402,17 +442,16 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
             raise InvalidInput("out must be a grid returned by evaluate_grid",
                                errors=[{"field": "out", "problem": "arrays not writable in place"}])
 
-    def evaluate(details: bool, with_reason: bool, reuse: dict) -> dict[str, np.ndarray]:
+    def evaluate(details: bool, with_reason: bool, reuse: dict[str, Array]) -> dict[str, Array]:
         """All (K,T,M) outputs: t_on and C always, x, y, z with ``details``, reasons with
         ``with_reason``; taken from ``reuse`` where given, else allocated untouched. Every cell
         is written (a recycled buffer holds whatever its last user left)."""
         names = ("t_on", "air_l") + (("x", "y", "z") if details else ())
-        out = {name: reuse.get(name, None) for name in names}
-        out = {name: empty(shape, float) if arr is None else arr for name, arr in out.items()}
+        out = {name: reuse[name] if name in reuse else empty(shape, float) for name in names}
         if with_reason:
-            out["reason"] = reuse.get("reason", None)
-            out["feasible"] = reuse.get("feasible", None)
-            if out["reason"] is None or out["feasible"] is None:
+            if "reason" in reuse and "feasible" in reuse:
+                out["reason"], out["feasible"] = reuse["reason"], reuse["feasible"]
+            else:
                 out["reason"], out["feasible"] = empty(shape, np.int8), empty(shape, np.bool_)
 
         def configurations(lo: int, hi: int) -> None:
@@ -475,10 +514,7 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
         return out
 
     result = evaluate(cycle_details, with_reason=True, reuse=reuse)
-    xyz = dict(full_cycles=result["x"], leak_fraction=result["y"], reevacuation_fraction=result["z"]) \
-        if cycle_details else {}
-
-    def details():
+    def details() -> CycleDetails:
         """On first access to x, y or z: the same arithmetic again, keeping them this time."""
         again = evaluate(True, with_reason=False, reuse={})
         return again["x"], again["y"], again["z"]
@@ -488,5 +524,6 @@ def evaluate_grid(*, dead_volume_cm3, system_leak_rate_mbar_s, suction_flow_l_mi
     return CycleGrid(target_mbar=target, minimum_mbar=minimum, air_consumption_l=result["air_l"],
                      ejector_on_time_s=result["t_on"], feasible=result["feasible"], reason=result["reason"],
                      evacuation_time_s=t_e_out, continuous_air_consumption_l=continuous_l,
-                     **(xyz or {"details": details}))
+                     full_cycles=result.get("x"), leak_fraction=result.get("y"),
+                     reevacuation_fraction=result.get("z"), details=None if cycle_details else details)
 

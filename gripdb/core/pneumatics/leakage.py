@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.errors import InvalidInput
-from gripdb.core.pneumatics.common import DEFAULT_LEAK_REFERENCE_VOLUME_CM3, LeakScaling, limit
+from gripdb.core.pneumatics.common import DEFAULT_LEAK_REFERENCE_VOLUME_CM3, FloatArray, LeakScaling, limit
 
-def system_leak_rate_mbar_s(cup_leak_rate_mbar_s, dead_volume_cm3, *, cup_count=None,
-                            reference_volume_cm3=DEFAULT_LEAK_REFERENCE_VOLUME_CM3,
-                            scaling: LeakScaling = "inverse"):
+
+def system_leak_rate_mbar_s(cup_leak_rate_mbar_s: npt.ArrayLike, dead_volume_cm3: npt.ArrayLike, *,
+                            cup_count: npt.ArrayLike | None = None,
+                            reference_volume_cm3: npt.ArrayLike = DEFAULT_LEAK_REFERENCE_VOLUME_CM3,
+                            scaling: LeakScaling = "inverse") -> float | FloatArray:
     """Pressure-drop rate of the whole system from the per-cup reference leak rates, mbar/s.
 
     ``inverse`` (default, docs/model.md §3 Decision): a leak of fixed geometry passes a fixed air
