@@ -8,10 +8,19 @@ from __future__ import annotations
 
 import pytest
 
-from tests.api.test_dimensionings_api import job_body, plate_part, wait_done  # noqa: F401 - plate_part: fixture
+from tests.api.test_dimensionings_api import job_body, wait_done
+from tests.api.test_parts_api import upload
 from tests.conftest import WRITE
+from tests.meshes import plate, stl_bytes
 
 LOAD = {"mass_kg": 3.0, "acceleration_m_s2": 5.0, "load_case": "I", "safety_factor": 1.5}
+
+
+@pytest.fixture
+def plate_part(client):
+    resp = upload(client, stl_bytes(plate()), roughness_rz_um=2.0, mass_kg=3.0)
+    assert resp.status_code == 201
+    return resp.json()["id"]
 
 
 def _explicit(entry: dict) -> dict:
