@@ -30,8 +30,10 @@ from __future__ import annotations
 import math
 import sys
 import threading
+from typing import Any, Sequence, SupportsIndex
 
 import numpy as np
+import numpy.typing as npt
 
 #: References to a buffer that only the pool's list holds, as :func:`sys.getrefcount` sees it
 #: (the list slot and the call's own argument).
@@ -43,26 +45,30 @@ _FREE_REFCOUNT = 2
 #: element, on three aligned ones 0.21 (every vector load and store splits two lines).
 ALIGN_BYTES = 64
 
+#: What ``np.empty`` accepts as a shape: one length or a sequence of them.
+ShapeLike = int | np.integer[Any] | Sequence[SupportsIndex]
 
-def _request(shape, dtype) -> tuple[tuple[int, ...], np.dtype, int]:
+
+def _request(shape: ShapeLike, dtype: npt.DTypeLike) -> tuple[tuple[int, ...], np.dtype[Any], int]:
     """``np.empty``'s arguments normalised: (shape tuple, dtype, bytes needed)."""
-    dtype = np.dtype(dtype)
-    shape = (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
-    return shape, dtype, math.prod(shape) * dtype.itemsize
+    dt = np.dtype(dtype)
+    dims = (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
+    return dims, dt, math.prod(dims) * dt.itemsize
 
 
-def _aligned_view(buf: np.ndarray, shape: tuple[int, ...], dtype: np.dtype, need: int) -> np.ndarray:
+def _aligned_view(buf: npt.NDArray[np.uint8], shape: tuple[int, ...], dtype: np.dtype[Any], need: int
+                  ) -> npt.NDArray[Any]:
     """The array of ``shape`` and ``dtype`` in byte buffer ``buf`` (≥ need + ALIGN_BYTES bytes),
     starting at its first ``ALIGN_BYTES`` boundary; ``.base`` is ``buf``."""
     off = -buf.ctypes.data % ALIGN_BYTES
     return buf[off:off + need].view(dtype).reshape(shape)
 
 
-def aligned_empty(shape, dtype=float) -> np.ndarray:
+def aligned_empty(shape: ShapeLike, dtype: npt.DTypeLike = float) -> npt.NDArray[Any]:
     """``np.empty`` whose data starts on an ``ALIGN_BYTES`` boundary (for small temporaries the
     pool does not keep); ``.base`` is the owning byte buffer, as for pooled arrays."""
-    shape, dtype, need = _request(shape, dtype)
-    return _aligned_view(np.empty(need + ALIGN_BYTES, dtype=np.uint8), shape, dtype, need)
+    dims, dt, need = _request(shape, dtype)
+    return _aligned_view(np.empty(need + ALIGN_BYTES, dtype=np.uint8), dims, dt, need)
 
 
 class BufferPool:
@@ -78,7 +84,7 @@ class BufferPool:
         if max_bytes < 0 or min_bytes < 0 or slack < 1.0:
             raise ValueError("max_bytes and min_bytes must be ≥ 0 and slack ≥ 1")
         self.max_bytes, self.min_bytes, self.slack = int(max_bytes), int(min_bytes), float(slack)
-        self._buffers: list[np.ndarray] = []          # 1-D uint8 owners, oldest first
+        self._buffers: list[npt.NDArray[np.uint8]] = []          # 1-D uint8 owners, oldest first
         self._lock = threading.Lock()
         self.reused = self.allocated = self.unpooled = 0   # counters, for tests and the benchmark
 
@@ -91,13 +97,14 @@ class BufferPool:
         with self._lock:
             return sum(b.nbytes for b in self._buffers)
 
-    def empty(self, shape, dtype=float) -> np.ndarray:
+    def empty(self, shape: ShapeLike, dtype: npt.DTypeLike = float) -> npt.NDArray[Any]:
         """An uninitialised C-contiguous array of ``shape`` and ``dtype`` (as ``np.empty``)."""
-        shape, dtype, need = _request(shape, dtype)
+        dims, dt, need = _request(shape, dtype)
         if need < self.min_bytes or need > self.max_bytes:
-            return aligned_empty(shape, dtype)
+            return aligned_empty(dims, dt)
+        buf: npt.NDArray[np.uint8] | None
         with self._lock:
-            chosen = None
+            chosen: int | None = None
             # Best fit, and among equal sizes the most recently used (last in the list): its lines
             # are the likeliest still in cache, as in any LIFO allocator. By index: a loop variable
             # (or enumerate's tuple) would be one more reference.
@@ -114,10 +121,10 @@ class BufferPool:
                 buf = self._new(need)
         if buf is None:
             self.unpooled += 1
-            return aligned_empty(shape, dtype)
-        return _aligned_view(buf, shape, dtype, need)
+            return aligned_empty(dims, dt)
+        return _aligned_view(buf, dims, dt, need)
 
-    def _new(self, need: int) -> np.ndarray | None:
+    def _new(self, need: int) -> npt.NDArray[np.uint8] | None:
         """A new pooled buffer of ``need`` bytes, evicting free ones if needed (lock held)."""
         held = sum(b.nbytes for b in self._buffers)
         i = 0

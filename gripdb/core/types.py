@@ -9,8 +9,10 @@ z = grip direction).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 #: The surface-class vocabulary of MODEL.md §1, in code order. Code -1 = ungraspable.
 SURFACE_CLASSES: tuple[str, ...] = (
@@ -27,7 +29,7 @@ class RasterFrame:
     pitch_mm: float
     shape: tuple[int, int]
 
-    def to_index(self, xy_mm: np.ndarray) -> np.ndarray:
+    def to_index(self, xy_mm: npt.ArrayLike) -> npt.NDArray[np.int64]:
         """(..., 2) frame mm -> (..., 2) integer (i, j), nearest pixel, clipped to the raster."""
         xy = np.asarray(xy_mm, dtype=float)
         j = np.rint((xy[..., 0] - self.origin_mm[0]) / self.pitch_mm).astype(np.int64)
@@ -37,7 +39,7 @@ class RasterFrame:
         j = np.clip(j, 0, self.shape[1] - 1)
         return np.stack([i, j], axis=-1)
 
-    def to_xy(self, ij: np.ndarray) -> np.ndarray:
+    def to_xy(self, ij: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(..., 2) integer (i, j) -> (..., 2) frame mm of the pixel centres."""
         ij = np.asarray(ij)
         x = self.origin_mm[0] + ij[..., 1] * self.pitch_mm
@@ -58,9 +60,9 @@ class PlacementGrid:
     """
 
     frame: RasterFrame
-    feasible: np.ndarray
-    ngoi: np.ndarray
-    surface_class: np.ndarray
+    feasible: npt.NDArray[np.bool_]
+    ngoi: npt.NDArray[np.float64]
+    surface_class: npt.NDArray[np.int8]
     diameter_mm: float
     center_of_mass_xy_mm: tuple[float, float] = (0.0, 0.0)
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)

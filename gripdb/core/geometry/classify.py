@@ -22,8 +22,10 @@ positive when the surface is convex as seen from the gripper (it bulges towards 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy import fft as sfft
 from scipy import ndimage
 
@@ -47,15 +49,15 @@ class QuadricFit:
     coverage      : share of the footprint's pixels that carry surface (0..1)
     """
 
-    hxx: np.ndarray
-    hxy: np.ndarray
-    hyy: np.ndarray
-    hx: np.ndarray
-    hy: np.ndarray
-    rms_mm: np.ndarray
-    coverage: np.ndarray
+    hxx: npt.NDArray[np.float64]
+    hxy: npt.NDArray[np.float64]
+    hyy: npt.NDArray[np.float64]
+    hx: npt.NDArray[np.float64]
+    hy: npt.NDArray[np.float64]
+    rms_mm: npt.NDArray[np.float64]
+    coverage: npt.NDArray[np.float64]
 
-    def principal_curvatures(self) -> tuple[np.ndarray, np.ndarray]:
+    def principal_curvatures(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """(κ1, κ2), κ1 >= κ2, 1/mm, positive = convex as seen from the gripper.
 
         Eigenvalues of the shape operator I⁻¹·II of the graph h(x, y): exact for a tilted
@@ -78,8 +80,8 @@ class QuadricFit:
         return -k_b, -k_a
 
 
-def fit_quadric(height_mm: np.ndarray, valid: np.ndarray, pitch_mm: float, radius_mm: float,
-                where: np.ndarray | None = None) -> QuadricFit:
+def fit_quadric(height_mm: npt.NDArray[np.floating[Any]], valid: npt.NDArray[np.bool_], pitch_mm: float,
+                radius_mm: float, where: npt.NDArray[np.bool_] | None = None) -> QuadricFit:
     """Least-squares quadric over the disc of ``radius_mm`` around every pixel (MODEL.md §6.6).
 
     height_mm : (H, W) heights (NaN allowed where ``valid`` is False); valid : (H, W) bool;
@@ -109,11 +111,12 @@ def fit_quadric(height_mm: np.ndarray, valid: np.ndarray, pitch_mm: float, radiu
     kernels = {m: np.where(disc, s ** m[0] * t ** m[1], 0.0) for m in _MONO4}
     fft_shape = [sfft.next_fast_len(shape[0] + 2 * rk, real=True), sfft.next_fast_len(shape[1] + 2 * rk, real=True)]
 
-    def spectrum(img: np.ndarray) -> np.ndarray:
-        return sfft.rfft2(img, s=fft_shape)
+    def spectrum(img: npt.NDArray[np.float64]) -> npt.NDArray[np.complex128]:
+        spec: npt.NDArray[np.complex128] = sfft.rfft2(img, s=fft_shape)
+        return spec
 
-    def correlate(img_spec: np.ndarray, kern: np.ndarray) -> np.ndarray:
-        full = sfft.irfft2(img_spec * spectrum(kern[::-1, ::-1]), s=fft_shape)
+    def correlate(img_spec: npt.NDArray[np.complex128], kern: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        full: npt.NDArray[np.float64] = sfft.irfft2(img_spec * spectrum(kern[::-1, ::-1]), s=fft_shape)
         return full[rk:rk + shape[0], rk:rk + shape[1]][where]
 
     W_spec = spectrum(wmask)
@@ -155,9 +158,10 @@ def fit_quadric(height_mm: np.ndarray, valid: np.ndarray, pitch_mm: float, radiu
     return QuadricFit(coverage=coverage, **out)
 
 
-def classify_surface(height_mm: np.ndarray, valid: np.ndarray, gable_line: np.ndarray, pitch_mm: float,
-                     diameter_mm: float, params: GeometryParams, where: np.ndarray | None = None
-                     ) -> np.ndarray:
+def classify_surface(height_mm: npt.NDArray[np.floating[Any]], valid: npt.NDArray[np.bool_],
+                     gable_line: npt.NDArray[np.bool_], pitch_mm: float, diameter_mm: float, params: GeometryParams,
+                     where: npt.NDArray[np.bool_] | None = None
+                     ) -> npt.NDArray[np.int8]:
     """(H, W) int8 surface-class code (index into ``SURFACE_CLASSES``, -1 ungraspable) of a cup of
     ``diameter_mm`` centred at each pixel of ``where`` (-1 elsewhere). MODEL.md §6.6."""
     radius = 0.5 * float(diameter_mm)

@@ -14,7 +14,13 @@ so the pipeline has to find the frame itself, as for a scan:
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from shapely.geometry import MultiPolygon, Polygon
 
 SPHERE_R = 125.0
 CYLINDER_R = 125.0
@@ -28,7 +34,7 @@ CHARACTER_FLANK_DEG = 70.0
 CHARACTER_DROP = 16.0
 
 #: feature positions in door coordinates (u, v), mm (strips: u of the axis, v range)
-FEATURES: dict[str, dict] = {
+FEATURES: dict[str, dict[str, Any]] = {
     "convex_dome": {"center": (130.0, 330.0)},
     "concave_dome": {"center": (130.0, 130.0)},
     "convex_arc": {"axis_u": 300.0, "v_range": (60.0, 400.0)},
@@ -39,7 +45,7 @@ FEATURES: dict[str, dict] = {
 }
 
 
-def door_height(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+def door_height(u: npt.NDArray[np.float64], v: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Outward height w(u, v) of the skin, mm (door coordinates)."""
     w = -((u - 500.0) ** 2) / (2 * 2500.0) - ((v - 400.0) ** 2) / (2 * 8000.0)
     cap0 = np.sqrt(SPHERE_R**2 - FEATURE_BASE_R**2)
@@ -61,19 +67,20 @@ def door_height(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     w = w + np.where(inside, _gable_profile(d) - _gable_profile(np.array(GABLE_HALF_WIDTH)), 0.0)
     # character line: the skin above it is set back along a 70° flank
     run = CHARACTER_DROP / np.tan(np.radians(CHARACTER_FLANK_DEG))
-    w = w - np.clip((v - CHARACTER_LINE_V) / run, 0.0, 1.0) * CHARACTER_DROP
-    return w
+    height_mm: npt.NDArray[np.float64] = w - np.clip((v - CHARACTER_LINE_V) / run, 0.0, 1.0) * CHARACTER_DROP
+    return height_mm
 
 
-def _gable_profile(d: np.ndarray) -> np.ndarray:
+def _gable_profile(d: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     t = np.radians(GABLE_TILT_DEG)
     line = -np.abs(d) * np.tan(t)
     zc = -GABLE_ROUND / np.cos(t)
     round_ = zc + np.sqrt(np.maximum(GABLE_ROUND**2 - d * d, 0.0))
-    return np.where(np.abs(d) < GABLE_ROUND * np.sin(t), round_, line)
+    profile: npt.NDArray[np.float64] = np.where(np.abs(d) < GABLE_ROUND * np.sin(t), round_, line)
+    return profile
 
 
-def door_domain():
+def door_domain() -> Polygon | MultiPolygon:
     """Shapely polygon of the skin in door coordinates: outline minus window and holes."""
     from shapely.geometry import Point, Polygon
 
@@ -86,16 +93,17 @@ def door_domain():
     return dom
 
 
-def _grid_lines(lo: float, hi: float, step: float, refine: list[tuple[float, float, float]]) -> np.ndarray:
+def _grid_lines(lo: float, hi: float, step: float, refine: list[tuple[float, float, float]]
+                ) -> npt.NDArray[np.float64]:
     """Grid coordinates from lo to hi at ``step`` plus refined bands (centre, half-width, step)."""
-    xs = [np.arange(lo, hi + step / 2, step)]
+    xs: list[npt.NDArray[np.float64]] = [np.arange(lo, hi + step / 2, step)]
     for c, hw, st in refine:
         xs.append(np.arange(c - hw, c + hw + st / 2, st))
-    x = np.unique(np.round(np.concatenate(xs), 6))
+    x = np.unique(np.concatenate(xs).round(6))
     return x[(x >= lo) & (x <= hi)]
 
 
-def door_local_mesh(grid_mm: float = 3.5) -> np.ndarray:
+def door_local_mesh(grid_mm: float = 3.5) -> npt.NDArray[np.float64]:
     """Triangles (F, 3, 3) of the skin in door coordinates (u, v, w), counter-clockwise in (u, v)."""
     import shapely
 
@@ -128,17 +136,17 @@ def door_local_mesh(grid_mm: float = 3.5) -> np.ndarray:
     return np.concatenate([tri2, w[..., None]], axis=-1)
 
 
-def _signed_area(ring: np.ndarray) -> float:
+def _signed_area(ring: npt.NDArray[np.float64]) -> float:
     (x0, y0), (x1, y1), (x2, y2) = ring
-    return 0.5 * ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0))
+    return float(0.5 * ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)))
 
 
-def _signed_area_many(tri2: np.ndarray) -> np.ndarray:
+def _signed_area_many(tri2: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     x, y = tri2[..., 0], tri2[..., 1]
     return 0.5 * ((x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0]))
 
 
-def door_to_vehicle(points_uvw: np.ndarray) -> np.ndarray:
+def door_to_vehicle(points_uvw: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """Door coordinates (u, v, w) -> the vehicle-like coordinates the mesh is returned in."""
     p = np.asarray(points_uvw, dtype=float)
     x = p[..., 0] + 900.0
@@ -148,7 +156,7 @@ def door_to_vehicle(points_uvw: np.ndarray) -> np.ndarray:
     return np.stack([x, c * y - s * z, s * y + c * z], axis=-1)
 
 
-def build_car_door(grid_mm: float = 3.5) -> tuple[np.ndarray, np.ndarray]:
+def build_car_door(grid_mm: float = 3.5) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
     """The example door as a triangle soup: vertices (3F, 3) float64 mm, faces (F, 3) int64.
 
     ``grid_mm`` is the meshing step (3.5 mm → ≈ 130 k faces); deterministic.

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.geometry.mass import third_moment
 
@@ -40,27 +41,30 @@ class Frame:
     axes : (3, 3) float      rows = the frame's x, y, z unit vectors in original coordinates
     """
 
-    origin_mm: np.ndarray
-    axes: np.ndarray
+    origin_mm: npt.NDArray[np.float64]
+    axes: npt.NDArray[np.float64]
 
-    def to_frame(self, points_mm: np.ndarray) -> np.ndarray:
+    def to_frame(self, points_mm: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(..., 3) original -> (..., 3) frame coordinates: R (p - o)."""
-        return (np.asarray(points_mm, dtype=float) - self.origin_mm) @ self.axes.T
+        frame_mm: npt.NDArray[np.float64] = (np.asarray(points_mm, dtype=float) - self.origin_mm) @ self.axes.T
+        return frame_mm
 
-    def to_original(self, points_frame_mm: np.ndarray) -> np.ndarray:
+    def to_original(self, points_frame_mm: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(..., 3) frame -> (..., 3) original coordinates: o + Rᵀ q."""
-        return np.asarray(points_frame_mm, dtype=float) @ self.axes + self.origin_mm
+        original_mm: npt.NDArray[np.float64] = np.asarray(points_frame_mm, dtype=float) @ self.axes + self.origin_mm
+        return original_mm
 
-    def vectors_to_original(self, vectors: np.ndarray) -> np.ndarray:
+    def vectors_to_original(self, vectors: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(..., 3) frame directions -> original directions (no translation)."""
-        return np.asarray(vectors, dtype=float) @ self.axes
+        directions: npt.NDArray[np.float64] = np.asarray(vectors, dtype=float) @ self.axes
+        return directions
 
     def flipped(self) -> "Frame":
         """The same origin turned 180° about x: axes (x, −y, −z) (grip side −z)."""
         return Frame(self.origin_mm.copy(), self.axes * np.array([[1.0], [-1.0], [-1.0]]))
 
 
-def principal_axes(covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def principal_axes(covariance: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Eigen-decomposition ordered by decreasing variance.
 
     Returns (variances (3,), axes (3, 3) rows e1, e2, e3 with e3 the least variance), signs
@@ -71,8 +75,8 @@ def principal_axes(covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return values[order], vectors[:, order].T.copy()
 
 
-def fix_signs(axes: np.ndarray, moment: Callable[[int, int, int], float], size_mm: float
-              ) -> tuple[np.ndarray, np.ndarray]:
+def fix_signs(axes: npt.NDArray[np.float64], moment: Callable[[int, int, int], float], size_mm: float
+              ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Apply the sign rules of the module docstring.
 
     axes : (3, 3) rows e1, e2, e3 (any signs); ``moment(i, j, k)`` returns the mean of the
@@ -81,7 +85,7 @@ def fix_signs(axes: np.ndarray, moment: Callable[[int, int, int], float], size_m
     """
     tol = _VANISH * max(size_mm, 1e-300) ** 3
 
-    def decide(candidates: list[float], axis: np.ndarray) -> float:
+    def decide(candidates: list[float], axis: npt.NDArray[np.float64]) -> float:
         for value in candidates:
             if abs(value) > tol:
                 return 1.0 if value > 0 else -1.0
@@ -99,8 +103,10 @@ def fix_signs(axes: np.ndarray, moment: Callable[[int, int, int], float], size_m
     return np.stack([e1, e2, e3]), np.array([s1, s2, s3])
 
 
-def pca_frame_from_triangles(tri: np.ndarray, areas: np.ndarray, centroid: np.ndarray, covariance: np.ndarray,
-                             origin_mm: np.ndarray | None = None) -> tuple[Frame, np.ndarray, np.ndarray]:
+def pca_frame_from_triangles(tri: npt.NDArray[np.float64], areas: npt.NDArray[np.float64],
+                             centroid: npt.NDArray[np.float64], covariance: npt.NDArray[np.float64],
+                             origin_mm: npt.ArrayLike | None = None
+                             ) -> tuple[Frame, npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """PCA frame of a uniform-thickness sheet given as triangles (MODEL.md §6.3).
 
     tri (F, 3, 3) mm, areas (F,), centroid (3,), covariance (3, 3) from
@@ -126,7 +132,8 @@ def pca_frame_from_triangles(tri: np.ndarray, areas: np.ndarray, centroid: np.nd
     return Frame(np.asarray(origin, dtype=float).copy(), axes), variances, q
 
 
-def pca_frame_from_points(points: np.ndarray, origin_mm: np.ndarray | None = None) -> tuple[Frame, np.ndarray]:
+def pca_frame_from_points(points: npt.NDArray[np.float64], origin_mm: npt.ArrayLike | None = None
+                          ) -> tuple[Frame, npt.NDArray[np.float64]]:
     """PCA frame of equal-mass points (the paper's vertex model): (K, 3) mm.
     Returns (frame, variances (3,) mm² in decreasing order)."""
     centroid = points.mean(axis=0)

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 
 @dataclass(frozen=True)
@@ -28,16 +29,18 @@ class SurfaceMoments:
     """
 
     area_mm2: float
-    centroid_mm: np.ndarray
-    covariance_mm2: np.ndarray
+    centroid_mm: npt.NDArray[np.float64]
+    covariance_mm2: npt.NDArray[np.float64]
 
 
-def triangle_areas(tri: np.ndarray) -> np.ndarray:
+def triangle_areas(tri: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """(F, 3, 3) triangles -> (F,) areas."""
-    return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    areas: npt.NDArray[np.float64] = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
+                                      axis=1)
+    return areas
 
 
-def surface_moments(tri: np.ndarray, areas: np.ndarray | None = None) -> SurfaceMoments:
+def surface_moments(tri: npt.NDArray[np.float64], areas: npt.NDArray[np.float64] | None = None) -> SurfaceMoments:
     """Exact area, centroid and central covariance of a triangle soup (MODEL.md §6.2).
 
     tri : (F, 3, 3) float64 triangle corners, mm. Uses E[p pᵀ] = (Σ vᵢvᵢᵀ + s sᵀ)/12 per triangle,
@@ -59,14 +62,16 @@ def surface_moments(tri: np.ndarray, areas: np.ndarray | None = None) -> Surface
     return SurfaceMoments(total, centroid_rel + ref, cov)
 
 
-def third_moment(tri_f: np.ndarray, tri_g: np.ndarray, tri_h: np.ndarray, weights: np.ndarray) -> float:
+def third_moment(tri_f: npt.NDArray[np.float64], tri_g: npt.NDArray[np.float64], tri_h: npt.NDArray[np.float64],
+                 weights: npt.NDArray[np.float64]) -> float:
     """Exact area-weighted mean of f·g·h over triangles for linear f, g, h.
 
     tri_f, tri_g, tri_h : (F, 3) values of the three linear functions at the corners;
     weights : (F,) area shares summing to 1. Uses
     E[fgh] = (ΣfΣgΣh + Σ(fg)·Σh + Σ(gh)·Σf + Σ(fh)·Σg + 2Σ(fgh)) / 60 per triangle.
     """
-    def corner_sum(a: np.ndarray) -> np.ndarray:  # a[:, 0] + a[:, 1] + a[:, 2]: faster than a.sum(1)
+    # a[:, 0] + a[:, 1] + a[:, 2]: faster than a.sum(1)
+    def corner_sum(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return a[:, 0] + a[:, 1] + a[:, 2]
 
     fg = tri_f * tri_g
@@ -76,7 +81,8 @@ def third_moment(tri_f: np.ndarray, tri_g: np.ndarray, tri_h: np.ndarray, weight
     return float(weights @ per)
 
 
-def sample_surface(tri: np.ndarray, areas: np.ndarray, n_points: int, seed: int) -> np.ndarray:
+def sample_surface(tri: npt.NDArray[np.float64], areas: npt.NDArray[np.float64], n_points: int, seed: int
+                   ) -> npt.NDArray[np.float64]:
     """Equal-mass surface samples: (n_points, 3) float64 mm (MODEL.md §6.2).
 
     Stratified along the cumulative area (sample k falls in the slice [k, k+1)/n of the total
@@ -93,10 +99,11 @@ def sample_surface(tri: np.ndarray, areas: np.ndarray, n_points: int, seed: int)
     r1 = np.sqrt(rng.random(n_points))
     r2 = rng.random(n_points)
     a, b, c = tri[face, 0], tri[face, 1], tri[face, 2]
-    return (1.0 - r1)[:, None] * a + (r1 * (1.0 - r2))[:, None] * b + (r1 * r2)[:, None] * c
+    points: npt.NDArray[np.float64] = (1.0 - r1)[:, None] * a + (r1 * (1.0 - r2))[:, None] * b + (r1 * r2)[:, None] * c
+    return points
 
 
-def distinct_vertices(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def distinct_vertices(vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
     """(K, 3) the distinct vertex positions used by faces (the paper's mass points).
 
     Triangle soups (STL) repeat each vertex once per adjacent face; coordinates are merged

@@ -22,6 +22,7 @@ import re
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.errors import GripdbError, InvalidInput, PayloadTooLarge, UnsupportedMediaType
 
@@ -57,7 +58,7 @@ def normalise_file_type(file_type: str) -> str:
 
 
 def load_mesh(data: bytes, file_type: str, units: str = "mm", max_faces: int = 4_000_000
-              ) -> tuple[np.ndarray, np.ndarray]:
+              ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
     """Parse and validate a mesh file (MODEL.md §6.1).
 
     Parameters
@@ -113,7 +114,7 @@ def load_mesh(data: bytes, file_type: str, units: str = "mm", max_faces: int = 4
     return vertices, faces
 
 
-def validate_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, *, max_faces: int | None = None) -> None:
+def validate_mesh_arrays(vertices: npt.ArrayLike, faces: npt.ArrayLike, *, max_faces: int | None = None) -> None:
     """Check mesh arrays; raise :class:`InvalidInput` / :class:`PayloadTooLarge` naming the fault.
 
     vertices (V, 3) finite floats; faces (F, 3) integers in [0, V); F <= max_faces; at least two
@@ -122,8 +123,8 @@ def validate_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, *, max_faces: 
     checked_face_areas(vertices, faces, max_faces=max_faces)
 
 
-def checked_face_areas(vertices: np.ndarray, faces: np.ndarray, *, max_faces: int | None = None
-                       ) -> tuple[np.ndarray, float]:
+def checked_face_areas(vertices: npt.ArrayLike, faces: npt.ArrayLike, *, max_faces: int | None = None
+                       ) -> tuple[npt.NDArray[np.float64], float]:
     """:func:`validate_mesh_arrays`, returning what it computed on the way:
     (face areas (F,) float64, extent = largest bounding-box side, mm)."""
     vertices = np.asarray(vertices)
@@ -177,7 +178,7 @@ def degenerate_area_limit(extent_mm: float) -> float:
     return (1e-12 * max(float(extent_mm), 1e-300)) ** 2
 
 
-def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def face_areas(vertices: npt.ArrayLike, faces: npt.NDArray[np.integer[Any]]) -> npt.NDArray[np.float64]:
     """(F,) float64 triangle areas (units of ``vertices`` squared)."""
     v = np.asarray(vertices, dtype=np.float64)
     a = v[faces[:, 0]]
@@ -188,7 +189,8 @@ def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     cx = ab[:, 1] * ac[:, 2] - ab[:, 2] * ac[:, 1]
     cy = ab[:, 2] * ac[:, 0] - ab[:, 0] * ac[:, 2]
     cz = ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]
-    return 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz)
+    areas: npt.NDArray[np.float64] = 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz)
+    return areas
 
 
 # ---------------------------------------------------------------------------------- parsers
@@ -210,7 +212,7 @@ def _is_binary_stl_candidate(data: bytes) -> bool:
     return not (head.startswith(b"solid") and (b"facet" in data[:4096].lower() or len(data) < 84))
 
 
-def _parse_binary_stl(data: bytes, max_faces: int) -> tuple[np.ndarray, np.ndarray]:
+def _parse_binary_stl(data: bytes, max_faces: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
     if len(data) < 84:
         raise InvalidInput(f"binary STL needs at least 84 bytes, the file has {len(data)}",
                            errors=[{"field": "file", "value": len(data), "limit": 84, "problem": "truncated STL"}])
@@ -263,7 +265,7 @@ def _precheck_text_counts(data: bytes, ft: str, max_faces: int) -> None:
                               errors=[{"field": "faces", "value": declared, "limit": max_faces}])
 
 
-def _parse_with_trimesh(data: bytes, ft: str) -> tuple[np.ndarray, np.ndarray, float]:
+def _parse_with_trimesh(data: bytes, ft: str) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], float]:
     """(vertices, faces, factor from the file's own declared unit to mm, 1.0 if none)."""
     import trimesh  # heavy; imported where used
 
@@ -314,11 +316,11 @@ def _as_utf8(data: bytes) -> bytes:
         return data.decode("latin-1").encode("utf-8")
 
 
-def _collect_triangle_meshes(loaded: Any) -> list[tuple[np.ndarray, np.ndarray]]:
+def _collect_triangle_meshes(loaded: Any) -> list[tuple[npt.NDArray[Any], npt.NDArray[Any]]]:
     """Triangle arrays of a trimesh load result (Trimesh or Scene, with scene transforms)."""
     import trimesh
 
-    out: list[tuple[np.ndarray, np.ndarray]] = []
+    out: list[tuple[npt.NDArray[Any], npt.NDArray[Any]]] = []
     if isinstance(loaded, trimesh.Trimesh):
         if len(loaded.faces):
             out.append((np.asarray(loaded.vertices), np.asarray(loaded.faces)))
@@ -363,7 +365,7 @@ _ERROR_TYPES = {"InvalidInput": InvalidInput, "PayloadTooLarge": PayloadTooLarge
 
 def load_mesh_in_subprocess(data: bytes, file_type: str, units: str = "mm", max_faces: int = 4_000_000, *,
                             memory_limit_bytes: int | None = 3 * 2**30, timeout_s: float = 120.0,
-                            start_method: str = "forkserver") -> tuple[np.ndarray, np.ndarray]:
+                            start_method: str = "forkserver") -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
     """:func:`load_mesh` in a child process with an ``RLIMIT_AS`` cap (Linux/macOS).
 
     Same arguments, result and errors as :func:`load_mesh`, plus:
@@ -384,8 +386,10 @@ def load_mesh_in_subprocess(data: bytes, file_type: str, units: str = "mm", max_
         raise InvalidInput("the mesh file is empty", errors=[{"field": "file", "value": 0, "problem": "empty file"}])
     ctx = multiprocessing.get_context(start_method)
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child_parse, args=(child, bytes(data), file_type, units, max_faces,
-                                                   memory_limit_bytes), daemon=True)
+    # typeshed types get_context(str) as BaseContext, which lacks Process; every concrete context it
+    # returns (fork, forkserver, spawn) has it
+    proc = ctx.Process(  # type: ignore[attr-defined]
+        target=_child_parse, args=(child, bytes(data), file_type, units, max_faces, memory_limit_bytes), daemon=True)
     proc.start()
     child.close()
     try:
@@ -409,7 +413,8 @@ def load_mesh_in_subprocess(data: bytes, file_type: str, units: str = "mm", max_
         return message[1], message[2]
     if kind == "memory":
         raise PayloadTooLarge(
-            f"parsing the mesh needs more than the {memory_limit_bytes / 2**30:.1f} GiB memory limit",
+            f"parsing the mesh needs more than the {memory_limit_bytes / 2**30:.1f} GiB memory limit"
+            if memory_limit_bytes else "parsing the mesh ran out of memory",
             errors=[{"field": "file", "value": len(data), "limit": memory_limit_bytes, "problem": "memory limit"}])
     _, name, detail, errors = message
     raise _ERROR_TYPES.get(name, InvalidInput)(detail, errors=errors)

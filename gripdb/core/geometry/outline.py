@@ -11,13 +11,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 from shapely.geometry import MultiPolygon, Polygon, mapping
 
 from gripdb.core.types import RasterFrame
 
 
-def mask_to_polygons(mask: np.ndarray, raster: RasterFrame, *, simplify_mm: float = 0.0,
+def mask_to_polygons(mask: npt.ArrayLike, raster: RasterFrame, *, simplify_mm: float = 0.0,
                      min_ring_area_mm2: float = 0.0) -> MultiPolygon:
     """Polygons (frame mm) of the True region of ``mask`` (H, W) bool.
 
@@ -32,7 +33,7 @@ def mask_to_polygons(mask: np.ndarray, raster: RasterFrame, *, simplify_mm: floa
     p = raster.pitch_mm
     ox, oy = raster.origin_mm
     padded = np.pad(mask, 1).astype(np.float32)  # contours of a mask touching the border close too
-    contours = measure.find_contours(padded, 0.5)
+    contours = measure.find_contours(padded, 0.5)  # type: ignore[no-untyped-call]  # skimage: no annotations
     rings = []
     for c in contours:
         if len(c) < 4:

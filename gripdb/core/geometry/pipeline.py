@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from shapely.geometry import MultiPolygon
 
 from gripdb.core.geometry import classify as _classify
@@ -62,14 +63,14 @@ class PartGeometry:
     grip_side: str
     side_graspable_area_mm2: dict[str, float]
     surface_area_mm2: float
-    centroid_mm: np.ndarray
-    center_of_mass_mm: np.ndarray
-    principal_variances_mm2: np.ndarray
+    centroid_mm: npt.NDArray[np.float64]
+    center_of_mass_mm: npt.NDArray[np.float64]
+    principal_variances_mm2: npt.NDArray[np.float64]
     n_faces: int
     n_degenerate_faces: int
     view: SideView
     outline: MultiPolygon
-    mass_points_xy_mm: np.ndarray
+    mass_points_xy_mm: npt.NDArray[np.float32]
     extra: dict[str, Any] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ shortcuts
@@ -82,7 +83,7 @@ class PartGeometry:
         return float(self.view.raster.pitch_mm)
 
     @property
-    def graspable(self) -> np.ndarray:
+    def graspable(self) -> npt.NDArray[np.bool_]:
         """(H, W) bool graspable area (MODEL.md §6.5) at the params' edge margin."""
         return self.view.graspable(self.params.edge_margin_mm)
 
@@ -130,7 +131,7 @@ class PartGeometry:
 
 
 # ---------------------------------------------------------------------------------- analysis
-def analyse_part(vertices: np.ndarray, faces: np.ndarray, params: GeometryParams | None = None) -> PartGeometry:
+def analyse_part(vertices: npt.ArrayLike, faces: npt.ArrayLike, params: GeometryParams | None = None) -> PartGeometry:
     """Run MODEL.md §6.2–§6.5 on a mesh.
 
     vertices : (V, 3) float mm (original coordinates); faces : (F, 3) int indices.
@@ -214,7 +215,8 @@ def _check_diameter(diameter_mm: float) -> float:
     return d
 
 
-def feasible_centres(geometry: PartGeometry, diameter_mm: float, params: GeometryParams | None = None) -> np.ndarray:
+def feasible_centres(geometry: PartGeometry, diameter_mm: float, params: GeometryParams | None = None
+                     ) -> npt.NDArray[np.bool_]:
     """(H, W) bool: centres where a cup of ``diameter_mm`` fits the graspable area
     (eroded by d/2 + tolerance zone, MODEL.md §6.5), regardless of surface class."""
     params = params or geometry.params
@@ -222,7 +224,7 @@ def feasible_centres(geometry: PartGeometry, diameter_mm: float, params: Geometr
 
 
 def surface_class_map(geometry: PartGeometry, diameter_mm: float, params: GeometryParams | None = None,
-                      where: np.ndarray | None = None) -> np.ndarray:
+                      where: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.int8]:
     """(H, W) int8 class code (``SURFACE_CLASSES`` index, -1 ungraspable) of a cup of
     ``diameter_mm`` centred at each pixel of ``where`` (default: the feasible centres). §6.6."""
     params = params or geometry.params
@@ -234,7 +236,7 @@ def surface_class_map(geometry: PartGeometry, diameter_mm: float, params: Geomet
 
 
 def surface_class_areas(geometry: PartGeometry, diameter_mm: float, params: GeometryParams | None = None,
-                        class_map: np.ndarray | None = None) -> dict[str, float]:
+                        class_map: npt.NDArray[np.int8] | None = None) -> dict[str, float]:
     """Area (mm², projected) of the feasible centres of ``diameter_mm`` in each surface class,
     plus ``"ungraspable"`` for feasible-by-size centres of class -1 (MODEL.md §6.6)."""
     params = params or geometry.params
@@ -294,7 +296,7 @@ def placement_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: di
     )
 
 
-def center_of_mass_feasible(geometry: PartGeometry, grid_or_mask: PlacementGrid | np.ndarray) -> bool:
+def center_of_mass_feasible(geometry: PartGeometry, grid_or_mask: PlacementGrid | npt.ArrayLike) -> bool:
     """Whether the centre of mass (frame origin) is a feasible centre of ``grid`` (§6.7)."""
     mask = grid_or_mask.feasible if isinstance(grid_or_mask, PlacementGrid) else np.asarray(grid_or_mask, bool)
     raster = geometry.raster
@@ -304,7 +306,7 @@ def center_of_mass_feasible(geometry: PartGeometry, grid_or_mask: PlacementGrid 
     return bool(mask[ij[0], ij[1]])
 
 
-def segment_part(geometry: PartGeometry, grid_or_mask: PlacementGrid | np.ndarray | None, n_segments: int,
+def segment_part(geometry: PartGeometry, grid_or_mask: PlacementGrid | npt.ArrayLike | None, n_segments: int,
                  n_variants: int = 1) -> list[Segmentation]:
     """MODEL.md §6.7 on the part's mass points; the centre disc is used when the centre of
     mass is feasible in ``grid_or_mask`` (None: never)."""
@@ -315,7 +317,8 @@ def segment_part(geometry: PartGeometry, grid_or_mask: PlacementGrid | np.ndarra
 
 
 # ---------------------------------------------------------------------------- back to the part
-def to_original(geometry: PartGeometry, frame_xy_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def to_original(geometry: PartGeometry, frame_xy_mm: npt.ArrayLike
+                ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Surface points and normals under frame xy positions, in original coordinates (§6.10).
 
     frame_xy_mm : (n, 2) cup centres in the grip frame.

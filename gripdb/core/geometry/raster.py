@@ -11,9 +11,11 @@ trimesh's ``projected()`` is not used (slow and wrong on scans, ENGINEERING.md).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.types import RasterFrame
 
@@ -26,7 +28,7 @@ PAD_PX = 2  # empty pixels kept around the part so every contour closes and edge
 LATTICE_OFFSET = (2.0**0.5 - 1.0) / 2.0        # ≈ 0.207
 
 
-def choose_raster(xy_min: np.ndarray, xy_max: np.ndarray, pitch_mm: float, max_pixels: int,
+def choose_raster(xy_min: npt.NDArray[np.float64], xy_max: npt.NDArray[np.float64], pitch_mm: float, max_pixels: int,
                   pad_px: int = PAD_PX) -> RasterFrame:
     """Raster covering the box [xy_min, xy_max] (frame mm) at ``pitch_mm`` or coarser.
 
@@ -68,17 +70,17 @@ class ZBuffer:
     face_top, face_bottom : (H, W) int64  the face hit there, -1 if none
     """
 
-    z_top: np.ndarray
-    face_top: np.ndarray
-    z_bottom: np.ndarray
-    face_bottom: np.ndarray
+    z_top: npt.NDArray[np.float64]
+    face_top: npt.NDArray[np.int64]
+    z_bottom: npt.NDArray[np.float64]
+    face_bottom: npt.NDArray[np.int64]
 
     @property
-    def covered(self) -> np.ndarray:
+    def covered(self) -> npt.NDArray[np.bool_]:
         return self.face_top >= 0
 
 
-def zbuffer(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int = 1 << 20) -> ZBuffer:
+def zbuffer(tri: npt.NDArray[np.float64], raster: RasterFrame, chunk_candidates: int = 1 << 20) -> ZBuffer:
     """Rasterise triangles (frame mm) by sampling at pixel centres.
 
     tri : (F, 3, 3) float64 corners in the frame; raster : the pixel grid.
@@ -87,9 +89,9 @@ def zbuffer(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int = 1 << 2
     (zero projected area) are skipped: walls parallel to z appear as height steps.
     """
     h, w = raster.shape
-    out_idx: list[np.ndarray] = []
-    out_z: list[np.ndarray] = []
-    out_f: list[np.ndarray] = []
+    out_idx: list[npt.NDArray[np.int64]] = []
+    out_z: list[npt.NDArray[np.float64]] = []
+    out_f: list[npt.NDArray[np.int64]] = []
     for idx, z, f in _iter_candidates(tri, raster, chunk_candidates):
         out_idx.append(idx)
         out_z.append(z)
@@ -116,7 +118,8 @@ def zbuffer(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int = 1 << 2
     return ZBuffer(z_top, f_top, z_bot, f_bot)
 
 
-def coverage(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int = 1 << 20) -> np.ndarray:
+def coverage(tri: npt.NDArray[np.float64], raster: RasterFrame, chunk_candidates: int = 1 << 20
+             ) -> npt.NDArray[np.bool_]:
     """(H, W) bool: pixel centres inside some triangle's projection (same test as :func:`zbuffer`)."""
     mask = np.zeros(raster.shape, dtype=bool)
     flat = mask.ravel()
@@ -133,7 +136,8 @@ def supersampled(raster: RasterFrame, factor: int) -> RasterFrame:
                        shape=((h - 1) * factor + 1, (w - 1) * factor + 1))
 
 
-def _iter_candidates(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int):
+def _iter_candidates(tri: npt.NDArray[np.float64], raster: RasterFrame, chunk_candidates: int
+                     ) -> Iterator[tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int64]]]:
     """Yield (flat pixel index, z, face) of pixel centres inside triangles, chunk by chunk."""
     h, w = raster.shape
     ox, oy = raster.origin_mm
@@ -172,9 +176,10 @@ def _iter_candidates(tri: np.ndarray, raster: RasterFrame, chunk_candidates: int
         yield _candidates(faces[a:b], tri, i0, j0, ni, nj, den, ox, oy, p, w)
 
 
-def _candidates(sel: np.ndarray, tri: np.ndarray, i0: np.ndarray, j0: np.ndarray, ni: np.ndarray,
-                nj: np.ndarray, den: np.ndarray, ox: float, oy: float, p: float, w: int
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _candidates(sel: npt.NDArray[np.int64], tri: npt.NDArray[np.float64], i0: npt.NDArray[np.int64],
+                j0: npt.NDArray[np.int64], ni: npt.NDArray[np.int64], nj: npt.NDArray[np.int64],
+                den: npt.NDArray[np.float64], ox: float, oy: float, p: float, w: int
+                ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int64]]:
     """Pixel centres inside the triangles ``sel``: (flat pixel index, z, face) arrays.
 
     Barycentric coordinates and z are affine in the pixel centre (x, y), so each face gets

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.errors import InvalidInput
 
@@ -36,11 +37,11 @@ class Segmentation:
     """
 
     start_angle_rad: float
-    labels: np.ndarray
-    grasp_points_mm: np.ndarray
-    counts: np.ndarray
-    areas_mm2: np.ndarray
-    r_max_mm: np.ndarray
+    labels: npt.NDArray[np.int64]
+    grasp_points_mm: npt.NDArray[np.float64]
+    counts: npt.NDArray[np.int64]
+    areas_mm2: npt.NDArray[np.float64]
+    r_max_mm: npt.NDArray[np.float64]
     disc_radius_mm: float | None
 
     @property
@@ -48,7 +49,7 @@ class Segmentation:
         return int(len(self.grasp_points_mm))
 
 
-def segment_mass_points(points_xy_mm: np.ndarray, n_segments: int, *, start_angle_rad: float = 0.0,
+def segment_mass_points(points_xy_mm: npt.ArrayLike, n_segments: int, *, start_angle_rad: float = 0.0,
                         center_xy_mm: tuple[float, float] = (0.0, 0.0), center_feasible: bool = False,
                         total_area_mm2: float | None = None) -> Segmentation:
     """Cut equal-mass points into ``n_segments`` groups (MODEL.md §6.7).
@@ -103,7 +104,7 @@ def segment_mass_points(points_xy_mm: np.ndarray, n_segments: int, *, start_angl
     return Segmentation(float(start_angle_rad), labels, centroids, counts, areas, r_max, disc_radius)
 
 
-def variant_start_angles(n_segments: int, n_variants: int, center_feasible: bool) -> np.ndarray:
+def variant_start_angles(n_segments: int, n_variants: int, center_feasible: bool) -> npt.NDArray[np.float64]:
     """(P,) start angles α_k = k · 2π / (S · P), S = sectors (N, or N − 1 with the centre disc)."""
     if not isinstance(n_variants, (int, np.integer)) or n_variants < 1:
         raise InvalidInput("n_variants must be a positive integer",
@@ -112,7 +113,7 @@ def variant_start_angles(n_segments: int, n_variants: int, center_feasible: bool
     return np.arange(int(n_variants)) * 2.0 * np.pi / (sectors * int(n_variants))
 
 
-def segmentation_variants(points_xy_mm: np.ndarray, n_segments: int, n_variants: int, *,
+def segmentation_variants(points_xy_mm: npt.ArrayLike, n_segments: int, n_variants: int, *,
                           center_xy_mm: tuple[float, float] = (0.0, 0.0), center_feasible: bool = False,
                           total_area_mm2: float | None = None) -> list[Segmentation]:
     """The P segmentation variants of MODEL.md §6.7 (one per start angle)."""

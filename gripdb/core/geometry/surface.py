@@ -24,8 +24,10 @@ a supersampled coverage raster, see :func:`edge_distance`), gives the graspable 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
+import numpy.typing as npt
 from scipy import ndimage
 
 from gripdb.core.geometry.params import GeometryParams
@@ -37,6 +39,7 @@ GRASPABLE, UNCOVERED, TILTED, STEP, SHARP_CREASE = 0, 1, 2, 3, 4
 _TIE_MM = 1e-4
 EXCLUSION_NAMES = {GRASPABLE: "graspable", UNCOVERED: "uncovered", TILTED: "tilted",
                    STEP: "step", SHARP_CREASE: "sharp_crease"}
+_ScalarT = TypeVar("_ScalarT", bound=np.generic)
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,38 +58,40 @@ class SideView:
     """
 
     raster: RasterFrame
-    height_mm: np.ndarray
-    normal: np.ndarray
-    exclusion: np.ndarray
-    boundary_distance_mm: np.ndarray
-    gable_line: np.ndarray
+    height_mm: npt.NDArray[np.float32]
+    normal: npt.NDArray[np.float32]
+    exclusion: npt.NDArray[np.uint8]
+    boundary_distance_mm: npt.NDArray[np.float32]
+    gable_line: npt.NDArray[np.bool_]
     crease_angle_deg: float
 
     @property
-    def covered(self) -> np.ndarray:
-        return self.exclusion != UNCOVERED
+    def covered(self) -> npt.NDArray[np.bool_]:
+        covered: npt.NDArray[np.bool_] = self.exclusion != UNCOVERED
+        return covered
 
-    def graspable(self, edge_margin_mm: float) -> np.ndarray:
+    def graspable(self, edge_margin_mm: float) -> npt.NDArray[np.bool_]:
         """(H, W) bool graspable area: more than ``edge_margin_mm`` from every boundary."""
         return self.within(edge_margin_mm)
 
-    def feasible(self, clearance_mm: float) -> np.ndarray:
+    def feasible(self, clearance_mm: float) -> npt.NDArray[np.bool_]:
         """(H, W) bool centres whose disc of radius ``clearance_mm`` (= margin + d/2 + tol)
         lies in the graspable surface."""
         return self.within(clearance_mm)
 
-    def within(self, clearance_mm: float) -> np.ndarray:
+    def within(self, clearance_mm: float) -> npt.NDArray[np.bool_]:
         """(H, W) bool pixels farther than ``clearance_mm`` from every boundary.
 
         Ties go out: a boundary along a raster axis gives distances on a half-pixel grid, so a
         clearance of an odd number of half pixels (5 mm at 2 mm pitch) is met exactly by a whole
         row of pixels whose true distance is half a pixel either side; admitting them would
         claim half a pixel along the whole edge that may not be there."""
-        return self.boundary_distance_mm > clearance_mm + _TIE_MM
+        far: npt.NDArray[np.bool_] = self.boundary_distance_mm > clearance_mm + _TIE_MM
+        return far
 
 
-def side_view(zbuf: ZBuffer, face_normals: np.ndarray, raster: RasterFrame, side: str,
-              params: GeometryParams, edge_distance_mm: np.ndarray | None = None) -> SideView:
+def side_view(zbuf: ZBuffer, face_normals: npt.NDArray[np.float64], raster: RasterFrame, side: str,
+              params: GeometryParams, edge_distance_mm: npt.NDArray[np.float64] | None = None) -> SideView:
     """Build the :class:`SideView` of grip side ``"+z"`` or ``"-z"`` (MODEL.md §6.4–§6.5).
 
     zbuf : the two-sided z-buffer in the PCA frame; face_normals : (F, 3) unit face normals in
@@ -133,11 +138,11 @@ def side_view(zbuf: ZBuffer, face_normals: np.ndarray, raster: RasterFrame, side
     slope = (-n[..., 0] / nz, -n[..., 1] / nz)              # dh/dx, dh/dy
     step = np.zeros_like(covered)
     for axis, sl in ((1, slope[0]), (0, slope[1])):
-        a = [slice(None), slice(None)]
-        b = [slice(None), slice(None)]
-        a[axis] = slice(1, None)
-        b[axis] = slice(None, -1)
-        a, b = tuple(a), tuple(b)
+        a_list = [slice(None), slice(None)]
+        b_list = [slice(None), slice(None)]
+        a_list[axis] = slice(1, None)
+        b_list[axis] = slice(None, -1)
+        a, b = tuple(a_list), tuple(b_list)
         both = covered[a] & covered[b]
         predicted = 0.5 * (sl[a] + sl[b]) * p
         jump = both & (np.abs(np.where(both, z[a] - z[b] - predicted, 0.0)) > params.step_tolerance_mm)
@@ -151,7 +156,7 @@ def side_view(zbuf: ZBuffer, face_normals: np.ndarray, raster: RasterFrame, side
     if band.any():
         from skimage.morphology import skeletonize
 
-        line = skeletonize(band)
+        line = skeletonize(band)  # type: ignore[no-untyped-call]  # skimage carries no annotations
     else:
         line = band
     gable_kind = ridge | params.valley_is_gable
@@ -187,7 +192,7 @@ def side_view(zbuf: ZBuffer, face_normals: np.ndarray, raster: RasterFrame, side
     return SideView(frame, height, n.astype(np.float32), exclusion, bd, gable_line, crease_deg)
 
 
-def edge_distance(tri: np.ndarray, raster: RasterFrame, factor: int) -> np.ndarray:
+def edge_distance(tri: npt.NDArray[np.float64], raster: RasterFrame, factor: int) -> npt.NDArray[np.float64]:
     """(H, W) float distance (mm) of each pixel centre of ``raster`` to the part's projected
     outline and holes, resolved on a raster ``factor`` × finer (coverage only).
 
@@ -205,7 +210,7 @@ def edge_distance(tri: np.ndarray, raster: RasterFrame, factor: int) -> np.ndarr
     return np.where(cov, np.maximum(d, 0.0), 0.0)[::factor, ::factor]
 
 
-def _shift(a: np.ndarray, di: int, dj: int, fill: float | bool) -> np.ndarray:
+def _shift(a: npt.NDArray[_ScalarT], di: int, dj: int, fill: float | bool) -> npt.NDArray[_ScalarT]:
     """b[i, j] = a[i + di, j + dj], ``fill`` where that falls off the raster."""
     out = np.full_like(a, fill)
     h, w = a.shape[:2]
@@ -217,8 +222,9 @@ def _shift(a: np.ndarray, di: int, dj: int, fill: float | bool) -> np.ndarray:
     return out
 
 
-def _crease_angle(n: np.ndarray, z: np.ndarray, covered: np.ndarray, pitch: float, probe_mm: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def _crease_angle(n: npt.NDArray[np.float64], z: npt.NDArray[np.float64], covered: npt.NDArray[np.bool_], pitch: float,
+                  probe_mm: float
+                  ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
     """Largest normal turn (degrees) across each pixel and whether it is a ridge.
 
     For 4 directions o (x, y, both diagonals), at distance ≈ ``probe_mm``: the angle between

@@ -46,6 +46,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial.distance import pdist
 
 from gripdb.core.placement.problem import PlacementProblem
@@ -70,7 +71,7 @@ class GAResult:
     message : str             why the run stopped
     """
 
-    x: np.ndarray
+    x: npt.NDArray[np.float64]
     fitness: float
     f1: float
     f2: float
@@ -83,7 +84,7 @@ class GAResult:
 
 
 def initial_population(problem: PlacementProblem, population: int,
-                       rng: np.random.Generator) -> np.ndarray:
+                       rng: np.random.Generator) -> npt.NDArray[np.float64]:
     """(population, N, 2) mm: repaired ``P_I`` first, then repaired Gaussian perturbations of it
     with σ = r_max/2 per coordinate."""
     p_i = problem.initial_points_mm
@@ -108,7 +109,7 @@ def minimize_ga(
     niche_radius: float = 0.1,
     niche_fraction: float = 0.5,
     rng: np.random.Generator | None = None,
-    x0: np.ndarray | None = None,
+    x0: npt.ArrayLike | None = None,
 ) -> GAResult:
     """Minimise ``problem`` with the GA described in the module docstring.
 
@@ -207,6 +208,7 @@ def minimize_ga(
             # pdist (a C loop) and not a matrix product: OpenBLAS threads stall on a busy host.
             d2 = pdist(X_all[keep].reshape(len(keep), -1), "sqeuclidean")
             crowded = np.zeros(len(keep), bool)
+            assert pair_j is not None          # set whenever niche_until > 0
             crowded[pair_j[d2 < niche_d2]] = True      # j is within reach of a better i < j
             keep = keep[np.lexsort((fit_all[keep], crowded, vio_all[keep]))]
         keep = keep[:pop]

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.placement.ga import (
     DEFAULT_GENERATIONS,
@@ -53,10 +54,10 @@ class PlacementResult:
     """
 
     variant: int
-    cups_xy_mm: np.ndarray
-    surface_class: np.ndarray
-    surface_class_name: tuple
-    ngoi: np.ndarray
+    cups_xy_mm: npt.NDArray[np.float64]
+    surface_class: npt.NDArray[np.int8]
+    surface_class_name: tuple[str | None, ...]
+    ngoi: npt.NDArray[np.float64]
     fitness: float
     f1: float
     f2: float
@@ -69,10 +70,10 @@ class PlacementResult:
     message: str
     diameter_mm: float
     clearance_mm: float
-    variants: tuple
+    variants: tuple[GAResult | None, ...]
 
 
-def _as_variants(initial_points_mm) -> np.ndarray:
+def _as_variants(initial_points_mm: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """(N, 2), (V, N, 2) or a list of (N, 2) -> (V, N, 2) float."""
     if isinstance(initial_points_mm, (list, tuple)) and initial_points_mm and \
             np.ndim(initial_points_mm[0]) == 2:
@@ -87,7 +88,7 @@ def _as_variants(initial_points_mm) -> np.ndarray:
     return arr
 
 
-def _r_max_per_variant(r_max_mm, n_variants: int, n_cups: int) -> np.ndarray:
+def _r_max_per_variant(r_max_mm: npt.ArrayLike, n_variants: int, n_cups: int) -> npt.NDArray[np.float64]:
     """scalar, (N,) or (V, N) -> (V, N) float."""
     r = np.asarray(r_max_mm, dtype=float)
     if r.ndim == 2 and r.shape != (n_variants, n_cups):
@@ -119,8 +120,8 @@ def _certainly_impossible(lookup: RasterLookup, n_cups: int, diameter_mm: float,
 
 def place_cups(
     grid: PlacementGrid,
-    initial_points_mm,
-    r_max_mm,
+    initial_points_mm: npt.ArrayLike,
+    r_max_mm: npt.ArrayLike,
     *,
     clearance_mm: float = DEFAULT_CLEARANCE_MM,
     weights: Sequence[float] = DEFAULT_WEIGHTS,
@@ -176,10 +177,10 @@ def place_cups(
                                 rng=np.random.default_rng(streams[v])))
 
     evaluations = sum(r.evaluations for r in runs if r is not None)
-    ran = [v for v in range(n_var) if runs[v] is not None]
+    ran = {v: run for v, run in enumerate(runs) if run is not None}
     if ran:
-        best_v = min(ran, key=lambda v: (not runs[v].feasible, runs[v].violation, runs[v].fitness))
-        best = runs[best_v]
+        best_v = min(ran, key=lambda v: (not ran[v].feasible, ran[v].violation, ran[v].fitness))
+        best = ran[best_v]
         x, generations_run, message = best.x, best.generations, best.message
         reason = None if best.feasible else "; ".join(problems[best_v].constraint_report(x))
     else:

@@ -24,9 +24,10 @@ Fitness, minimised: ``w1·f1 + w2·f2 + w3·f3`` with
 
 from __future__ import annotations
 
-from typing import NamedTuple, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
+import numpy.typing as npt
 from scipy import ndimage
 
 from gripdb.core.placement.raster import RasterLookup
@@ -45,15 +46,22 @@ F3_NGOI_FLOOR = 1e-3
 #: a point projected exactly onto the confinement circle must count as inside.
 CONSTRAINT_TOL_MM = 1e-9
 
+#: What :meth:`PlacementProblem._terms` returns: the population X (pop, N, 2), f1, f2, f3 (pop,),
+#: nGOI (pop, N), the area and confinement violations (pop, N), the overlap violation
+#: (pop, pairs), the holding violation (pop,) and the pair distances (pop, pairs).
+_Terms = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64],
+               npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64],
+               npt.NDArray[np.float64], npt.NDArray[np.float64]]
+
 
 class Evaluation(NamedTuple):
     """What :meth:`PlacementProblem.evaluate` returns; every field is (pop,) float."""
 
-    fitness: np.ndarray
-    f1: np.ndarray
-    f2: np.ndarray
-    f3: np.ndarray
-    violation: np.ndarray
+    fitness: npt.NDArray[np.float64]
+    f1: npt.NDArray[np.float64]
+    f2: npt.NDArray[np.float64]
+    f3: npt.NDArray[np.float64]
+    violation: npt.NDArray[np.float64]
 
 
 class PlacementProblem:
@@ -83,8 +91,8 @@ class PlacementProblem:
     def __init__(
         self,
         grid: PlacementGrid,
-        initial_points_mm: np.ndarray,
-        r_max_mm: float | np.ndarray,
+        initial_points_mm: npt.ArrayLike,
+        r_max_mm: npt.ArrayLike,
         *,
         clearance_mm: float = DEFAULT_CLEARANCE_MM,
         weights: Sequence[float] = DEFAULT_WEIGHTS,
@@ -112,19 +120,19 @@ class PlacementProblem:
 
         self.grid = grid
         self.lookup = lookup if lookup is not None else RasterLookup.from_grid(grid)
-        self.initial_points_mm = p_i
-        self.r_max_mm = r_max
+        self.initial_points_mm: npt.NDArray[np.float64] = p_i
+        self.r_max_mm: npt.NDArray[np.float64] = r_max
         self.n_cups = n
         self.clearance_mm = float(clearance_mm)
         self.diameter_mm = float(grid.diameter_mm)
         self.min_spacing_mm = self.diameter_mm + self.clearance_mm
-        self.weights = w
-        self.center_of_mass_mm = np.asarray(grid.center_of_mass_xy_mm, dtype=float).reshape(2)
+        self.weights: npt.NDArray[np.float64] = w
+        self.center_of_mass_mm: npt.NDArray[np.float64] = np.asarray(grid.center_of_mass_xy_mm, dtype=float).reshape(2)
 
         # Pair bookkeeping for Eq. 1 and the overlap constraint (upper triangle, i < k).
         self._pair_a, self._pair_b = np.triu_indices(n, k=1)
         d_init = np.linalg.norm(p_i[self._pair_a] - p_i[self._pair_b], axis=-1)
-        self._pair_dist_init = d_init
+        self._pair_dist_init: npt.NDArray[np.float64] = d_init
         den = float(np.sum(d_init ** 2))
         # Coincident initial points (degenerate segmentation) would divide by zero; fall back
         # to the spacing the cups must keep anyway, so f1 stays a dimensionless O(1) number.
@@ -158,8 +166,8 @@ class PlacementProblem:
         si, sj = min(2 * half + 1, H), min(2 * half + 1, W)
         ci = np.rint((self.initial_points_mm[:, 1] - y0) / p).astype(np.int64)
         cj = np.rint((self.initial_points_mm[:, 0] - x0) / p).astype(np.int64)
-        self._win_i0 = np.clip(ci - half, 0, H - si)
-        self._win_j0 = np.clip(cj - half, 0, W - sj)
+        self._win_i0: npt.NDArray[np.int64] = np.clip(ci - half, 0, H - si)
+        self._win_j0: npt.NDArray[np.int64] = np.clip(cj - half, 0, W - sj)
         self._win_shape = (si, sj)
         nearest = np.full((self.n_cups, si, sj), -1, dtype=np.int32 if H * W < 2**31 else np.int64)
         has_admissible = np.zeros(self.n_cups, dtype=bool)
@@ -190,13 +198,13 @@ class PlacementProblem:
                 fallback[c] = self.initial_points_mm[c]
             else:
                 fallback[c] = lk.nearest_feasible_xy(self.initial_points_mm[c])
-        self._win_nearest = nearest
-        self.has_admissible = has_admissible
-        self.can_reach = can_reach
-        self._fallback_xy = fallback
+        self._win_nearest: npt.NDArray[np.signedinteger[Any]] = nearest   # int32 while H·W < 2³¹
+        self.has_admissible: npt.NDArray[np.bool_] = has_admissible
+        self.can_reach: npt.NDArray[np.bool_] = can_reach
+        self._fallback_xy: npt.NDArray[np.float64] = fallback
 
     # ------------------------------------------------------------------ operators
-    def repair(self, X: np.ndarray) -> np.ndarray:
+    def repair(self, X: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Move every point of ``X`` (pop, N, 2) mm into its admissible set; returns a new array.
 
         1. A point outside its confinement disc is projected radially onto the disc.
@@ -243,7 +251,7 @@ class PlacementProblem:
         return X
 
     # ------------------------------------------------------------------ evaluation
-    def _terms(self, X: np.ndarray):
+    def _terms(self, X: npt.ArrayLike) -> _Terms:
         X = np.asarray(X, dtype=float)
         if X.ndim == 2:
             X = X[None]
@@ -275,7 +283,7 @@ class PlacementProblem:
         v_hold = (ngoi_sum <= 0).astype(float)                                            # (pop,)
         return X, f1, f2, f3, ngoi, v_area, v_conf, v_overlap, v_hold, d_moved
 
-    def evaluate(self, X: np.ndarray) -> Evaluation:
+    def evaluate(self, X: npt.ArrayLike) -> Evaluation:
         """Fitness terms and total constraint violation of a population.
 
         Parameters
@@ -293,7 +301,7 @@ class PlacementProblem:
         violation = v_area.sum(-1) + v_conf.sum(-1) + v_overlap.sum(-1) + v_hold
         return Evaluation(fitness, f1, f2, f3, violation)
 
-    def constraint_report(self, x: np.ndarray) -> list[str]:
+    def constraint_report(self, x: npt.ArrayLike) -> list[str]:
         """Human-readable list of the constraints one placement ``x`` (N, 2) mm violates
         (empty when feasible); used for the ``reason`` of an infeasible result."""
         X, _, _, _, ngoi, v_area, v_conf, v_overlap, v_hold, d_moved = self._terms(x)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy import ndimage
 
 from gripdb.core.types import UNGRASPABLE, PlacementGrid, RasterFrame
@@ -38,11 +39,11 @@ class RasterLookup:
     """
 
     frame: RasterFrame
-    feasible: np.ndarray
-    ngoi: np.ndarray
-    surface_class: np.ndarray
-    distance_to_feasible_mm: np.ndarray
-    nearest_feasible_flat: np.ndarray
+    feasible: npt.NDArray[np.bool_]
+    ngoi: npt.NDArray[np.float64]
+    surface_class: npt.NDArray[np.int8]
+    distance_to_feasible_mm: npt.NDArray[np.float64]
+    nearest_feasible_flat: npt.NDArray[np.int64]
 
     @classmethod
     def from_grid(cls, grid: PlacementGrid) -> "RasterLookup":
@@ -79,7 +80,8 @@ class RasterLookup:
     def pitch_mm(self) -> float:
         return float(self.frame.pitch_mm)
 
-    def pixel_index(self, xy_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def pixel_index(self, xy_mm: npt.ArrayLike
+                    ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
         """(..., 2) mm -> ``(i, j, inside)``; ``i, j`` (...) int64 clipped to the raster,
         ``inside`` (...) bool, False where the unclipped nearest pixel is off the raster
         (or the point is not finite)."""
@@ -96,37 +98,37 @@ class RasterLookup:
         j = np.fmax(np.fmin(j, W - 1), 0).astype(np.int64)
         return i, j, inside
 
-    def locate(self, xy_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def locate(self, xy_mm: npt.ArrayLike) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
         """(..., 2) mm -> ``(flat, inside)``: flat index of the (clipped) nearest pixel and
         whether the point is on the raster. The look-ups below and the optimiser's evaluation
         gather everything from this one index."""
         i, j, inside = self.pixel_index(xy_mm)
         return i * self.frame.shape[1] + j, inside
 
-    def flat_to_xy(self, flat: np.ndarray) -> np.ndarray:
+    def flat_to_xy(self, flat: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(...) flat pixel index -> (..., 2) mm of the pixel centre."""
         W = self.frame.shape[1]
         flat = np.asarray(flat)
         return self.frame.to_xy(np.stack([flat // W, flat % W], axis=-1))
 
     # ------------------------------------------------------------------ look-ups
-    def is_feasible(self, xy_mm: np.ndarray) -> np.ndarray:
+    def is_feasible(self, xy_mm: npt.ArrayLike) -> npt.NDArray[np.bool_]:
         """(..., 2) mm -> (...) bool: the point is an admissible cup centre (§6.5)."""
         flat, inside = self.locate(xy_mm)
         return inside & self.feasible.ravel()[flat]
 
-    def ngoi_at(self, xy_mm: np.ndarray) -> np.ndarray:
+    def ngoi_at(self, xy_mm: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(..., 2) mm -> (...) float nGOI of the pixel, 0 off the raster."""
         flat, inside = self.locate(xy_mm)
         return np.where(inside, self.ngoi.ravel()[flat], 0.0)
 
-    def surface_class_at(self, xy_mm: np.ndarray) -> np.ndarray:
+    def surface_class_at(self, xy_mm: npt.ArrayLike) -> npt.NDArray[np.int8]:
         """(..., 2) mm -> (...) int8 surface-class code, -1 (ungraspable) off the raster."""
         flat, inside = self.locate(xy_mm)
         return np.where(inside, self.surface_class.ravel()[flat], UNGRASPABLE).astype(np.int8)
 
-    def area_violation_mm(self, xy_mm: np.ndarray, flat: np.ndarray | None = None,
-                          inside: np.ndarray | None = None) -> np.ndarray:
+    def area_violation_mm(self, xy_mm: npt.ArrayLike, flat: npt.NDArray[np.int64] | None = None,
+                          inside: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.float64]:
         """(..., 2) mm -> (...) mm: 0 for a feasible point, else a distance to the feasible set.
 
         Off the raster: distance to the clipped edge pixel plus that pixel's distance to the
@@ -144,7 +146,7 @@ class RasterLookup:
         # An off-raster point is infeasible even when its clipped pixel is feasible (dist 0).
         return np.where(inside, dist, dist + np.maximum(off, self.pitch_mm / 2))
 
-    def nearest_feasible_xy(self, xy_mm: np.ndarray) -> np.ndarray:
+    def nearest_feasible_xy(self, xy_mm: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(..., 2) mm -> (..., 2) mm: the point itself if feasible, else the centre of the
         nearest feasible pixel (of the clipped pixel when off the raster). Unchanged when the
         raster has no feasible pixel at all."""

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+import numpy.typing as npt
 
 from gripdb.core.placement.raster import RasterLookup
 from gripdb.core.types import PlacementGrid
@@ -32,7 +33,8 @@ DEFAULT_TOLERANCE_MM = 2.0
 #: 0.5/sqrt(K) ≈ 0.016.
 DEFAULT_SAMPLES = 1000
 
-HoldsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: ``holds(positions (K, N, 2) mm, ngoi (K, N)) -> (K,) bool``
+HoldsFn = Callable[[npt.NDArray[np.float64], npt.NDArray[np.float64]], npt.ArrayLike]
 
 
 @dataclass(frozen=True)
@@ -48,12 +50,12 @@ class RobustnessResult:
     share: float
     feasible_share: float
     holds_share: float | None
-    cup_feasible_share: np.ndarray
+    cup_feasible_share: npt.NDArray[np.float64]
     samples: int
     tolerance_mm: float
 
 
-def ngoi_sum_holds(required: float, cup_weights: np.ndarray | float = 1.0) -> HoldsFn:
+def ngoi_sum_holds(required: float, cup_weights: npt.ArrayLike = 1.0) -> HoldsFn:
     """A ``holds`` predicate: Σ_i cup_weights_i · nGOI_i ≥ ``required`` (per perturbation).
 
     cup_weights : scalar or (N,) (e.g. suction area per cup, mm²); required in the same units
@@ -62,15 +64,17 @@ def ngoi_sum_holds(required: float, cup_weights: np.ndarray | float = 1.0) -> Ho
     """
     w = np.asarray(cup_weights, dtype=float)
 
-    def holds(positions: np.ndarray, ngoi: np.ndarray) -> np.ndarray:  # noqa: ARG001 - the HoldsFn signature
-        return np.sum(w * ngoi, axis=-1) >= required * (1.0 - 1e-12)
+    def holds(positions: npt.NDArray[np.float64],  # noqa: ARG001 - the HoldsFn signature
+              ngoi: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+        held: npt.NDArray[np.bool_] = np.sum(w * ngoi, axis=-1) >= required * (1.0 - 1e-12)
+        return held
 
     return holds
 
 
 def placement_robustness(
     grid: PlacementGrid | RasterLookup,
-    cups_xy_mm: np.ndarray,
+    cups_xy_mm: npt.ArrayLike,
     *,
     tolerance_mm: float = DEFAULT_TOLERANCE_MM,
     samples: int = DEFAULT_SAMPLES,
