@@ -60,7 +60,7 @@ def required_force_n(load: HandlingLoad, mass_kg: float) -> tuple[float, float, 
     return force, resultant_n, "equation_1"
 
 
-class Load(HandlingLoad):
+class CalculatorLoad(HandlingLoad):
     """What must be held (load mode): the part's mass and a handling load."""
 
     mass_kg: MassKg

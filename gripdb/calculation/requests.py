@@ -14,7 +14,7 @@ from typing import Annotated
 
 from pydantic import Field
 
-from gripdb.calculation.loads import Load
+from gripdb.calculation.loads import CalculatorLoad
 from gripdb.parameters import (AMBIENT_DEFAULT, DISTRIBUTOR_VOLUME_DEFAULT, EVACUATION_FACTOR_DEFAULT,
                                EXTRA_HOSE_LENGTH_DEFAULT, FITTING_VOLUME_DEFAULT, HOSE_INNER_DIAMETER_DEFAULT,
                                LEAK_REFERENCE_VOLUME_DEFAULT, MAX_CUPS, AirSpecificEnergy, AmbientMbar, CupDiameterMm,
@@ -68,7 +68,7 @@ class CupSpec(StrictInput):
     position_mm: PositionMm | None = None
 
 
-class HoldingForceRequest(Load):
+class HoldingForceRequest(CalculatorLoad):
     cups: list[CupSpec] = Field(min_length=1, max_length=MAX_CUPS)
     center_of_mass_mm: PositionMm | None = Field(
         None, description="load point (projected into the grip plane); default the origin of the positions")
@@ -118,7 +118,7 @@ class GridReference(StrictInput):
 class GridRequest(StrictInput):
     configurations: list[GridConfiguration] = Field(min_length=1, max_length=64)
     reference: GridReference | None = Field(None, description="reference mode (exactly one of reference, load)")
-    load: Load | None = Field(None, description="load mode")
+    load: CalculatorLoad | None = Field(None, description="load mode")
     reference_index: int | None = Field(None, ge=0, description="load mode: the configuration to save against")
     distribution: Distribution | None = Field(
         None, description="default: sum in reference mode; in load mode rigid where positions are given")
