@@ -177,7 +177,7 @@ def get_geometry(part_id: RowIdPath, session: SessionDep, geometry: GeometryPara
             responses={200: {"content": {"image/svg+xml": {}}}, **problem_responses(404, 422)})
 def preview_svg(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
                 diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None):
-    from gripdb.core.geometry import preview
+    from gripdb.reports import preview
 
     _, geom = _geometry(session, part_id, geometry)
     return Response(preview.render_preview_svg(geom, diameter_mm=diameter_mm), media_type="image/svg+xml")
@@ -187,7 +187,7 @@ def preview_svg(part_id: RowIdPath, session: SessionDep, geometry: GeometryParam
             responses={200: {"content": {"image/png": {}}}, **problem_responses(404, 422)})
 def preview_png(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
                 diameter_mm: Annotated[Optional[float], Query(gt=0, le=500, **Finite)] = None):
-    from gripdb.core.geometry import preview
+    from gripdb.reports import preview
 
     _, geom = _geometry(session, part_id, geometry)
     return Response(preview.render_preview_png(geom, diameter_mm=diameter_mm), media_type="image/png")

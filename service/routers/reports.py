@@ -11,10 +11,10 @@ from fastapi import APIRouter, Response
 
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import Conflict
-from gripdb.jobs import report
 from gripdb.jobs import service as jobs
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
+from gripdb.reports import figure, layout
 from service.deps import SessionDep
 from service.problems import problem_responses
 
@@ -41,7 +41,7 @@ def _stale_headers(stale: list[str]) -> dict[str, str]:
 
 
 def _best_layout(job_id: str, result: dict[str, Any]) -> tuple[list[dict[str, Any]], float]:
-    config = report.best_configuration(result)
+    config = figure.best_configuration(result)
     if config is None:
         raise Conflict(f"dimensioning {job_id} found no feasible configuration: there is no layout to export",
                        errors=[{"field": "job_id", "value": job_id, "problem": "result.best is null"}])
@@ -84,7 +84,7 @@ def get_report_svg(job_id: str, session: SessionDep):
     (Δp, Δp − Δp_min) for the chosen configuration (paper Fig. 11), (c) the least air consumption
     per (n, d). 409 while the job has no result."""
     result, outline, title, note, stale = _figure_inputs(session, job_id)
-    return Response(report.render_report_svg(result, outline, title=title, footnote=note), media_type="image/svg+xml",
+    return Response(figure.render_report_svg(result, outline, title=title, footnote=note), media_type="image/svg+xml",
                     headers=_stale_headers(stale))
 
 
@@ -93,7 +93,7 @@ def get_report_svg(job_id: str, session: SessionDep):
 def get_report_png(job_id: str, session: SessionDep):
     """The report figure of ``report.svg`` as PNG."""
     result, outline, title, note, stale = _figure_inputs(session, job_id)
-    return Response(report.render_report_png(result, outline, title=title, footnote=note), media_type="image/png",
+    return Response(figure.render_report_png(result, outline, title=title, footnote=note), media_type="image/png",
                     headers=_stale_headers(stale))
 
 
@@ -104,7 +104,7 @@ def get_layout_glb(job_id: str, session: SessionDep):
     and ``cup-<i>``; vertex data in the part's original mm, node scale 0.001 to glTF metres).
     409 while the job has no result or when it found no feasible configuration."""
     job, vertices, faces, cups, diameter, stale = _mesh_inputs(session, job_id)
-    return Response(report.layout_glb(vertices, faces, cups, diameter), media_type="model/gltf-binary",
+    return Response(layout.layout_glb(vertices, faces, cups, diameter), media_type="model/gltf-binary",
                     headers={"Content-Disposition": f'attachment; filename="dimensioning-{job.id}-layout.glb"',
                              **_stale_headers(stale)})
 
@@ -115,6 +115,6 @@ def get_layout_stl(job_id: str, session: SessionDep):
     """The same layout as one binary STL in the part's original coordinates (mm): the part's faces
     first, then the cups' cylinders. 409 as for ``layout.glb``."""
     job, vertices, faces, cups, diameter, stale = _mesh_inputs(session, job_id)
-    return Response(report.layout_stl(vertices, faces, cups, diameter), media_type="model/stl",
+    return Response(layout.layout_stl(vertices, faces, cups, diameter), media_type="model/stl",
                     headers={"Content-Disposition": f'attachment; filename="dimensioning-{job.id}-layout.stl"',
                              **_stale_headers(stale)})

@@ -15,8 +15,8 @@ import trimesh
 from PIL import Image
 
 from gripdb.core.geometry.params import GeometryParams
-from gripdb.jobs import report
 from gripdb.models import Dimensioning, DimensioningResult
+from gripdb.reports import layout
 from tests.api.test_dimensionings_api import job_body, plate_part, wait_done  # noqa: F401  (plate_part: fixture)
 from tests.conftest import WRITE
 from tests.meshes import plate
@@ -25,7 +25,7 @@ SVG = "{http://www.w3.org/2000/svg}"
 PROBLEM = "application/problem+json"
 ENDPOINTS = ("report.svg", "report.png", "layout.glb", "layout.stl")
 PLATE_FACES = 2 * 40 * 30            # tests.meshes.plate(): 400 × 300 mm in 10 mm squares, two triangles each
-SECTIONS = 48                         # report's default cylinder resolution
+SECTIONS = 48                         # the layout's default cylinder resolution
 CYLINDER_FACES = 2 * SECTIONS + 2 * SECTIONS   # side: one quad (two triangles) per section; caps: one fan each
 CUP_HEIGHT_MM = 20.0
 
@@ -180,14 +180,14 @@ def test_layout_mesh_on_tilted_and_reversed_normals():
     cups = [{"position_mm": [10.0, -5.0, 0.0], "normal": [1.0, 1.0, 1.0], "surface_class": "plane"},
             {"position_mm": [-20.0, 30.0, 0.0], "normal": [0.0, 0.0, -1.0], "surface_class": "gable"},
             {"position_mm": [0.0, 0.0, 0.0], "normal": [0.0, 0.6, 0.8], "surface_class": None}]
-    mesh = report.layout_mesh(part.vertices, part.faces, cups, 30.0)
+    mesh = layout.layout_mesh(part.vertices, part.faces, cups, 30.0)
     assert len(mesh.faces) == len(part.faces) + 3 * CYLINDER_FACES
     assert np.array_equal(mesh.faces[:len(part.faces)], part.faces)
     for k, cup in enumerate(cups):
         start = len(part.faces) + k * CYLINDER_FACES
         assert_cylinder(mesh.triangles[start:start + CYLINDER_FACES], cup["position_mm"], cup["normal"], 30.0)
     with pytest.raises(ValueError):
-        report.layout_mesh(part.vertices, part.faces, [{"position_mm": [0, 0, 0], "normal": [0, 0, 0]}], 30.0)
+        layout.layout_mesh(part.vertices, part.faces, [{"position_mm": [0, 0, 0], "normal": [0, 0, 0]}], 30.0)
 
 
 # ---------------------------------------------------------------------------- states and errors

@@ -15,7 +15,6 @@ Public API::
     segment_part(geometry, grid, n_segments, n_variants) -> [Segmentation]
     to_original(geometry, frame_xy) -> (points (n,3), normals (n,3)) original coordinates
     outline_geojson(geometry) / graspable_geojson(geometry, diameter_mm=None)
-    render_preview_svg(geometry, diameter_mm=None, cups=None) / render_preview_png(...)
     build_car_door() -> (vertices, faces);  example_part_stl_bytes() -> bytes
 """
 
@@ -42,7 +41,6 @@ from gripdb.core.geometry.pipeline import (
     to_original,
 )
 from gripdb.core.geometry.example_part import build_car_door, example_part_stl_bytes
-from gripdb.core.geometry.preview import render_preview_png, render_preview_svg
 from gripdb.core.geometry.segmentation import (
     Segmentation,
     segment_mass_points,
@@ -66,8 +64,6 @@ __all__ = [
     "load_mesh_in_subprocess",
     "outline_geojson",
     "placement_grid",
-    "render_preview_png",
-    "render_preview_svg",
     "segment_mass_points",
     "segment_part",
     "segmentation_variants",

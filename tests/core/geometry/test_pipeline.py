@@ -22,7 +22,7 @@ from gripdb.core.geometry import (
 )
 from gripdb.core.geometry.example_part import FEATURES, build_car_door, door_to_vehicle, example_part_stl_bytes
 from gripdb.core.geometry.outline import ring_counts
-from gripdb.core.geometry.preview import render_preview_png, render_preview_svg
+from gripdb.reports.preview import render_preview_png, render_preview_svg
 from gripdb.core.types import SURFACE_CLASSES, PlacementGrid
 from gripdb.errors import InvalidInput
 

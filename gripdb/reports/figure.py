@@ -1,6 +1,6 @@
-"""Reports of a finished dimensioning (MODEL.md §5–§6): a three-panel figure and the layout as a 3D model.
+"""The report figure of a finished dimensioning (docs/model.md §5–§6), SVG or PNG.
 
-- :func:`render_report_svg` / :func:`render_report_png` — one matplotlib figure, two encodings:
+:func:`render_report_svg` / :func:`render_report_png` — one matplotlib figure, two encodings:
 
   (a) the chosen layout on the part's projected outline (grip frame, mm): holes, one circle of
       diameter d per cup at its ``frame_xy_mm``, coloured by surface class, the centre of mass
@@ -13,10 +13,6 @@
   SVG elements carry ids a client can address: ``part-outline``, ``hole-<k>``, ``cup-<i>``
   (1-based, in the order of ``placement.cups``), ``center-of-mass``, ``best-cell``,
   ``air-consumption``, ``inadmissible-<reason>``, ``bar-<n>x<d>``.
-
-- :func:`layout_mesh` / :func:`layout_stl` / :func:`layout_glb` — the part in its original
-  coordinates plus one cylinder per cup standing on the touched surface point, axis along the
-  cup normal (from the part towards the gripper).
 
 Pure functions of the stored result (no web framework, no ORM); deterministic: the same input
 gives the same bytes.
@@ -42,7 +38,6 @@ REASON_GREYS: dict[str, tuple[str, str]] = {
     "target_not_reached_in_process_time": ("#b4b4b4", "t_E ≥ t_P (Δp not reached in time)"),
     "below_required_minimum": ("#d9d9d9", "Δp_min < Δp_req (part not held)"),
 }
-_PART_RGBA = (190, 190, 190, 255)
 _FIGSIZE_IN = (19.0, 6.6)
 _PNG_DPI = 100
 # rcParams are process-global; the SVG id salt must be fixed while a figure is saved
@@ -390,89 +385,3 @@ def _panel_bars(ax, result: dict[str, Any]) -> None:
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=7.5, frameon=False)
     if not best:
         _no_data(ax, "no feasible configuration")
-
-
-# ----------------------------------------------------------------------------------- 3D layout
-def _unit(vector) -> np.ndarray:
-    v = np.asarray(vector, dtype=float).reshape(3)
-    norm = float(np.linalg.norm(v))
-    if not (np.isfinite(norm) and norm > 0):
-        raise ValueError(f"cup normal {vector!r} is not a finite non-zero vector")
-    return v / norm
-
-
-def cup_cylinder(position_mm, normal, diameter_mm: float, *, height_mm: float = 20.0, sections: int = 48):
-    """A closed cylinder of ``diameter_mm`` whose base disc is centred on ``position_mm`` (3,) and
-    whose axis points along ``normal`` (3,) for ``height_mm`` — a cup standing on the surface.
-    ``4 · sections`` faces (side quads as two triangles, two fan caps)."""
-    import trimesh
-
-    if not (math.isfinite(diameter_mm) and diameter_mm > 0 and math.isfinite(height_mm) and height_mm > 0):
-        raise ValueError("cup diameter and height must be finite and > 0")
-    p = np.asarray(position_mm, dtype=float).reshape(3)
-    if not np.isfinite(p).all():
-        raise ValueError(f"cup position {position_mm!r} is not finite")
-    # trimesh's cylinder is centred on the origin along +z: lift it by h/2, turn +z onto the normal, move it
-    lift = trimesh.transformations.translation_matrix([0.0, 0.0, height_mm / 2])
-    turn = trimesh.geometry.align_vectors([0.0, 0.0, 1.0], _unit(normal))
-    move = trimesh.transformations.translation_matrix(p)
-    return trimesh.creation.cylinder(radius=diameter_mm / 2, height=height_mm, sections=sections,
-                                     transform=move @ turn @ lift)
-
-
-def _colour(cls: str | None) -> tuple[int, int, int, int]:
-    hexa = SURFACE_CLASS_COLOURS.get(cls, SURFACE_CLASS_COLOURS[None]).lstrip("#")
-    return tuple(int(hexa[k:k + 2], 16) for k in (0, 2, 4)) + (255,)
-
-
-def _layout_parts(vertices, faces, cups, diameter_mm, cup_height_mm, sections):
-    import trimesh
-
-    part = trimesh.Trimesh(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64), process=False)
-    part.visual.face_colors = _PART_RGBA
-    pieces = [("part", part)]
-    for i, cup in enumerate(cups, start=1):
-        cyl = cup_cylinder(cup["position_mm"], cup["normal"], float(diameter_mm), height_mm=cup_height_mm,
-                           sections=sections)
-        cyl.visual.face_colors = _colour(cup.get("surface_class"))
-        pieces.append((f"cup-{i}", cyl))
-    return pieces
-
-
-def layout_mesh(vertices, faces, cups: list[dict[str, Any]], diameter_mm: float, *, cup_height_mm: float = 20.0,
-                sections: int = 48):
-    """The part plus one cylinder per cup, as one ``trimesh.Trimesh`` in the part's original coordinates (mm).
-
-    vertices : (V, 3) float mm; faces : (F, 3) int — the stored mesh, unchanged
-    cups : ``placement.cups`` entries ({position_mm (3,), normal (3,) from the part towards the
-    gripper, surface_class}); diameter_mm : the cups' diameter.
-    Faces: the F part faces first (same order), then ``4 · sections`` per cup in the order of ``cups``.
-    Face colours: the part grey, each cup its surface-class colour.
-    """
-    import trimesh
-
-    pieces = _layout_parts(vertices, faces, cups, diameter_mm, cup_height_mm, sections)
-    return trimesh.util.concatenate([mesh for _, mesh in pieces])
-
-
-def layout_stl(vertices, faces, cups: list[dict[str, Any]], diameter_mm: float, *, cup_height_mm: float = 20.0,
-               sections: int = 48) -> bytes:
-    """:func:`layout_mesh` as binary STL (mm, original coordinates)."""
-    mesh = layout_mesh(vertices, faces, cups, diameter_mm, cup_height_mm=cup_height_mm, sections=sections)
-    return mesh.export(file_type="stl")
-
-
-def layout_glb(vertices, faces, cups: list[dict[str, Any]], diameter_mm: float, *, cup_height_mm: float = 20.0,
-               sections: int = 48) -> bytes:
-    """The layout as binary glTF: one node ``part`` and one node ``cup-<i>`` per cup.
-
-    The vertex buffers hold the original coordinates in mm; every node carries the scale 0.001,
-    because glTF's unit is the metre (a viewer shows the part at its real size).
-    """
-    import trimesh
-
-    scene = trimesh.Scene()
-    to_metres = np.diag([1e-3, 1e-3, 1e-3, 1.0])
-    for name, mesh in _layout_parts(vertices, faces, cups, diameter_mm, cup_height_mm, sections):
-        scene.add_geometry(mesh, geom_name=name, node_name=name, transform=to_metres)
-    return scene.export(file_type="glb")
