@@ -27,17 +27,24 @@ from typing import Any
 
 import numpy as np
 
-#: fill colour per surface class (MODEL.md §1); ``None`` = class unknown/ungraspable
-SURFACE_CLASS_COLOURS: dict[str | None, str] = {
-    "plane": "#4C72B0", "gable": "#DD8452", "convex_dome": "#55A868", "concave_dome": "#C44E52",
-    "convex_arc": "#8172B3", "concave_arc": "#937860", None: "#7f7f7f",
-}
-#: grey per reason a cell of the grid is inadmissible (gripdb.core.pneumatics.REASONS)
-REASON_GREYS: dict[str, tuple[str, str]] = {
-    "above_ejector_max": ("#8c8c8c", "Δp above the ejector's maximum"),
-    "target_not_reached_in_process_time": ("#b4b4b4", "t_E ≥ t_P (Δp not reached in time)"),
-    "below_required_minimum": ("#d9d9d9", "Δp_min < Δp_req (part not held)"),
-}
+from gripdb.reports.colours import (
+    AIR_CONSUMPTION_CMAP,
+    CANDIDATE_RGB,
+    CHOSEN_RGB,
+    HATCH_RGB,
+    INADMISSIBLE_STYLES,
+    PART_EDGE_RGB,
+    PART_RGB,
+    REFERENCE_RGB,
+    WARNING_RGB,
+    hex_colour,
+    inadmissible_style,
+    surface_class_rgb,
+)
+
+#: at most this many bars in panel (c): more would not leave a tick label its line at 8 pt
+MAX_BARS = 20
+_MIN_BAR_SLOTS = 6
 _FIGSIZE_IN = (19.0, 6.6)
 _PNG_DPI = 100
 # rcParams are process-global; the SVG id salt must be fixed while a figure is saved
@@ -93,13 +100,13 @@ def render_report_svg(result: dict[str, Any], outline, *, title: str, footnote: 
     result : a job result (``gripdb.jobs.compute.assemble``)
     outline : shapely (Multi)Polygon of the part's projection, grip frame, mm (``PartGeometry.outline``)
     """
-    return _save(_figure(result, outline, title=title, footnote=footnote), "svg").decode("utf-8")
+    return _save(build_figure(result, outline, title=title, footnote=footnote), "svg").decode("utf-8")
 
 
 def render_report_png(result: dict[str, Any], outline, *, title: str, footnote: str | None = None,
                       dpi: int = _PNG_DPI) -> bytes:
     """The same figure as :func:`render_report_svg`, PNG (1900 × 660 px at the default dpi)."""
-    return _save(_figure(result, outline, title=title, footnote=footnote), "png", dpi=dpi)
+    return _save(build_figure(result, outline, title=title, footnote=footnote), "png", dpi=dpi)
 
 
 def _save(fig, fmt: str, dpi: int = _PNG_DPI) -> bytes:
@@ -113,7 +120,9 @@ def _save(fig, fmt: str, dpi: int = _PNG_DPI) -> bytes:
     return buf.getvalue()
 
 
-def _figure(result: dict[str, Any], outline, *, title: str, footnote: str | None):
+def build_figure(result: dict[str, Any], outline, *, title: str, footnote: str | None = None):
+    """The report as a ``matplotlib.figure.Figure`` on an Agg canvas (not yet drawn); its axes are
+    panels (a), (b), (c) in that order, then (b)'s colour bar."""
     import matplotlib
 
     # Figure + Agg canvas directly, never pyplot: no global figure manager, safe in worker threads
@@ -159,7 +168,7 @@ def _no_data(ax, text: str, *, blank: bool = False) -> None:
         ax.set_xticks([])
         ax.set_yticks([])
     ax.text(0.5, 0.5 if blank else 0.8, text, transform=ax.transAxes, ha="center", va="center", fontsize=11,
-            color="#a00000", wrap=True, gid="no-data")
+            color=hex_colour(WARNING_RGB), wrap=True, gid="no-data")
 
 
 # --- (a) layout -----------------------------------------------------------------------------
@@ -198,12 +207,12 @@ def _panel_layout(ax, outline, best, config) -> None:
     hole = 0
     polygons = _polygons(outline)
     for k, poly in enumerate(polygons):
-        ax.add_patch(PathPatch(_ring_path(poly), facecolor="#e9e9e9", edgecolor="#404040", lw=1.0,
-                               gid="part-outline" if k == 0 else f"part-outline-{k + 1}"))
+        ax.add_patch(PathPatch(_ring_path(poly), facecolor=hex_colour(PART_RGB), edgecolor=hex_colour(PART_EDGE_RGB),
+                               lw=1.0, gid="part-outline" if k == 0 else f"part-outline-{k + 1}"))
         for ring in poly.interiors:
             hole += 1
             ax.add_patch(PolygonPatch(np.asarray(ring.coords)[:, :2], closed=True, facecolor="white",
-                                      edgecolor="#404040", lw=0.8, hatch="//", gid=f"hole-{hole}"))
+                                      edgecolor=hex_colour(PART_EDGE_RGB), lw=0.8, hatch="//", gid=f"hole-{hole}"))
     cups = (config or {}).get("placement", {}).get("cups", []) if config else []
     d = float(best["diameter_mm"]) if best else 0.0
     classes_seen: list[str | None] = []
@@ -212,18 +221,18 @@ def _panel_layout(ax, outline, best, config) -> None:
         cls = cup.get("surface_class")
         if cls not in classes_seen:
             classes_seen.append(cls)
-        ax.add_patch(Circle((x, y), d / 2, facecolor=SURFACE_CLASS_COLOURS.get(cls, "#7f7f7f"), alpha=0.85,
+        ax.add_patch(Circle((x, y), d / 2, facecolor=hex_colour(surface_class_rgb(cls)), alpha=0.85,
                             edgecolor="black", lw=1.0, gid=f"cup-{i}"))
         ax.text(x, y, str(i), ha="center", va="center", fontsize=8, color="white", fontweight="bold")
     ax.plot([0.0], [0.0], marker="P", ms=11, color="black", mec="white", ls="none", gid="center-of-mass")
-    handles = [Patch(facecolor=SURFACE_CLASS_COLOURS.get(c, "#7f7f7f"), edgecolor="black",
+    handles = [Patch(facecolor=hex_colour(surface_class_rgb(c)), edgecolor="black",
                      label=f"cup on {c or 'unclassified'} surface") for c in classes_seen]
     handles.append(Line2D([], [], marker="P", ms=9, color="black", mec="white", ls="none", label="centre of mass"))
     if cups:
         xy = np.array([c["frame_xy_mm"] for c in cups], dtype=float)
         mx, my = xy.mean(axis=0)
-        ax.plot([mx], [my], marker="x", ms=8, mew=1.6, color="#c00000", ls="none", gid="cup-centre")
-        handles.append(Line2D([], [], marker="x", ms=7, mew=1.6, color="#c00000", ls="none",
+        ax.plot([mx], [my], marker="x", ms=8, mew=1.6, color=hex_colour(CHOSEN_RGB), ls="none", gid="cup-centre")
+        handles.append(Line2D([], [], marker="x", ms=7, mew=1.6, color=hex_colour(CHOSEN_RGB), ls="none",
                               label="mean of cup centres (Eq. 2)"))
 
     # limits: the outline and every cup, with a margin
@@ -302,14 +311,22 @@ def _panel_grid(fig, ax, best, config) -> None:
                          np.stack([x0, y1], -1)], axis=1), (ii, jj)          # (K, 4, 2)
 
     handles = []
-    named = np.isin(reason, list(REASON_GREYS))
-    for name, (grey, label) in [*REASON_GREYS.items(), ("other", ("#a0a0a0", "other"))]:
-        mask = in_design_space & ~feasible & ((reason == name) if name != "other" else ~named)
-        if mask.any():
-            verts, _ = rectangles(mask)
-            ax.add_collection(PolyCollection(verts, facecolors=grey, edgecolors=grey, linewidths=0.4,
-                                             gid=f"inadmissible-{name}"))
-            handles.append(Patch(facecolor=grey, label=f"inadmissible: {label}"))
+    # one style per reason, keyed by its name: the table's order first, then any name it lacks
+    inadmissible = in_design_space & ~feasible
+    found = set(reason[inadmissible].tolist())
+    for name in [n for n in INADMISSIBLE_STYLES if n in found] + sorted(found - set(INADMISSIBLE_STYLES)):
+        style = inadmissible_style(name)
+        verts, _ = rectangles(inadmissible & (reason == name))
+        face = hex_colour(style.face)
+        # the face with edges of its own colour (no hairline seams between cells), then the hatch
+        # alone on top: a hatch is drawn in the edge colour, which would otherwise outline every cell
+        ax.add_collection(PolyCollection(verts, facecolors=face, edgecolors=face, linewidths=0.4,
+                                         gid=f"inadmissible-{name}"))
+        if style.hatch:
+            ax.add_collection(PolyCollection(verts, facecolors="none", edgecolors=hex_colour(HATCH_RGB),
+                                             linewidths=0.0, hatch=style.hatch, gid=f"inadmissible-{name}-hatch"))
+        handles.append(Patch(facecolor=face, edgecolor=hex_colour(HATCH_RGB), lw=0.5, hatch=style.hatch,
+                             label=f"inadmissible: {style.label}"))
     ok = feasible & np.isfinite(air)
     if not ok.any():  # cannot happen for the configuration the best came from; say so rather than fail
         _no_data(ax, "the chosen configuration has no feasible cell")
@@ -318,7 +335,7 @@ def _panel_grid(fig, ax, best, config) -> None:
     if vmax <= vmin:
         vmax = vmin * 1.001 + 1e-12
     verts, (ii, jj) = rectangles(ok)
-    cells = PolyCollection(verts, array=air[ii, jj], cmap="viridis", norm=Normalize(vmin, vmax),
+    cells = PolyCollection(verts, array=air[ii, jj], cmap=AIR_CONSUMPTION_CMAP, norm=Normalize(vmin, vmax),
                            edgecolors="face", linewidths=0.4, gid="air-consumption")
     ax.add_collection(cells)
     fig.colorbar(cells, ax=ax, label="air consumption C per cycle / l", pad=0.01)
@@ -330,11 +347,12 @@ def _panel_grid(fig, ax, best, config) -> None:
         ax.plot(xs, xs - req, ls="--", color="black", lw=1.1, gid="required-minimum")
         handles.append(Line2D([], [], ls="--", color="black", label=f"Δp_min = Δp_req = {req:.4g} mbar"))
     bt, bm = float(best["target_mbar"]), float(best["minimum_mbar"])
-    ax.plot([bt], [bt - bm], marker="*", ms=17, color="#e41a1c", mec="white", mew=1.2, ls="none", gid="best-cell")
+    ax.plot([bt], [bt - bm], marker="*", ms=17, color=hex_colour(CHOSEN_RGB), mec="white", mew=1.2, ls="none",
+            clip_on=False, gid="best-cell")  # unclipped: the best is often a corner cell
     ax.annotate(f"C = {best['air_consumption_l']:.4g} l", (bt, bt - bm), xytext=(12, 10), textcoords="offset points",
-                fontsize=8.5, color="#b00000", fontweight="bold",
+                fontsize=8.5, color=hex_colour(CHOSEN_RGB), fontweight="bold",
                 bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none", "alpha": 0.85})
-    handles.append(Line2D([], [], marker="*", ms=12, color="#e41a1c", mec="white", ls="none",
+    handles.append(Line2D([], [], marker="*", ms=12, color=hex_colour(CHOSEN_RGB), mec="white", ls="none",
                           label=f"best: Δp = {bt:g}, Δp_min = {bm:g} mbar"))
     ax.set_xlim(te[0], te[-1])
     ax.set_ylim(max(0.0, float(h_low.min())), float(h_top.max()))
@@ -344,6 +362,27 @@ def _panel_grid(fig, ax, best, config) -> None:
 
 
 # --- (c) least C per (n, d) -----------------------------------------------------------------
+def ranked_bars(rows: list[dict[str, Any]], limit: int = MAX_BARS) -> list[dict[str, Any]]:
+    """The rows of :func:`least_per_configuration` panel (c) draws: ranked by least C (those
+    without a feasible cell last, the not placeable after them), at most ``limit``, and the
+    chosen one always among them (it replaces the last when ties rank it further down)."""
+    ranked = sorted(rows, key=lambda r: (r["air_consumption_l"] is None, not r["placed"],
+                                         r["air_consumption_l"] or 0.0, r["diameter_mm"], r["cup_count"],
+                                         str(r["gripper_id"])))
+    shown = ranked[:limit]
+    chosen = [r for r in ranked[limit:] if r["chosen"]]
+    if chosen:
+        shown[-1] = chosen[0]
+    return shown
+
+
+def _bar_label(row: dict[str, Any], rows: list[dict[str, Any]]) -> str:
+    """``n × d mm``, with the gripper id when another gripper of the same diameter is a row too."""
+    label = f"{row['cup_count']} × {row['diameter_mm']:g} mm"
+    twins = [r for r in rows if (r["cup_count"], r["diameter_mm"]) == (row["cup_count"], row["diameter_mm"])]
+    return label + (f" (gripper {row['gripper_id']})" if len(twins) > 1 else "")
+
+
 def _panel_bars(ax, result: dict[str, Any]) -> None:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -351,37 +390,52 @@ def _panel_bars(ax, result: dict[str, Any]) -> None:
     best = result.get("best")
     rows = least_per_configuration(result)
     ejector = (best.get("ejector_name") or f"ejector {best['ejector_id']}") if best else "any ejector"
-    ax.set_title(f"(c) Least C per (n, d), {ejector}")
-    ax.set_xlabel("configuration: n cups × diameter d / mm")
-    ax.set_ylabel("least air consumption C per cycle / l")
+    title = f"(c) Least C per (n, d), {ejector}"
+    ax.set_xlabel("least air consumption C per cycle / l")
+    ax.set_ylabel("configuration: n cups × diameter d, ranked by C")
     if not rows:
+        ax.set_title(title)
         _no_data(ax, "no configurations", blank=True)
         return
-    x = np.arange(len(rows))
-    heights = np.array([r["air_consumption_l"] or 0.0 for r in rows])
-    top = max(float(heights.max()), float((result.get("reference") or {}).get("air_consumption_l") or 0.0), 1e-9)
-    for i, r in enumerate(rows):
-        colour = "#e41a1c" if r["chosen"] else "#4C72B0"
-        ax.bar([i], [heights[i]], width=0.7, color=colour, edgecolor="black", lw=0.6,
-               gid=f"bar-{r['cup_count']}x{r['diameter_mm']:g}")
-        if r["air_consumption_l"] is not None:
-            ax.text(i, heights[i] + 0.01 * top, f"{r['air_consumption_l']:.3g}", ha="center", va="bottom", fontsize=8)
-        else:
-            ax.text(i, 0.02 * top, "not placeable" if not r["placed"] else "no feasible cell", ha="center",
-                    va="bottom", rotation=90, fontsize=8, color="#a00000")
-    ax.set_xticks(x, [f"{r['cup_count']} × {r['diameter_mm']:g}" for r in rows])
-    handles = [Patch(facecolor="#e41a1c", edgecolor="black", label="chosen"),
-               Patch(facecolor="#4C72B0", edgecolor="black", label="candidate")]
+    shown = ranked_bars(rows)
+    left_out = None
+    if len(shown) < len(rows):  # say what is left out, by kind, so no configuration silently vanishes
+        left = [r for r in rows if r not in shown]
+        kinds = [(sum(r["air_consumption_l"] is not None for r in left), "with a larger C"),
+                 (sum(r["placed"] and r["air_consumption_l"] is None for r in left), "without a feasible cell"),
+                 (sum(not r["placed"] for r in left), "not placeable")]
+        title += f"\nthe {len(shown)} least of {len(rows)} configurations"
+        left_out = "not shown: " + ", ".join(f"{k} {what}" for k, what in kinds if k)
+    ax.set_title(title)
+    values = np.array([r["air_consumption_l"] or 0.0 for r in shown])
     ref = result.get("reference")
-    if ref and ref.get("air_consumption_l") is not None:
-        ax.axhline(ref["air_consumption_l"], ls="--", color="#555555", lw=1.1, gid="reference")
-        handles.append(Line2D([], [], ls="--", color="#555555",
-                              label=f"reference {ref['cup_count']} × {ref['diameter_mm']:g} mm: "
-                                    f"{ref['air_consumption_l']:.3g} l"))
-    ax.set_ylim(0, 1.15 * top)
-    ax.set_xlim(-0.6, len(rows) - 0.4)
-    ax.grid(True, axis="y", color="#e6e6e6", lw=0.6)
+    ref_air = (ref or {}).get("air_consumption_l")
+    top = max(float(values.max()), float(ref_air or 0.0), 1e-9)
+    y = np.arange(len(shown))                                               # rank 0 at the top
+    warn = hex_colour(WARNING_RGB)
+    for i, r in enumerate(shown):
+        colour = CHOSEN_RGB if r["chosen"] else CANDIDATE_RGB
+        ax.barh([i], [values[i]], height=0.7, color=hex_colour(colour), edgecolor="black", lw=0.6,
+                gid=f"bar-{r['cup_count']}x{r['diameter_mm']:g}")
+        if r["air_consumption_l"] is not None:
+            ax.text(values[i] + 0.01 * top, i, f"{r['air_consumption_l']:.3g} l", ha="left", va="center", fontsize=8)
+        else:
+            ax.text(0.01 * top, i, "not placeable" if not r["placed"] else "no feasible cell", ha="left",
+                    va="center", fontsize=8, color=warn)
+    ax.set_yticks(y, [_bar_label(r, rows) for r in shown], fontsize=8)
+    handles = [Patch(facecolor=hex_colour(CHOSEN_RGB), edgecolor="black", label="chosen"),
+               Patch(facecolor=hex_colour(CANDIDATE_RGB), edgecolor="black", label="candidate")]
+    if ref and ref_air is not None:
+        ax.axvline(ref_air, ls="--", color=hex_colour(REFERENCE_RGB), lw=1.1, gid="reference")
+        handles.append(Line2D([], [], ls="--", color=hex_colour(REFERENCE_RGB),
+                              label=f"reference {ref['cup_count']} × {ref['diameter_mm']:g} mm: {ref_air:.3g} l"))
+    ax.set_xlim(0, 1.18 * top)                                              # room for the value labels
+    # inverted, the least on top; at least _MIN_BAR_SLOTS slots, so a few bars are not drawn as blocks
+    ax.set_ylim(max(len(shown), _MIN_BAR_SLOTS) - 0.4, -0.6)
+    ax.grid(True, axis="x", color="#e6e6e6", lw=0.6)
     ax.set_axisbelow(True)
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=7.5, frameon=False)
+    # what is not shown heads the legend: under the chart, and as wide as the panel allows
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=7.5, frameon=False,
+              title=left_out, title_fontsize=7.5)
     if not best:
         _no_data(ax, "no feasible configuration")

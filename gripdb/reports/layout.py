@@ -14,9 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from gripdb.reports.figure import SURFACE_CLASS_COLOURS
-
-_PART_RGBA = (190, 190, 190, 255)
+from gripdb.reports.colours import PART_RGB, rgba, surface_class_rgb
 
 
 def _unit(vector) -> np.ndarray:
@@ -46,21 +44,16 @@ def cup_cylinder(position_mm, normal, diameter_mm: float, *, height_mm: float = 
                                      transform=move @ turn @ lift)
 
 
-def _colour(cls: str | None) -> tuple[int, int, int, int]:
-    hexa = SURFACE_CLASS_COLOURS.get(cls, SURFACE_CLASS_COLOURS[None]).lstrip("#")
-    return tuple(int(hexa[k:k + 2], 16) for k in (0, 2, 4)) + (255,)
-
-
 def _layout_parts(vertices, faces, cups, diameter_mm, cup_height_mm, sections):
     import trimesh
 
     part = trimesh.Trimesh(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64), process=False)
-    part.visual.face_colors = _PART_RGBA
+    part.visual.face_colors = rgba(PART_RGB)
     pieces = [("part", part)]
     for i, cup in enumerate(cups, start=1):
         cyl = cup_cylinder(cup["position_mm"], cup["normal"], float(diameter_mm), height_mm=cup_height_mm,
                            sections=sections)
-        cyl.visual.face_colors = _colour(cup.get("surface_class"))
+        cyl.visual.face_colors = rgba(surface_class_rgb(cup.get("surface_class")))
         pieces.append((f"cup-{i}", cyl))
     return pieces
 
