@@ -38,8 +38,8 @@ SURFACE_CLASS_RGB: dict[str, RGB] = {
 UNCLASSIFIED_RGB: RGB = (127, 127, 127)
 #: what excludes a cup centre, in the preview: a grey ramp, darker = harsher
 EXCLUSION_RGB: dict[str, RGB] = {
-    "margin zone": (224, 224, 224),
-    "tilted": (186, 186, 186),
+    "margin zone": (236, 236, 236),
+    "tilted": (172, 172, 172),
     "step": (110, 110, 110),
     "sharp crease": (25, 25, 25),
 }

@@ -81,8 +81,9 @@ def _image(content_type: str) -> dict:
             response_class=Response, responses=_image("image/svg+xml"))
 def get_report_svg(job_id: str, session: SessionDep):
     """The report figure: (a) the chosen layout on the part outline, (b) air consumption over
-    (Δp, Δp − Δp_min) for the chosen configuration (paper Fig. 11), (c) the least air consumption
-    per (n, d). 409 while the job has no result."""
+    (Δp, Δp − Δp_min) for the chosen configuration (paper Fig. 11; inadmissible cells in a grey and
+    hatch per reason), (c) the least air consumption per (n, d), ranked, the 20 least when there are
+    more. 409 while the job has no result."""
     result, outline, title, note, stale = _figure_inputs(session, job_id)
     return Response(figure.render_report_svg(result, outline, title=title, footnote=note), media_type="image/svg+xml",
                     headers=_stale_headers(stale))
