@@ -120,9 +120,11 @@ def _nice(x: float) -> float:
 
 
 def _legend_items(sc: dict[str, Any]) -> list[tuple[str, tuple[int, int, int]]]:
-    """(label, colour) of what the picture shows: classes (full colour), the gable crease line,
-    the exclusions; nothing the part does not have."""
-    items = [(name.replace("_", " "), col) for name, col in SURFACE_CLASS_RGB.items() if name in sc["shown"]]
+    """(label, colour) of what the picture shows: classes (full colour; pale without a diameter,
+    when the picture has no full colour), the gable crease line, the exclusions; nothing the part
+    does not have."""
+    tone = (lambda col: col) if sc["diameter_given"] else pale
+    items = [(name.replace("_", " "), tone(col)) for name, col in SURFACE_CLASS_RGB.items() if name in sc["shown"]]
     if "gable crease line" in sc["shown"]:
         items.append(("gable crease line", GABLE_CREASE_RGB))
     return items + [(name, col) for name, col in EXCLUSION_RGB.items() if name in sc["shown"]]

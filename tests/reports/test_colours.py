@@ -58,6 +58,13 @@ def plate_geometry():
     return analyse_part(v, f)
 
 
+def legend_swatches(svg: str) -> dict[str, str]:
+    """{label: fill} of the preview's legend: each 14 px swatch <rect> precedes its label."""
+    elements = list(ET.fromstring(svg))
+    return {label.text: rect.get("fill") for rect, label in itertools.pairwise(elements)
+            if rect.tag == SVG + "rect" and label.tag == SVG + "text" and rect.get("width") == "14"}
+
+
 def test_preview_draws_with_the_table(plate_geometry):
     """A flat plate with a hole is one plane: its feasible centres (most of it) are the plane's
     colour, the ring too near a boundary for a 40 mm cup the plane's pale colour."""
@@ -71,12 +78,12 @@ def test_preview_draws_with_the_table(plate_geometry):
     for name in ("gable", "convex_dome", "concave_arc"):               # classes a plate does not have
         assert colours.SURFACE_CLASS_RGB[name] not in by_count, name
     # the SVG's legend: a swatch of the table's colour per class shown, none for absent ones
-    root = ET.fromstring(preview.render_preview_svg(plate_geometry, diameter_mm=40.0))
-    elements = list(root)                                             # each swatch <rect> precedes its label
-    swatch = {label.text: rect.get("fill") for rect, label in zip(elements, elements[1:])
-              if rect.tag == SVG + "rect" and label.tag == SVG + "text" and rect.get("width") == "14"}
+    swatch = legend_swatches(preview.render_preview_svg(plate_geometry, diameter_mm=40.0))
     assert swatch["plane"] == colours.hex_colour(colours.SURFACE_CLASS_RGB["plane"])
     assert "gable" not in swatch and "gable crease line" not in swatch
+    # without a diameter nothing is drawn in full colour, and the legend's swatches are pale too
+    swatch = legend_swatches(preview.render_preview_svg(plate_geometry))
+    assert swatch["plane"] == colours.hex_colour(colours.pale(colours.SURFACE_CLASS_RGB["plane"]))
 
 
 def test_layout_faces_use_the_table():

@@ -24,10 +24,10 @@ TARGETS = [300.0, 400.0, 500.0, 600.0, 700.0, 800.0]           # (T,) Δp / mbar
 MINIMA = [100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0]     # (M,) Δp_min / mbar
 
 
-def grid(reason_of=lambda i, j: "ok"):
+def grid(reason_of=None):
     """A (T, M) grid whose cell (i, j) has reason ``reason_of(i, j)`` where Δp_min < Δp (else
-    ``minimum_not_below_target``); C = 0.1 l + Δp/10⁴ l/mbar where feasible, None elsewhere."""
-    reason = [[reason_of(i, j) if m < t else "minimum_not_below_target" for j, m in enumerate(MINIMA)]
+    ``minimum_not_below_target``; all ok without ``reason_of``); C = 0.1 l + Δp/10⁴ l/mbar where feasible, None elsewhere."""
+    reason = [[(reason_of(i, j) if reason_of else "ok") if m < t else "minimum_not_below_target" for j, m in enumerate(MINIMA)]
               for i, t in enumerate(TARGETS)]
     feasible = [[r == "ok" for r in row] for row in reason]
     air = [[0.1 + t / 1e4 if ok else None for ok in row] for t, row in zip(TARGETS, feasible)]
@@ -104,10 +104,12 @@ def test_bar_chart_labels_never_overlap(n_configs):
                 assert not a.overlaps(b), (ax.get_title(), ta.get_text(), tb.get_text())
             for a in boxes:                                             # and none is cut off by the page
                 assert page.x0 <= a.x0 and a.x1 <= page.x1 and page.y0 <= a.y0 and a.y1 <= page.y1
+    # titles, labels, legends: on the page (tick labels were checked above: some lie outside the view)
+    ticks = {id(t) for ax in fig.axes for t in ax.get_xticklabels() + ax.get_yticklabels()}
     for text in fig.findobj(lambda a: hasattr(a, "get_text") and a.get_visible() and a.get_text()):
-        if text.get_text() in {t.get_text() for ax in fig.axes for t in ax.get_xticklabels() + ax.get_yticklabels()}:
-            continue                                                    # ticks: checked above (some lie outside the view)
-        a = text.get_window_extent(renderer)                            # titles, labels, legends: on the page
+        if id(text) in ticks:
+            continue
+        a = text.get_window_extent(renderer)
         assert page.x0 <= a.x0 and a.x1 <= page.x1 and page.y0 <= a.y0 and a.y1 <= page.y1, text.get_text()
     ax_bars = fig.axes[2]
     texts = [t for t in ax_bars.texts if t.get_text()]
@@ -199,7 +201,7 @@ def test_heat_map_legend_lists_only_present_reasons():
 def test_heat_map_cells_sit_where_their_reason_is():
     """The cells of one reason are drawn at (Δp, Δp − Δp_min) of the grid cells with that reason:
     here only Δp = 800 mbar is above the ejector's maximum, so its collection spans 750…850 mbar."""
-    result, _ = synthetic_result(3, best_grid=grid(lambda i, j: "above_ejector_max" if i == 5 else "ok"))
+    result, _ = synthetic_result(3, best_grid=grid(lambda i, _j: "above_ejector_max" if i == 5 else "ok"))
     fig, _ = drawn(result)
     [coll] = [c for c in fig.axes[1].collections if c.get_gid() == "inadmissible-above_ejector_max"]
     verts = np.concatenate([p.vertices for p in coll.get_paths()])
