@@ -131,8 +131,8 @@ def _json_safe(value: Any) -> Any:
     if isinstance(value, float):
         return value if math.isfinite(value) else repr(value)
     if isinstance(value, str):
-        # a lone surrogate ("\ud800" is valid JSON text) cannot be written as UTF-8: echoing one
-        # back made the 422 itself fail (a 500, found by hand after fuzzing)
+        # a lone surrogate ("\ud800" is valid JSON text) cannot be written as UTF-8: echoed back
+        # as it is, the 422 itself could not be sent
         try:
             value.encode("utf-8")
         except UnicodeEncodeError:

@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+from gripdb.models.jobs import FINISHED, JobStatus
+
 
 def _range(text: str) -> dict:
     try:
@@ -93,7 +95,7 @@ async def _run_jobs(settings, factory, job_ids: list[str], parallel: int | None,
                     bar.total = total
                 bar.n = done
                 bar.refresh()
-                if all(j.status in ("succeeded", "failed") for j in jobs):
+                if all(j.status in FINISHED for j in jobs):
                     break
                 await asyncio.sleep(0.2)
     finally:
@@ -145,12 +147,12 @@ def cmd_dimension(args) -> int:
         print(json.dumps(out, indent=2))
     else:
         _print_summary(out, time.perf_counter() - started)
-    return 0 if out["status"] == "succeeded" else 1
+    return 0 if out["status"] == JobStatus.SUCCEEDED else 1
 
 
 def _print_summary(job: dict, seconds: float) -> None:
     print(f"job {job['id']}: {job['status']} in {seconds:.1f} s")
-    if job["status"] != "succeeded":
+    if job["status"] != JobStatus.SUCCEEDED:
         print(f"  error: {job['error']}")
         return
     best, ref, sav = job["result"]["best"], job["result"]["reference"], job["result"]["savings"]
@@ -196,7 +198,7 @@ def cmd_recalculate(args) -> int:
     with factory() as session:
         statuses = [service.get_job(session, j).status for j in job_ids]
     engine.dispose()
-    ok = statuses.count("succeeded")
+    ok = statuses.count(JobStatus.SUCCEEDED)
     print(f"gripdb: recalculated {len(job_ids)} job(s) in {time.perf_counter() - started:.1f} s: "
           f"{ok} succeeded, {len(job_ids) - ok} failed; earlier results kept")
     return 0 if ok == len(job_ids) else 1

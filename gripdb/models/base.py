@@ -30,8 +30,8 @@ class UTCDateTime(TypeDecorator):
     """A point in time, always read back as an aware UTC ``datetime``.
 
     ``DateTime(timezone=True)`` is ``timestamptz`` on PostgreSQL, but SQLite keeps no offset and
-    hands back naive values, so the API wrote the same instant as ``…Z`` after a write and
-    without an offset after a read (an RFC 3339 ``date-time`` needs one; found by schemathesis).
+    hands back naive values, which would be written without an offset after a read (an RFC 3339
+    ``date-time`` needs one).
     Stored as UTC on SQLite; read back with UTC attached."""
 
     impl = DateTime(timezone=True)

@@ -1,10 +1,11 @@
-"""Dimensioning jobs (MODEL.md §5), their per-configuration tasks, every computed result
+"""Dimensioning jobs (docs/model.md §5), their per-configuration tasks, every computed result
 revision, and recalculation runs. Job state lives here, not in the Dask scheduler: queued work
 dies with the scheduler, so a job is resumable from these rows alone."""
 
 from __future__ import annotations
 
 import datetime as dt
+from enum import StrEnum
 from typing import Any
 
 from sqlalchemy import JSON, Float, ForeignKey, Integer, String, Text, UniqueConstraint
@@ -12,7 +13,25 @@ from sqlalchemy.orm import Mapped, mapped_column
 
 from gripdb.models.base import Base, UTCDateTime, utcnow
 
-JOB_STATUSES = ("queued", "running", "succeeded", "failed")
+class JobStatus(StrEnum):
+    """Where a dimensioning job (or a recalculation run) is. Stored as its string."""
+
+    QUEUED = "queued"
+    RUNNING = "running"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+
+
+#: a job still to be computed (by the process that owns it), and one that has ended
+UNFINISHED = (JobStatus.QUEUED, JobStatus.RUNNING)
+FINISHED = (JobStatus.SUCCEEDED, JobStatus.FAILED)
+
+
+class TaskStatus(StrEnum):
+    """A configuration task of a job: to be placed, or placed (its result stored)."""
+
+    PENDING = "pending"
+    DONE = "done"
 
 
 class Dimensioning(Base):
@@ -51,7 +70,7 @@ class DimensioningTask(Base):
     role: Mapped[str] = mapped_column(String(16), default="candidate")
     cup_count: Mapped[int] = mapped_column(Integer)
     gripper_id: Mapped[int] = mapped_column(Integer)
-    status: Mapped[str] = mapped_column(String(16), default="pending")
+    status: Mapped[str] = mapped_column(String(16), default=TaskStatus.PENDING)
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     seconds: Mapped[float | None] = mapped_column(Float, nullable=True)
 

@@ -100,8 +100,8 @@ async def create_part(
                               errors=[{"field": "file", "limit": {"max_bytes": settings.max_upload_bytes}}])
     filename = file.filename or ""
     ft = file_type or (filename.rsplit(".", 1)[-1] if "." in filename else "")
-    # in mm as its name says (it was read in the file's units): every length the API takes and
-    # gives is in mm, the mesh is converted to mm on loading
+    # in mm as its name says, whatever the file's units: every length the API takes and gives is
+    # in mm, the mesh is converted to mm on loading
     com = _parse_com(center_of_mass_mm)
     part, created = await run_in_threadpool(
         parts.create_part, session, data=data, file_type=ft, name=name or filename or "part", units=units or "mm",

@@ -12,6 +12,7 @@ from fastapi import APIRouter, Response
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import Conflict
 from gripdb.jobs import service as jobs
+from gripdb.models.jobs import JobStatus
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 from gripdb.reports import figure, layout
@@ -28,7 +29,7 @@ def _finished(session, job_id: str):
     row = jobs.current_result(session, job)
     if row is None:
         detail = f"dimensioning {job_id} is not finished (status {job.status}); a report needs its result"
-        if job.status == "failed":
+        if job.status == JobStatus.FAILED:
             detail = f"dimensioning {job_id} failed without a result: {job.error or 'no error recorded'}"
         raise Conflict(detail, errors=[{"field": "job_id", "value": job_id, "problem": f"status {job.status}"}])
     return job, row, jobs.job_staleness(session, [job])[job.id] or []

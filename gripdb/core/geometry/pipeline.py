@@ -267,8 +267,8 @@ def placement_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: di
     d = _check_diameter(diameter_mm)
     # The surface-class table is extensible (users add classes and their nGOI), but the
     # classifier recognises only SURFACE_CLASSES: no footprint is ever of another class, so its
-    # nGOI never applies. Listed in ``extra``, not refused: refusing made every gripper with
-    # such a row unusable for placement and dimensioning (found by fuzzing).
+    # nGOI never applies. Listed in ``extra``, not refused: refusing would make every gripper
+    # with such a row unusable for placement and dimensioning.
     undetectable = sorted(str(k) for k in ngoi_by_class if k not in SURFACE_CLASSES)
     table = np.zeros(len(SURFACE_CLASSES) + 1)        # last slot: class -1
     for k, name in enumerate(SURFACE_CLASSES):
