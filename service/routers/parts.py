@@ -15,7 +15,7 @@ from gripdb.repositories import data as repo
 from gripdb.validation import cross_field_error
 from service.deps import SessionDep, SettingsDep, WriteKey
 from service.problems import problem_responses
-from service.schemas import Offset, Output, RowIdPath, StrictInput
+from service.schemas import Offset, Output, Page, RowIdPath, StrictInput
 
 router = APIRouter(tags=["parts"])
 
@@ -38,11 +38,8 @@ class PartOut(Output):
     created_at: Any = None
 
 
-class PartPage(Output):
-    items: list[PartOut]
-    total: int
-    limit: int
-    offset: int
+class PartPage(Page[PartOut]):
+    """A page of stored parts."""
 
 
 def geometry_query(grip_side: Annotated[Optional[P.GripSide], Query()] = None,
