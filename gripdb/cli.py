@@ -105,14 +105,14 @@ def cmd_load_defaults(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from gripdb.catalog import service
+    from gripdb.catalog import csv_io, rows
 
     settings = _settings(args)
-    spec = service.spec_for(args.table)     # an unknown table: main() prints the one-line error
+    spec = rows.spec_for(args.table)     # an unknown table: main() prints the one-line error
     engine, factory = _session(settings)
     try:
         with factory() as session:
-            text = service.export_csv(session, spec)
+            text = csv_io.export_csv(session, spec)
     finally:
         engine.dispose()
     if args.file in (None, "-"):
@@ -127,7 +127,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_import(args) -> int:
-    from gripdb.catalog import service
+    from gripdb.catalog import csv_io, rows
     from gripdb.errors import GripdbError
 
     settings = _settings(args)
@@ -144,9 +144,9 @@ def cmd_import(args) -> int:
         return 2
     engine, factory = _session(settings)
     try:
-        spec = service.spec_for(args.table)
+        spec = rows.spec_for(args.table)
         with factory() as session, session.begin():
-            summary = service.import_csv(session, spec, text, args.mode, cascade=args.cascade,
+            summary = csv_io.import_csv(session, spec, text, args.mode, cascade=args.cascade,
                                          cascade_option="--cascade")
     except GripdbError as exc:
         _error(f"import failed, nothing changed: {exc.detail}")

@@ -9,7 +9,7 @@ from __future__ import annotations
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from gripdb.catalog import service
+from gripdb.catalog import rows
 from gripdb.catalog.tables import EJECTORS, GRIPPERS, HOLDING_FACTORS, LEAKAGE_RATES, SURFACE_CLASSES
 from gripdb.models import Gripper
 
@@ -48,29 +48,29 @@ def load_defaults(session: Session) -> dict[str, int]:
     existing_classes = {row.name for row in session.execute(select(SURFACE_CLASSES.model)).scalars()}
     for name, description in SURFACE_CLASS_ROWS:
         if name not in existing_classes:
-            service.create_row(session, SURFACE_CLASSES, {"name": name, "description": description})
+            rows.create_row(session, SURFACE_CLASSES, {"name": name, "description": description})
             counts["surface_classes"] += 1
     if not is_empty(session):
         return counts
     for diameter_mm, volume_cm3 in GRIPPER_ROWS:
-        gripper = service.create_row(session, GRIPPERS, {
+        gripper = rows.create_row(session, GRIPPERS, {
             "name": f"SAB {diameter_mm}", "family": "SAB", "shape": "circular",
             "diameter_mm": float(diameter_mm), "effective_area_mm2": None,
             "internal_volume_cm3": float(volume_cm3), "material": "NBR",
             "notes": f"bellows suction cup, 1.5 folds, NBR. {ILLUSTRATIVE}"})
         counts["grippers"] += 1
         for surface_class, ngoi in NGOI.items():
-            service.create_row(session, HOLDING_FACTORS, {
+            rows.create_row(session, HOLDING_FACTORS, {
                 "gripper_id": gripper.id, "surface_class": surface_class, "ngoi": ngoi,
                 "sample_count": None, "std_dev": None, "source": ILLUSTRATIVE})
             counts["holding_factors"] += 1
         for (rz_min, rz_max), rate in zip(RZ_RANGES_UM, LEAK_MBAR_S[diameter_mm]):
-            service.create_row(session, LEAKAGE_RATES, {
+            rows.create_row(session, LEAKAGE_RATES, {
                 "gripper_id": gripper.id, "rz_min_um": float(rz_min), "rz_max_um": float(rz_max),
                 "leak_rate_mbar_s": float(rate), "reference_volume_cm3": 85.0, "source": ILLUSTRATIVE})
             counts["leakage_rates"] += 1
     for name, suction, air, vacuum in EJECTOR_ROWS:
-        service.create_row(session, EJECTORS, {
+        rows.create_row(session, EJECTORS, {
             "name": name, "suction_flow_l_min": float(suction), "air_consumption_l_min": float(air),
             "max_vacuum_mbar": float(vacuum), "source": ILLUSTRATIVE})
         counts["ejectors"] += 1

@@ -15,8 +15,8 @@ from sqlalchemy.orm import Session
 from gripdb import loads
 from gripdb.provenance import code_version
 from gripdb.catalog.defaults import ILLUSTRATIVE
+from gripdb.catalog.rows import dataset_version
 from gripdb.catalog.schemas import suction_area_mm2
-from gripdb.catalog.service import dataset_version
 from gripdb.core import pneumatics
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import InvalidInput, NotFound

@@ -9,7 +9,8 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import PlainTextResponse
 from pydantic import BaseModel, create_model
 
-from gripdb.catalog import service
+from gripdb.catalog import csv_io
+from gripdb.catalog import rows as catalog
 from gripdb.catalog.schemas import DB_INT_MAX
 from gripdb.catalog.tables import TABLES, TableSpec
 from gripdb.errors import InvalidInput, UnsupportedMediaType
@@ -87,52 +88,52 @@ def _add_table_routes(spec: TableSpec) -> None:
     def list_rows(request: Request, session: SessionDep, filters: Annotated[dict, Depends(filter_dep)],
                   limit: Annotated[int, Query(ge=1, le=1000)] = 100, offset: Offset = 0,
                   format: Annotated[Optional[Literal["json", "csv"]], Query()] = None):
-        rows, total = service.list_rows(session, spec, filters, limit, offset)
+        rows, total = catalog.list_rows(session, spec, filters, limit, offset)
         if wants_csv(request, format):
-            return PlainTextResponse(service.export_csv(session, spec, rows), media_type="text/csv",
+            return PlainTextResponse(csv_io.export_csv(session, spec, rows), media_type="text/csv",
                                      headers={"X-Total-Count": str(total)})
         return ListOut(items=[Out.model_validate(r) for r in rows], total=total, limit=limit, offset=offset)
 
     @router.post(base, operation_id=f"create_{spec.singular}", tags=[tag], response_model=Out, status_code=201,
                  dependencies=[WriteKey], responses=problem_responses(401, 403, 409, 422))
     def create_row(body: Fields, session: SessionDep, response: Response):
-        row = service.create_row(session, spec, body.model_dump())
+        row = catalog.create_row(session, spec, body.model_dump())
         response.headers["Location"] = f"{base}/{row.id}"
         return _one(row, response)
 
     @router.get(base + "/{row_id}", operation_id=f"get_{spec.singular}", tags=[tag], response_model=Out,
                 responses=problem_responses(404))
     def get_row(row_id: RowIdPath, session: SessionDep, response: Response):
-        return _one(service.get_row(session, spec, row_id), response)
+        return _one(catalog.get_row(session, spec, row_id), response)
 
     @router.put(base + "/{row_id}", operation_id=f"replace_{spec.singular}", tags=[tag], response_model=Out,
                 dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
     def replace_row(row_id: RowIdPath, body: Fields, session: SessionDep, response: Response, if_match: IfMatch = None):
-        row = service.get_row(session, spec, row_id)
+        row = catalog.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
-        return _one(service.update_row(session, spec, row, body.model_dump(), version), response)
+        return _one(catalog.update_row(session, spec, row, body.model_dump(), version), response)
 
     @router.patch(base + "/{row_id}", operation_id=f"update_{spec.singular}", tags=[tag], response_model=Out,
                   dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
     def patch_row(row_id: RowIdPath, body: Patch, session: SessionDep, response: Response, if_match: IfMatch = None):
-        row = service.get_row(session, spec, row_id)
+        row = catalog.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
         changes = body.model_dump(exclude_unset=True)
-        return _one(service.update_row(session, spec, row, changes, version), response)
+        return _one(catalog.update_row(session, spec, row, changes, version), response)
 
     @router.delete(base + "/{row_id}", operation_id=f"delete_{spec.singular}", tags=[tag], status_code=204,
                    dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 428))
     def delete_row(row_id: RowIdPath, session: SessionDep, if_match: IfMatch = None,
                    cascade: Annotated[bool, Query(description="also delete the rows that reference this one")] = False):
-        row = service.get_row(session, spec, row_id)
+        row = catalog.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
-        service.delete_row(session, spec, row, version, cascade=cascade)
+        catalog.delete_row(session, spec, row, version, cascade=cascade)
         return Response(status_code=204)
 
     @router.get(base + "/{row_id}/versions", operation_id=f"list_{spec.singular}_versions", tags=[tag],
                 response_model=list[Revision], responses=problem_responses(404))
     def versions(row_id: RowIdPath, session: SessionDep):
-        return [Revision.model_validate(r) for r in service.history(session, spec, row_id)]
+        return [Revision.model_validate(r) for r in catalog.history(session, spec, row_id)]
 
     @router.post(base + ":import", operation_id=f"import_{plural}", tags=[tag], response_model=ImportSummary,
                  dependencies=[WriteKey], responses=problem_responses(401, 403, 409, 412, 413, 415, 422),
@@ -153,8 +154,8 @@ def _add_table_routes(spec: TableSpec) -> None:
             raise InvalidInput(f"the CSV is not UTF-8 (byte {exc.start})",
                                errors=[{"field": "body", "problem": "not UTF-8"}]) from None
         # the import is synchronous database work: keep it off the event loop
-        summary = await run_in_threadpool(service.import_csv, session, spec, text, mode, cascade=cascade)
-        return ImportSummary(table=spec.name, dataset_version=service.dataset_version(session), **summary)
+        summary = await run_in_threadpool(csv_io.import_csv, session, spec, text, mode, cascade=cascade)
+        return ImportSummary(table=spec.name, dataset_version=catalog.dataset_version(session), **summary)
 
 
 for _spec in TABLES:
@@ -164,4 +165,4 @@ for _spec in TABLES:
 @router.get("/v1/dataset", operation_id="get_dataset", tags=["dataset"], response_model=DatasetInfo,
             summary="Version and content hash of the whole measured-data set")
 def get_dataset(session: SessionDep):
-    return DatasetInfo(**service.dataset_info(session))
+    return DatasetInfo(**catalog.dataset_info(session))

@@ -171,26 +171,26 @@ def test_two_writers_one_wins_the_other_gets_412(client):
 def test_interleaved_sessions_race_is_caught_by_the_database(session_factory):
     """Both writers read version 1 before either commits: the version-guarded UPDATE lets exactly
     one through, whatever the Python-side check saw."""
-    from gripdb.catalog import service
+    from gripdb.catalog import rows
     from gripdb.catalog.tables import GRIPPERS
     from gripdb.errors import PreconditionFailed
 
     with session_factory() as s, s.begin():
-        gid = service.create_row(s, GRIPPERS, dict(NEW_GRIPPER, family="", shape="circular", notes="",
+        gid = rows.create_row(s, GRIPPERS, dict(NEW_GRIPPER, family="", shape="circular", notes="",
                                                    effective_area_mm2=None)).id
     a, b = session_factory(), session_factory()
-    row_a, row_b = service.get_row(a, GRIPPERS, gid), service.get_row(b, GRIPPERS, gid)
+    row_a, row_b = rows.get_row(a, GRIPPERS, gid), rows.get_row(b, GRIPPERS, gid)
     assert row_a.version == row_b.version == 1
-    service.update_row(a, GRIPPERS, row_a, {"notes": "A"}, 1)
+    rows.update_row(a, GRIPPERS, row_a, {"notes": "A"}, 1)
     a.commit()
     with pytest.raises(PreconditionFailed):
-        service.update_row(b, GRIPPERS, row_b, {"notes": "B"}, 1)
+        rows.update_row(b, GRIPPERS, row_b, {"notes": "B"}, 1)
     b.rollback()
     a.close(), b.close()
     with session_factory() as s:
-        row = service.get_row(s, GRIPPERS, gid)
+        row = rows.get_row(s, GRIPPERS, gid)
         assert (row.version, row.notes) == (2, "A")
-        assert [r.content["notes"] for r in service.history(s, GRIPPERS, gid)] == ["", "A"]
+        assert [r.content["notes"] for r in rows.history(s, GRIPPERS, gid)] == ["", "A"]
 
 
 def test_leakage_ranges_must_not_overlap(client):
