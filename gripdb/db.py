@@ -5,12 +5,15 @@ from __future__ import annotations
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
 
+#: how long a SQLite statement waits for another connection's write lock
+SQLITE_BUSY_TIMEOUT_S = 30
+
 
 def make_engine(url: str, **kwargs) -> Engine:
     """Create an engine; ``pool_pre_ping`` so a database restart does not fail the first request
     on every pooled connection (ENGINEERING.md)."""
     if url.startswith("sqlite"):
-        kwargs.setdefault("connect_args", {"check_same_thread": False, "timeout": 30})
+        kwargs.setdefault("connect_args", {"check_same_thread": False, "timeout": SQLITE_BUSY_TIMEOUT_S})
         engine = create_engine(url, pool_pre_ping=True, **kwargs)
 
         @event.listens_for(engine, "connect")

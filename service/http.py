@@ -51,8 +51,23 @@ def expected_version(if_match: str | None, current_version: int) -> int:
         errors=[{"field": "If-Match", "value": if_match, "problem": f"current ETag is {etag(current_version)}"}])
 
 
+def media_type(header: str) -> str:
+    """The media type of a Content-Type value, lower-cased (RFC 9110 §8.3.1: type and subtype
+    are case-insensitive): ``Text/CSV; charset=UTF-8`` → ``text/csv``."""
+    return header.split(";", 1)[0].strip().lower()
+
+
+def media_charset(header: str) -> str | None:
+    """The ``charset`` parameter of a Content-Type value, lower-cased, or None."""
+    for param in header.split(";")[1:]:
+        name, _, value = param.partition("=")
+        if name.strip().lower() == "charset":
+            return value.strip().strip('"').lower()
+    return None
+
+
 def wants_csv(request: Request, format_: str | None) -> bool:
     if format_ is not None:
         return format_ == "csv"
-    accept = request.headers.get("accept", "")
-    return "text/csv" in accept and "application/json" not in accept
+    accepted = {media_type(item) for item in request.headers.get("accept", "").split(",")}
+    return "text/csv" in accepted and "application/json" not in accepted

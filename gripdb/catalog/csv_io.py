@@ -1,5 +1,10 @@
 """CSV export, parsing and import of the data tables, on top of the versioned write path of
-``gripdb.catalog.rows``: an import is atomic because it only flushes, as every write there does.
+``gripdb.catalog.rows``.
+
+An import is planned in memory against the whole table, read once after taking the data set's
+write lock, and written in bulk (``rows.apply_bulk``) as one data-set version: 100 000 rows in
+seconds where one statement per row took minutes (``bench/bench_csv_import.py``). It only
+flushes, so one bad row and nothing is imported.
 """
 
 from __future__ import annotations
@@ -7,20 +12,33 @@ from __future__ import annotations
 import csv
 import io
 import math
-from typing import Any, Iterable, NamedTuple
+from collections.abc import Iterator
+from typing import Any, NamedTuple
 
 from pydantic import ValidationError
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from gripdb.catalog.rows import create_row, delete_row, row_content, update_row
+from gripdb.catalog.rows import (StoredRow, apply_bulk, filtered, lock_dataset, referencing_counts,
+                                 stored_rows)
 from gripdb.catalog.schemas import DB_INT_MAX
 from gripdb.catalog.tables import TableSpec
 from gripdb.errors import Conflict, GripdbError, InvalidInput, PreconditionFailed
-from gripdb.models import Gripper
+from gripdb.models import Gripper, LeakageRate, SurfaceClass
 from gripdb.validation import error_fields, error_limit
 
 MAX_CSV_ROWS = 100_000
+#: rows per chunk of a streamed export (one database round trip and one write each)
+EXPORT_CHUNK_ROWS = 1000
+
+#: CSV columns imported exactly as written (every other value loses surrounding blanks), and the
+#: only ones whose cells can start with a formula character: names, surface classes and shapes
+#: start with a letter or digit by their patterns (gripdb.catalog.schemas)
+FREE_TEXT_COLUMNS = frozenset({"family", "material", "notes", "description", "source"})
+#: the leading characters a spreadsheet reads as a formula (OWASP, "CSV Injection")
+FORMULA_LEADS = ("=", "+", "-", "@", "\t", "\r")
+#: the prefix that makes a spreadsheet show a cell as text
+TEXT_MARK = "'"
 
 
 def csv_columns(spec: TableSpec) -> list[str]:
@@ -30,33 +48,74 @@ def csv_columns(spec: TableSpec) -> list[str]:
     return cols
 
 
-def export_csv(session: Session, spec: TableSpec, rows: Iterable[Any] | None = None) -> str:
-    if rows is None:
-        rows = session.execute(select(spec.model).order_by(spec.model.id)).scalars().all()
-    names = dict(session.execute(select(Gripper.id, Gripper.name)).all()) if spec.has_gripper else {}
+# --- export ------------------------------------------------------------------------------------------
+
+def neutralise(text: str) -> str:
+    """A free-text cell as exported: ``'`` prefixed when it starts with a formula character, so
+    a spreadsheet shows it as text instead of running it, and when it starts with ``'`` itself,
+    so that the import removing one leading ``'`` (:func:`restore`) gives every text back exactly."""
+    return TEXT_MARK + text if text.startswith((*FORMULA_LEADS, TEXT_MARK)) else text
+
+
+def restore(text: str) -> str:
+    """A free-text cell as imported: the leading ``'`` of :func:`neutralise` removed (as a
+    spreadsheet hides it). A hand-written cell that should start with ``'`` is written ``''…``."""
+    return text[len(TEXT_MARK):] if text.startswith(TEXT_MARK) else text
+
+
+def _cell(column: str, value: Any) -> Any:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)          # shortest text that reads back as the same float
+    if column in FREE_TEXT_COLUMNS:
+        return neutralise(value)
+    return value
+
+
+def iter_csv(session: Session, spec: TableSpec, filters: dict[str, Any] | None = None,
+             chunk_rows: int = EXPORT_CHUNK_ROWS) -> Iterator[str]:
+    """The table's rows matching ``filters`` (all of them without), ordered by id, as CSV text:
+    the header, then one piece per ``chunk_rows`` rows, read from one statement streamed by the
+    database (a server-side cursor on PostgreSQL), so memory does not grow with the table."""
+    model = spec.model
+    columns = [model.id, model.version] + [getattr(model, f) for f in spec.field_names]
+    names = ["id", "version", *spec.field_names]
+    stmt = select(*columns)
+    if spec.has_gripper:
+        stmt = select(*columns, Gripper.name).outerjoin(Gripper, Gripper.id == model.gripper_id)
+        names.append("gripper")
+    stmt = filtered(spec, filters or {}, stmt).order_by(model.id).execution_options(yield_per=chunk_rows)
     buf = io.StringIO()
     # RFC 4180 line ends: the writer quotes a field holding any character of the line
     # terminator, so with "\n" alone a "\r" in a text went out unquoted and the table's own
     # export could not be imported again
     writer = csv.DictWriter(buf, fieldnames=csv_columns(spec), lineterminator="\r\n")
     writer.writeheader()
-    for row in rows:
-        content = row_content(spec, row)
-        if spec.has_gripper:
-            content["gripper"] = names.get(row.gripper_id, "")
-        writer.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v)
-                         for k, v in content.items()})
-    return buf.getvalue()
+    yield buf.getvalue()
+    for partition in session.execute(stmt).partitions():
+        buf.seek(0)
+        buf.truncate()
+        writer.writerows({name: _cell(name, value) for name, value in zip(names, row)} for row in partition)
+        yield buf.getvalue()
 
 
-def _csv_error(row_number: int, column: str, value: Any, problem: str,
+def export_csv(session: Session, spec: TableSpec) -> str:
+    """The whole table as one CSV text (:func:`iter_csv` joined)."""
+    return "".join(iter_csv(session, spec))
+
+
+# --- parsing -----------------------------------------------------------------------------------------
+
+def _csv_error(row_number: int | None, column: str | None, value: Any, problem: str,
                error: type[GripdbError] = InvalidInput, limit: dict[str, Any] | None = None) -> GripdbError:
     """The error of one CSV cell: row, column, value, problem and, where a bound was broken, the
     ``limit`` (``{"ge": 0}``, ``{"max_rows": 100000}``), as the JSON API's 422s give it."""
     entry = {"row": row_number, "column": column, "value": value, "problem": problem}
     if limit:
         entry["limit"] = limit
-    return error(f"CSV row {row_number}, column {column!r}: {problem}; nothing was imported", errors=[entry])
+    where = f"CSV row {row_number}" + (f", column {column!r}" if column else "")
+    return error(f"{where}: {problem}; nothing was imported", errors=[entry])
 
 
 class CsvRow(NamedTuple):
@@ -67,16 +126,6 @@ class CsvRow(NamedTuple):
     values: dict[str, Any]
     row_id: int | None
     version: int | None
-
-
-def parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
-    """Parse and validate every row; raise on the first bad one with its row number (the header
-    is row 1, so data rows start at 2, as a spreadsheet shows them)."""
-    try:
-        return _parse_csv(session, spec, text)
-    except csv.Error as exc:  # malformed quoting, stray carriage returns, NUL bytes
-        raise InvalidInput(f"the CSV is malformed: {exc}; nothing was imported",
-                           errors=[{"row": None, "column": None, "problem": str(exc)}]) from None
 
 
 def _whole_number(row_number: int, column: str, text: str | None) -> int | None:
@@ -93,45 +142,83 @@ def _whole_number(row_number: int, column: str, text: str | None) -> int | None:
     return number
 
 
-def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
-    reader = csv.DictReader(io.StringIO(text))
-    if reader.fieldnames is None:
+def _records(text: str) -> Iterator[tuple[int, list[str]]]:
+    """The non-blank records of an RFC 4180 text with their spreadsheet row numbers (the header
+    is row 1). Strict: an unterminated quote or text after a closing quote is a 422 naming the
+    row, not a field silently running to the end of the file."""
+    reader = csv.reader(io.StringIO(text), strict=True)
+    number = 0
+    while True:
+        try:
+            cells = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:  # malformed quoting, stray carriage returns
+            raise _csv_error(number + 1, None, None, f"malformed CSV (line {reader.line_num}): {exc}") from None
+        if cells:                # a blank line (a trailing CRLF) is no record
+            number += 1
+            yield number, cells
+
+
+def _header(spec: TableSpec, cells: list[str]) -> list[str]:
+    """The header's column names (blanks around them dropped); unknown and repeated names are one
+    422 naming every one of them."""
+    header = [h.strip() for h in cells]
+    allowed = csv_columns(spec)
+    errors = [{"row": 1, "column": col, "value": col, "problem": "unknown column",
+               "limit": {"allowed": allowed}} for col in dict.fromkeys(header) if col not in allowed]
+    seen: set[str] = set()
+    errors += [{"row": 1, "column": col, "value": col, "problem": "column given twice"}
+               for col in header if col in seen or seen.add(col)]
+    if errors:
+        named = ", ".join(f"{e['column']!r} ({e['problem']})" for e in errors)
+        raise InvalidInput(f"CSV row 1 (the header): {named}; allowed: {', '.join(allowed)}; nothing was imported",
+                           errors=errors)
+    return header
+
+
+def parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
+    """Parse and validate every row; raise on the first bad one with its row number (the header
+    is row 1, so data rows start at 2, as a spreadsheet shows them)."""
+    records = _records(text)
+    first = next(records, None)
+    if first is None:
         raise InvalidInput("the CSV is empty: a header row is required",
                            errors=[{"row": 1, "column": None, "problem": "no header"}])
-    header = [h.strip() for h in reader.fieldnames]
-    allowed = set(csv_columns(spec))
-    for col in header:
-        if col not in allowed:
-            raise _csv_error(1, col, col, f"unknown column; allowed: {', '.join(csv_columns(spec))}")
+    header = _header(spec, first[1])
     gripper_ids = dict(session.execute(select(Gripper.name, Gripper.id)).all()) if spec.has_gripper else {}
     parsed: list[CsvRow] = []
-    for n, raw in enumerate(reader, start=2):
+    for n, cells in records:
         if n - 1 > MAX_CSV_ROWS:
             raise _csv_error(n, "", None, f"more than {MAX_CSV_ROWS} rows", limit={"max_rows": MAX_CSV_ROWS})
-        if None in raw:  # more cells than header columns
-            raise _csv_error(n, "", raw[None], "more cells than header columns")
+        if len(cells) != len(header):
+            what = "more" if len(cells) > len(header) else "fewer"
+            raise _csv_error(n, "", len(cells), f"{what} cells ({len(cells)}) than header columns ({len(header)})",
+                             limit={"cells": len(header)})
         # Blanks around names, references and numbers are dropped (hand-written "SAB 30, plane,
-        # 0.97"; names cannot end in a blank), free texts are kept as written so a table's own
-        # export imports back unchanged; a blank cell is empty.
+        # 0.97"; names cannot end in a blank), free texts are kept as written (but for the
+        # export's text mark) so a table's own export imports back unchanged; a blank cell is empty.
         row = {}
-        for k, v in raw.items():
-            key = k.strip()
-            if isinstance(v, str):
-                v = "" if not v.strip() else (v if key in FREE_TEXT_COLUMNS else v.strip())
+        for key, v in zip(header, cells):
+            if key in FREE_TEXT_COLUMNS:
+                v = "" if not v.strip() else restore(v)
+            else:
+                v = v.strip()
             row[key] = v
         row_id = _whole_number(n, "id", row.pop("id", None))
         version = _whole_number(n, "version", row.pop("version", None))
         if spec.has_gripper:
-            name = row.pop("gripper", "") or ""
+            name = row.pop("gripper", "")
             if not row.get("gripper_id"):
                 if not name:
                     raise _csv_error(n, "gripper_id", "", "give gripper_id or gripper (name)")
                 if name not in gripper_ids:
                     raise _csv_error(n, "gripper", name, "no gripper of that name")
                 row["gripper_id"] = str(gripper_ids[name])
-        data = {k: v for k, v in row.items() if v not in ("", None)}
+        data = {k: v for k, v in row.items() if v != ""}
         for key, value in data.items():
-            if isinstance(value, str) and value.lower() in {"nan", "inf", "+inf", "-inf", "infinity", "-infinity"}:
+            if key not in FREE_TEXT_COLUMNS and value.lower() in {"nan", "inf", "+inf", "-inf", "infinity",
+                                                                  "+infinity", "-infinity"}:
                 raise _csv_error(n, key, value, "non-finite number")
         try:
             model = spec.fields.model_validate(data, strict=False)
@@ -149,16 +236,15 @@ def _parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
     return parsed
 
 
-#: CSV columns imported exactly as written (every other value loses surrounding blanks).
-FREE_TEXT_COLUMNS = frozenset({"family", "material", "notes", "description", "source"})
-
+# --- import ------------------------------------------------------------------------------------------
 
 def _key_text(spec: TableSpec, values: dict[str, Any]) -> str:
     """The natural key of a row's values, e.g. ``name='SAB 30'``."""
     return ", ".join(f"{k}={values[k]!r}" for k in spec.natural_key)
 
 
-def _check_identity(session: Session, spec: TableSpec, item: CsvRow, existing: Any) -> None:
+def _check_identity(spec: TableSpec, item: CsvRow, existing: StoredRow | None,
+                    stored: dict[int, StoredRow]) -> None:
     """Refuse a row whose ``id`` names another row than the one its natural key matched: the
     import matches rows by natural key only, so a changed key under a kept id (a rename) would
     otherwise create a second row beside the first, and an id that belongs to another row
@@ -168,18 +254,16 @@ def _check_identity(session: Session, spec: TableSpec, item: CsvRow, existing: A
         return
     blank = "; blank the id cell to match by " + ", ".join(spec.natural_key) + " alone"
     if existing is not None:
-        stored = _key_text(spec, row_content(spec, existing))
-        raise _csv_error(n, "id", given, f"the stored {spec.singular} with {stored} has id {existing.id}, "
-                         f"not {given}{blank}", Conflict)
-    holder = session.get(spec.model, given)
+        raise _csv_error(n, "id", given, f"the stored {spec.singular} with {_key_text(spec, existing.values)} "
+                         f"has id {existing.id}, not {given}{blank}", Conflict)
+    holder = stored.get(given)
     if holder is not None:
-        stored = _key_text(spec, row_content(spec, holder))
-        raise _csv_error(n, "id", given, f"{spec.singular} {given} is stored with {stored}, not "
-                         f"{_key_text(spec, item.values)}: the import cannot change a row's "
+        raise _csv_error(n, "id", given, f"{spec.singular} {given} is stored with {_key_text(spec, holder.values)}, "
+                         f"not {_key_text(spec, item.values)}: the import cannot change a row's "
                          f"{', '.join(spec.natural_key)} (use PATCH){blank}", Conflict)
 
 
-def _check_csv_version(spec: TableSpec, item: CsvRow, existing: Any) -> None:
+def _check_csv_version(spec: TableSpec, item: CsvRow, existing: StoredRow) -> None:
     """Refuse to overwrite a row changed since the file's version of it was read (the CSV's
     If-Match): importing an old export would otherwise revert the newer values."""
     if item.version is not None and item.version != existing.version:
@@ -187,6 +271,42 @@ def _check_csv_version(spec: TableSpec, item: CsvRow, existing: Any) -> None:
                          f"{spec.singular} {existing.id} is at version {existing.version}, not {item.version}: "
                          "it changed since this file was exported; export it again and redo the edit",
                          PreconditionFailed)
+
+
+class _References:
+    """The rows a table's rows may point at, read once: gripper ids and surface-class names."""
+
+    def __init__(self, session: Session, spec: TableSpec) -> None:
+        self.gripper_ids = set(session.execute(select(Gripper.id)).scalars()) if spec.has_gripper else set()
+        self.check_classes = "surface_class" in spec.field_names and spec.model is not SurfaceClass
+        self.classes = set(session.execute(select(SurfaceClass.name)).scalars()) if self.check_classes else set()
+
+    def check(self, spec: TableSpec, item: CsvRow) -> None:
+        values, n = item.values, item.row_number
+        if spec.has_gripper and values["gripper_id"] not in self.gripper_ids:
+            raise _csv_error(n, "gripper_id", values["gripper_id"], f"gripper_id {values['gripper_id']} does not exist")
+        if self.check_classes and values["surface_class"] not in self.classes:
+            raise _csv_error(n, "surface_class", values["surface_class"],
+                             f"surface class {values['surface_class']!r} does not exist")
+
+
+def _check_leak_overlaps(final: list[tuple[int | None, int | None, dict[str, Any]]]) -> None:
+    """Refuse roughness ranges of one gripper that overlap in the table as the import leaves it.
+    ``final``: (CSV row number or None, stored id or None, values) of every row that will be stored."""
+    by_gripper: dict[int, list] = {}
+    for entry in final:
+        by_gripper.setdefault(entry[2]["gripper_id"], []).append(entry)
+    for gripper_id, ranges in by_gripper.items():
+        ranges.sort(key=lambda e: (e[2]["rz_min_um"], e[2]["rz_max_um"]))
+        for low, high in zip(ranges, ranges[1:]):
+            if low[2]["rz_max_um"] > high[2]["rz_min_um"]:
+                # name the CSV row (of the two, the one further down the file) that brings the overlap
+                row, other = (high, low) if low[0] is None or (high[0] is not None and high[0] > low[0]) else (low, high)
+                what = f"row {other[0]}" if other[0] is not None else f"leakage rate {other[1]}"
+                v, o = row[2], other[2]
+                problem = (f"roughness range [{v['rz_min_um']}, {v['rz_max_um']}) µm overlaps {what} "
+                           f"[{o['rz_min_um']}, {o['rz_max_um']}) µm of gripper {gripper_id}")
+                raise _csv_error(row[0], "rz_min_um", v["rz_min_um"], problem)
 
 
 def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert", *,
@@ -205,52 +325,72 @@ def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert
     when the row would change; a non-blank ``id`` must be the id of the row the natural key
     matched, and may not belong to another row (a rename), else 409. A blank or absent ``id`` /
     ``version`` matches by natural key alone (upsert by name); an id no stored row has is
-    ignored and the row created under a new id. Any refusal leaves nothing imported."""
+    ignored and the row created under a new id. Any refusal leaves nothing imported.
+
+    The whole import is one data-set version (none when nothing changes). It holds the data
+    set's write lock from before it reads the table until the caller's commit: other writers
+    wait up to ``rows.BUSY_WAIT_S`` and are then told to retry (503)."""
     if mode not in ("upsert", "replace"):
         raise InvalidInput(f"mode must be 'upsert' or 'replace', not {mode!r}",
                            errors=[{"field": "mode", "value": mode}])
     if cascade and mode != "replace":   # nothing to cascade: say so rather than ignore the option
         raise InvalidInput(f"{cascade_option} applies to mode 'replace' only, not {mode!r}",
                            errors=[{"field": "cascade", "value": True, "problem": "needs mode 'replace'"}])
+    lock_dataset(session)
     parsed = parse_csv(session, spec, text)
+    stored = stored_rows(session, spec)
+    by_key = {tuple(r.values[k] for k in spec.natural_key): r for r in stored.values()}
+    references = _References(session, spec)
     seen_keys: dict[tuple, int] = {}
-    created = updated = unchanged = deleted = 0
-    kept_ids: set[int] = set()
+    creates: list[CsvRow] = []
+    updates: list[tuple[StoredRow, CsvRow]] = []
+    kept: dict[int, CsvRow | None] = {}          # stored id → the CSV row that keeps it
+    unchanged = 0
     for item in parsed:
         n, values = item.row_number, item.values
         key = tuple(values[k] for k in spec.natural_key)
         if key in seen_keys:
             raise _csv_error(n, ",".join(spec.natural_key), list(key), f"duplicate of row {seen_keys[key]}")
         seen_keys[key] = n
-        stmt = select(spec.model)
-        for k in spec.natural_key:
-            stmt = stmt.where(getattr(spec.model, k) == values[k])
-        existing = session.execute(stmt).scalars().first()
-        _check_identity(session, spec, item, existing)
-        try:
-            if existing is None:
-                row = create_row(session, spec, values)
-                created += 1
-            else:
-                row = existing
-                if {f: getattr(existing, f) for f in spec.field_names} == values:
-                    unchanged += 1
-                else:
-                    _check_csv_version(spec, item, existing)
-                    update_row(session, spec, existing, values, None)
-                    updated += 1
-        except (InvalidInput, Conflict) as exc:
-            first = exc.errors[0] if exc.errors else {}
-            raise _csv_error(n, first.get("field", ""), first.get("value"), exc.detail) from None
-        kept_ids.add(row.id)
-    if mode == "replace":
-        others = session.execute(select(spec.model).where(spec.model.id.not_in(kept_ids or {-1}))).scalars().all()
-        for row in others:
-            try:
-                delete_row(session, spec, row, None, cascade=cascade, cascade_option=cascade_option)
-            except Conflict as exc:
-                raise InvalidInput(f"replace would delete {spec.singular} {row.id}, but: {exc.detail}; "
-                                   "nothing was imported", errors=exc.errors) from None
-            deleted += 1
-    return {"created": created, "updated": updated, "unchanged": unchanged, "deleted": deleted,
+        existing = by_key.get(key)
+        _check_identity(spec, item, existing, stored)
+        references.check(spec, item)
+        if existing is None:
+            creates.append(item)
+            continue
+        kept[existing.id] = item
+        if existing.values == values:
+            unchanged += 1
+        else:
+            _check_csv_version(spec, item, existing)
+            updates.append((existing, item))
+    deletes = [r for i, r in sorted(stored.items()) if i not in kept] if mode == "replace" else []
+    if spec.model is LeakageRate:
+        final = [(item.row_number, None, item.values) for item in creates]
+        final += [(item.row_number if item else None, i, item.values if item else stored[i].values)
+                  for i, item in ((i, kept.get(i)) for i in stored) if mode == "upsert" or item is not None]
+        _check_leak_overlaps(final)
+    if deletes and spec.referenced_by:
+        _check_deletable(session, spec, deletes, cascade, cascade_option)
+    apply_bulk(session, spec, [item.values for item in creates],
+               [(row, item.values) for row, item in updates], deletes, cascade=cascade)
+    return {"created": len(creates), "updated": len(updates), "unchanged": unchanged, "deleted": len(deletes),
             "rows": len(parsed)}
+
+
+def _check_deletable(session: Session, spec: TableSpec, deletes: list[StoredRow], cascade: bool,
+                     cascade_option: str) -> None:
+    """Without ``cascade``, refuse a replace that would delete a row other rows reference,
+    naming the first such row and what references it."""
+    if cascade:
+        return
+    counts = referencing_counts(session, spec)
+    for row in deletes:
+        found = [(ref, per_target.get(row.id if ref.target_column == "id" else row.values[ref.target_column], 0))
+                 for ref, per_target in counts]
+        what = ", ".join(f"{count} {ref.model.__tablename__}" for ref, count in found if count)
+        if what:
+            raise InvalidInput(f"replace would delete {spec.singular} {row.id}, but: {spec.singular} {row.id} is "
+                               f"referenced by {what}; delete those first or pass {cascade_option}; "
+                               "nothing was imported",
+                               errors=[{"field": "id", "value": row.id, "problem": f"referenced by {what}"}])

@@ -9,16 +9,17 @@ from __future__ import annotations
 
 import hashlib
 import json
-from typing import Any
+from typing import Any, NamedTuple
 
 from pydantic import ValidationError
-from sqlalchemy import func, select, update
-from sqlalchemy.exc import IntegrityError
+from sqlalchemy import Select, func, select, update
+from sqlalchemy.exc import IntegrityError, OperationalError
 from sqlalchemy.orm import Session
 from sqlalchemy.orm.exc import StaleDataError
 
-from gripdb.catalog.tables import BY_NAME, TABLES, TableSpec
-from gripdb.errors import Conflict, InvalidInput, NotFound, PreconditionFailed
+from gripdb.catalog.tables import BY_NAME, TABLES, Reference, TableSpec
+from gripdb.db import SQLITE_BUSY_TIMEOUT_S
+from gripdb.errors import Conflict, InvalidInput, NotFound, PreconditionFailed, ServiceUnavailable
 from gripdb.models import DatasetState, Gripper, LeakageRate, RowRevision, SurfaceClass
 from gripdb.models.base import utcnow
 
@@ -38,18 +39,63 @@ def row_content(spec: TableSpec, row: Any) -> dict[str, Any]:
 
 # --- data-set version ----------------------------------------------------------------------------
 
+#: how long a writer waits for another one holding the data set (a bulk CSV import holds it for
+#: seconds) before it is told "busy, retry" (503 with Retry-After) rather than waiting on
+BUSY_WAIT_S = 5
+
+
+def _update_dataset_state(session: Session, increment: int) -> int:
+    """``version += increment`` on the data set's row, waiting at most ``BUSY_WAIT_S`` for the
+    write lock; the version after it. The first write of every change to the data tables, so
+    every writer takes the same lock first (two orders would deadlock on PostgreSQL)."""
+    connection = session.connection()
+    dialect = connection.dialect.name
+    # PostgreSQL: SET LOCAL ends with the transaction. SQLite: the wait is the connection's busy
+    # timeout, so it is put back to the engine's (gripdb.db) once the lock is held.
+    if dialect == "postgresql":
+        connection.exec_driver_sql(f"SET LOCAL lock_timeout = '{BUSY_WAIT_S}s'")
+    elif dialect == "sqlite":
+        connection.exec_driver_sql(f"PRAGMA busy_timeout = {BUSY_WAIT_S * 1000}")
+    try:
+        result = session.execute(update(DatasetState).where(DatasetState.id == 1)
+                                 .values(version=DatasetState.version + increment))
+    except OperationalError as exc:
+        if is_lock_timeout(exc):
+            raise ServiceUnavailable(
+                f"another write to the data tables (e.g. a CSV import) is in progress; retry in {BUSY_WAIT_S} s",
+                errors=[{"field": "dataset", "problem": "busy", "limit": {"wait_s": BUSY_WAIT_S}}],
+                headers={"Retry-After": str(BUSY_WAIT_S)}) from None
+        raise
+    finally:
+        if dialect == "sqlite":
+            connection.exec_driver_sql(f"PRAGMA busy_timeout = {SQLITE_BUSY_TIMEOUT_S * 1000}")
+    if result.rowcount == 0:
+        session.add(DatasetState(id=1, version=increment))
+        session.flush()
+        return increment
+    return session.execute(select(DatasetState.version).where(DatasetState.id == 1)).scalar_one()
+
+
+def is_lock_timeout(exc: OperationalError) -> bool:
+    """Whether the database refused ``exc``'s statement because another transaction held a lock
+    too long: SQLite's SQLITE_BUSY ("database is locked"), PostgreSQL's lock_not_available."""
+    orig = exc.orig
+    return (getattr(orig, "sqlite_errorname", None) in ("SQLITE_BUSY", "SQLITE_LOCKED")
+            or getattr(orig, "sqlstate", None) == "55P03")
+
+
+def lock_dataset(session: Session) -> None:
+    """Take the data set's write lock for the rest of the transaction without changing its
+    version: a bulk write reads the tables after this, so nothing changes under it."""
+    _update_dataset_state(session, 0)
+
+
 def bump_dataset_version(session: Session) -> int:
     """Increment the data set's version in this transaction and return the new value.
 
-    The UPDATE takes a row lock on PostgreSQL, so concurrent writers serialise here and every
-    change gets its own data-set version."""
-    result = session.execute(update(DatasetState).where(DatasetState.id == 1)
-                             .values(version=DatasetState.version + 1))
-    if result.rowcount == 0:
-        session.add(DatasetState(id=1, version=1))
-        session.flush()
-        return 1
-    return session.execute(select(DatasetState.version).where(DatasetState.id == 1)).scalar_one()
+    The UPDATE takes a row lock on PostgreSQL (SQLite's write lock), so concurrent writers
+    serialise here and every change gets its own data-set version."""
+    return _update_dataset_state(session, 1)
 
 
 def dataset_version(session: Session) -> int:
@@ -76,14 +122,23 @@ def _record(session: Session, spec: TableSpec, row: Any, operation: str, ds_vers
 
 # --- reads -----------------------------------------------------------------------------------------
 
-def list_rows(session: Session, spec: TableSpec, filters: dict[str, Any], limit: int, offset: int):
-    stmt = select(spec.model)
+def filtered(spec: TableSpec, filters: dict[str, Any], stmt: Select | None = None) -> Select:
+    """``stmt`` (default: the table's rows) with the natural-key filters that are not None."""
+    stmt = select(spec.model) if stmt is None else stmt
     for key, value in filters.items():
         if value is not None:
             stmt = stmt.where(getattr(spec.model, key) == value)
-    total = session.execute(select(func.count()).select_from(stmt.subquery())).scalar_one()
-    rows = session.execute(stmt.order_by(spec.model.id).limit(limit).offset(offset)).scalars().all()
-    return rows, total
+    return stmt
+
+
+def count_rows(session: Session, spec: TableSpec, filters: dict[str, Any]) -> int:
+    stmt = filtered(spec, filters, select(func.count()).select_from(spec.model))
+    return session.execute(stmt).scalar_one()
+
+
+def list_rows(session: Session, spec: TableSpec, filters: dict[str, Any], limit: int, offset: int):
+    rows = session.execute(filtered(spec, filters).order_by(spec.model.id).limit(limit).offset(offset)).scalars().all()
+    return rows, count_rows(session, spec, filters)
 
 
 def get_row(session: Session, spec: TableSpec, row_id: int) -> Any:
@@ -243,13 +298,14 @@ def update_row(session: Session, spec: TableSpec, row: Any, changes: dict[str, A
             raise Conflict(f"{spec.singular} {row.id}'s {key} cannot change while other rows reference it",
                            errors=[{"field": key, "value": changes[key], "problem": "referenced"}])
     _validate_all(session, spec, merged, row.id)
+    ds_version = bump_dataset_version(session)     # the data set's lock before the row's
     for key, value in changes.items():
         setattr(row, key, value)
     # touch the row so an UPDATE (and so a version bump) is emitted even when no column changed:
     # an explicit re-save is a write the caller asked for
     row.updated_at = utcnow()
     _flush(session, spec)
-    _record(session, spec, row, "update", bump_dataset_version(session))
+    _record(session, spec, row, "update", ds_version)
     _flush(session, spec)
     return row
 
@@ -279,3 +335,178 @@ def delete_row(session: Session, spec: TableSpec, row: Any, expected_version: in
     _record(session, spec, row, "delete", ds_version)
     session.delete(row)
     _flush(session, spec)
+
+
+# --- bulk writes (a CSV import) -----------------------------------------------------------------------
+#
+# A CSV import writes up to 100 000 rows and as many revisions. Through the ORM, or even Core's
+# executemany, each row costs tens of microseconds of parameter processing and, on PostgreSQL,
+# query parsing (bench/bench_csv_import.py): these helpers hand plain values to the driver, as
+# COPY on PostgreSQL and one prepared executemany on SQLite.
+
+
+class StoredRow(NamedTuple):
+    id: int
+    version: int
+    values: dict[str, Any]          # the data fields, as ``spec.field_names``
+
+
+def stored_rows(session: Session, spec: TableSpec) -> dict[int, StoredRow]:
+    """Every row of the table by id, read in one statement as plain values (no ORM objects: a
+    100 000-row table loads in well under a second)."""
+    table = spec.model.__table__
+    names = spec.field_names
+    result = session.execute(select(table.c.id, table.c.version, *(table.c[f] for f in names)))
+    return {r[0]: StoredRow(r[0], r[1], dict(zip(names, r[2:]))) for r in result}
+
+
+def referencing_counts(session: Session, spec: TableSpec) -> list[tuple[Reference, dict[Any, int]]]:
+    """Per table referencing ``spec``: how many of its rows point at each referenced value."""
+    counts = []
+    for ref in spec.referenced_by:
+        column = getattr(ref.model, ref.column)
+        counts.append((ref, dict(session.execute(select(column, func.count()).group_by(column)).all())))
+    return counts
+
+
+class _Driver:
+    """Plain-value bulk statements on the session's connection (its transaction)."""
+
+    def __init__(self, session: Session) -> None:
+        self.connection = session.connection()
+        self.dialect = self.connection.dialect
+        self.postgresql = self.dialect.name == "postgresql"
+        self.raw = self.connection.connection.driver_connection
+
+    def bind(self, column, value: Any) -> Any:
+        """``value`` as SQLAlchemy would send it for ``column`` (a timestamp, once per import)."""
+        processor = column.type.dialect_impl(self.dialect).bind_processor(self.dialect)
+        return processor(value) if processor else value
+
+    def insert(self, table_name: str, columns: list[str], rows: list[tuple]) -> None:
+        if not rows:
+            return
+        cursor = self.raw.cursor()
+        if self.postgresql:
+            with cursor.copy(f"COPY {table_name} ({', '.join(columns)}) FROM STDIN") as copy:
+                for row in rows:
+                    copy.write_row(row)
+        else:
+            cursor.executemany(f"INSERT INTO {table_name} ({', '.join(columns)}) "
+                               f"VALUES ({', '.join('?' * len(columns))})", rows)
+        cursor.close()
+
+    def new_ids(self, table_name: str, count: int) -> list[int]:
+        """PostgreSQL: ``count`` ids from the table's sequence (never handed out twice)."""
+        cursor = self.raw.cursor()
+        cursor.execute("SELECT nextval(pg_get_serial_sequence(%s, 'id')) FROM generate_series(1, %s)",
+                       (table_name, count))
+        ids = [r[0] for r in cursor.fetchall()]
+        cursor.close()
+        return ids
+
+    def update(self, table_name: str, columns: list[str], rows: list[tuple], now: Any) -> int:
+        """``rows``: (id, version read, *values of ``columns``); sets them, bumps the version and
+        ``updated_at`` where the version is still the one read. The number of rows updated."""
+        cursor = self.raw.cursor()
+        if self.postgresql:
+            staged = f"gripdb_bulk_{table_name}"
+            cursor.execute(f"CREATE TEMPORARY TABLE {staged} ON COMMIT DROP AS "
+                           f"SELECT id, version, {', '.join(columns)} FROM {table_name} WITH NO DATA")
+            with cursor.copy(f"COPY {staged} (id, version, {', '.join(columns)}) FROM STDIN") as copy:
+                for row in rows:
+                    copy.write_row(row)
+            cursor.execute(f"UPDATE {table_name} AS t SET {', '.join(f'{c} = s.{c}' for c in columns)}, "
+                           "version = t.version + 1, updated_at = %s "
+                           f"FROM {staged} AS s WHERE t.id = s.id AND t.version = s.version", (now,))
+            count = cursor.rowcount
+            cursor.execute(f"DROP TABLE {staged}")
+        else:
+            cursor.executemany(f"UPDATE {table_name} SET {', '.join(f'{c} = ?' for c in columns)}, "
+                               "version = version + 1, updated_at = ? WHERE id = ? AND version = ?",
+                               [(*row[2:], now, row[0], row[1]) for row in rows])
+            count = cursor.rowcount
+        cursor.close()
+        return count
+
+    def delete(self, table_name: str, ids: list[int]) -> int:
+        cursor = self.raw.cursor()
+        if self.postgresql:
+            cursor.execute(f"DELETE FROM {table_name} WHERE id = ANY(%s)", (ids,))
+        else:
+            cursor.executemany(f"DELETE FROM {table_name} WHERE id = ?", [(i,) for i in ids])
+        count = cursor.rowcount
+        cursor.close()
+        return count
+
+
+def apply_bulk(session: Session, spec: TableSpec, creates: list[dict[str, Any]],
+               updates: list[tuple[StoredRow, dict[str, Any]]], deletes: list[StoredRow], *,
+               cascade: bool) -> None:
+    """Write a checked plan in a few statements, as one data-set version.
+
+    ``creates``: the field values of new rows; ``updates``: (the stored row, its new field values);
+    ``deletes``: stored rows to delete, with the rows referencing them when ``cascade``. Every
+    row written or deleted gets its revision, as ``create_row``/``update_row``/``delete_row``
+    give one. The caller has taken ``lock_dataset`` before reading what the plan was checked
+    against, so no other writer changes these rows meanwhile; the version-guarded UPDATE
+    still refuses (412) a row whose version moved. Nothing is committed here."""
+    if not (creates or updates or deletes):
+        return
+    ds_version = bump_dataset_version(session)
+    # the driver's own errors: its statements bypass SQLAlchemy, which would wrap them
+    dbapi = session.get_bind().dialect.loaded_dbapi
+    try:
+        _write_bulk(session, spec, creates, updates, deletes, cascade, ds_version)
+    except dbapi.IntegrityError as exc:     # a constraint the checks did not foresee: a 409, not a 500
+        raise Conflict(f"the change to {spec.table} violates a database constraint: {exc}") from None
+    except dbapi.DataError as exc:          # a value the database refuses: a 422, not a 500
+        raise InvalidInput(f"the database refused a value of {spec.table}: {exc}; nothing was imported") from None
+    session.expire_all()        # ORM objects read before the bulk write would show the old rows
+
+
+def _write_bulk(session: Session, spec: TableSpec, creates: list[dict[str, Any]],
+                updates: list[tuple[StoredRow, dict[str, Any]]], deletes: list[StoredRow], cascade: bool,
+                ds_version: int) -> None:
+    driver = _Driver(session)
+    names = spec.field_names
+    now = utcnow()
+    stamp = driver.bind(spec.model.__table__.c.updated_at, now)
+    revisions: list[tuple] = []
+
+    def revision(table_spec: TableSpec, row_id: int, version: int, values: dict[str, Any], operation: str) -> tuple:
+        content = json.dumps({"id": row_id, "version": version, **values})
+        return (table_spec.table, row_id, version, operation, content, ds_version, stamp)
+
+    if deletes:
+        for ref in spec.referenced_by if cascade else ():
+            dep_spec = BY_NAME[ref.model.__tablename__]
+            targets = {r.id if ref.target_column == "id" else r.values[ref.target_column] for r in deletes}
+            dependents = [r for r in stored_rows(session, dep_spec).values() if r.values[ref.column] in targets]
+            revisions += [revision(dep_spec, r.id, r.version, r.values, "delete") for r in dependents]
+            # no ORM relationships order the deletes: the dependents go first or the foreign key refuses
+            _delete(driver, dep_spec, [r.id for r in dependents])
+        revisions += [revision(spec, r.id, r.version, r.values, "delete") for r in deletes]
+        _delete(driver, spec, [r.id for r in deletes])
+    if updates:
+        count = driver.update(spec.table, names, [(row.id, row.version, *(values[f] for f in names))
+                                                  for row, values in updates], stamp)
+        if count != len(updates):
+            raise PreconditionFailed(f"{len(updates) - count} {spec.table} rows were changed by another writer "
+                                     "during the import; export again and retry")
+        revisions += [revision(spec, row.id, row.version + 1, values, "update") for row, values in updates]
+    if creates:
+        first_id = _unused_id(session, spec)
+        # SQLite: ids no row ever had (see _unused_id); PostgreSQL: the sequence's
+        ids = (list(range(first_id, first_id + len(creates))) if first_id is not None
+               else driver.new_ids(spec.table, len(creates)))
+        driver.insert(spec.table, ["id", "version", "created_at", "updated_at", *names],
+                      [(i, 1, stamp, stamp, *(values[f] for f in names)) for i, values in zip(ids, creates)])
+        revisions += [revision(spec, i, 1, values, "create") for i, values in zip(ids, creates)]
+    driver.insert(RowRevision.__tablename__, ["table_name", "row_id", "version", "operation", "content",
+                                              "dataset_version", "changed_at"], revisions)
+
+
+def _delete(driver: _Driver, spec: TableSpec, ids: list[int]) -> None:
+    if ids and driver.delete(spec.table, ids) != len(ids):
+        raise PreconditionFailed(f"{spec.table} rows were deleted by another writer during the import; retry")

@@ -6,7 +6,7 @@ from typing import Annotated, Any, Literal, Optional
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
-from fastapi.responses import PlainTextResponse
+from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, create_model
 
 from gripdb.catalog import csv_io
@@ -15,7 +15,7 @@ from gripdb.catalog.schemas import DB_INT_MAX
 from gripdb.catalog.tables import TABLES, TableSpec
 from gripdb.errors import InvalidInput, UnsupportedMediaType
 from service.deps import IfMatch, SessionDep, WriteKey
-from service.http import etag, expected_version, wants_csv
+from service.http import etag, expected_version, media_charset, media_type, wants_csv
 from service.problems import problem_responses
 from service.schemas import Offset, Output, RowIdPath
 
@@ -84,15 +84,48 @@ def _add_table_routes(spec: TableSpec) -> None:
         return Out.model_validate(row)
 
     @router.get(base, operation_id=f"list_{plural}", tags=[tag], response_model=ListOut,
-                summary=f"List {spec.name}", responses={200: {"content": CSV_CONTENT}, **problem_responses(422)})
+                summary=f"List {spec.name}", responses={200: {"content": CSV_CONTENT}, **problem_responses(422)},
+                description="JSON: one page (`limit`, `offset`). CSV (`format=csv` or `Accept: text/csv`): every "
+                            "row matching the filters, streamed; `limit` and `offset` are refused with it.")
     def list_rows(request: Request, session: SessionDep, filters: Annotated[dict, Depends(filter_dep)],
                   limit: Annotated[int, Query(ge=1, le=1000)] = 100, offset: Offset = 0,
                   format: Annotated[Optional[Literal["json", "csv"]], Query()] = None):
-        rows, total = catalog.list_rows(session, spec, filters, limit, offset)
         if wants_csv(request, format):
-            return PlainTextResponse(csv_io.export_csv(session, spec, rows), media_type="text/csv",
-                                     headers={"X-Total-Count": str(total)})
+            return _csv_export(request, filters)
+        rows, total = catalog.list_rows(session, spec, filters, limit, offset)
         return ListOut(items=[Out.model_validate(r) for r in rows], total=total, limit=limit, offset=offset)
+
+    def _csv_export(request: Request, filters: dict) -> StreamingResponse:
+        paging = [name for name in ("limit", "offset") if name in request.query_params]
+        if paging:
+            # a CSV is the table (or its filtered rows) as a whole: a page of it, imported back
+            # with mode=replace, deleted every other row
+            raise InvalidInput(f"a CSV export is every row matching the filters; {' and '.join(paging)} "
+                               "page the JSON list only",
+                               errors=[{"field": name, "value": request.query_params[name],
+                                        "problem": "not with format=csv"} for name in paging])
+        # The export streams after the handler has returned, so it reads through a session of its
+        # own, closed when the stream ends; on PostgreSQL one REPEATABLE READ snapshot serves the
+        # count and the rows.
+        export_session = request.app.state.session_factory()
+        try:
+            if export_session.get_bind().dialect.name == "postgresql":
+                export_session.connection(execution_options={"isolation_level": "REPEATABLE READ"})
+            total = catalog.count_rows(export_session, spec, filters)
+        except BaseException:
+            export_session.close()
+            raise
+
+        def stream():
+            try:
+                for piece in csv_io.iter_csv(export_session, spec, filters):
+                    yield piece.encode("utf-8")
+            finally:
+                export_session.close()
+
+        return StreamingResponse(stream(), media_type="text/csv; charset=utf-8",
+                                 headers={"X-Total-Count": str(total),
+                                          "Content-Disposition": f'attachment; filename="{spec.name}.csv"'})
 
     @router.post(base, operation_id=f"create_{spec.singular}", tags=[tag], response_model=Out, status_code=201,
                  dependencies=[WriteKey], responses=problem_responses(401, 403, 409, 422))
@@ -144,9 +177,10 @@ def _add_table_routes(spec: TableSpec) -> None:
                           cascade: Annotated[bool, Query(description="replace: also delete the rows that "
                                                          "reference the rows it deletes")] = False):
         ctype = request.headers.get("content-type", "")
-        if not ctype.startswith(("text/csv", "text/plain")):
+        if media_type(ctype) not in ("text/csv", "text/plain") or media_charset(ctype) not in (None, "utf-8", "us-ascii"):
             raise UnsupportedMediaType(f"send the CSV as text/csv, not {ctype or 'no content type'}",
-                                       errors=[{"field": "Content-Type", "value": ctype, "expected": "text/csv"}])
+                                       errors=[{"field": "Content-Type", "value": ctype, "problem": "not text/csv in UTF-8",
+                                                "limit": {"expected": "text/csv; charset=utf-8"}}])
         raw = await request.body()
         try:
             text = raw.decode("utf-8-sig")

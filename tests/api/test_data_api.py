@@ -262,7 +262,7 @@ def test_a_tables_own_export_imports_back_unchanged(client):
     assert all(r.status_code == 201 for r in made), [r.text for r in made]
     for path in ("/v1/surface-classes", "/v1/ejectors", "/v1/grippers", "/v1/holding-factors", "/v1/leakage-rates"):
         before = client.get(path, params={"limit": 500}).json()
-        exported = client.get(path, params={"format": "csv", "limit": 500})
+        exported = client.get(path, params={"format": "csv"})
         assert exported.status_code == 200, exported.text
         resp = client.post(f"{path}:import", content=exported.content, headers=WRITE | {"Content-Type": "text/csv"})
         assert resp.status_code == 200, (path, resp.text)
@@ -416,7 +416,7 @@ def test_a_holding_factor_moved_to_another_surface_class_under_its_id_is_a_409(c
     # Holding factors are matched by gripper and surface class: a row whose surface class was
     # edited in the export was created as a new row beside the old one.
     assert client.post("/v1/surface-classes", json={"name": "saddle"}, headers=WRITE).status_code == 201
-    export = client.get("/v1/holding-factors", params={"format": "csv", "limit": 500}).text
+    export = client.get("/v1/holding-factors", params={"format": "csv"}).text
     first = client.get("/v1/holding-factors").json()["items"][0]
 
     def move(row):
