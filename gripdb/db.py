@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session, sessionmaker
 
 #: how long a SQLite statement waits for another connection's write lock
@@ -30,3 +31,12 @@ def make_engine(url: str, **kwargs) -> Engine:
 
 def make_session_factory(engine: Engine) -> sessionmaker[Session]:
     return sessionmaker(bind=engine, expire_on_commit=False, autoflush=False)
+
+
+def is_lock_timeout(exc: OperationalError) -> bool:
+    """Whether the database refused ``exc``'s statement because another transaction held a lock
+    too long: SQLite's SQLITE_BUSY ("database is locked"), PostgreSQL's lock_not_available. The
+    database is there, just busy: "retry", not "unreachable"."""
+    orig = exc.orig
+    return (getattr(orig, "sqlite_errorname", None) in ("SQLITE_BUSY", "SQLITE_LOCKED")
+            or getattr(orig, "sqlstate", None) == "55P03")

@@ -17,7 +17,7 @@ from gripdb import __version__
 from gripdb.auth import ensure_api_keys
 from gripdb.db import make_engine, make_session_factory
 from gripdb.settings import Settings, get_settings
-from service.deps import reject_unknown_query_parameters
+from service.deps import reject_unknown_query_parameters, reject_unstorable_text
 from service.http import if_match_required_openapi
 from service.limits import BodySizeLimit
 from service.problems import install_problem_handlers, problem, problem_openapi, problem_responses
@@ -76,7 +76,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
                      "problem documents."),
         openapi_tags=TAGS,
         lifespan=lifespan,
-        dependencies=[Depends(reject_unknown_query_parameters)],
+        dependencies=[Depends(reject_unknown_query_parameters), Depends(reject_unstorable_text)],
     )
     app.state.settings = settings
     app.state.query_parameter_names = {}
@@ -89,7 +89,10 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
     if origins:
         # listed origins only: "*" with credentials would let any site in (ENGINEERING.md)
         app.add_middleware(CORSMiddleware, allow_origins=origins, allow_methods=["*"], allow_headers=["*"],
-                           expose_headers=["ETag", "Location"])
+                           # the headers a page reads: an ETag for If-Match, a created row's Location,
+                           # a result's staleness, a list's total, a busy writer's wait, a CSV's name
+                           expose_headers=["ETag", "Location", "Gripdb-Stale", "X-Total-Count", "Retry-After",
+                                           "Content-Disposition"])
 
     @app.get("/healthz", operation_id="get_health", tags=["health"], summary="The process is up")
     def healthz() -> dict:

@@ -12,6 +12,7 @@ from sqlalchemy.orm import Session
 from gripdb.auth import key_matches
 from gripdb.errors import Forbidden, InvalidInput, Unauthorized
 from gripdb.settings import Settings
+from gripdb.text import FORBIDDEN, unstorable, unstorable_in
 
 
 def get_session(request: Request) -> Iterator[Session]:
@@ -81,3 +82,33 @@ async def reject_unknown_query_parameters(request: Request) -> None:
                            errors=[{"field": name, "value": request.query_params.get(name),
                                     "problem": "unknown query parameter", "limit": {"allowed": sorted(names)}}
                                    for name in unknown])
+
+
+async def reject_unstorable_text(request: Request) -> None:
+    """A 422 naming every query parameter, path parameter, JSON body field or form field holding
+    a character the database cannot store (gripdb.text: NUL, lone surrogates). PostgreSQL
+    answered ``/v1/grippers?name=a%00b`` with a 500 and SQLite stored such text, so a SQLite
+    export did not import into PostgreSQL. One check for every route, before any handler reads
+    the value; the bodies are the ones FastAPI has already parsed (Starlette caches them)."""
+    found = [(f"query.{name}", value, problem) for name, value in request.query_params.multi_items()
+             for problem in (unstorable(name) or unstorable(value),) if problem]
+    found += [(f"path.{name}", value, problem) for name, value in request.path_params.items()
+              if isinstance(value, str) for problem in (unstorable(value),) if problem]
+    content_type = request.headers.get("content-type", "").split(";", 1)[0].strip().lower()
+    if content_type == "application/json" or content_type.endswith("+json"):
+        try:
+            body = await request.json()
+        except ValueError:      # not JSON (or not UTF-8): the body's own validation answers
+            body = None
+        found += list(unstorable_in(body))
+    elif content_type in ("multipart/form-data", "application/x-www-form-urlencoded"):
+        form = await request.form()
+        for name, value in form.multi_items():
+            text = value if isinstance(value, str) else (value.filename or "")
+            problem = unstorable(name) or unstorable(text)
+            if problem:
+                found.append((name if isinstance(value, str) else f"{name}.filename", text, problem))
+    if found:
+        raise InvalidInput("text the database cannot store: " + "; ".join(f"{f}: {p}" for f, _, p in found),
+                           errors=[{"field": field, "value": value, "problem": problem, "limit": FORBIDDEN}
+                                   for field, value, problem in found])

@@ -8,7 +8,8 @@ from fastapi import Request
 
 from gripdb.errors import PreconditionFailed, PreconditionRequired
 
-_ETAG = re.compile(r'^(?:W/)?"v(\d+)"$')
+#: one element of an entity-tag list: optional weakness, the opaque tag, then a comma or the end
+_ENTITY_TAG = re.compile(r'[\s,]*(W/)?"([\x21\x23-\x7e\x80-\xff]*)"\s*(?:,\s*|$)')
 
 
 def if_match_required_openapi(schema: dict) -> dict:
@@ -29,26 +30,44 @@ def etag(version: int) -> str:
     return f'"v{version}"'
 
 
+def _entity_tags(field: str) -> list[tuple[bool, str]] | None:
+    """The (weak, opaque-tag) pairs of an If-Match list (RFC 9110 §8.8.3: ``W/"v3", "v4"``), or
+    None when the field is not such a list."""
+    tags, position = [], 0
+    while position < len(field):
+        m = _ENTITY_TAG.match(field, position)
+        if m is None:
+            return None
+        tags.append((m.group(1) is not None, m.group(2)))
+        position = m.end()
+    return tags
+
+
 def expected_version(if_match: str | None, current_version: int) -> int:
     """The version the writer says it read. A write on an existing row without If-Match is a
-    428; an If-Match naming another version (or unparsable) is a 412; ``*`` matches any."""
+    428; an If-Match that does not match the current ETag is a 412. Matching is RFC 9110's
+    strong comparison (§13.1.1): the opaque tags are equal character for character and neither
+    is weak, so ``W/"v3"`` and ``"v03"`` do not match ``"v3"``; ``*`` alone matches the row
+    (it exists); a field that is neither ``*`` nor a list of entity tags matches nothing."""
     if if_match is None:
         raise PreconditionRequired(
             'this write changes an existing row: send If-Match with the ETag you read (e.g. If-Match: "v3")',
             errors=[{"field": "If-Match", "problem": "missing"}])
-    tags = [t.strip() for t in if_match.split(",") if t.strip()]
-    if "*" in tags:
+    current = etag(current_version)
+    if if_match.strip() == "*":
         return current_version
-    versions = []
-    for tag in tags:
-        m = _ETAG.match(tag)
-        if m:
-            versions.append(int(m.group(1)))
-    if current_version in versions:
+    tags = _entity_tags(if_match.strip())
+    if tags is None:
+        problem = f'not "*" nor a list of entity tags such as {current}'
+    elif any(not weak and f'"{opaque}"' == current for weak, opaque in tags):
         return current_version
+    elif any(weak and f'"{opaque}"' == current for weak, opaque in tags):
+        problem = f"a weak ETag never matches If-Match (RFC 9110 §13.1.1); send {current}"
+    else:
+        problem = f"current ETag is {current}"
     raise PreconditionFailed(
-        f"If-Match {if_match} does not match the current version {etag(current_version)}; re-read and retry",
-        errors=[{"field": "If-Match", "value": if_match, "problem": f"current ETag is {etag(current_version)}"}])
+        f"If-Match {if_match} does not match the current version {current}; re-read and retry",
+        errors=[{"field": "If-Match", "value": if_match, "problem": problem}])
 
 
 def media_type(header: str) -> str:

@@ -16,6 +16,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from gripdb.db import is_lock_timeout
 from gripdb.errors import GripdbError
 from gripdb.validation import BOUND_KEYS, error_fields, error_limit
 
@@ -202,8 +203,18 @@ def install_problem_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
-        from sqlalchemy.exc import DBAPIError, OperationalError
+        from sqlalchemy.exc import DataError, DBAPIError, OperationalError
 
+        if isinstance(exc, DataError):
+            # a value the database refuses (a text it cannot store, a number out of its range):
+            # the request's fault, whichever check should have caught it first
+            refusal = str(exc.orig).strip().splitlines()[0] if str(exc.orig).strip() else type(exc.orig).__name__
+            return problem(422, "Invalid input", f"the database refused a value of the request: {refusal}",
+                           slug="invalid-input", instance=str(request.url.path),
+                           errors=[{"field": "request", "problem": refusal}])
+        if isinstance(exc, OperationalError) and is_lock_timeout(exc):
+            return problem(503, "Busy", "another write holds the data; retry shortly.", slug="busy",
+                           instance=str(request.url.path), headers={"Retry-After": "5"})
         if isinstance(exc, OperationalError) or (isinstance(exc, DBAPIError) and exc.connection_invalidated):
             return problem(503, "Database unavailable", "The database could not be reached; retry shortly.",
                            slug="database-unavailable", instance=str(request.url.path),
@@ -211,3 +222,4 @@ def install_problem_handlers(app: FastAPI) -> None:
         log.exception("unhandled error on %s", request.url.path)
         return problem(500, "Internal error", "An unexpected error occurred; it has been logged.",
                        slug="internal", instance=str(request.url.path))
+

@@ -13,14 +13,21 @@ import csv
 import io
 import math
 from collections.abc import Iterator
+from itertools import pairwise
 from typing import Any, NamedTuple
 
 from pydantic import ValidationError
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from gripdb.catalog.rows import (StoredRow, apply_bulk, filtered, lock_dataset, referencing_counts,
-                                 stored_rows)
+from gripdb.catalog.rows import (
+    StoredRow,
+    apply_bulk,
+    filtered,
+    lock_dataset,
+    referencing_counts,
+    stored_rows,
+)
 from gripdb.catalog.schemas import DB_INT_MAX
 from gripdb.catalog.tables import TableSpec
 from gripdb.errors import Conflict, GripdbError, InvalidInput, PreconditionFailed
@@ -298,7 +305,7 @@ def _check_leak_overlaps(final: list[tuple[int | None, int | None, dict[str, Any
         by_gripper.setdefault(entry[2]["gripper_id"], []).append(entry)
     for gripper_id, ranges in by_gripper.items():
         ranges.sort(key=lambda e: (e[2]["rz_min_um"], e[2]["rz_max_um"]))
-        for low, high in zip(ranges, ranges[1:]):
+        for low, high in pairwise(ranges):
             if low[2]["rz_max_um"] > high[2]["rz_min_um"]:
                 # name the CSV row (of the two, the one further down the file) that brings the overlap
                 row, other = (high, low) if low[0] is None or (high[0] is not None and high[0] > low[0]) else (low, high)

@@ -18,8 +18,14 @@ from sqlalchemy.orm import Session
 from sqlalchemy.orm.exc import StaleDataError
 
 from gripdb.catalog.tables import BY_NAME, TABLES, Reference, TableSpec
-from gripdb.db import SQLITE_BUSY_TIMEOUT_S
-from gripdb.errors import Conflict, InvalidInput, NotFound, PreconditionFailed, ServiceUnavailable
+from gripdb.db import SQLITE_BUSY_TIMEOUT_S, is_lock_timeout
+from gripdb.errors import (
+    Conflict,
+    InvalidInput,
+    NotFound,
+    PreconditionFailed,
+    ServiceUnavailable,
+)
 from gripdb.models import DatasetState, Gripper, LeakageRate, RowRevision, SurfaceClass
 from gripdb.models.base import utcnow
 
@@ -76,14 +82,6 @@ def _update_dataset_state(session: Session, increment: int) -> int:
     return session.execute(select(DatasetState.version).where(DatasetState.id == 1)).scalar_one()
 
 
-def is_lock_timeout(exc: OperationalError) -> bool:
-    """Whether the database refused ``exc``'s statement because another transaction held a lock
-    too long: SQLite's SQLITE_BUSY ("database is locked"), PostgreSQL's lock_not_available."""
-    orig = exc.orig
-    return (getattr(orig, "sqlite_errorname", None) in ("SQLITE_BUSY", "SQLITE_LOCKED")
-            or getattr(orig, "sqlstate", None) == "55P03")
-
-
 def lock_dataset(session: Session) -> None:
     """Take the data set's write lock for the rest of the transaction without changing its
     version: a bulk write reads the tables after this, so nothing changes under it."""
@@ -107,7 +105,8 @@ def dataset_info(session: Session) -> dict[str, Any]:
     digest = hashlib.sha256()
     tables: dict[str, Any] = {}
     for spec in TABLES:
-        rows = session.execute(select(spec.model).order_by(spec.model.id)).scalars().all()
+        # plain rows, not ORM objects: the same values, and a 100 000-row table hashes in seconds
+        rows = session.execute(select(*spec.model.__table__.c).order_by(spec.model.id)).all()
         contents = [row_content(spec, r) for r in rows]
         digest.update(spec.table.encode())
         digest.update(json.dumps(contents, sort_keys=True, default=str).encode())
@@ -159,16 +158,15 @@ def history(session: Session, spec: TableSpec, row_id: int) -> list[RowRevision]
 
 # --- checks ---------------------------------------------------------------------------------------
 
-def _check_references(session: Session, spec: TableSpec, data: dict[str, Any], row_label: str = "") -> None:
-    where = f" ({row_label})" if row_label else ""
+def _check_references(session: Session, spec: TableSpec, data: dict[str, Any]) -> None:
     if spec.has_gripper and session.get(Gripper, data["gripper_id"]) is None:
-        raise InvalidInput(f"gripper_id {data['gripper_id']} does not exist{where}",
+        raise InvalidInput(f"gripper_id {data['gripper_id']} does not exist",
                            errors=[{"field": "gripper_id", "value": data["gripper_id"],
                                     "problem": "no such gripper"}])
     if "surface_class" in data and spec.model is not SurfaceClass:
         exists = session.execute(select(SurfaceClass.id).where(SurfaceClass.name == data["surface_class"])).first()
         if exists is None:
-            raise InvalidInput(f"surface class {data['surface_class']!r} does not exist{where}",
+            raise InvalidInput(f"surface class {data['surface_class']!r} does not exist",
                                errors=[{"field": "surface_class", "value": data["surface_class"],
                                         "problem": "no such surface class"}])
 
@@ -213,9 +211,8 @@ def _referencing(session: Session, spec: TableSpec, row: Any) -> list[tuple[Any,
     return found
 
 
-def _validate_all(session: Session, spec: TableSpec, data: dict[str, Any], self_id: int | None,
-                  row_label: str = "") -> None:
-    _check_references(session, spec, data, row_label)
+def _validate_all(session: Session, spec: TableSpec, data: dict[str, Any], self_id: int | None) -> None:
+    _check_references(session, spec, data)
     _check_unique(session, spec, data, self_id)
     if spec.model is LeakageRate:
         _check_leak_overlap(session, data, self_id)

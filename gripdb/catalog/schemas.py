@@ -10,13 +10,16 @@ import datetime as dt
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, computed_field, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field, model_validator
 
+from gripdb.text import check_storable
 from gripdb.validation import cross_field_error
 
 # a name starts and ends with a letter, digit or mark, so no name is changed by trimming it
 Name = Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9]([A-Za-z0-9 _.\-/+]*[A-Za-z0-9_.\-/+])?$")]
-Text = Annotated[str, Field(max_length=4000)]
+# free texts: whatever a lab writes, but nothing the database cannot store (gripdb.text)
+Text = Annotated[str, Field(max_length=4000), AfterValidator(check_storable)]
+ShortText = Annotated[str, Field(max_length=64), AfterValidator(check_storable)]
 SurfaceClassName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[a-z][a-z0-9_]*$")]
 # Physical floors, not just "> 0": a row of 5e-324 (denormal garbage, seen in fuzzing) was stored
 # and every calculation using it underflowed. The floors lie far below any real suction cup or
@@ -50,24 +53,24 @@ class _Out(BaseModel):
 
 class GripperFields(_In):
     name: Name
-    family: Annotated[str, Field(max_length=64)] = ""
+    family: ShortText = ""
     shape: Literal["circular"] = "circular"
     diameter_mm: CupDiameterMm
     effective_area_mm2: EffectiveAreaMm2 | None = Field(
         default=None, description="Effective suction area; default π·d²/4")
     internal_volume_cm3: Annotated[float, Field(ge=0, le=10000)]
-    material: Annotated[str, Field(max_length=64)] = ""
+    material: ShortText = ""
     notes: Text = ""
 
 
 class GripperPatch(_In):
     name: Name | None = None
-    family: Annotated[str, Field(max_length=64)] | None = None
+    family: ShortText | None = None
     shape: Literal["circular"] | None = None
     diameter_mm: CupDiameterMm | None = None
     effective_area_mm2: EffectiveAreaMm2 | None = None
     internal_volume_cm3: Annotated[float, Field(ge=0, le=10000)] | None = None
-    material: Annotated[str, Field(max_length=64)] | None = None
+    material: ShortText | None = None
     notes: Text | None = None
 
 
