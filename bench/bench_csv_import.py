@@ -1,11 +1,10 @@
 """CSV import and export of a 100 000-row table, on SQLite and PostgreSQL.
 
-For each backend, a fresh migrated database (SQLite: a temporary file; PostgreSQL: a database
-``gripdb_bench_<random>`` created on ``--pg-url`` and dropped afterwards) with the default data
-set, then, each in its own committed transaction through ``gripdb.catalog.csv_io`` as the API
+For each backend, a fresh migrated, empty database (SQLite: a temporary file; PostgreSQL: a
+database ``gripdb_bench_<random>`` created on ``--pg-url`` and dropped afterwards), then, each in its own committed transaction through ``gripdb.catalog.csv_io`` as the API
 and the CLI call it:
 
-- create: an upsert of ``--rows`` new grippers;
+- create: an upsert of ``--rows`` new grippers (at most 100 000: the import's limit per file);
 - export: the whole table streamed (``iter_csv``);
 - unchanged: that export imported back (nothing written);
 - update: the export with every row's ``internal_volume_cm3`` changed;
@@ -31,7 +30,7 @@ from pathlib import Path
 from sqlalchemy import create_engine, text
 
 from gripdb import migrate
-from gripdb.catalog import csv_io, defaults, rows
+from gripdb.catalog import csv_io, rows
 from gripdb.catalog.tables import GRIPPERS
 from gripdb.db import make_engine, make_session_factory
 
@@ -58,25 +57,24 @@ def run_backend(url: str, count: int, baseline_count: int) -> list[tuple[str, in
     migrate.upgrade(url)
     engine = make_engine(url)
     factory = make_session_factory(engine)
-    with factory() as session, session.begin():
-        defaults.load_defaults(session)
     results = []
-    seconds, summary = timed(factory, lambda s: csv_io.import_csv(s, GRIPPERS, grippers_csv(count)))
+    created = grippers_csv(count)
+    seconds, summary = timed(factory, lambda s: csv_io.import_csv(s, GRIPPERS, created))
     assert summary["created"] == count, summary
     results.append(("create (upsert)", count, seconds))
     seconds, exported = timed(factory, lambda s: "".join(csv_io.iter_csv(s, GRIPPERS)))
-    results.append(("export (streamed)", count + 4, seconds))
+    results.append(("export (streamed)", count, seconds))
     seconds, summary = timed(factory, lambda s: csv_io.import_csv(s, GRIPPERS, exported))
-    assert summary["unchanged"] == count + 4, summary
-    results.append(("re-import unchanged", count + 4, seconds))
+    assert summary["unchanged"] == count, summary
+    results.append(("re-import unchanged", count, seconds))
     edited = exported.replace(",1.0,,'=formula", ",2.0,,'=formula")
     seconds, summary = timed(factory, lambda s: csv_io.import_csv(s, GRIPPERS, edited))
     assert summary["updated"] == count, summary
     results.append(("update", count, seconds))
     one = grippers_csv(1, 2.0)
-    seconds, summary = timed(factory, lambda s: csv_io.import_csv(s, GRIPPERS, one, "replace", cascade=True))
-    assert summary["deleted"] == count + 3, summary
-    results.append(("replace (deletes)", count + 3, seconds))
+    seconds, summary = timed(factory, lambda s: csv_io.import_csv(s, GRIPPERS, one, "replace"))
+    assert summary["deleted"] == count - 1, summary
+    results.append(("replace (deletes)", count - 1, seconds))
 
     def row_at_a_time(session):
         for i in range(baseline_count):

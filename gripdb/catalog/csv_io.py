@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Iterator
 from itertools import pairwise
 from typing import Any, NamedTuple
@@ -193,53 +192,48 @@ def parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
         raise InvalidInput("the CSV is empty: a header row is required",
                            errors=[{"row": 1, "column": None, "problem": "no header"}])
     header = _header(spec, first[1])
+    width = len(header)
     gripper_ids = dict(session.execute(select(Gripper.name, Gripper.id)).all()) if spec.has_gripper else {}
+    validate = spec.fields.model_validate
     parsed: list[CsvRow] = []
     for n, cells in records:
         if n - 1 > MAX_CSV_ROWS:
             raise _csv_error(n, "", None, f"more than {MAX_CSV_ROWS} rows", limit={"max_rows": MAX_CSV_ROWS})
-        if len(cells) != len(header):
-            what = "more" if len(cells) > len(header) else "fewer"
-            raise _csv_error(n, "", len(cells), f"{what} cells ({len(cells)}) than header columns ({len(header)})",
-                             limit={"cells": len(header)})
+        if len(cells) != width:
+            what = "more" if len(cells) > width else "fewer"
+            raise _csv_error(n, "", len(cells), f"{what} cells ({len(cells)}) than header columns ({width})",
+                             limit={"cells": width})
         # Blanks around names, references and numbers are dropped (hand-written "SAB 30, plane,
         # 0.97"; names cannot end in a blank), free texts are kept as written (but for the
-        # export's text mark) so a table's own export imports back unchanged; a blank cell is empty.
-        row = {}
+        # export's text mark) so a table's own export imports back unchanged; a blank cell is
+        # absent (the field's default). Non-finite numbers ("nan", "1e309") are refused by the
+        # schemas (allow_inf_nan=False).
+        data = {}
         for key, v in zip(header, cells):
             if key in FREE_TEXT_COLUMNS:
-                v = "" if not v.strip() else restore(v)
-            else:
-                v = v.strip()
-            row[key] = v
-        row_id = _whole_number(n, "id", row.pop("id", None))
-        version = _whole_number(n, "version", row.pop("version", None))
+                if v.strip():
+                    data[key] = restore(v)
+            elif v := v.strip():
+                data[key] = v
+        row_id = _whole_number(n, "id", data.pop("id", None))
+        version = _whole_number(n, "version", data.pop("version", None))
         if spec.has_gripper:
-            name = row.pop("gripper", "")
-            if not row.get("gripper_id"):
+            name = data.pop("gripper", "")
+            if "gripper_id" not in data:
                 if not name:
                     raise _csv_error(n, "gripper_id", "", "give gripper_id or gripper (name)")
                 if name not in gripper_ids:
                     raise _csv_error(n, "gripper", name, "no gripper of that name")
-                row["gripper_id"] = str(gripper_ids[name])
-        data = {k: v for k, v in row.items() if v != ""}
-        for key, value in data.items():
-            if key not in FREE_TEXT_COLUMNS and value.lower() in {"nan", "inf", "+inf", "-inf", "infinity",
-                                                                  "+infinity", "-infinity"}:
-                raise _csv_error(n, key, value, "non-finite number")
+                data["gripper_id"] = gripper_ids[name]
         try:
-            model = spec.fields.model_validate(data, strict=False)
+            model = validate(data, strict=False)
         except ValidationError as exc:
             err = exc.errors()[0]
             # a cross-field rule names its fields (gripdb.validation): the first is the cell to fix
             fields = error_fields(err)
             column = ".".join(str(p) for p in err.get("loc", ())) or (fields[0] if fields else "(row)")
             raise _csv_error(n, column, data.get(column, None), err["msg"], limit=error_limit(err)) from None
-        values = model.model_dump()
-        for key, value in values.items():
-            if isinstance(value, float) and not math.isfinite(value):
-                raise _csv_error(n, key, value, "non-finite number")
-        parsed.append(CsvRow(n, values, row_id, version))
+        parsed.append(CsvRow(n, model.model_dump(), row_id, version))
     return parsed
 
 

@@ -442,7 +442,8 @@ def apply_bulk(session: Session, spec: TableSpec, creates: list[dict[str, Any]],
                cascade: bool) -> None:
     """Write a checked plan in a few statements, as one data-set version.
 
-    ``creates``: the field values of new rows; ``updates``: (the stored row, its new field values);
+    ``creates``: the field values of new rows; ``updates``: (the stored row, its new field values,
+    with the natural key it was matched by unchanged);
     ``deletes``: stored rows to delete, with the rows referencing them when ``cascade``. Every
     row written or deleted gets its revision, as ``create_row``/``update_row``/``delete_row``
     give one. The caller has taken ``lock_dataset`` before reading what the plan was checked
@@ -486,8 +487,11 @@ def _write_bulk(session: Session, spec: TableSpec, creates: list[dict[str, Any]]
         revisions += [revision(spec, r.id, r.version, r.values, "delete") for r in deletes]
         _delete(driver, spec, [r.id for r in deletes])
     if updates:
-        count = driver.update(spec.table, names, [(row.id, row.version, *(values[f] for f in names))
-                                                  for row, values in updates], stamp)
+        # the natural key is what matched the row, so it is unchanged: left out of the SET, it
+        # costs no upkeep of its unique index and foreign keys
+        changing = [f for f in names if f not in spec.natural_key]
+        count = driver.update(spec.table, changing, [(row.id, row.version, *(values[f] for f in changing))
+                                                     for row, values in updates], stamp)
         if count != len(updates):
             raise PreconditionFailed(f"{len(updates) - count} {spec.table} rows were changed by another writer "
                                      "during the import; export again and retry")
