@@ -171,26 +171,26 @@ def test_two_writers_one_wins_the_other_gets_412(client):
 def test_interleaved_sessions_race_is_caught_by_the_database(session_factory):
     """Both writers read version 1 before either commits: the version-guarded UPDATE lets exactly
     one through, whatever the Python-side check saw."""
-    from gripdb.catalog import service
+    from gripdb.catalog import rows
     from gripdb.catalog.tables import GRIPPERS
     from gripdb.errors import PreconditionFailed
 
     with session_factory() as s, s.begin():
-        gid = service.create_row(s, GRIPPERS, dict(NEW_GRIPPER, family="", shape="circular", notes="",
+        gid = rows.create_row(s, GRIPPERS, dict(NEW_GRIPPER, family="", shape="circular", notes="",
                                                    effective_area_mm2=None)).id
     a, b = session_factory(), session_factory()
-    row_a, row_b = service.get_row(a, GRIPPERS, gid), service.get_row(b, GRIPPERS, gid)
+    row_a, row_b = rows.get_row(a, GRIPPERS, gid), rows.get_row(b, GRIPPERS, gid)
     assert row_a.version == row_b.version == 1
-    service.update_row(a, GRIPPERS, row_a, {"notes": "A"}, 1)
+    rows.update_row(a, GRIPPERS, row_a, {"notes": "A"}, 1)
     a.commit()
     with pytest.raises(PreconditionFailed):
-        service.update_row(b, GRIPPERS, row_b, {"notes": "B"}, 1)
+        rows.update_row(b, GRIPPERS, row_b, {"notes": "B"}, 1)
     b.rollback()
     a.close(), b.close()
     with session_factory() as s:
-        row = service.get_row(s, GRIPPERS, gid)
+        row = rows.get_row(s, GRIPPERS, gid)
         assert (row.version, row.notes) == (2, "A")
-        assert [r.content["notes"] for r in service.history(s, GRIPPERS, gid)] == ["", "A"]
+        assert [r.content["notes"] for r in rows.history(s, GRIPPERS, gid)] == ["", "A"]
 
 
 def test_leakage_ranges_must_not_overlap(client):
@@ -262,7 +262,7 @@ def test_a_tables_own_export_imports_back_unchanged(client):
     assert all(r.status_code == 201 for r in made), [r.text for r in made]
     for path in ("/v1/surface-classes", "/v1/ejectors", "/v1/grippers", "/v1/holding-factors", "/v1/leakage-rates"):
         before = client.get(path, params={"limit": 500}).json()
-        exported = client.get(path, params={"format": "csv", "limit": 500})
+        exported = client.get(path, params={"format": "csv"})
         assert exported.status_code == 200, exported.text
         resp = client.post(f"{path}:import", content=exported.content, headers=WRITE | {"Content-Type": "text/csv"})
         assert resp.status_code == 200, (path, resp.text)
@@ -416,7 +416,7 @@ def test_a_holding_factor_moved_to_another_surface_class_under_its_id_is_a_409(c
     # Holding factors are matched by gripper and surface class: a row whose surface class was
     # edited in the export was created as a new row beside the old one.
     assert client.post("/v1/surface-classes", json={"name": "saddle"}, headers=WRITE).status_code == 201
-    export = client.get("/v1/holding-factors", params={"format": "csv", "limit": 500}).text
+    export = client.get("/v1/holding-factors", params={"format": "csv"}).text
     first = client.get("/v1/holding-factors").json()["items"][0]
 
     def move(row):
