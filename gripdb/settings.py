@@ -16,6 +16,10 @@ class Settings(BaseSettings):
     ``GRIPDB_DATABASE_URL=postgresql+psycopg://user@host/db`` for PostgreSQL.
     ``api_keys`` are the write keys (comma-separated in the environment); when empty, the
     embedded default creates one key on first start and stores it in ``data_dir/api-key``.
+    ``compute_keys`` may run the synchronous computations but write nothing (a front end's key);
+    ``compute_rate_per_min`` and ``compute_concurrency`` limit each key's compute requests
+    (``service.limits.ComputeLimiter``; keyless callers of the open geometry reads share one
+    such limit).
     """
 
     model_config = SettingsConfigDict(env_prefix="GRIPDB_", extra="ignore")
@@ -30,13 +34,17 @@ class Settings(BaseSettings):
     max_upload_bytes: int = 200_000_000
     max_mesh_faces: int = 4_000_000
     cors_origins: str = ""
+    compute_keys: str = ""
+    compute_rate_per_min: int = Field(default=30, ge=1, le=1_000_000)
+    compute_concurrency: int = Field(default=1, ge=1, le=1000)
 
-    @field_validator("api_keys")
+    @field_validator("api_keys", "compute_keys")
     @classmethod
-    def _no_placeholder(cls, value: str) -> str:
+    def _no_placeholder(cls, value: str, info) -> str:
         for key in _split(value):
             if key.lower() in {"changeme", "change-me", "secret", "apikey"} or len(key) < 16:
-                raise ValueError("GRIPDB_API_KEYS holds a placeholder or a key shorter than 16 characters")
+                raise ValueError(f"GRIPDB_{info.field_name.upper()} holds a placeholder or a key shorter than "
+                                 "16 characters")
         return value
 
     @property
@@ -48,6 +56,10 @@ class Settings(BaseSettings):
     @property
     def api_key_list(self) -> list[str]:
         return _split(self.api_keys)
+
+    @property
+    def compute_key_list(self) -> list[str]:
+        return _split(self.compute_keys)
 
 
 def _split(value: str) -> list[str]:

@@ -20,6 +20,7 @@ from gripdb.settings import Settings, get_settings
 from service.deps import reject_unknown_query_parameters
 from service.http import if_match_required_openapi
 from service.limits import BodySizeLimit
+from service.policy import PolicyDep, install_policy, policy_openapi
 from service.problems import install_problem_handlers, problem, problem_openapi, problem_responses
 
 log = logging.getLogger("gripdb.service")
@@ -76,13 +77,15 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
                      "problem documents."),
         openapi_tags=TAGS,
         lifespan=lifespan,
-        dependencies=[Depends(reject_unknown_query_parameters)],
+        # the route policy first: a caller without the key learns that before any validation
+        dependencies=[PolicyDep, Depends(reject_unknown_query_parameters)],
     )
     app.state.settings = settings
     app.state.query_parameter_names = {}
     app.state.startup_hooks = []
     app.state.shutdown_hooks = []
     install_problem_handlers(app)
+    install_policy(app)
     app.add_middleware(BodySizeLimit, default_limit=settings.max_body_bytes,
                        upload_limit=settings.max_upload_bytes)
     origins = [o.strip() for o in settings.cors_origins.split(",") if o.strip()]
@@ -111,7 +114,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
 
     def openapi() -> dict:
         if app.openapi_schema is None:
-            app.openapi_schema = if_match_required_openapi(problem_openapi(default_openapi()))
+            app.openapi_schema = policy_openapi(if_match_required_openapi(problem_openapi(default_openapi())))
         return app.openapi_schema
 
     app.openapi = openapi

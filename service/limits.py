@@ -1,11 +1,26 @@
-"""Request-body size limit as a pure ASGI middleware: checks Content-Length up front and
-counts streamed bytes, answering 413 with a problem body either way."""
+"""Limits of what one request may cost: the request-body size (a pure ASGI middleware that
+checks Content-Length up front and counts streamed bytes, answering 413 with a problem body
+either way), the per-key rate and concurrency of compute requests (:class:`ComputeLimiter`,
+429) and the budget of a synchronous placement."""
 
 from __future__ import annotations
 
 import json
+import math
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
 
 from starlette.exceptions import HTTPException
+
+#: GA fitness evaluations one synchronous placement may run: population × (generations + 1) ×
+#: variants. About 2 s of one core at 24 cups on the example part (``bench/bench_limits.py``,
+#: docs/benchmarks.md § Compute limits); the default request (80 × 151 × 4 = 48 320) is well
+#: within it. A larger search is a dimensioning job, which runs on the Dask workers.
+MAX_SYNC_GA_EVALUATIONS = 200_000
 
 UPLOAD_SUFFIXES = (":import",)
 UPLOAD_PATHS = ("/v1/parts",)
@@ -78,3 +93,77 @@ class BodySizeLimit:
                     "headers": [(b"content-type", b"application/problem+json"),
                                 (b"content-length", str(len(body)).encode())]})
         await send({"type": "http.response.body", "body": body})
+
+
+class LimitExceeded(Exception):
+    """A compute request over its key's rate or concurrency limit (answered 429)."""
+
+    def __init__(self, detail: str, error: dict[str, Any], retry_after_s: int) -> None:
+        super().__init__(detail)
+        self.detail, self.error, self.retry_after_s = detail, error, retry_after_s
+
+
+@dataclass
+class _KeyState:
+    tokens: float
+    refilled_at: float
+    running: int = 0
+
+
+@dataclass
+class ComputeLimiter:
+    """Per-key token bucket and concurrency count, in process (one API process: README).
+
+    A key's bucket holds up to ``rate_per_min`` tokens (a minute's worth, so a burst of that
+    many is accepted) and refills at ``rate_per_min / 60`` tokens a second; each compute request
+    takes one. At most ``concurrency`` requests of one key run at once; one more is refused at
+    once (429), never queued: a queued request would still hold a connection and a thread. Keys
+    are the service's own (bounded), and ``None`` stands for every keyless caller together.
+    """
+
+    rate_per_min: int
+    concurrency: int
+    clock: Callable[[], float] = time.monotonic
+    _states: dict[str | None, _KeyState] = field(default_factory=dict)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def _state(self, key: str | None, now: float) -> _KeyState:
+        state = self._states.get(key)
+        if state is None:
+            state = self._states[key] = _KeyState(tokens=float(self.rate_per_min), refilled_at=now)
+        state.tokens = min(float(self.rate_per_min), state.tokens + (now - state.refilled_at) * self.rate_per_min / 60.0)
+        state.refilled_at = now
+        return state
+
+    def acquire(self, key: str | None) -> None:
+        """Take a token and a slot of ``key``, or raise :class:`LimitExceeded` taking neither."""
+        with self._lock:
+            state = self._state(key, self.clock())
+            if state.running >= self.concurrency:
+                raise LimitExceeded(
+                    f"{state.running} compute request(s) of this key are running, the limit is {self.concurrency} "
+                    "at once (GRIPDB_COMPUTE_CONCURRENCY); retry when one has finished",
+                    {"field": "X-API-Key", "problem": "concurrency limit", "value": state.running + 1,
+                     "limit": {"concurrent_requests": self.concurrency}}, retry_after_s=1)
+            if state.tokens < 1.0:
+                wait_s = math.ceil((1.0 - state.tokens) * 60.0 / self.rate_per_min)
+                raise LimitExceeded(
+                    f"more than {self.rate_per_min} compute requests a minute with this key "
+                    f"(GRIPDB_COMPUTE_RATE_PER_MIN); retry in {wait_s} s",
+                    {"field": "X-API-Key", "problem": "rate limit",
+                     "limit": {"requests_per_minute": self.rate_per_min}}, retry_after_s=wait_s)
+            state.tokens -= 1.0
+            state.running += 1
+
+    def release(self, key: str | None) -> None:
+        with self._lock:
+            self._states[key].running -= 1
+
+    @contextmanager
+    def slot(self, key: str | None) -> Iterator[None]:
+        """Hold one of ``key``'s compute slots for the duration of the block."""
+        self.acquire(key)
+        try:
+            yield
+        finally:
+            self.release(key)

@@ -13,6 +13,7 @@ from gripdb.parts import service as parts
 from gripdb.repositories import data as repo
 from gripdb.validation import cross_field_error
 from service.deps import SessionDep, SettingsDep, WriteKey
+from service.limits import MAX_SYNC_GA_EVALUATIONS
 from service.problems import problem_responses
 from service.schemas import Offset, Output, RowIdPath, StrictInput
 
@@ -238,13 +239,6 @@ class PlacementIn(StrictInput):
         return self
 
 
-#: GA fitness evaluations one synchronous placement may run: population × (generations + 1) ×
-#: variants. The schema's maxima allow 1000 × 5001 × 32 = 160 M, about 20 minutes of a request
-#: thread on these machines (4 M took 23 s); 1 M is a few seconds. A larger search is a
-#: dimensioning job, which runs on the Dask workers.
-MAX_SYNC_GA_EVALUATIONS = 1_000_000
-
-
 def _check_ga_budget(body: PlacementIn) -> None:
     evaluations = body.population * (body.generations + 1) * body.variants
     if evaluations > MAX_SYNC_GA_EVALUATIONS:
@@ -260,7 +254,7 @@ def _check_ga_budget(body: PlacementIn) -> None:
 @router.post("/v1/parts/{part_id}/placements", operation_id="place_cups", responses=problem_responses(404, 422))
 def place(part_id: RowIdPath, body: PlacementIn, session: SessionDep) -> dict:
     """Place n cups of one gripper by the constrained GA (MODEL.md §6.8), synchronously; at most
-    ``MAX_SYNC_GA_EVALUATIONS`` (1 000 000) fitness evaluations, population × (generations + 1) × variants."""
+    ``service.limits.MAX_SYNC_GA_EVALUATIONS`` fitness evaluations, population × (generations + 1) × variants."""
     from gripdb.catalog.schemas import suction_area_mm2
     from gripdb.jobs import compute
 

@@ -9,8 +9,9 @@ C = 2 l. Four cups at 50 mbar/s measured with 150 cm³ give L_sys = 4·50·150/6
 
 from __future__ import annotations
 
-
 import pytest
+
+from tests.conftest import WRITE
 
 PROBLEM = "application/problem+json"
 URL = "/v1/calculations"
@@ -89,7 +90,7 @@ def test_target_at_the_ejector_maximum_is_feasible_and_above_it_is_not(client):
     over = air(client, max_vacuum_mbar=650.0, target_mbar=650.5).json()
     assert over["feasible"] is False and over["reason"] == "above_ejector_max"
     out = client.post(f"{URL}/grid", json=hand_grid_request(
-        target_mbar={"start": 500.0, "stop": 800.0, "step": 150.0})).json()
+        target_mbar={"start": 500.0, "stop": 800.0, "step": 150.0}), headers=WRITE).json()
     assert out["target_mbar"] == [500.0, 650.0, 800.0]
     cand = out["configurations"][0]
     assert cand["feasible"][1] == [True, True, True]            # Δp_min 400, 500, 600 all below 650
@@ -325,7 +326,7 @@ def hand_grid_request(**over):
 
 
 def test_grid_reference_mode_by_hand(client):
-    resp = client.post(f"{URL}/grid", json=hand_grid_request(air_specific_energy_kwh_per_m3=0.1))
+    resp = client.post(f"{URL}/grid", json=hand_grid_request(air_specific_energy_kwh_per_m3=0.1), headers=WRITE)
     assert resp.status_code == 200, resp.text
     out = resp.json()
     # the route serialises without re-validating (speed): the body must still fit its schema
@@ -384,7 +385,7 @@ def test_grid_load_mode_from_tables_and_positions(client):
     # rigid → 50 N, 50 N, 0 N; Δp_req = 50e4/1963.495 = 254.6479 mbar (plane, nGOI 1).
     body = load_mode_grid(client, [{"gripper_id": gripper_id(client, 50), "surface_class": "plane",
                                     "positions_mm": [[100.0, 0.0], [-100.0, 0.0], [0.0, 100.0]]}])
-    resp = client.post(f"{URL}/grid", json=body)
+    resp = client.post(f"{URL}/grid", json=body, headers=WRITE)
     assert resp.status_code == 200, resp.text
     out = resp.json()
     cfg = out["configurations"][0]
@@ -410,7 +411,7 @@ def test_grid_configuration_that_tilts_is_infeasible_everywhere(client):
     two = {"gripper_id": gripper_id(client, 50), "surface_class": "plane", "positions_mm": [[100.0, 0.0], [-100.0, 0.0]]}
     three = dict(two, positions_mm=[[100.0, 0.0], [-100.0, 0.0], [0.0, 100.0]])
     body = load_mode_grid(client, [two, three], center_of_mass_mm=[0.0, 30.0])
-    resp = client.post(f"{URL}/grid", json=body)
+    resp = client.post(f"{URL}/grid", json=body, headers=WRITE)
     assert resp.status_code == 200, resp.text
     tilting, holding = resp.json()["configurations"]
     assert tilting["unbalanced_moment_nmm"] == pytest.approx(3000.0, rel=1e-9)
@@ -441,13 +442,13 @@ def test_grid_configuration_that_tilts_is_infeasible_everywhere(client):
                           "dead_volume_cm3": 600.0, "leak_rate_mbar_s": 50.0}]}, "configurations.0.ngoi"),
 ])
 def test_grid_422(client, over, field):
-    fields = problem_fields(client.post(f"{URL}/grid", json=hand_grid_request(**over)))
+    fields = problem_fields(client.post(f"{URL}/grid", json=hand_grid_request(**over), headers=WRITE))
     assert field in fields
 
 
 def test_grid_cell_limit_names_the_limit(client):
     resp = client.post(f"{URL}/grid", json=hand_grid_request(target_mbar={"start": 1.0, "stop": 900.0, "step": 1.0},
-                                                             minimum_mbar={"start": 0.0, "stop": 800.0, "step": 1.0}))
+                                                             minimum_mbar={"start": 0.0, "stop": 800.0, "step": 1.0}), headers=WRITE)
     error = resp.json()["errors"][0]
     assert error["limit"] == {"max_cells": 100_000}
 
@@ -455,30 +456,30 @@ def test_grid_cell_limit_names_the_limit(client):
 def test_grid_configuration_errors_name_the_nested_field(client):
     req = hand_grid_request()
     req["configurations"][0]["ejector_id"] = 999_999
-    assert "configurations.0.ejector_id" in problem_fields(client.post(f"{URL}/grid", json=req))
+    assert "configurations.0.ejector_id" in problem_fields(client.post(f"{URL}/grid", json=req, headers=WRITE))
     req = hand_grid_request()
     req["configurations"][0]["ngoi"] = [1.0, 1.0]                         # 4 cups
-    assert "configurations.0.ngoi" in problem_fields(client.post(f"{URL}/grid", json=req))
+    assert "configurations.0.ngoi" in problem_fields(client.post(f"{URL}/grid", json=req, headers=WRITE))
     req = hand_grid_request()
     req["configurations"][0].update(positions_mm=[[0.0, 0.0]] * 3)        # cup_count 4
-    assert "configurations.0.cup_count" in problem_fields(client.post(f"{URL}/grid", json=req))
+    assert "configurations.0.cup_count" in problem_fields(client.post(f"{URL}/grid", json=req, headers=WRITE))
     req = hand_grid_request()
     req["configurations"][0] = {"gripper_id": gripper_id(client, 50), "cup_count": 3, "dead_volume_cm3": 100.0}
-    assert "roughness_rz_um" in problem_fields(client.post(f"{URL}/grid", json=req))       # no roughness given
+    assert "roughness_rz_um" in problem_fields(client.post(f"{URL}/grid", json=req, headers=WRITE))       # no roughness given
     req["roughness_rz_um"] = 30.0
-    assert "roughness_rz_um" in problem_fields(client.post(f"{URL}/grid", json=req))       # no row covers it
+    assert "roughness_rz_um" in problem_fields(client.post(f"{URL}/grid", json=req, headers=WRITE))       # no row covers it
     req["roughness_rz_um"] = 5.0
     req["configurations"][0]["leak_reference_volume_cm3"] = 85.0      # the table row has its own
-    assert "configurations.0.leak_reference_volume_cm3" in problem_fields(client.post(f"{URL}/grid", json=req))
+    assert "configurations.0.leak_reference_volume_cm3" in problem_fields(client.post(f"{URL}/grid", json=req, headers=WRITE))
     req = hand_grid_request()
     del req["configurations"][0]["cup_count"]
     req["configurations"][0]["positions_mm"] = [[0.0, 0.0], [100.0, 0.0], [100.0, 30.0], [0.0, 100.0]]  # d 40: 2 and 3 overlap
-    assert "configurations.0.positions_mm.2" in problem_fields(client.post(f"{URL}/grid", json=req))
+    assert "configurations.0.positions_mm.2" in problem_fields(client.post(f"{URL}/grid", json=req, headers=WRITE))
 
 
 def test_grid_infeasible_everywhere_is_200(client):
     # t_P = 0.1 s: no target is reached in time anywhere
-    out = client.post(f"{URL}/grid", json=hand_grid_request(process_time_s=0.1)).json()
+    out = client.post(f"{URL}/grid", json=hand_grid_request(process_time_s=0.1), headers=WRITE).json()
     assert out["best"] is None and out["savings_vs_continuous_percent"] is None
     assert all(not f for row in out["configurations"][0]["feasible"] for f in row)
 
@@ -487,7 +488,7 @@ def test_outputs_are_finite_json(client):
     # the response parses with a strict parser: no NaN/Infinity tokens anywhere
     import json
 
-    for resp in (air(client), client.post(f"{URL}/grid", json=hand_grid_request())):
+    for resp in (air(client), client.post(f"{URL}/grid", json=hand_grid_request(), headers=WRITE)):
         assert resp.status_code == 200, resp.text
         json.loads(resp.text, parse_constant=lambda token: pytest.fail(f"non-finite {token} in response"))
 
@@ -508,7 +509,7 @@ def test_a_copy_of_the_reference_needs_exactly_its_vacuum(client):
                              reference={"target_mbar": 600.0, "configuration": same},
                              target_mbar={"start": 650.0, "stop": 650.0, "step": 10.0},
                              minimum_mbar={"start": 590.0, "stop": 610.0, "step": 10.0}, max_vacuum_mbar=900.0)
-    out = client.post(f"{URL}/grid", json=body).json()
+    out = client.post(f"{URL}/grid", json=body, headers=WRITE).json()
     copy = out["configurations"][0]
     assert copy["oversizing_factor"] == 1.0 and copy["required_minimum_mbar"] == 600.0
     assert copy["reason"] == [["below_required_minimum", "ok", "ok"]]
@@ -521,11 +522,11 @@ def test_a_reference_that_holds_nothing_is_named(client):
     # (with the floors on nGOI and Δp_ref the cup's own area underflows first, and is named)
     tiny = {"diameter_mm": 1e-160, "cup_count": 2, "dead_volume_cm3": 600.0, "leak_rate_mbar_s": 50.0}
     body = hand_grid_request(reference={"target_mbar": 500.0, "configuration": tiny})
-    fields = problem_fields(client.post(f"{URL}/grid", json=body))
+    fields = problem_fields(client.post(f"{URL}/grid", json=body, headers=WRITE))
     assert fields and all(f.startswith("reference.configuration") for f in fields), fields
     low = hand_grid_request()
     low["reference"]["target_mbar"] = 0.5
-    assert problem_fields(client.post(f"{URL}/grid", json=low)) == ["reference.target_mbar"]
+    assert problem_fields(client.post(f"{URL}/grid", json=low, headers=WRITE)) == ["reference.target_mbar"]
 
 
 def test_a_value_failing_a_union_is_one_error_under_its_own_field(client):
@@ -533,6 +534,6 @@ def test_a_value_failing_a_union_is_one_error_under_its_own_field(client):
     # configurations.0.ngoi.constrained-float and configurations.0.ngoi.list[constrained-float].
     body = hand_grid_request()
     body["configurations"][0]["ngoi"] = 2.0
-    resp = client.post(f"{URL}/grid", json=body)
+    resp = client.post(f"{URL}/grid", json=body, headers=WRITE)
     errors = [e for e in resp.json()["errors"] if e["field"].startswith("configurations.0.ngoi")]
     assert [(e["field"], e["value"], e["limit"]) for e in errors] == [("configurations.0.ngoi", 2.0, {"le": 1.5})]

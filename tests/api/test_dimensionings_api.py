@@ -469,7 +469,7 @@ def test_cross_field_rules_name_their_fields(client, plate_part):
     grid = job_body(plate_part, pressure_grid={"target_mbar": {"start": 600, "stop": 500, "step": 50}})
     fields = [e["field"] for e in client.post("/v1/dimensionings", json=grid, headers=WRITE).json()["errors"]]
     assert fields == ["pressure_grid.target_mbar.stop", "pressure_grid.target_mbar.start"]
-    placement = client.post(f"/v1/parts/{plate_part}/placements", json={"cup_count": 3})
+    placement = client.post(f"/v1/parts/{plate_part}/placements", json={"cup_count": 3}, headers=WRITE)
     assert [e["field"] for e in placement.json()["errors"]] == ["gripper_id", "diameter_mm"]
     assert client.get("/v1/dimensionings").json()["total"] == 0
 

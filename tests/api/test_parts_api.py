@@ -66,14 +66,14 @@ def test_no_graspable_area_for_a_huge_cup(client, plate_id):
 
 
 def test_segmentation_and_placement_on_the_plate(client, plate_id):
-    seg = client.post(f"/v1/parts/{plate_id}/segmentation", json={"cup_count": 4, "variants": 2, "diameter_mm": 40})
+    seg = client.post(f"/v1/parts/{plate_id}/segmentation", json={"cup_count": 4, "variants": 2, "diameter_mm": 40}, headers=WRITE)
     assert seg.status_code == 200, seg.text
     body = seg.json()
     assert body["center_of_mass_feasible"] is True
     assert len(body["variants"]) == 2 and body["variants"][0]["center_disc"] is True
     counts = body["variants"][0]["counts"]
     assert max(counts) - min(counts) <= 1
-    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3})
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3}, headers=WRITE)
     assert resp.status_code == 200, resp.text
     placed = resp.json()
     assert placed["feasible"] is True and len(placed["cups"]) == 4
@@ -85,7 +85,7 @@ def test_segmentation_and_placement_on_the_plate(client, plate_id):
     for cup in placed["cups"]:
         assert cup["surface_class"] == "plane" and cup["ngoi"] == 1.0
         assert abs(cup["position_mm"][2]) < 1e-6 and math.isclose(abs(cup["normal"][2]), 1.0, abs_tol=1e-6)
-    again = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3})
+    again = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3}, headers=WRITE)
     assert again.json()["cups"] == placed["cups"]
 
 
@@ -98,7 +98,7 @@ def test_a_user_added_surface_class_does_not_break_placement(client, plate_id):
     gid = client.get("/v1/grippers", params={"diameter_mm": 40}).json()["items"][0]["id"]
     assert client.post("/v1/holding-factors", json={"gripper_id": gid, "surface_class": "knurled", "ngoi": 0.5},
                        headers=WRITE).status_code == 201
-    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 3, "gripper_id": gid, "seed": 3})
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 3, "gripper_id": gid, "seed": 3}, headers=WRITE)
     assert resp.status_code == 200, resp.text
     placed = resp.json()
     assert placed["feasible"] is True and {c["surface_class"] for c in placed["cups"]} == {"plane"}
@@ -170,12 +170,12 @@ def test_mesh_over_the_face_limit_is_413(settings, engine, session_factory):
 
 
 def test_placement_that_cannot_fit_says_why(client, plate_id):
-    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 24, "diameter_mm": 60})
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 24, "diameter_mm": 60}, headers=WRITE)
     assert resp.status_code == 200, resp.text
     body = resp.json()
     assert body["feasible"] is False and body["reason"]
     assert client.post(f"/v1/parts/{plate_id}/placements",
-                       json={"cup_count": 2, "diameter_mm": 60, "gripper_id": 1}).status_code == 422
+                       json={"cup_count": 2, "diameter_mm": 60, "gripper_id": 1}, headers=WRITE).status_code == 422
 
 
 def test_center_of_mass_is_in_mm_whatever_the_file_units(client):
@@ -305,14 +305,14 @@ def test_a_connection_lost_during_the_cache_write_is_a_503_not_a_500(client, pla
         return real_store(session, part, params, blob)
 
     monkeypatch.setattr(part_geometry, "store_geometry_blob", store_after_losing_the_connection)
-    resp = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5})
+    resp = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5}, headers=WRITE)
     if backend == "postgresql":
         assert resp.status_code == 503, resp.text
         assert resp.headers["Retry-After"] and resp.json()["type"].endswith("database-unavailable")
     else:
         assert resp.status_code == 200, resp.text
     monkeypatch.setattr(part_geometry, "store_geometry_blob", real_store)
-    again = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5})
+    again = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5}, headers=WRITE)
     assert again.status_code == 200
 
 
@@ -320,12 +320,12 @@ def test_a_raised_pitch_is_reported(client):
     # The raster pitch was raised silently: asked for 0.25 mm, a 1000 × 600 mm panel needs
     # 4000 × 2400 = 9.6 M pixels > 2 M, so it was computed at a coarser pitch with no word of it.
     panel = upload(client, stl_bytes(plate(width_mm=1000.0, height_mm=600.0, step_mm=50.0))).json()["id"]
-    fine = client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 0.25}).json()
+    fine = client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 0.25}, headers=WRITE).json()
     assert fine["parameters"]["pitch_mm"] == 0.25
     # the smallest pitch whose raster fits: 1000·600/p² ≤ 2e6 → p ≥ 0.548 mm (a little more for the pad)
     assert 0.548 < fine["pitch_mm"] < 0.6
     assert len(fine["warnings"]) == 1 and "pitch_mm raised from 0.25 to" in fine["warnings"][0]
-    assert client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 2.0}).json()["warnings"] == []
+    assert client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 2.0}, headers=WRITE).json()["warnings"] == []
 
 
 @pytest.mark.parametrize("scale, units, extent", [(1.0, "m", 400_000.0), (1e-4, "mm", 0.04)])
@@ -382,7 +382,7 @@ def test_a_mass_below_one_milligram_is_422(client):
 def test_a_synchronous_placement_over_its_evaluation_budget_is_422(client, plate_id):
     # 1000 × 1001 × 4 evaluations ran 23 s in the request thread; the schema allowed 160 M (≈ 20 min).
     body = {"cup_count": 3, "diameter_mm": 40, "population": 1000, "generations": 1000, "variants": 4}
-    resp = client.post(f"/v1/parts/{plate_id}/placements", json=body)
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json=body, headers=WRITE)
     assert resp.status_code == 422, resp.text
     errors = resp.json()["errors"]
     assert [e["field"] for e in errors] == ["population", "generations", "variants"]
