@@ -17,10 +17,11 @@ from typing import Any
 from starlette.exceptions import HTTPException
 
 #: GA fitness evaluations one synchronous placement may run: population × (generations + 1) ×
-#: variants. About 2 s of one core at 24 cups on the example part (``bench/bench_limits.py``,
-#: docs/benchmarks.md § Compute limits); the default request (80 × 151 × 4 = 48 320) is well
-#: within it. A larger search is a dimensioning job, which runs on the Dask workers.
-MAX_SYNC_GA_EVALUATIONS = 200_000
+#: variants; about 2 s of one core on the example part at the slowest cup counts (1 M ran 19.7 s;
+#: ``bench/bench_limits.py``, docs/benchmarks.md § Compute limits). The default request,
+#: 80 × 151 × 4 = 48 320, is within it. A larger search is a dimensioning job, which runs on the
+#: Dask workers.
+MAX_SYNC_GA_EVALUATIONS = 100_000
 
 UPLOAD_SUFFIXES = (":import",)
 UPLOAD_PATHS = ("/v1/parts",)

@@ -381,12 +381,19 @@ def test_a_mass_below_one_milligram_is_422(client):
 
 def test_a_synchronous_placement_over_its_evaluation_budget_is_422(client, plate_id):
     # 1000 × 1001 × 4 evaluations ran 23 s in the request thread; the schema allowed 160 M (≈ 20 min).
-    body = {"cup_count": 3, "diameter_mm": 40, "population": 1000, "generations": 1000, "variants": 4}
-    resp = client.post(f"/v1/parts/{plate_id}/placements", json=body, headers=WRITE)
-    assert resp.status_code == 422, resp.text
-    errors = resp.json()["errors"]
-    assert [e["field"] for e in errors] == ["population", "generations", "variants"]
-    assert errors[0]["limit"] == {"max_evaluations": 1_000_000} and "4004000" in resp.json()["detail"]
+    # The budget is 100 000 (about 2 s): 100 × (249 + 1) × 4 = 100 000 runs, 100 × (250 + 1) × 4 = 100 400 not.
+    for generations, evaluations in ((1000, 4_004_000), (250, 100_400)):
+        body = {"cup_count": 3, "diameter_mm": 40, "population": 1000 if generations == 1000 else 100,
+                "generations": generations, "variants": 4}
+        resp = client.post(f"/v1/parts/{plate_id}/placements", json=body, headers=WRITE)
+        assert resp.status_code == 422, resp.text
+        errors = resp.json()["errors"]
+        assert [e["field"] for e in errors] == ["population", "generations", "variants"]
+        assert errors[0]["limit"] == {"max_evaluations": 100_000}
+        assert f"= {evaluations} GA evaluations" in resp.json()["detail"]
+        assert "POST /v1/dimensionings" in resp.json()["detail"]
+    at_limit = {"cup_count": 3, "diameter_mm": 40, "population": 100, "generations": 249, "variants": 4}
+    assert client.post(f"/v1/parts/{plate_id}/placements", json=at_limit, headers=WRITE).status_code == 200
 
 
 def test_the_same_bytes_with_other_values_are_a_409_and_the_stored_part_is_kept(client, plate_id):
