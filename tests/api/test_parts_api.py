@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import math
 
 import numpy as np
@@ -316,16 +317,61 @@ def test_a_connection_lost_during_the_cache_write_is_a_503_not_a_500(client, pla
     assert again.status_code == 200
 
 
-def test_a_raised_pitch_is_reported(client):
-    # The raster pitch was raised silently: asked for 0.25 mm, a 1000 × 600 mm panel needs
-    # 4000 × 2400 = 9.6 M pixels > 2 M, so it was computed at a coarser pitch with no word of it.
+def test_a_pitch_below_the_parts_floor_is_422_and_the_default_pitch_is_raised(client):
+    # Asked for 0.25 mm, a 1000 × 600 mm panel needs 4000 × 2400 = 9.6 M pixels: the pitch was
+    # raised without a word, and every such pitch stored another copy of the same geometry.
+    # The floor: W·H ≤ 500 000 pixels with W ≈ 1000/p + 6 (two pad pixels a side, the lattice's
+    # first and last), H ≈ 600/p + 6, ±1 pixel: p ≥ 1.1035 mm; the pitch search rounds up to 3
+    # digits in steps of 1 %, so the floor it names lies in [1.1035, 1.125].
     panel = upload(client, stl_bytes(plate(width_mm=1000.0, height_mm=600.0, step_mm=50.0))).json()["id"]
-    fine = client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 0.25}, headers=WRITE).json()
-    assert fine["parameters"]["pitch_mm"] == 0.25
-    # the smallest pitch whose raster fits: 1000·600/p² ≤ 2e6 → p ≥ 0.548 mm (a little more for the pad)
-    assert 0.548 < fine["pitch_mm"] < 0.6
-    assert len(fine["warnings"]) == 1 and "pitch_mm raised from 0.25 to" in fine["warnings"][0]
-    assert client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 2.0}, headers=WRITE).json()["warnings"] == []
+    url = f"/v1/parts/{panel}/geometry"
+    resp = client.get(url, params={"pitch_mm": 0.25}, headers=WRITE)
+    assert resp.status_code == 422, resp.text
+    error = resp.json()["errors"][0]
+    assert error["field"] == "pitch_mm" and error["value"] == 0.25
+    floor = error["limit"]["ge"]
+    assert 1.1035 <= floor <= 1.125 and error["limit"]["max_raster_pixels"] == 500_000
+    at_floor = client.get(url, params={"pitch_mm": floor}, headers=WRITE).json()
+    assert at_floor["pitch_mm"] == floor and at_floor["warnings"] == []
+    assert client.get(url, params={"pitch_mm": 2.0}, headers=WRITE).json()["warnings"] == []
+    # the default (2 mm) is raised, not refused, on a part too large for it: 2000 × 1500 mm is
+    # 750 000 pixels at 2 mm; (2000/p + 6)(1500/p + 6) ≤ 500 000 → p ≥ 2.467 mm
+    big = upload(client, stl_bytes(plate(width_mm=2000.0, height_mm=1500.0, step_mm=100.0))).json()["id"]
+    doc = client.get(f"/v1/parts/{big}/geometry").json()
+    assert doc["parameters"]["pitch_mm"] == 2.0 and 2.467 <= doc["pitch_mm"] <= 2.52
+    assert len(doc["warnings"]) == 1 and "pitch_mm raised from 2 to" in doc["warnings"][0]
+
+
+def _pitch_floor_mm(span_x_mm: float, span_y_mm: float, extra_px: float, max_pixels: int = 500_000) -> float:
+    """The pitch p at which (span_x/p + extra)(span_y/p + extra) = max_pixels (a quadratic in p)."""
+    a, sx, sy = extra_px, span_x_mm, span_y_mm
+    return (a * (sx + sy) + math.sqrt((a * (sx + sy)) ** 2 + 4 * (max_pixels - a * a) * sx * sy)) / (2 * (max_pixels - a * a))
+
+
+def test_the_example_parts_pitch_floor(client):
+    # The door's raster is its bounding box in the PCA frame the geometry reports: the vertices
+    # projected on the frame's first two axes, here by numpy. Its floor lies between the pitch at
+    # which that box needs 500 000 pixels with 5 and with 7 extra pixels a row and a column
+    # (pad and lattice), the upper one raised by the search's 3-digit rounding and 1 % steps.
+    from gripdb.core.geometry.example_part import example_part_stl_bytes
+
+    data = example_part_stl_bytes()
+    door = upload(client, data, filename="door.stl").json()["id"]
+    axes = np.array(client.get(f"/v1/parts/{door}/geometry").json()["frame"]["axes"])
+    vertices = trimesh.load(io.BytesIO(data), file_type="stl", process=False).vertices
+    projected = vertices @ axes[:2].T
+    span_x, span_y = projected.max(axis=0) - projected.min(axis=0)
+    assert 990 < max(span_x, span_y) < 1100 and 780 < min(span_x, span_y) < 900     # a 1000 × 800 door
+    low, high = _pitch_floor_mm(span_x, span_y, 5), _pitch_floor_mm(span_x, span_y, 7) * 1.02
+    for pitch in (0.25, 1.0):
+        resp = client.get(f"/v1/parts/{door}/preview.png", params={"pitch_mm": pitch}, headers=WRITE)
+        assert resp.status_code == 422, resp.text
+        error = resp.json()["errors"][0]
+        assert error["field"] == "pitch_mm" and low <= error["limit"]["ge"] <= high, (low, error, high)
+        assert f"finest pitch for this part is {error['limit']['ge']:g} mm" in resp.json()["detail"]
+    seg = client.post(f"/v1/parts/{door}/segmentation", json={"cup_count": 3, "geometry": {"pitch_mm": 0.5}},
+                      headers=WRITE)
+    assert seg.status_code == 422 and seg.json()["errors"][0]["field"] == "pitch_mm"
 
 
 @pytest.mark.parametrize("scale, units, extent", [(1.0, "m", 400_000.0), (1e-4, "mm", 0.04)])

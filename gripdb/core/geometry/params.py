@@ -15,6 +15,8 @@ from typing import Any
 from gripdb.errors import InvalidInput
 
 GRIP_SIDES = ("+z", "-z", "auto")
+#: the pitch the pipeline uses when none is asked for; raised, not refused, on huge parts
+DEFAULT_PITCH_MM = 2.0
 MASS_MODELS = ("surface", "vertices")
 
 
@@ -23,11 +25,17 @@ class GeometryParams:
     """Settings of the geometry pipeline. All lengths in mm, angles in degrees.
 
     Raster (MODEL.md §6.4)
-        pitch_mm = 2.0
-            Raster pitch. Raised automatically (never lowered) so the raster of the part's
-            bounding box in the PCA frame stays within ``max_raster_pixels``.
-        max_raster_pixels = 2_000_000
-            Cap on H·W of the height map (memory and time bound for huge parts).
+        pitch_mm = 2.0 (``DEFAULT_PITCH_MM``)
+            Raster pitch. The part's pitch floor is the finest pitch at which the raster of its
+            bounding box in the PCA frame stays within ``max_raster_pixels``
+            (≈ √(box area / max_raster_pixels)). The default pitch is raised to the floor when
+            it is finer (a huge part); any other pitch below the floor is refused
+            (:meth:`pitch_below_floor`): it asked for a resolution this part cannot have.
+        max_raster_pixels = 500_000
+            Cap on H·W of the height map. Time and memory grow with it: on the example door
+            (1000 × 800 mm) 500 k pixels cost 5–10 s of analysis, an 11 MB cached geometry and
+            1–2.6 s per preview or surface-class query; 2 M pixels cost 14–17 s, 43 MB and
+            6–13 s (``bench/bench_limits.py``, docs/benchmarks.md § Compute limits).
         edge_supersample = 4
             The distances to the outline and holes come from a coverage raster this many times
             finer (capped at 16 M pixels), so edge margins are resolved to pitch/(2·factor)
@@ -96,8 +104,8 @@ class GeometryParams:
             least 2 pixels (single-pixel specks are always dropped).
     """
 
-    pitch_mm: float = 2.0
-    max_raster_pixels: int = 2_000_000
+    pitch_mm: float = DEFAULT_PITCH_MM
+    max_raster_pixels: int = 500_000
     edge_supersample: int = 4
     mass_model: str = "surface"
     mass_points: int = 20_000
@@ -189,6 +197,18 @@ class GeometryParams:
         """Distance a feasible cup centre keeps from every graspable-area boundary:
         margin + d/2 + tolerance zone (MODEL.md §6.5)."""
         return self.edge_margin_mm + 0.5 * float(diameter_mm) + self.tolerance_zone_mm
+
+    def pitch_below_floor(self, floor_mm: float) -> InvalidInput | None:
+        """The 422 for an asked pitch finer than the part's floor ``floor_mm`` (the finest pitch
+        whose raster fits ``max_raster_pixels``), or None when the pitch stands or is the
+        default (which is raised to the floor instead)."""
+        if self.pitch_mm >= floor_mm or self.pitch_mm == DEFAULT_PITCH_MM:
+            return None
+        return InvalidInput(
+            f"pitch_mm {self.pitch_mm:g} is finer than this part can be rasterised at: its raster would exceed "
+            f"max_raster_pixels ({self.max_raster_pixels}); the finest pitch for this part is {floor_mm:g} mm",
+            errors=[{"field": "pitch_mm", "value": self.pitch_mm, "problem": "below the part's pitch floor",
+                     "limit": {"ge": floor_mm, "max_raster_pixels": self.max_raster_pixels}}])
 
     # ------------------------------------------------------------------ (de)serialisation
     def to_dict(self) -> dict[str, Any]:

@@ -169,6 +169,10 @@ def analyse_part(vertices: np.ndarray, faces: np.ndarray, params: GeometryParams
     lo = np.array([tri_f[..., 0].min(), tri_f[..., 1].min()])
     hi = np.array([tri_f[..., 0].max(), tri_f[..., 1].max()])
     raster = choose_raster(lo, hi, params.pitch_mm, params.max_raster_pixels)
+    # raised only if the asked pitch did not fit: the raised pitch is then the part's floor
+    refused = params.pitch_below_floor(raster.pitch_mm)
+    if refused is not None:
+        raise refused
     zbuf = zbuffer(tri_f, raster)
     h, w = raster.shape
     factor = max(1, min(params.edge_supersample, int(np.sqrt(_MAX_FINE_PIXELS / (h * w)))))
