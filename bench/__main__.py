@@ -1,6 +1,6 @@
 """Run benchmarks by name, each printing its table: ``python -m bench [NAME ...]``.
 
-Names: ``grid``, ``calc_http``, ``geometry``, ``ga``, ``dimensioning``; groups: ``pneumatics``
+Names: ``grid``, ``calc_http``, ``geometry``, ``ga``, ``dimensioning``, ``limits``; groups: ``pneumatics``
 (grid + calc_http, the two of issue 3), ``all`` (everything, tens of minutes). Without a name:
 ``pneumatics``. Arguments after ``--`` go to each benchmark but ``dimensioning`` (e.g. ``-- --json``).
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-BENCHMARKS = ("grid", "calc_http", "geometry", "ga", "dimensioning")
+BENCHMARKS = ("grid", "calc_http", "geometry", "ga", "dimensioning", "limits")
 GROUPS = {"pneumatics": ("grid", "calc_http"), "all": BENCHMARKS}
 
 

@@ -12,15 +12,16 @@ every class:
    budget of ``service.limits.MAX_SYNC_GA_EVALUATIONS`` is the count that costs about 2 s at
    the slowest n.
 2. The segmentation of ``POST …/segmentation`` at its largest request (32 variants).
-3. The pipeline, the diameter's surface-class areas and the PNG preview against the raster size
-   (pitch chosen so H·W is near each pixel count): what ``GeometryParams.max_raster_pixels``
-   bounds.
+3. The pipeline, the diameter's surface-class areas, the PNG preview and the pickled geometry
+   (what one geometry-cache row stores) against the raster size (pitch chosen so H·W is near each
+   pixel count): what ``GeometryParams.max_raster_pixels`` bounds.
 """
 
 from __future__ import annotations
 
 import argparse
 import io
+import pickle
 import time
 
 import numpy as np
@@ -83,18 +84,20 @@ def bench_raster(vertices, faces, pixel_counts: list[int]) -> None:
     from gripdb.core.geometry.params import GeometryParams
 
     print("\nraster size: pipeline, surface-class areas (d = 40 mm) and PNG preview")
-    print(f"{'pixels':>9} {'pitch mm':>9} {'H×W':>11} {'analyse s':>10} {'areas s':>8} {'png s':>7}")
+    print(f"{'pixels':>9} {'pitch mm':>9} {'H×W':>11} {'analyse s':>10} {'areas s':>8} {'png s':>7} {'cached MB':>10}")
     base = pipeline.analyse_part(vertices, faces, GeometryParams())
     h0, w0 = base.view.raster.shape
     for pixels in pixel_counts:
         # pitch scales with sqrt(pixels): H·W ≈ h0·w0·(2 / pitch)²
         pitch = round(2.0 * float(np.sqrt(h0 * w0 / pixels)), 3)
-        params = GeometryParams(pitch_mm=pitch, max_raster_pixels=max(pixels, 2 * h0 * w0))
+        params = GeometryParams(pitch_mm=pitch, max_raster_pixels=int(1.1 * max(pixels, h0 * w0)))
         geometry, analyse_s = _timed(lambda: pipeline.analyse_part(vertices, faces, params))
         _, areas_s = _timed(lambda: pipeline.surface_class_areas(geometry, DIAMETER_MM))
         _, png_s = _timed(lambda: preview.render_preview_png(geometry, diameter_mm=DIAMETER_MM))
+        cached_mb = len(pickle.dumps(geometry, protocol=pickle.HIGHEST_PROTOCOL)) / 1e6   # the cache row's bytes
         h, w = geometry.view.raster.shape
-        print(f"{h * w:>9} {geometry.pitch_mm:>9.3f} {f'{h}×{w}':>11} {analyse_s:>10.2f} {areas_s:>8.2f} {png_s:>7.2f}")
+        print(f"{h * w:>9} {geometry.pitch_mm:>9.3f} {f'{h}×{w}':>11} {analyse_s:>10.2f} {areas_s:>8.2f} {png_s:>7.2f} "
+              f"{cached_mb:>10.1f}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -151,7 +151,7 @@ class ComputeLimiter:
                 raise LimitExceeded(
                     f"more than {self.rate_per_min} compute requests a minute with this key "
                     f"(GRIPDB_COMPUTE_RATE_PER_MIN); retry in {wait_s} s",
-                    {"field": "X-API-Key", "problem": "rate limit",
+                    {"field": "X-API-Key", "problem": "rate limit", "retry_after_s": wait_s,
                      "limit": {"requests_per_minute": self.rate_per_min}}, retry_after_s=wait_s)
             state.tokens -= 1.0
             state.running += 1

@@ -123,7 +123,7 @@ def policy_for(method: str, path: str) -> RoutePolicy:
 
 
 def _key_kind(request: Request, key: str) -> str | None:
-    """"write", "compute" or None (not a key of this service)."""
+    """The kind of ``key``: ``"write"``, ``"compute"`` or None (not a key of this service)."""
     if key_matches(key, request.app.state.api_keys):
         return "write"
     if key_matches(key, request.app.state.compute_keys):
@@ -169,10 +169,12 @@ async def enforce_route_policy(request: Request):
     needed = policy.key
     if policy.compute_if_query and policy.compute_if_query & set(request.query_params):
         needed = "compute"
-    key = _check_key(request, needed) if needed != "none" else _open_caller(request)
+    key = _check_key(request, needed) if needed != "none" else None
     if not policy.limited:
         yield
         return
+    if needed == "none":
+        key = _open_caller(request)
     limiter: ComputeLimiter = request.app.state.compute_limiter
     with limiter.slot(key):
         yield

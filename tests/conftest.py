@@ -86,9 +86,11 @@ def session_factory(engine):
 
 @pytest.fixture
 def settings(tmp_path) -> Settings:
-    # threads instead of worker processes keep the suite fast; the fault tests use real processes
+    # threads instead of worker processes keep the suite fast; the fault tests use real processes.
+    # The compute limits are out of the way (tests send one key, some in parallel); test_policy.py
+    # tests them with its own settings.
     return Settings(data_dir=tmp_path / "data", api_keys=API_KEY, database_url="sqlite://", dask_processes=False,
-                    dask_workers=2)
+                    dask_workers=2, compute_rate_per_min=1_000_000, compute_concurrency=1000)
 
 
 @pytest.fixture

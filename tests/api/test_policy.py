@@ -152,7 +152,8 @@ def test_more_compute_requests_than_the_rate_are_429_with_retry_after(limited_cl
     # one token comes back every 60 / 3 = 20 s
     assert refused.headers["Retry-After"] == "20"
     error = refused.json()["errors"][0]
-    assert error["limit"] == {"requests_per_minute": 3} and error["problem"] == "rate limit"
+    assert error == {"field": "X-API-Key", "problem": "rate limit", "retry_after_s": 20,
+                     "limit": {"requests_per_minute": 3}}
     assert "GRIPDB_COMPUTE_RATE_PER_MIN" in refused.json()["detail"]
     # another key has its own bucket; reads are not counted
     assert client.post(url, json=body, headers={"X-API-Key": COMPUTE_KEY}).status_code == 200
