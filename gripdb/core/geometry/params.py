@@ -34,7 +34,7 @@ class GeometryParams:
         max_raster_pixels = 500_000
             Cap on H·W of the height map. Time and memory grow with it: on the example door
             (1000 × 800 mm) 500 k pixels cost 5–10 s of analysis, an 11 MB cached geometry and
-            1–2.6 s per preview or surface-class query; 2 M pixels cost 14–17 s, 43 MB and
+            1–1.8 s per preview or surface-class query; 2 M pixels cost 14–17 s, 43 MB and
             6–13 s (``bench/bench_limits.py``, docs/benchmarks.md § Compute limits).
         edge_supersample = 4
             The distances to the outline and holes come from a coverage raster this many times
