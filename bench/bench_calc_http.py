@@ -49,13 +49,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _post(conn: http.client.HTTPConnection, path: str, payload: bytes) -> tuple[int, bytes]:
-    conn.request("POST", path, body=payload, headers={"Content-Type": "application/json"})
+def _post(conn: http.client.HTTPConnection, path: str, payload: bytes, key: str = "") -> tuple[int, bytes]:
+    """POST ``payload``; ``key`` is sent as X-API-Key (the grid is a compute operation)."""
+    headers = {"Content-Type": "application/json", **({"X-API-Key": key} if key else {})}
+    conn.request("POST", path, body=payload, headers=headers)
     resp = conn.getresponse()
     return resp.status, resp.read()
 
 
-def drive(port: int, path: str, body: dict, concurrency: int, seconds: float) -> dict:
+def drive(port: int, path: str, body: dict, concurrency: int, seconds: float, key: str = "") -> dict:
     """``concurrency`` threads, one keep-alive connection each, posting for ``seconds``."""
     payload = json.dumps(body).encode()
     latencies: list[list[float]] = [[] for _ in range(concurrency)]
@@ -68,7 +70,7 @@ def drive(port: int, path: str, body: dict, concurrency: int, seconds: float) ->
         start_gate.wait()
         while time.perf_counter() < stop_at[0]:
             t0 = time.perf_counter()
-            status, _ = _post(conn, path, payload)
+            status, _ = _post(conn, path, payload, key)
             latencies[i].append(time.perf_counter() - t0)
             errors[i] += status != 200
         conn.close()
@@ -99,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("GRIPDB_")}
     env["GRIPDB_DATA_DIR"] = data_dir
+    # the per-key compute limits would measure themselves, not the grid
+    env["GRIPDB_COMPUTE_RATE_PER_MIN"], env["GRIPDB_COMPUTE_CONCURRENCY"] = "1000000", "16"
     server = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port),
                                "--log-level", "warning"], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
@@ -121,7 +125,9 @@ def main(argv: list[str] | None = None) -> int:
         status, raw = _post(conn, "/v1/calculations/air-consumption", json.dumps(AIR).encode())
         answer = json.loads(raw)
         assert status == 200 and abs(answer["air_consumption_l"] - 2.0) < 1e-9, raw
-        status, raw = _post(conn, "/v1/calculations/grid", json.dumps(grid_body()).encode())
+        with open(os.path.join(data_dir, "api-key")) as fh:       # written by the server's first start
+            key = fh.read().strip()
+        status, raw = _post(conn, "/v1/calculations/grid", json.dumps(grid_body()).encode(), key)
         assert status == 200, raw
         grid_cells = 10 * 51 * 70
         conn.close()
@@ -129,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         drive(port, "/v1/calculations/air-consumption", AIR, 2, 1.0)              # warm-up
         for c in args.concurrency:
             rows.append(drive(port, "/v1/calculations/air-consumption", AIR, c, args.seconds))
-        rows.append(drive(port, "/v1/calculations/grid", grid_body(), 2, args.seconds))
+        rows.append(drive(port, "/v1/calculations/grid", grid_body(), 2, args.seconds, key))
     finally:
         server.terminate()
         try:

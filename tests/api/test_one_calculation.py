@@ -61,7 +61,7 @@ def test_load_mode_job_and_grid_calculator_agree(client, plate_part):
     grid = entries[0]["grid"]
     request = {"configurations": [_explicit(e) for e in entries], "load": LOAD, "distribution": "rigid",
                "roughness_rz_um": 2.0, "process_time_s": body["process_time_s"], **_axes(grid)}
-    resp = client.post("/v1/calculations/grid", json=request)
+    resp = client.post("/v1/calculations/grid", json=request, headers=WRITE)
     assert resp.status_code == 200, resp.text
     answer = resp.json()
     assert answer["required_force_n"] == pytest.approx(job["result"]["required_force_n"], rel=1e-12)
@@ -83,7 +83,7 @@ def test_reference_mode_job_and_grid_calculator_agree(client, plate_part):
     request = {"configurations": [_explicit(entry)],
                "reference": {"configuration": _explicit(reference), "target_mbar": body["reference"]["target_mbar"]},
                "roughness_rz_um": 2.0, "process_time_s": body["process_time_s"], **_axes(entry["grid"])}
-    resp = client.post("/v1/calculations/grid", json=request)
+    resp = client.post("/v1/calculations/grid", json=request, headers=WRITE)
     assert resp.status_code == 200, resp.text
     answer = resp.json()
     _same_cells(entry, answer["configurations"][0])
