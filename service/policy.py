@@ -136,9 +136,8 @@ def _check_key(request: Request, needed: Key) -> str:
     key = request.headers.get(API_KEY_HEADER)
     what = "a write key" if needed == "write" else "a compute or write key"
     if not key:
-        raise Unauthorized(f"this operation needs {what} in the X-API-Key header",
-                           errors=[{"field": API_KEY_HEADER, "problem": "missing"}],
-                           headers={"WWW-Authenticate": "ApiKey"})
+        raise Unauthorized(f"this operation needs {what} in the X-API-Key header",   # + WWW-Authenticate
+                           errors=[{"field": API_KEY_HEADER, "problem": "missing"}])
     kind = _key_kind(request, key)
     if kind is None:
         raise Forbidden("the X-API-Key is not valid", errors=[{"field": API_KEY_HEADER, "problem": "not a valid key"}])
