@@ -368,7 +368,7 @@ def test_importing_an_old_export_over_a_newer_row_is_a_412_and_changes_nothing(c
     rows = {r["name"]: r for r in client.get("/v1/ejectors").json()["items"]}
     assert rows["compact-1.0"]["air_consumption_l_min"] == 50.0 and rows["compact-1.0"]["version"] == 2
     assert rows["compact-2.5"]["air_consumption_l_min"] == 180.0 and rows["compact-2.5"]["version"] == 3
-    no_column = edit_csv(old_export, lambda row: None, columns=["name", "suction_flow_l_min",
+    no_column = edit_csv(old_export, lambda _row: None, columns=["name", "suction_flow_l_min",
                                                                 "air_consumption_l_min", "max_vacuum_mbar", "source"])
     resp = client.post("/v1/ejectors:import", content=no_column, headers=CSV)
     assert resp.status_code == 200 and resp.json()["updated"] == 1, resp.text   # compact-1.0 back to 45

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import math
 
 import numpy as np
@@ -66,14 +67,14 @@ def test_no_graspable_area_for_a_huge_cup(client, plate_id):
 
 
 def test_segmentation_and_placement_on_the_plate(client, plate_id):
-    seg = client.post(f"/v1/parts/{plate_id}/segmentation", json={"cup_count": 4, "variants": 2, "diameter_mm": 40})
+    seg = client.post(f"/v1/parts/{plate_id}/segmentation", json={"cup_count": 4, "variants": 2, "diameter_mm": 40}, headers=WRITE)
     assert seg.status_code == 200, seg.text
     body = seg.json()
     assert body["center_of_mass_feasible"] is True
     assert len(body["variants"]) == 2 and body["variants"][0]["center_disc"] is True
     counts = body["variants"][0]["counts"]
     assert max(counts) - min(counts) <= 1
-    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3})
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3}, headers=WRITE)
     assert resp.status_code == 200, resp.text
     placed = resp.json()
     assert placed["feasible"] is True and len(placed["cups"]) == 4
@@ -85,7 +86,7 @@ def test_segmentation_and_placement_on_the_plate(client, plate_id):
     for cup in placed["cups"]:
         assert cup["surface_class"] == "plane" and cup["ngoi"] == 1.0
         assert abs(cup["position_mm"][2]) < 1e-6 and math.isclose(abs(cup["normal"][2]), 1.0, abs_tol=1e-6)
-    again = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3})
+    again = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 4, "diameter_mm": 40, "seed": 3}, headers=WRITE)
     assert again.json()["cups"] == placed["cups"]
 
 
@@ -98,7 +99,7 @@ def test_a_user_added_surface_class_does_not_break_placement(client, plate_id):
     gid = client.get("/v1/grippers", params={"diameter_mm": 40}).json()["items"][0]["id"]
     assert client.post("/v1/holding-factors", json={"gripper_id": gid, "surface_class": "knurled", "ngoi": 0.5},
                        headers=WRITE).status_code == 201
-    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 3, "gripper_id": gid, "seed": 3})
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 3, "gripper_id": gid, "seed": 3}, headers=WRITE)
     assert resp.status_code == 200, resp.text
     placed = resp.json()
     assert placed["feasible"] is True and {c["surface_class"] for c in placed["cups"]} == {"plane"}
@@ -170,12 +171,12 @@ def test_mesh_over_the_face_limit_is_413(settings, engine, session_factory):
 
 
 def test_placement_that_cannot_fit_says_why(client, plate_id):
-    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 24, "diameter_mm": 60})
+    resp = client.post(f"/v1/parts/{plate_id}/placements", json={"cup_count": 24, "diameter_mm": 60}, headers=WRITE)
     assert resp.status_code == 200, resp.text
     body = resp.json()
     assert body["feasible"] is False and body["reason"]
     assert client.post(f"/v1/parts/{plate_id}/placements",
-                       json={"cup_count": 2, "diameter_mm": 60, "gripper_id": 1}).status_code == 422
+                       json={"cup_count": 2, "diameter_mm": 60, "gripper_id": 1}, headers=WRITE).status_code == 422
 
 
 def test_center_of_mass_is_in_mm_whatever_the_file_units(client):
@@ -305,27 +306,72 @@ def test_a_connection_lost_during_the_cache_write_is_a_503_not_a_500(client, pla
         return real_store(session, part, params, blob)
 
     monkeypatch.setattr(part_geometry, "store_geometry_blob", store_after_losing_the_connection)
-    resp = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5})
+    resp = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5}, headers=WRITE)
     if backend == "postgresql":
         assert resp.status_code == 503, resp.text
         assert resp.headers["Retry-After"] and resp.json()["type"].endswith("database-unavailable")
     else:
         assert resp.status_code == 200, resp.text
     monkeypatch.setattr(part_geometry, "store_geometry_blob", real_store)
-    again = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5})
+    again = client.get(f"/v1/parts/{plate_id}/geometry", params={"diameter_mm": 30, "pitch_mm": 2.5}, headers=WRITE)
     assert again.status_code == 200
 
 
-def test_a_raised_pitch_is_reported(client):
-    # The raster pitch was raised silently: asked for 0.25 mm, a 1000 × 600 mm panel needs
-    # 4000 × 2400 = 9.6 M pixels > 2 M, so it was computed at a coarser pitch with no word of it.
+def test_a_pitch_below_the_parts_floor_is_422_and_the_default_pitch_is_raised(client):
+    # Asked for 0.25 mm, a 1000 × 600 mm panel needs 4000 × 2400 = 9.6 M pixels: the pitch was
+    # raised without a word, and every such pitch stored another copy of the same geometry.
+    # The floor: W·H ≤ 500 000 pixels with W ≈ 1000/p + 6 (two pad pixels a side, the lattice's
+    # first and last), H ≈ 600/p + 6, ±1 pixel: p ≥ 1.1035 mm; the pitch search rounds up to 3
+    # digits in steps of 1 %, so the floor it names lies in [1.1035, 1.125].
     panel = upload(client, stl_bytes(plate(width_mm=1000.0, height_mm=600.0, step_mm=50.0))).json()["id"]
-    fine = client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 0.25}).json()
-    assert fine["parameters"]["pitch_mm"] == 0.25
-    # the smallest pitch whose raster fits: 1000·600/p² ≤ 2e6 → p ≥ 0.548 mm (a little more for the pad)
-    assert 0.548 < fine["pitch_mm"] < 0.6
-    assert len(fine["warnings"]) == 1 and "pitch_mm raised from 0.25 to" in fine["warnings"][0]
-    assert client.get(f"/v1/parts/{panel}/geometry", params={"pitch_mm": 2.0}).json()["warnings"] == []
+    url = f"/v1/parts/{panel}/geometry"
+    resp = client.get(url, params={"pitch_mm": 0.25}, headers=WRITE)
+    assert resp.status_code == 422, resp.text
+    error = resp.json()["errors"][0]
+    assert error["field"] == "pitch_mm" and error["value"] == 0.25
+    floor = error["limit"]["ge"]
+    assert 1.1035 <= floor <= 1.125 and error["limit"]["max_raster_pixels"] == 500_000
+    at_floor = client.get(url, params={"pitch_mm": floor}, headers=WRITE).json()
+    assert at_floor["pitch_mm"] == floor and at_floor["warnings"] == []
+    assert client.get(url, params={"pitch_mm": 2.0}, headers=WRITE).json()["warnings"] == []
+    # the default (2 mm) is raised, not refused, on a part too large for it: 2000 × 1500 mm is
+    # 750 000 pixels at 2 mm; (2000/p + 6)(1500/p + 6) ≤ 500 000 → p ≥ 2.467 mm
+    big = upload(client, stl_bytes(plate(width_mm=2000.0, height_mm=1500.0, step_mm=100.0))).json()["id"]
+    doc = client.get(f"/v1/parts/{big}/geometry").json()
+    assert doc["parameters"]["pitch_mm"] == 2.0 and 2.467 <= doc["pitch_mm"] <= 2.52
+    assert len(doc["warnings"]) == 1 and "pitch_mm raised from 2 to" in doc["warnings"][0]
+
+
+def _pitch_floor_mm(span_x_mm: float, span_y_mm: float, extra_px: float, max_pixels: int = 500_000) -> float:
+    """The pitch p at which (span_x/p + extra)(span_y/p + extra) = max_pixels (a quadratic in p)."""
+    a, sx, sy = extra_px, span_x_mm, span_y_mm
+    return (a * (sx + sy) + math.sqrt((a * (sx + sy)) ** 2 + 4 * (max_pixels - a * a) * sx * sy)) / (2 * (max_pixels - a * a))
+
+
+def test_the_example_parts_pitch_floor(client):
+    # The door's raster is its bounding box in the PCA frame the geometry reports: the vertices
+    # projected on the frame's first two axes, here by numpy. Its floor lies between the pitch at
+    # which that box needs 500 000 pixels with 5 and with 7 extra pixels a row and a column
+    # (pad and lattice), the upper one raised by the search's 3-digit rounding and 1 % steps.
+    from gripdb.core.geometry.example_part import example_part_stl_bytes
+
+    data = example_part_stl_bytes()
+    door = upload(client, data, filename="door.stl").json()["id"]
+    axes = np.array(client.get(f"/v1/parts/{door}/geometry").json()["frame"]["axes"])
+    vertices = trimesh.load(io.BytesIO(data), file_type="stl", process=False).vertices
+    projected = vertices @ axes[:2].T
+    span_x, span_y = projected.max(axis=0) - projected.min(axis=0)
+    assert 990 < max(span_x, span_y) < 1100 and 780 < min(span_x, span_y) < 900     # a 1000 × 800 door
+    low, high = _pitch_floor_mm(span_x, span_y, 5), _pitch_floor_mm(span_x, span_y, 7) * 1.02
+    for pitch in (0.25, 1.0):
+        resp = client.get(f"/v1/parts/{door}/preview.png", params={"pitch_mm": pitch}, headers=WRITE)
+        assert resp.status_code == 422, resp.text
+        error = resp.json()["errors"][0]
+        assert error["field"] == "pitch_mm" and low <= error["limit"]["ge"] <= high, (low, error, high)
+        assert f"finest pitch for this part is {error['limit']['ge']:g} mm" in resp.json()["detail"]
+    seg = client.post(f"/v1/parts/{door}/segmentation", json={"cup_count": 3, "geometry": {"pitch_mm": 0.5}},
+                      headers=WRITE)
+    assert seg.status_code == 422 and seg.json()["errors"][0]["field"] == "pitch_mm"
 
 
 @pytest.mark.parametrize("scale, units, extent", [(1.0, "m", 400_000.0), (1e-4, "mm", 0.04)])
@@ -381,12 +427,19 @@ def test_a_mass_below_one_milligram_is_422(client):
 
 def test_a_synchronous_placement_over_its_evaluation_budget_is_422(client, plate_id):
     # 1000 × 1001 × 4 evaluations ran 23 s in the request thread; the schema allowed 160 M (≈ 20 min).
-    body = {"cup_count": 3, "diameter_mm": 40, "population": 1000, "generations": 1000, "variants": 4}
-    resp = client.post(f"/v1/parts/{plate_id}/placements", json=body)
-    assert resp.status_code == 422, resp.text
-    errors = resp.json()["errors"]
-    assert [e["field"] for e in errors] == ["population", "generations", "variants"]
-    assert errors[0]["limit"] == {"max_evaluations": 1_000_000} and "4004000" in resp.json()["detail"]
+    # The budget is 100 000 (about 2 s): 100 × (249 + 1) × 4 = 100 000 runs, 100 × (250 + 1) × 4 = 100 400 not.
+    for generations, evaluations in ((1000, 4_004_000), (250, 100_400)):
+        body = {"cup_count": 3, "diameter_mm": 40, "population": 1000 if generations == 1000 else 100,
+                "generations": generations, "variants": 4}
+        resp = client.post(f"/v1/parts/{plate_id}/placements", json=body, headers=WRITE)
+        assert resp.status_code == 422, resp.text
+        errors = resp.json()["errors"]
+        assert [e["field"] for e in errors] == ["population", "generations", "variants"]
+        assert errors[0]["limit"] == {"max_evaluations": 100_000}
+        assert f"= {evaluations} GA evaluations" in resp.json()["detail"]
+        assert "POST /v1/dimensionings" in resp.json()["detail"]
+    at_limit = {"cup_count": 3, "diameter_mm": 40, "population": 100, "generations": 249, "variants": 4}
+    assert client.post(f"/v1/parts/{plate_id}/placements", json=at_limit, headers=WRITE).status_code == 200
 
 
 def test_the_same_bytes_with_other_values_are_a_409_and_the_stored_part_is_kept(client, plate_id):
