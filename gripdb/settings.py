@@ -8,6 +8,10 @@ from pathlib import Path
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+#: key of ``Session.info`` holding the geometry cache's bound in bytes: the app sets it from its
+#: settings; a session without it (the command line) uses ``GRIPDB_GEOMETRY_CACHE_MAX_BYTES``
+CACHE_LIMIT_INFO = "geometry_cache_max_bytes"
+
 
 class Settings(BaseSettings):
     """Runtime configuration.
@@ -30,6 +34,8 @@ class Settings(BaseSettings):
     max_upload_bytes: int = 200_000_000
     max_mesh_faces: int = 4_000_000
     cors_origins: str = ""
+    #: bound of the geometry cache table (sum of its rows' bytes); least recently used rows go first
+    geometry_cache_max_bytes: int = Field(default=512 * 2**20, ge=0)
 
     @field_validator("api_keys")
     @classmethod

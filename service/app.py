@@ -16,7 +16,7 @@ from sqlalchemy import Engine, text
 from gripdb import __version__
 from gripdb.auth import ensure_api_keys
 from gripdb.db import make_engine, make_session_factory
-from gripdb.settings import Settings, get_settings
+from gripdb.settings import CACHE_LIMIT_INFO, Settings, get_settings
 from service.deps import reject_unknown_query_parameters
 from service.http import if_match_required_openapi
 from service.limits import BodySizeLimit
@@ -55,6 +55,8 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
         own_engine = engine is None
         app.state.engine = engine or make_engine(settings.resolved_database_url)
         app.state.session_factory = make_session_factory(app.state.engine)
+        # the geometry cache's bound from these settings, not the environment's
+        app.state.session_factory.configure(info={CACHE_LIMIT_INFO: settings.geometry_cache_max_bytes})
         app.state.api_keys = ensure_api_keys(settings)
         for hook in app.state.startup_hooks:
             await hook(app)

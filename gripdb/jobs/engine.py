@@ -13,7 +13,6 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
-import pickle
 import time
 import traceback
 from typing import Any
@@ -25,6 +24,7 @@ from gripdb.jobs import compute, service
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.base import utcnow
 from gripdb.core.geometry.params import GeometryParams
+from gripdb.core.geometry.pipeline import PartGeometry
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 from gripdb.provenance import code_version
@@ -33,14 +33,16 @@ log = logging.getLogger("gripdb.jobs")
 
 
 def _geometry_task(cached_blob: bytes | None, mesh_npz: bytes | None, geometry_params: dict[str, Any]):
-    """The part's geometry: unpickled from the cache when the coordinator found it, else analysed."""
+    """The part's geometry: decoded from the cache's bytes (``PartGeometry.to_bytes``, plain
+    arrays, never unpickled) when the coordinator found them, else analysed from the mesh."""
     if cached_blob is not None:
-        return pickle.loads(cached_blob)  # written by gripdb itself (parts.geometry / this engine)
+        return PartGeometry.from_bytes(cached_blob)
     return compute.analyse(mesh_npz, geometry_params)
 
 
-def _pickle_task(geometry) -> bytes:
-    return pickle.dumps(geometry, protocol=pickle.HIGHEST_PROTOCOL)
+def _encode_task(geometry: PartGeometry) -> bytes:
+    """The geometry as the cache stores it, encoded where it was computed."""
+    return geometry.to_bytes()
 
 
 def _configuration_task(geometry, spec: dict[str, Any]) -> dict[str, Any]:
@@ -226,7 +228,7 @@ class JobEngine:
                     await asyncio.to_thread(self._store_task, futures[future], result)
                 if blob is None:
                     try:
-                        new_blob = await client.submit(_pickle_task, geometry, retries=2)
+                        new_blob = await client.submit(_encode_task, geometry, retries=2)
                         await asyncio.to_thread(self._cache_geometry, snapshot["part"]["id"],
                                                 snapshot["geometry_params"], new_blob)
                     except Exception:  # the cache is an optimisation: the job's result does not depend on it

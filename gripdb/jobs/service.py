@@ -8,7 +8,7 @@ import json
 import uuid
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import and_, exists, func, or_, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -253,19 +253,98 @@ def gripper_rows(session: Session) -> dict[str, dict[str, set[str]]]:
     return out
 
 
+def _latest_provenance(session: Session, job_ids: list[str]) -> dict[str, dict[str, Any]]:
+    """The provenance of each job's newest result revision (jobs without a result are absent)."""
+    if not job_ids:
+        return {}
+    newest = (select(DimensioningResult.dimensioning_id, func.max(DimensioningResult.revision).label("revision"))
+              .where(DimensioningResult.dimensioning_id.in_(job_ids))
+              .group_by(DimensioningResult.dimensioning_id).subquery())
+    stmt = (select(DimensioningResult.dimensioning_id, DimensioningResult.provenance)
+            .join(newest, and_(DimensioningResult.dimensioning_id == newest.c.dimensioning_id,
+                               DimensioningResult.revision == newest.c.revision)))
+    return dict(session.execute(stmt).tuples().all())
+
+
 def job_staleness(session: Session, jobs: list[Dimensioning]) -> dict[str, list[str] | None]:
     """Per job, why its current result is stale ([] = up to date), or None without a result.
-    Reads only the provenance of each result, not the result itself."""
+    Reads only the provenance of each job's newest result, not the result itself."""
     current, rows = current_versions(session), gripper_rows(session)
-    ids = [job.id for job in jobs]
-    latest: dict[str, dict[str, Any]] = {}
-    if ids:
-        stmt = (select(DimensioningResult.dimensioning_id, DimensioningResult.provenance)
-                .where(DimensioningResult.dimensioning_id.in_(ids)).order_by(DimensioningResult.revision))
-        for job_id, prov in session.execute(stmt):
-            latest[job_id] = prov  # ordered by revision: the last one wins
-    return {job_id: None if job_id not in latest else stale_reasons(latest[job_id], current, rows)
-            for job_id in ids}
+    latest = _latest_provenance(session, [job.id for job in jobs])
+    return {job.id: None if job.id not in latest else stale_reasons(latest[job.id], current, rows) for job in jobs}
+
+
+#: orders of the job list: oldest first (the default) or newest first; ties broken by id so pages
+#: never overlap or skip a job
+JOB_SORTS = ("created_at", "-created_at")
+#: jobs whose staleness is judged per round trip when the list is filtered by ``stale``
+STALE_SCAN_BATCH = 500
+
+
+def _ordered_job_keys(session: Session, filters: list[Any], newest_first: bool):
+    """The ids of the jobs matching ``filters`` in list order, in batches of
+    :data:`STALE_SCAN_BATCH` (keyset pagination on (created_at, id): each batch is one indexed
+    query, and no more than one batch of ids is held)."""
+    created, job_id = Dimensioning.created_at, Dimensioning.id
+    order = (created.desc(), job_id.desc()) if newest_first else (created.asc(), job_id.asc())
+    last = None
+    while True:
+        stmt = select(created, job_id).where(*filters)
+        if last is not None:
+            after = (or_(created < last[0], and_(created == last[0], job_id < last[1])) if newest_first
+                     else or_(created > last[0], and_(created == last[0], job_id > last[1])))
+            stmt = stmt.where(after)
+        keys = session.execute(stmt.order_by(*order).limit(STALE_SCAN_BATCH)).all()
+        if not keys:
+            return
+        yield [k.id for k in keys]
+        last = keys[-1]
+
+
+def list_jobs(session: Session, *, part_id: int | None = None, status: str | None = None,
+              stale: bool | None = None, sort: str = "created_at", limit: int = 50, offset: int = 0
+              ) -> tuple[list[Dimensioning], int, dict[str, list[str] | None]]:
+    """One page of the job list: (jobs of the page, total matching, staleness of the page's jobs
+    as :func:`job_staleness`). ``part_id`` and ``status`` filter, count and page in SQL; only the
+    page's rows are loaded.
+
+    ``stale`` is not a column: a result is stale by comparing its provenance (JSON: row versions,
+    code versions) with the tables now (:func:`stale_reasons`). With it, the jobs that can match
+    (for ``stale=true`` those with a result, an SQL ``EXISTS``) are scanned in list order,
+    :data:`STALE_SCAN_BATCH` ids and newest provenances per round trip: the time grows with the
+    number of such jobs, the memory with the batch, and still only the page's job rows are
+    loaded. A job without a result counts as not stale."""
+    if sort not in JOB_SORTS:
+        raise ValueError(f"sort must be one of {JOB_SORTS}")
+    filters: list[Any] = []
+    if part_id is not None:
+        filters.append(Dimensioning.part_id == part_id)
+    if status is not None:
+        filters.append(Dimensioning.status == status)
+    newest_first = sort.startswith("-")
+    if stale is None:
+        total = session.scalar(select(func.count()).select_from(Dimensioning).where(*filters))
+        order = ((Dimensioning.created_at.desc(), Dimensioning.id.desc()) if newest_first
+                 else (Dimensioning.created_at.asc(), Dimensioning.id.asc()))
+        page = list(session.execute(select(Dimensioning).where(*filters).order_by(*order)
+                                    .limit(limit).offset(offset)).scalars())
+        return page, total, job_staleness(session, page)
+    if stale:
+        filters.append(exists().where(DimensioningResult.dimensioning_id == Dimensioning.id))
+    current, rows = current_versions(session), gripper_rows(session)
+    total, page_reasons = 0, {}
+    for batch in _ordered_job_keys(session, filters, newest_first):
+        latest = _latest_provenance(session, batch)
+        for job_id in batch:
+            reasons = None if job_id not in latest else stale_reasons(latest[job_id], current, rows)
+            if bool(reasons) != stale:
+                continue
+            if offset <= total < offset + limit:
+                page_reasons[job_id] = reasons
+            total += 1
+    by_id = {job.id: job for job in session.execute(
+        select(Dimensioning).where(Dimensioning.id.in_(list(page_reasons)))).scalars()} if page_reasons else {}
+    return [by_id[job_id] for job_id in page_reasons], total, page_reasons
 
 
 def start_revision(session: Session, job: Dimensioning) -> None:

@@ -42,7 +42,9 @@ class PartFile(Base):
 
 
 class GeometryCache(Base):
-    """Derived geometry of a part for one parameter set (pickled core object, our own bytes)."""
+    """Derived geometry of a part for one parameter set: ``PartGeometry.to_bytes`` (npz of plain
+    arrays and JSON, read without unpickling). ``size_bytes`` and ``last_used_at`` bound the
+    table (``GRIPDB_GEOMETRY_CACHE_MAX_BYTES``, least recently used rows evicted first)."""
 
     __tablename__ = "geometry_cache"
     __table_args__ = (UniqueConstraint("part_id", "params_key", name="uq_geometry_cache_key"),)
@@ -52,4 +54,6 @@ class GeometryCache(Base):
     params_key: Mapped[str] = mapped_column(String(64))
     code_version: Mapped[str] = mapped_column(String(32))
     data: Mapped[bytes] = mapped_column(LargeBinary)
+    size_bytes: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[dt.datetime] = mapped_column(UTCDateTime(), default=utcnow)
+    last_used_at: Mapped[dt.datetime] = mapped_column(UTCDateTime(), default=utcnow, index=True)

@@ -4,11 +4,10 @@ synchronous placement of one (n, d) for the placements endpoint."""
 from __future__ import annotations
 
 import logging
-import pickle
 from typing import Any
 
 import numpy as np
-from sqlalchemy import select
+from sqlalchemy import delete, select, update
 from sqlalchemy.exc import IntegrityError, OperationalError
 from sqlalchemy.orm import Session
 
@@ -17,7 +16,9 @@ from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import InvalidInput
 from gripdb.models import GeometryCache, Part
+from gripdb.models.base import utcnow
 from gripdb.parts import service as parts
+from gripdb.settings import CACHE_LIMIT_INFO, get_settings
 
 log = logging.getLogger(__name__)
 
@@ -31,6 +32,12 @@ def params_for(part: Part, overrides: dict[str, Any]) -> GeometryParams:
     return GeometryParams(**values)
 
 
+def cache_max_bytes(session: Session) -> int:
+    """Bound on the summed ``size_bytes`` of every geometry cache row of the database."""
+    limit = session.info.get(CACHE_LIMIT_INFO)
+    return get_settings().geometry_cache_max_bytes if limit is None else int(limit)
+
+
 def _cache_row(session: Session, part: Part, params: GeometryParams) -> tuple[str, GeometryCache | None]:
     """The cache key of ``part`` under ``params`` and its row, if any."""
     key = parts.params_key(params.to_dict())
@@ -39,24 +46,78 @@ def _cache_row(session: Session, part: Part, params: GeometryParams) -> tuple[st
     return key, row
 
 
-def cached_geometry_blob(session: Session, part: Part, params: GeometryParams) -> bytes | None:
-    """The pickled geometry of ``part`` under ``params`` computed by this code version, if cached."""
+def _touch(session: Session, row_id: int) -> None:
+    """Mark a cache row used now (the eviction order), in a transaction of its own: in the
+    request's transaction the row lock would be held until that request ends, and concurrent
+    placements of the same part (seconds of GA each) would queue behind one another on it."""
+    bind = session.get_bind()
+    try:
+        with bind.begin() as conn:
+            conn.execute(update(GeometryCache).where(GeometryCache.id == row_id).values(last_used_at=utcnow()))
+    except OperationalError as exc:  # a busy SQLite file: the row keeps its older use time
+        log.warning("geometry cache row %s not marked used (%s)", row_id, exc.orig)
+
+
+def _cached(session: Session, part: Part, params: GeometryParams) -> tuple[bytes, pipeline.PartGeometry] | None:
+    """The cached bytes of ``part`` under ``params`` by this code version and the geometry they
+    decode to, or None. Bytes that do not decode (a row of another format, a pickle, tampered
+    with) are a miss: they are read with ``allow_pickle=False`` and never executed."""
     _, row = _cache_row(session, part, params)
-    return row.data if row is not None and row.code_version == code_version() else None
+    if row is None or row.code_version != code_version():
+        return None
+    try:
+        geometry = pipeline.PartGeometry.from_bytes(row.data)
+    except pipeline.StoredGeometryError as exc:
+        log.warning("geometry cache row %s of part %s ignored: %s", row.id, part.id, exc)
+        return None
+    _touch(session, row.id)
+    return row.data, geometry
+
+
+def cached_geometry_blob(session: Session, part: Part, params: GeometryParams) -> bytes | None:
+    """The stored geometry (:meth:`~gripdb.core.geometry.pipeline.PartGeometry.to_bytes`) of
+    ``part`` under ``params`` computed by this code version, if cached and readable."""
+    cached = _cached(session, part, params)
+    return None if cached is None else cached[0]
+
+
+def _evict(session: Session, limit_bytes: int) -> None:
+    """Delete the least recently used rows until the rows left sum to at most ``limit_bytes``."""
+    rows = session.execute(select(GeometryCache.id, GeometryCache.size_bytes)
+                           .order_by(GeometryCache.last_used_at.desc(), GeometryCache.id.desc())).all()
+    kept, evicted = 0, []
+    for row_id, size in rows:
+        if kept + size <= limit_bytes:
+            kept += size
+        else:
+            evicted.append(row_id)
+    if evicted:
+        session.execute(delete(GeometryCache).where(GeometryCache.id.in_(evicted)))
+        log.info("geometry cache: %d least recently used rows evicted (bound %d bytes)", len(evicted), limit_bytes)
 
 
 def store_geometry_blob(session: Session, part: Part, params: GeometryParams, blob: bytes) -> bool:
-    """Cache pickled geometry, best effort: True when it was stored. A concurrent writer of the
-    same key wins harmlessly. A database that refuses the write (SQLite refuses at once a
-    transaction that has read and wants to write while another connection writes; found by
-    fuzzing as a 503 on a GET) costs only the cache: the geometry is computed and answered."""
+    """Cache stored geometry bytes, best effort: True when they were stored. The least recently
+    used rows are evicted so that the cache stays within :func:`cache_max_bytes`; bytes larger
+    than the whole bound are not stored. A concurrent writer of the same key wins harmlessly. A
+    database that refuses the write (SQLite refuses at once a transaction that has read and wants
+    to write while another connection writes; found by fuzzing as a 503 on a GET) costs only
+    the cache: the geometry is computed and answered."""
+    limit = cache_max_bytes(session)
+    if len(blob) > limit:
+        log.info("geometry of part %s (%d bytes) not cached: above the cache bound of %d bytes",
+                 part.id, len(blob), limit)
+        return False
     try:
         with session.begin_nested():
             key, row = _cache_row(session, part, params)
             if row is not None:
-                row.data, row.code_version = blob, code_version()
+                row.data, row.code_version, row.size_bytes, row.last_used_at = blob, code_version(), len(blob), utcnow()
             else:
-                session.add(GeometryCache(part_id=part.id, params_key=key, code_version=code_version(), data=blob))
+                session.add(GeometryCache(part_id=part.id, params_key=key, code_version=code_version(), data=blob,
+                                          size_bytes=len(blob), last_used_at=utcnow()))
+            session.flush()
+            _evict(session, limit)
     except IntegrityError:  # the same key was cached concurrently: theirs is as good
         return False
     except OperationalError as exc:
@@ -69,12 +130,12 @@ def store_geometry_blob(session: Session, part: Part, params: GeometryParams, bl
 
 def analysed(session: Session, part: Part, params: GeometryParams) -> pipeline.PartGeometry:
     """The part's geometry under ``params``, from the cache or computed and cached."""
-    blob = cached_geometry_blob(session, part, params)
-    if blob is not None:
-        return pickle.loads(blob)  # our own bytes, written below or by the job engine
+    cached = _cached(session, part, params)
+    if cached is not None:
+        return cached[1]
     vertices, faces = parts.load_mesh(session, part)
     geometry = pipeline.analyse_part(vertices, faces, params)
-    store_geometry_blob(session, part, params, pickle.dumps(geometry, protocol=pickle.HIGHEST_PROTOCOL))
+    store_geometry_blob(session, part, params, geometry.to_bytes())
     return geometry
 
 

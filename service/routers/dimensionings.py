@@ -3,7 +3,6 @@
 from typing import Annotated, Any, Literal, Optional
 
 from fastapi import APIRouter, FastAPI, Header, Query, Request, Response
-from sqlalchemy import select
 
 from gripdb.jobs import service as jobs
 from gripdb.jobs.schemas import DimensioningRequest
@@ -103,21 +102,16 @@ async def create_dimensioning(body: DimensioningRequest, request: Request, respo
 @router.get("/v1/dimensionings", operation_id="list_dimensionings", response_model=JobPage)
 def list_dimensionings(session: SessionDep, part_id: Annotated[Optional[int], Query(ge=1, le=DB_INT_MAX)] = None,
                        status: Optional[Literal["queued", "running", "succeeded", "failed"]] = None,
-                       stale: Optional[bool] = None, limit: Annotated[int, Query(ge=1, le=500)] = 50,
-                       offset: Offset = 0):
-    stmt = select(Dimensioning).order_by(Dimensioning.created_at)
-    if part_id is not None:
-        stmt = stmt.where(Dimensioning.part_id == part_id)
-    if status is not None:
-        stmt = stmt.where(Dimensioning.status == status)
-    rows = list(session.execute(stmt).scalars())
-    staleness = jobs.job_staleness(session, rows)
-    if stale is not None:
-        # a job without a result counts as not stale
-        rows = [j for j in rows if bool(staleness[j.id]) == stale]
-    page = rows[offset:offset + limit]
+                       stale: Optional[bool] = None,
+                       sort: Annotated[Literal["created_at", "-created_at"], Query(
+                           description="created_at: oldest first; -created_at: newest first")] = "created_at",
+                       limit: Annotated[int, Query(ge=1, le=500)] = 50, offset: Offset = 0):
+    """Jobs without their results, one page. ``total`` counts every job matching the filters; a
+    job without a result counts as not stale."""
+    page, total, staleness = jobs.list_jobs(session, part_id=part_id, status=status, stale=stale, sort=sort,
+                                            limit=limit, offset=offset)
     return JobPage(items=[_job_out(session, j, with_result=False, stale=staleness[j.id]) for j in page],
-                   total=len(rows), limit=limit, offset=offset)
+                   total=total, limit=limit, offset=offset)
 
 
 @router.get("/v1/dimensionings/{job_id}", operation_id="get_dimensioning", response_model=JobOut,

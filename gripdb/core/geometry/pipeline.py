@@ -7,18 +7,24 @@
     variants = segment_part(geometry, grid, n_segments=4, n_variants=3)
     points, normals = to_original(geometry, cups_xy_mm)
 
-Everything here is array-in / array-out; :class:`PartGeometry` is a picklable bundle of a few
-rasters (≈ 25 bytes per pixel) that can be cached per (part, params) and sent to workers.
+Everything here is array-in / array-out; :class:`PartGeometry` is a bundle of a few rasters
+(≈ 25 bytes per pixel) that is cached per (part, params) and sent to workers as
+:meth:`PartGeometry.to_bytes`: an npz archive of plain arrays and JSON, read back without
+unpickling anything (a cache row is data, never code).
 Frame coordinates are those of the grip frame: origin at the centre of mass, z towards the
 gripper (MODEL.md §6.3), raster convention of :mod:`gripdb.core.types`.
 """
 
 from __future__ import annotations
 
+import io
+import json
+import zipfile
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import shapely
 from shapely.geometry import MultiPolygon
 
 from gripdb.core.geometry import classify as _classify
@@ -35,6 +41,16 @@ from gripdb.errors import InvalidInput
 
 
 _MAX_FINE_PIXELS = 16_000_000   # cap of the supersampled coverage raster (edge distances)
+#: format tag of :meth:`PartGeometry.to_bytes`; bytes of another format are refused, not guessed at
+STORED_FORMAT = "gripdb.PartGeometry/1"
+_STORED_ARRAYS = ("frame_origin_mm", "frame_axes", "pca_origin_mm", "pca_axes", "centroid_mm", "center_of_mass_mm",
+                  "principal_variances_mm2", "height_mm", "normal", "exclusion", "boundary_distance_mm",
+                  "gable_line", "mass_points_xy_mm", "outline_wkb", "meta_json")
+
+
+class StoredGeometryError(ValueError):
+    """Bytes that are not a :meth:`PartGeometry.to_bytes` archive of this format (a corrupt or
+    foreign cache row, a pickle): the caller computes the geometry instead."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +87,75 @@ class PartGeometry:
     outline: MultiPolygon
     mass_points_xy_mm: np.ndarray
     extra: dict[str, Any] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ storage
+    def to_bytes(self) -> bytes:
+        """The geometry as an uncompressed npz archive (``np.savez``): every array as it is (the
+        rasters, frames, mass points), the outline as WKB (exact doubles) and the scalars, the
+        params and ``extra`` as one JSON document. Inverse: :meth:`from_bytes`. Uncompressed: the
+        rasters are mostly distinct floats, so zlib saves little and costs a second per 10 M
+        pixels on every cache write."""
+        view, raster = self.view, self.view.raster
+        meta = {"format": STORED_FORMAT, "params": self.params.to_dict(), "grip_side": self.grip_side,
+                "side_graspable_area_mm2": self.side_graspable_area_mm2, "surface_area_mm2": self.surface_area_mm2,
+                "n_faces": self.n_faces, "n_degenerate_faces": self.n_degenerate_faces,
+                "raster": {"origin_mm": list(raster.origin_mm), "pitch_mm": raster.pitch_mm,
+                           "shape": list(raster.shape)},
+                "crease_angle_deg": view.crease_angle_deg, "extra": self.extra}
+        arrays = {"frame_origin_mm": self.frame.origin_mm, "frame_axes": self.frame.axes,
+                  "pca_origin_mm": self.pca_frame.origin_mm, "pca_axes": self.pca_frame.axes,
+                  "centroid_mm": self.centroid_mm, "center_of_mass_mm": self.center_of_mass_mm,
+                  "principal_variances_mm2": self.principal_variances_mm2,
+                  "height_mm": view.height_mm, "normal": view.normal, "exclusion": view.exclusion,
+                  "boundary_distance_mm": view.boundary_distance_mm, "gable_line": view.gable_line,
+                  "mass_points_xy_mm": self.mass_points_xy_mm,
+                  "outline_wkb": np.frombuffer(shapely.to_wkb(self.outline), dtype=np.uint8),
+                  "meta_json": np.frombuffer(json.dumps(meta, allow_nan=False).encode(), dtype=np.uint8)}
+        buffer = io.BytesIO()
+        np.savez(buffer, **{name: np.asarray(value) for name, value in arrays.items()})
+        return buffer.getvalue()
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> "PartGeometry":
+        """Inverse of :meth:`to_bytes`. Reads with ``allow_pickle=False``: a payload that is not
+        plain arrays (a pickle, an object array) raises :class:`StoredGeometryError` and nothing in
+        it is executed; so do a missing entry, another format tag and rasters whose shapes differ
+        from the recorded raster's."""
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as archive:
+                if not isinstance(archive, np.lib.npyio.NpzFile) or set(archive.files) != set(_STORED_ARRAYS):
+                    raise StoredGeometryError("not a stored PartGeometry archive")
+                a = {name: archive[name] for name in _STORED_ARRAYS}
+            meta = json.loads(a["meta_json"].tobytes().decode())
+            if meta.get("format") != STORED_FORMAT:
+                raise StoredGeometryError(f"stored geometry of format {meta.get('format')!r}, not {STORED_FORMAT}")
+            r = meta["raster"]
+            raster = RasterFrame(origin_mm=(float(r["origin_mm"][0]), float(r["origin_mm"][1])),
+                                 pitch_mm=float(r["pitch_mm"]), shape=(int(r["shape"][0]), int(r["shape"][1])))
+            for name in ("height_mm", "exclusion", "boundary_distance_mm", "gable_line"):
+                if a[name].shape != raster.shape:
+                    raise StoredGeometryError(f"{name} has shape {a[name].shape}, the raster {raster.shape}")
+            if a["normal"].shape != (*raster.shape, 3):
+                raise StoredGeometryError(f"normal has shape {a['normal'].shape}, the raster {raster.shape}")
+            outline = shapely.from_wkb(a["outline_wkb"].tobytes())
+            if not isinstance(outline, MultiPolygon):
+                raise StoredGeometryError(f"the outline is a {outline.geom_type}, not a MultiPolygon")
+            view = SideView(raster=raster, height_mm=a["height_mm"], normal=a["normal"], exclusion=a["exclusion"],
+                            boundary_distance_mm=a["boundary_distance_mm"], gable_line=a["gable_line"],
+                            crease_angle_deg=float(meta["crease_angle_deg"]))
+            return cls(params=GeometryParams.from_dict(meta["params"]),
+                       frame=Frame(a["frame_origin_mm"], a["frame_axes"]),
+                       pca_frame=Frame(a["pca_origin_mm"], a["pca_axes"]), grip_side=str(meta["grip_side"]),
+                       side_graspable_area_mm2={str(k): float(v) for k, v in meta["side_graspable_area_mm2"].items()},
+                       surface_area_mm2=float(meta["surface_area_mm2"]), centroid_mm=a["centroid_mm"],
+                       center_of_mass_mm=a["center_of_mass_mm"], principal_variances_mm2=a["principal_variances_mm2"],
+                       n_faces=int(meta["n_faces"]), n_degenerate_faces=int(meta["n_degenerate_faces"]), view=view,
+                       outline=outline, mass_points_xy_mm=a["mass_points_xy_mm"], extra=dict(meta["extra"]))
+        except StoredGeometryError:
+            raise
+        except (ValueError, KeyError, TypeError, IndexError, OSError, EOFError, zipfile.BadZipFile,
+                shapely.errors.GEOSException, InvalidInput) as exc:
+            raise StoredGeometryError(f"not a stored PartGeometry ({type(exc).__name__}: {exc})") from None
 
     # ------------------------------------------------------------------ shortcuts
     @property
