@@ -263,7 +263,7 @@ def _latest_provenance(session: Session, job_ids: list[str]) -> dict[str, dict[s
     stmt = (select(DimensioningResult.dimensioning_id, DimensioningResult.provenance)
             .join(newest, and_(DimensioningResult.dimensioning_id == newest.c.dimensioning_id,
                                DimensioningResult.revision == newest.c.revision)))
-    return dict(session.execute(stmt).tuples().all())
+    return {job_id: prov for job_id, prov in session.execute(stmt)}
 
 
 def job_staleness(session: Session, jobs: list[Dimensioning]) -> dict[str, list[str] | None]:
