@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from alembic import command
 from alembic.config import Config
 
-MIGRATIONS_DIR = Path(__file__).resolve().parent.parent / "migrations"
+#: the checkout's migrations; an installed (non-editable) package, as in the Docker image, is told
+#: where they are by GRIPDB_MIGRATIONS_DIR
+MIGRATIONS_DIR = Path(os.environ.get("GRIPDB_MIGRATIONS_DIR") or Path(__file__).resolve().parent.parent / "migrations")
 
 
 def alembic_config(url: str) -> Config:
     if not MIGRATIONS_DIR.is_dir():
         raise RuntimeError(f"migrations not found at {MIGRATIONS_DIR}: install gripdb from a checkout "
-                           "(pip install -e .)")
+                           "(pip install -e .) or set GRIPDB_MIGRATIONS_DIR")
     cfg = Config()
     cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
     cfg.set_main_option("file_template", "%%(year)d%%(month).2d%%(day).2d_%%(rev)s_%%(slug)s")
