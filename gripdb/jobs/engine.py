@@ -158,11 +158,17 @@ class JobEngine:
             service.mark(session, job, status="running", started_at=job.started_at or utcnow(),
                          attempts=job.attempts + 1, progress_done=len(done))
             pending = [(t.id, service.task_spec(job.request, snapshot, t)) for t in tasks if t.status != "done"]
-            part = parts.get_part(session, job.part_id)
-            blob = part_geometry.cached_geometry_blob(session, part, GeometryParams.from_dict(snapshot["geometry_params"]))
-            # the mesh is only needed (and shipped to the workers) when the geometry is not cached
-            mesh_npz = None if (blob is not None or not pending) else parts.stored_mesh_npz(session, part)
-            return job.request, snapshot, blob, mesh_npz, pending
+            return job.request, snapshot, pending
+
+    def _geometry_input(self, part_id: int, geometry_params: dict[str, Any]) -> tuple[bytes | None, bytes | None]:
+        """(cached geometry bytes, None) or (None, the stored mesh): the mesh is only shipped to
+        the workers when the geometry is not cached. A transaction of its own that writes nothing:
+        reading the cache marks the row used from another connection, which SQLite would make
+        wait behind :meth:`_prepare`'s writes."""
+        with self.session_factory() as session:
+            part = parts.get_part(session, part_id)
+            blob = part_geometry.cached_geometry_blob(session, part, GeometryParams.from_dict(geometry_params))
+            return (blob, None) if blob is not None else (None, parts.stored_mesh_npz(session, part))
 
     def _cache_geometry(self, part_id: int, geometry_params: dict[str, Any], blob: bytes) -> None:
         with self.session_factory() as session, session.begin():
@@ -210,10 +216,12 @@ class JobEngine:
     async def _run(self, job_id: str) -> None:
         started = time.perf_counter()
         try:
-            request, snapshot, blob, mesh_npz, pending = await asyncio.to_thread(self._prepare, job_id)
+            request, snapshot, pending = await asyncio.to_thread(self._prepare, job_id)
             if pending:
                 from distributed import as_completed
 
+                blob, mesh_npz = await asyncio.to_thread(self._geometry_input, snapshot["part"]["id"],
+                                                         snapshot["geometry_params"])
                 client = await self.ensure_client()
                 # broadcast: a copy on every worker, so a killed worker does not lose the input
                 data = await client.scatter(blob if blob is not None else mesh_npz, broadcast=True)
@@ -223,7 +231,11 @@ class JobEngine:
                 futures = {client.submit(_configuration_task, geometry, spec, retries=2,
                                          key=f"config-{job_id}-{task_id}-{time.time_ns()}"): task_id
                            for task_id, spec in pending}
-                async for future in as_completed(list(futures)):
+                # the client's own loop: without it as_completed follows the process's default
+                # client, and another client opened and closed in this process (a diagnostic, a
+                # test's observer) left every running job waiting for ever (found by the
+                # external-cluster test)
+                async for future in as_completed(list(futures), loop=client.loop):
                     result = await future
                     await asyncio.to_thread(self._store_task, futures[future], result)
                 if blob is None:

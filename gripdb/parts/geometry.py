@@ -46,15 +46,34 @@ def _cache_row(session: Session, part: Part, params: GeometryParams) -> tuple[st
     return key, row
 
 
+#: longest wait for the lock that marking a cache row used needs (a best-effort write)
+_TOUCH_LOCK_TIMEOUT_MS = 1000
+
+
 def _touch(session: Session, row_id: int) -> None:
-    """Mark a cache row used now (the eviction order), in a transaction of its own: in the
-    request's transaction the row lock would be held until that request ends, and concurrent
-    placements of the same part (seconds of GA each) would queue behind one another on it."""
+    """Mark a cache row used now (the eviction order), best effort, in a short transaction of its
+    own: in the request's transaction the row lock would be held until that request ends, and
+    concurrent placements of the same part (seconds of GA each) would queue behind one another
+    on it. Waits at most :data:`_TOUCH_LOCK_TIMEOUT_MS` for the lock (a SQLite file another
+    connection is writing, a row a transaction is rewriting), then leaves the older time."""
     bind = session.get_bind()
     try:
-        with bind.begin() as conn:
-            conn.execute(update(GeometryCache).where(GeometryCache.id == row_id).values(last_used_at=utcnow()))
-    except OperationalError as exc:  # a busy SQLite file: the row keeps its older use time
+        with bind.connect() as conn:
+            sqlite = conn.dialect.name == "sqlite"
+            if sqlite:
+                busy_timeout_ms = int(conn.exec_driver_sql("PRAGMA busy_timeout").scalar())
+                conn.exec_driver_sql(f"PRAGMA busy_timeout = {_TOUCH_LOCK_TIMEOUT_MS}")
+            else:
+                conn.exec_driver_sql(f"SET LOCAL lock_timeout = {_TOUCH_LOCK_TIMEOUT_MS}")
+            try:
+                conn.execute(update(GeometryCache).where(GeometryCache.id == row_id).values(last_used_at=utcnow()))
+                conn.commit()
+            finally:
+                if sqlite:   # the pooled connection's own timeout again
+                    conn.rollback()
+                    conn.exec_driver_sql(f"PRAGMA busy_timeout = {busy_timeout_ms}")
+                    conn.commit()
+    except OperationalError as exc:
         log.warning("geometry cache row %s not marked used (%s)", row_id, exc.orig)
 
 

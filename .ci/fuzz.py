@@ -1,0 +1,170 @@
+"""Bounded fuzzing of the real service, a regression guard run by .ci/run after pytest.
+
+For each backend of GRIPDB_TEST_BACKENDS (default sqlite,postgresql): start `gripdb serve` on a
+free loopback port with a fresh data directory (PostgreSQL: a fresh database
+``gripdb_fuzz_<random>`` on GRIPDB_TEST_PG_URL's server, dropped afterwards), then run
+schemathesis 4.x with every check and the examples, coverage, fuzzing and stateful phases,
+GRIPDB_FUZZ_EXAMPLES (default 5) generated cases per operation and phase. The amount of work is
+fixed by that count and the seed, not by the clock (schemathesis' ``--max-time`` splits a budget
+between the phases and skipped fuzzing and stateful testing when coverage took it all on a loaded
+machine); GRIPDB_FUZZ_TIMEOUT_S (default 300) bounds each backend's run. Any failed check (a 5xx,
+a response that breaks its schema, an undeclared status or content type, ...), an errored
+request or a phase that did not run fails it.
+
+    .venv/bin/python .ci/fuzz.py            # both backends
+    GRIPDB_TEST_BACKENDS=sqlite GRIPDB_FUZZ_EXAMPLES=3 .venv/bin/python .ci/fuzz.py
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import secrets
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+import uuid
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BIN = Path(sys.executable).parent
+PG_ADMIN_URL = os.environ.get("GRIPDB_TEST_PG_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
+BACKENDS = [b.strip() for b in os.environ.get("GRIPDB_TEST_BACKENDS", "sqlite,postgresql").split(",") if b.strip()]
+EXAMPLES = int(os.environ.get("GRIPDB_FUZZ_EXAMPLES", "5"))
+TIMEOUT_S = int(os.environ.get("GRIPDB_FUZZ_TIMEOUT_S", "300"))
+SEED = os.environ.get("GRIPDB_FUZZ_SEED", "20261217")
+CONFIG = Path(__file__).resolve().parent / "schemathesis.toml"
+#: a response slower than this fails the run (schemathesis' max_response_time). Generous: the
+#: coverage phase asks for the smallest pitch (0.25 mm: the example part's geometry is a 2 M pixel
+#: raster, 15–25 s on a loaded 2-core machine), which is synchronous by design
+MAX_RESPONSE_TIME_S = 60
+REQUEST_TIMEOUT_S = 120
+START_TIMEOUT_S = 120
+
+# Checks left out, by name, and why (docs/model.md and README state the rules they trip on):
+EXCLUDED_CHECKS = [
+    # ST202 "schema-valid request rejected": the service refuses, by design, requests that the
+    # OpenAPI schema cannot express as invalid: a write whose If-Match names another version
+    # (412), cross-field rules (rz_max_um > rz_min_um, gripper_ids or diameters_mm, a reference's
+    # Δp below ambient: 422), references to rows that do not exist, CSV bodies whose rows break
+    # the table's rules. Each is a clear 4xx problem document, which the other checks still test.
+    "positive_data_acceptance",
+]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _pg_database():
+    from sqlalchemy import create_engine, text
+
+    name = f"gripdb_fuzz_{uuid.uuid4().hex[:12]}"
+    admin = create_engine(PG_ADMIN_URL, isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(text(f'CREATE DATABASE "{name}"'))
+
+    def drop() -> None:
+        with admin.connect() as conn:
+            conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+        admin.dispose()
+
+    return PG_ADMIN_URL.rsplit("/", 1)[0] + f"/{name}", drop
+
+
+def _wait_ready(port: int, server: subprocess.Popen, log: Path) -> None:
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while True:
+        if server.poll() is not None:
+            raise RuntimeError(f"gripdb serve exited with {server.returncode}:\n{log.read_text()[-3000:]}")
+        try:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/readyz", timeout=2) as resp:
+                if resp.status == 200:
+                    return
+        except OSError:
+            pass
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"gripdb serve was not ready within {START_TIMEOUT_S} s:\n{log.read_text()[-3000:]}")
+        time.sleep(0.5)
+
+
+def fuzz(backend: str, work: Path) -> int:
+    """Schemathesis' exit status against a fresh server of ``backend``."""
+    work.mkdir()
+    key = "fuzz-" + secrets.token_hex(16)
+    env = {**os.environ, "GRIPDB_API_KEYS": key, "GRIPDB_DASK_WORKERS": "1"}
+    env.pop("GRIPDB_DATABASE_URL", None)
+    drop = None
+    if backend == "postgresql":
+        env["GRIPDB_DATABASE_URL"], drop = _pg_database()
+    elif backend != "sqlite":
+        raise ValueError(f"unknown backend {backend}")
+    port = _free_port()
+    log = work / "server.log"
+    with open(log, "wb") as out:
+        server = subprocess.Popen([str(BIN / "gripdb"), "serve", "--host", "127.0.0.1", "--port", str(port),
+                                   "--data-dir", str(work / "data")], stdout=out, stderr=subprocess.STDOUT,
+                                  env=env, cwd=work)
+    try:
+        _wait_ready(port, server, log)
+        command = [str(BIN / "schemathesis"), "--no-color", "--config-file", str(CONFIG),
+                   "run", f"http://127.0.0.1:{port}/openapi.json",
+                   "--checks", "all", "--exclude-checks", ",".join(EXCLUDED_CHECKS),
+                   "--phases", "examples,coverage,fuzzing,stateful", "--max-examples", str(EXAMPLES),
+                   "--seed", SEED, "--workers", "1", "--request-timeout", str(REQUEST_TIMEOUT_S),
+                   "--max-response-time", str(MAX_RESPONSE_TIME_S),
+                   "--header", f"X-API-Key: {key}",
+                   "--report", "junit", "--report-dir", str(work / "report")]
+        print(f"fuzz[{backend}]: {EXAMPLES} cases per operation and phase against http://127.0.0.1:{port} "
+              f"(seed {SEED})", flush=True)
+        output = work / "schemathesis.log"
+        with open(output, "w") as out:
+            run = subprocess.Popen(command, cwd=work, stdout=out, stderr=subprocess.STDOUT, text=True)
+            try:
+                returncode = run.wait(timeout=TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                run.kill()
+                run.wait()
+                returncode = None
+        report = output.read_text()
+        print(report, flush=True)
+        if returncode is None:
+            print(f"fuzz[{backend}]: schemathesis did not finish within {TIMEOUT_S} s", file=sys.stderr)
+            return 1
+        skipped = [phase for phase in ("Coverage", "Fuzzing", "Stateful")
+                   if not re.search(rf"^\s*(✅|❌) {phase}$", report, re.MULTILINE)]
+        if skipped:
+            print(f"fuzz[{backend}]: phases {', '.join(skipped)} did not run", file=sys.stderr)
+            return 1
+        return returncode
+    finally:
+        server.terminate()
+        try:
+            server.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait(timeout=30)
+        if drop is not None:
+            drop()
+
+
+def main() -> int:
+    failed = []
+    with tempfile.TemporaryDirectory(prefix="gripdb-fuzz-") as tmp:
+        for backend in BACKENDS:
+            if fuzz(backend, Path(tmp) / backend) != 0:
+                failed.append(backend)
+    if failed:
+        print(f"fuzz: schemathesis failed against {', '.join(failed)}", file=sys.stderr)
+        return 1
+    print(f"fuzz: no failure against {', '.join(BACKENDS)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
