@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+from gripdb.models.jobs import FINISHED, JobStatus
+
 
 def _range(text: str) -> dict:
     try:
@@ -93,7 +95,7 @@ async def _run_jobs(settings, factory, job_ids: list[str], parallel: int | None,
                     bar.total = total
                 bar.n = done
                 bar.refresh()
-                if all(j.status in ("succeeded", "failed") for j in jobs):
+                if all(j.status in FINISHED for j in jobs):
                     break
                 await asyncio.sleep(0.2)
     finally:
@@ -101,15 +103,15 @@ async def _run_jobs(settings, factory, job_ids: list[str], parallel: int | None,
 
 
 def cmd_dimension(args) -> int:
-    from gripdb.cli import _session, _settings, prepare_database
+    from gripdb.commands import open_database, prepare_database, settings_for
     from gripdb.errors import GripdbError
     from gripdb.jobs import service
     from gripdb.jobs.schemas import DimensioningRequest
     from gripdb.parts import service as parts
 
-    settings = _settings(args)
+    settings = settings_for(args)
     prepare_database(settings, quiet=True)
-    engine, factory = _session(settings)
+    engine, factory = open_database(settings)
     body = {"cup_counts": args.cup_counts, "diameters_mm": args.diameters_mm,
             "reference": _parse_reference(args.reference),
             "pressure_grid": {"target_mbar": args.target_mbar, "minimum_mbar": args.minimum_mbar},
@@ -145,12 +147,12 @@ def cmd_dimension(args) -> int:
         print(json.dumps(out, indent=2))
     else:
         _print_summary(out, time.perf_counter() - started)
-    return 0 if out["status"] == "succeeded" else 1
+    return 0 if out["status"] == JobStatus.SUCCEEDED else 1
 
 
 def _print_summary(job: dict, seconds: float) -> None:
     print(f"job {job['id']}: {job['status']} in {seconds:.1f} s")
-    if job["status"] != "succeeded":
+    if job["status"] != JobStatus.SUCCEEDED:
         print(f"  error: {job['error']}")
         return
     best, ref, sav = job["result"]["best"], job["result"]["reference"], job["result"]["savings"]
@@ -171,13 +173,13 @@ def _print_summary(job: dict, seconds: float) -> None:
 
 
 def cmd_recalculate(args) -> int:
-    from gripdb.cli import _session, _settings, prepare_database
+    from gripdb.commands import open_database, prepare_database, settings_for
     from gripdb.jobs import service
     from gripdb.jobs.recalc import start_recalculation
 
-    settings = _settings(args)
+    settings = settings_for(args)
     prepare_database(settings, quiet=True)
-    engine, factory = _session(settings)
+    engine, factory = open_database(settings)
     with factory() as session, session.begin():
         elsewhere = service.unfinished_jobs(session)      # before this command queues any
         rec = start_recalculation(session, args.scope)
@@ -196,7 +198,7 @@ def cmd_recalculate(args) -> int:
     with factory() as session:
         statuses = [service.get_job(session, j).status for j in job_ids]
     engine.dispose()
-    ok = statuses.count("succeeded")
+    ok = statuses.count(JobStatus.SUCCEEDED)
     print(f"gripdb: recalculated {len(job_ids)} job(s) in {time.perf_counter() - started:.1f} s: "
           f"{ok} succeeded, {len(job_ids) - ok} failed; earlier results kept")
     return 0 if ok == len(job_ids) else 1

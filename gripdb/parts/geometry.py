@@ -11,7 +11,7 @@ from sqlalchemy import delete, select, update
 from sqlalchemy.exc import IntegrityError, OperationalError
 from sqlalchemy.orm import Session
 
-from gripdb.provenance import code_version
+from gripdb.provenance import geometry_version
 from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import InvalidInput
@@ -82,7 +82,7 @@ def _cached(session: Session, part: Part, params: GeometryParams) -> tuple[bytes
     decode to, or None. Bytes that do not decode (a row of another format, a pickle, tampered
     with) are a miss: they are read with ``allow_pickle=False`` and never executed."""
     _, row = _cache_row(session, part, params)
-    if row is None or row.code_version != code_version():
+    if row is None or row.code_version != geometry_version():
         return None
     try:
         geometry = pipeline.PartGeometry.from_bytes(row.data)
@@ -131,9 +131,9 @@ def store_geometry_blob(session: Session, part: Part, params: GeometryParams, bl
         with session.begin_nested():
             key, row = _cache_row(session, part, params)
             if row is not None:
-                row.data, row.code_version, row.size_bytes, row.last_used_at = blob, code_version(), len(blob), utcnow()
+                row.data, row.code_version, row.size_bytes, row.last_used_at = blob, geometry_version(), len(blob), utcnow()
             else:
-                session.add(GeometryCache(part_id=part.id, params_key=key, code_version=code_version(), data=blob,
+                session.add(GeometryCache(part_id=part.id, params_key=key, code_version=geometry_version(), data=blob,
                                           size_bytes=len(blob), last_used_at=utcnow()))
             session.flush()
             _evict(session, limit)
@@ -177,8 +177,7 @@ def pitch_warnings(geometry: pipeline.PartGeometry) -> list[str]:
             f"max_raster_pixels ({geometry.params.max_raster_pixels}); areas and edges are resolved to {used:g} mm"]
 
 
-def geometry_document(geometry: pipeline.PartGeometry, diameter_mm: float | None,
-                      ngoi_by_class: dict[str, float] | None = None) -> dict[str, Any]:
+def geometry_document(geometry: pipeline.PartGeometry, diameter_mm: float | None) -> dict[str, Any]:
     """The JSON of ``GET /v1/parts/{id}/geometry``."""
     summary = geometry.summary()
     doc = {
