@@ -112,8 +112,10 @@ class PartGeometry:
                   "mass_points_xy_mm": self.mass_points_xy_mm,
                   "outline_wkb": np.frombuffer(shapely.to_wkb(self.outline), dtype=np.uint8),
                   "meta_json": np.frombuffer(json.dumps(meta, allow_nan=False).encode(), dtype=np.uint8)}
+        # Any: numpy's stub types **kwds as the arrays but also offers allow_pickle by keyword
+        entries: dict[str, Any] = {name: np.asarray(value) for name, value in arrays.items()}
         buffer = io.BytesIO()
-        np.savez(buffer, **{name: np.asarray(value) for name, value in arrays.items()})
+        np.savez(buffer, **entries)
         return buffer.getvalue()
 
     @classmethod
