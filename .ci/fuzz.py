@@ -94,11 +94,28 @@ def _wait_ready(port: int, server: subprocess.Popen, log: Path) -> None:
         time.sleep(0.5)
 
 
+def _upload_plate(port: int, key: str) -> None:
+    """Part 1 for the fuzzer: a flat 120 × 80 mm plate of 192 triangles."""
+    import requests
+
+    sys.path.insert(0, str(ROOT))
+    from tests.meshes import plate, stl_bytes
+
+    resp = requests.post(f"http://127.0.0.1:{port}/v1/parts", headers={"X-API-Key": key}, timeout=60,
+                         files={"file": ("plate.stl", stl_bytes(plate(120.0, 80.0, 10.0)), "application/octet-stream")},
+                         data={"name": "fuzz plate", "units": "mm", "roughness_rz_um": "2.0", "mass_kg": "0.5"})
+    if resp.status_code != 201 or resp.json()["id"] != 1:
+        raise RuntimeError(f"the fuzzer's part was not stored as part 1: {resp.status_code} {resp.text[:500]}")
+
+
 def fuzz(backend: str, work: Path) -> int:
     """Schemathesis' exit status against a fresh server of ``backend``."""
     work.mkdir()
     key = "fuzz-" + secrets.token_hex(16)
-    env = {**os.environ, "GRIPDB_API_KEYS": key, "GRIPDB_DASK_WORKERS": "1"}
+    # the face limit keeps the example door (≥ 50 000 faces) out: every geometry request with other
+    # parameters analyses the part anew, 2–20 s for the door at the smallest pitch, and the
+    # coverage phase alone asks for hundreds; a small plate (_upload_plate) stands in for it
+    env = {**os.environ, "GRIPDB_API_KEYS": key, "GRIPDB_DASK_WORKERS": "1", "GRIPDB_MAX_MESH_FACES": "20000"}
     env.pop("GRIPDB_DATABASE_URL", None)
     drop = None
     if backend == "postgresql":
@@ -113,6 +130,7 @@ def fuzz(backend: str, work: Path) -> int:
                                   env=env, cwd=work)
     try:
         _wait_ready(port, server, log)
+        _upload_plate(port, key)
         command = [str(BIN / "schemathesis"), "--no-color", "--config-file", str(CONFIG),
                    "run", f"http://127.0.0.1:{port}/openapi.json",
                    "--checks", "all", "--exclude-checks", ",".join(EXCLUDED_CHECKS),
