@@ -8,6 +8,10 @@ from pathlib import Path
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+#: key of ``Session.info`` holding the geometry cache's bound in bytes: the app sets it from its
+#: settings; a session without it (the command line) uses ``GRIPDB_GEOMETRY_CACHE_MAX_BYTES``
+CACHE_LIMIT_INFO = "geometry_cache_max_bytes"
+
 
 class Settings(BaseSettings):
     """Runtime configuration.
@@ -37,6 +41,8 @@ class Settings(BaseSettings):
     compute_keys: str = ""
     compute_rate_per_min: int = Field(default=30, ge=1, le=1_000_000)
     compute_concurrency: int = Field(default=1, ge=1, le=1000)
+    #: bound of the geometry cache table (sum of its rows' bytes); least recently used rows go first
+    geometry_cache_max_bytes: int = Field(default=512 * 2**20, ge=0)
 
     @field_validator("api_keys", "compute_keys")
     @classmethod

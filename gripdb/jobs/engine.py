@@ -13,7 +13,6 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
-import pickle
 import time
 import traceback
 from typing import Any
@@ -25,6 +24,7 @@ from gripdb.jobs import compute, service
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.base import utcnow
 from gripdb.core.geometry.params import GeometryParams
+from gripdb.core.geometry.pipeline import PartGeometry
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 from gripdb.provenance import code_version
@@ -33,14 +33,16 @@ log = logging.getLogger("gripdb.jobs")
 
 
 def _geometry_task(cached_blob: bytes | None, mesh_npz: bytes | None, geometry_params: dict[str, Any]):
-    """The part's geometry: unpickled from the cache when the coordinator found it, else analysed."""
+    """The part's geometry: decoded from the cache's bytes (``PartGeometry.to_bytes``, plain
+    arrays, never unpickled) when the coordinator found them, else analysed from the mesh."""
     if cached_blob is not None:
-        return pickle.loads(cached_blob)  # written by gripdb itself (parts.geometry / this engine)
+        return PartGeometry.from_bytes(cached_blob)
     return compute.analyse(mesh_npz, geometry_params)
 
 
-def _pickle_task(geometry) -> bytes:
-    return pickle.dumps(geometry, protocol=pickle.HIGHEST_PROTOCOL)
+def _encode_task(geometry: PartGeometry) -> bytes:
+    """The geometry as the cache stores it, encoded where it was computed."""
+    return geometry.to_bytes()
 
 
 def _configuration_task(geometry, spec: dict[str, Any]) -> dict[str, Any]:
@@ -156,11 +158,17 @@ class JobEngine:
             service.mark(session, job, status="running", started_at=job.started_at or utcnow(),
                          attempts=job.attempts + 1, progress_done=len(done))
             pending = [(t.id, service.task_spec(job.request, snapshot, t)) for t in tasks if t.status != "done"]
-            part = parts.get_part(session, job.part_id)
-            blob = part_geometry.cached_geometry_blob(session, part, GeometryParams.from_dict(snapshot["geometry_params"]))
-            # the mesh is only needed (and shipped to the workers) when the geometry is not cached
-            mesh_npz = None if (blob is not None or not pending) else parts.stored_mesh_npz(session, part)
-            return job.request, snapshot, blob, mesh_npz, pending
+            return job.request, snapshot, pending
+
+    def _geometry_input(self, part_id: int, geometry_params: dict[str, Any]) -> tuple[bytes | None, bytes | None]:
+        """(cached geometry bytes, None) or (None, the stored mesh): the mesh is only shipped to
+        the workers when the geometry is not cached. A transaction of its own that writes nothing:
+        reading the cache marks the row used from another connection, which SQLite would make
+        wait behind :meth:`_prepare`'s writes."""
+        with self.session_factory() as session:
+            part = parts.get_part(session, part_id)
+            blob = part_geometry.cached_geometry_blob(session, part, GeometryParams.from_dict(geometry_params))
+            return (blob, None) if blob is not None else (None, parts.stored_mesh_npz(session, part))
 
     def _cache_geometry(self, part_id: int, geometry_params: dict[str, Any], blob: bytes) -> None:
         with self.session_factory() as session, session.begin():
@@ -208,10 +216,12 @@ class JobEngine:
     async def _run(self, job_id: str) -> None:
         started = time.perf_counter()
         try:
-            request, snapshot, blob, mesh_npz, pending = await asyncio.to_thread(self._prepare, job_id)
+            request, snapshot, pending = await asyncio.to_thread(self._prepare, job_id)
             if pending:
                 from distributed import as_completed
 
+                blob, mesh_npz = await asyncio.to_thread(self._geometry_input, snapshot["part"]["id"],
+                                                         snapshot["geometry_params"])
                 client = await self.ensure_client()
                 # broadcast: a copy on every worker, so a killed worker does not lose the input
                 data = await client.scatter(blob if blob is not None else mesh_npz, broadcast=True)
@@ -221,12 +231,16 @@ class JobEngine:
                 futures = {client.submit(_configuration_task, geometry, spec, retries=2,
                                          key=f"config-{job_id}-{task_id}-{time.time_ns()}"): task_id
                            for task_id, spec in pending}
-                async for future in as_completed(list(futures)):
+                # the client's own loop: without it as_completed follows the process's default
+                # client, and another client opened and closed in this process (a diagnostic, a
+                # test's observer) left every running job waiting for ever (found by the
+                # external-cluster test)
+                async for future in as_completed(list(futures), loop=client.loop):
                     result = await future
                     await asyncio.to_thread(self._store_task, futures[future], result)
                 if blob is None:
                     try:
-                        new_blob = await client.submit(_pickle_task, geometry, retries=2)
+                        new_blob = await client.submit(_encode_task, geometry, retries=2)
                         await asyncio.to_thread(self._cache_geometry, snapshot["part"]["id"],
                                                 snapshot["geometry_params"], new_blob)
                     except Exception:  # the cache is an optimisation: the job's result does not depend on it
