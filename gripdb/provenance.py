@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from gripdb import __version__
 
-GEOMETRY_VERSION = "g1"
+GEOMETRY_VERSION = "g2"
 MODEL_VERSION = "m1"
 
 

@@ -67,7 +67,25 @@ def geometry_outputs() -> dict[str, Any]:
                    "projected_area_mm2": summary["projected_area_mm2"],
                    "graspable_area_mm2": summary["graspable_area_mm2"],
                    "surface_classes_mm2": pipeline.surface_class_areas(geometry, GRIPPER["diameter_mm"]),
-                   "feasible_centres": int(np.count_nonzero(grid.feasible))})
+                   "feasible_centres": int(np.count_nonzero(grid.feasible)),
+                   "large_part": _large_part_outputs()})
+
+
+def _large_part_outputs() -> dict[str, Any]:
+    """A 6 m × 4.5 m plate at the default pitch: its raster would exceed the pipeline's pixel cap,
+    so the pitch actually used (and what follows from it) records the cap."""
+    from tests.meshes import plate
+
+    mesh = plate(6000.0, 4500.0, 500.0)
+    vertices, _, _ = _moved(np.asarray(mesh.vertices, dtype=float))
+    geometry = pipeline.analyse_part(vertices, np.asarray(mesh.faces), GeometryParams(mass_points=2000))
+    return {"pitch_mm": geometry.pitch_mm, "graspable_area_mm2": geometry.summary()["graspable_area_mm2"]}
+
+
+def _moved(vertices: np.ndarray) -> tuple[np.ndarray, Any, Any]:
+    from tests.core.geometry.meshes import moved
+
+    return moved(vertices)
 
 
 def model_outputs() -> dict[str, Any]:
