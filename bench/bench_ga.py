@@ -75,10 +75,10 @@ def synthetic_door(diameter_mm: float, pitch_mm: float = 2.0):
 
 def segment(grid: PlacementGrid, mass_xy_mm: np.ndarray, n_cups: int, n_variants: int = 1,
             r_max_factor: float = 0.5):
-    """A plain rendering of MODEL.md §6.7 for the benchmark: equal-count polar sectors about the
+    """A plain rendering of docs/model.md §6.7 for the benchmark: equal-count polar sectors about the
     centre of mass (a central disc first when the centre of mass is feasible). Returns
     ``(P_I (V, N, 2), r_max (V, N))`` with r_max = ``r_max_factor`` × the radius of a disc of
-    segment area (MODEL.md's default factor: 0.5)."""
+    segment area (docs/model.md's default factor: 0.5)."""
     from gripdb.core.placement import RasterLookup
 
     com = np.asarray(grid.center_of_mass_xy_mm)
@@ -107,7 +107,7 @@ def segment(grid: PlacementGrid, mass_xy_mm: np.ndarray, n_cups: int, n_variants
     return np.array(out), np.full((n_variants, n_cups), r_max)
 
 
-#: r_max used by the benchmark, as a multiple of MODEL.md's default (half the radius of a disc
+#: r_max used by the benchmark, as a multiple of docs/model.md's default (half the radius of a disc
 #: of the segment's area). With the default, the sector centroids next to the window have no
 #: feasible centre within reach for several n, and an impossible problem benchmarks nothing.
 R_MAX_FACTOR = 2.0

@@ -1,4 +1,4 @@
-"""Benchmark: the geometry pipeline (MODEL.md §6.1–§6.7) on synthetic scanned sheets.
+"""Benchmark: the geometry pipeline (docs/model.md §6.1–§6.7) on synthetic scanned sheets.
 
     python -m bench.bench_geometry [--sizes 10000,100000,1000000,2000000] [--diameter-mm 40]
 

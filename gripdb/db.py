@@ -12,7 +12,7 @@ SQLITE_BUSY_TIMEOUT_S = 30
 
 def make_engine(url: str, **kwargs) -> Engine:
     """Create an engine; ``pool_pre_ping`` so a database restart does not fail the first request
-    on every pooled connection (ENGINEERING.md)."""
+    on every pooled connection (docs/engineering.md)."""
     if url.startswith("sqlite"):
         kwargs.setdefault("connect_args", {"check_same_thread": False, "timeout": SQLITE_BUSY_TIMEOUT_S})
         engine = create_engine(url, pool_pre_ping=True, **kwargs)

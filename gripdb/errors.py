@@ -7,7 +7,7 @@ from __future__ import annotations
 from gripdb.core.errors import GripdbError, InvalidInput, PayloadTooLarge, UnsupportedMediaType
 
 __all__ = ["GripdbError", "InvalidInput", "PayloadTooLarge", "UnsupportedMediaType", "NotFound", "Conflict",
-           "PreconditionFailed", "PreconditionRequired", "Unauthorized", "Forbidden", "invalid"]
+           "PreconditionFailed", "PreconditionRequired", "Busy", "Unauthorized", "Forbidden", "invalid"]
 
 
 class NotFound(GripdbError):
@@ -24,6 +24,11 @@ class PreconditionFailed(GripdbError):
 
 class PreconditionRequired(GripdbError):
     """A write to an existing row that does not say which version it is based on."""
+
+
+class Busy(GripdbError):
+    """A write that has to wait for another (a bulk import holds the data set's lock): try again
+    after ``retry_after_s``."""
 
 
 class Unauthorized(GripdbError):

@@ -69,7 +69,7 @@ RoughnessRzUm = Annotated[float, Field(ge=0.0, le=1000.0, description="the part'
 LeakScaling = Literal["inverse", "linear"]
 Distribution = Literal["sum", "rigid"]
 
-# --- hoses (MODEL.md §2) --------------------------------------------------------------------
+# --- hoses (docs/model.md §2) --------------------------------------------------------------------
 #: ≥ 0.5 mm: the model counts a hose's volume, not its flow resistance, so a hair-thin hose would
 #: look like a saving (5e-324 mm "won" with less air than the 6 mm default).
 HoseInnerDiameterMm = Annotated[float, Field(ge=0.5, le=100.0)]
@@ -98,7 +98,7 @@ Coordinate = Annotated[float, Field(ge=-1e5, le=1e5)]
 PositionMm = Annotated[list[Coordinate], Field(min_length=2, max_length=3)]
 AirSpecificEnergy = Annotated[float, Field(ge=0.0, le=10.0, description="e_air, kWh per normal m³")]
 
-# --- the genetic algorithm (MODEL.md §6.8) -------------------------------------------------------
+# --- the genetic algorithm (docs/model.md §6.8) -------------------------------------------------------
 Population = Annotated[int, Field(ge=4, le=1000)]
 POPULATION_DEFAULT = ga.DEFAULT_POPULATION
 Generations = Annotated[int, Field(ge=1, le=5000)]
@@ -117,7 +117,7 @@ ROBUSTNESS_SAMPLES_DEFAULT = 200
 PlacementToleranceMm = Annotated[float, Field(ge=0.0, le=100.0)]
 PLACEMENT_TOLERANCE_DEFAULT = robustness.DEFAULT_TOLERANCE_MM
 
-# --- geometry (MODEL.md §6.4–6.5); None = the part's or the pipeline's default ----------------------
+# --- geometry (docs/model.md §6.4–6.5); None = the part's or the pipeline's default ----------------------
 GripSide = Literal["auto", "+z", "-z"]
 TiltLimitDeg = Annotated[float, Field(gt=0.0, le=89.0)]
 MarginMm = Annotated[float, Field(ge=0.0, le=500.0)]
@@ -126,7 +126,7 @@ GEOMETRY_DEFAULTS = GeometryParams()
 
 
 class GeometryOptions(StrictInput):
-    """Geometry parameters a request may set (MODEL.md §6.4–6.5); unset ones are the part's
+    """Geometry parameters a request may set (docs/model.md §6.4–6.5); unset ones are the part's
     (grip side) or the pipeline's defaults."""
 
     grip_side: GripSide | None = Field(None, description="default: the part's")

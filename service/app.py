@@ -36,7 +36,7 @@ ROUTER_MODULES = (
 
 TAGS = [
     {"name": "grippers", "description": "Suction cups and their dimensions"},
-    {"name": "surface-classes", "description": "Vocabulary of surface geometries (MODEL.md §1)"},
+    {"name": "surface-classes", "description": "Vocabulary of surface geometries (docs/model.md §1)"},
     {"name": "holding-factors", "description": "nGOI per gripper and surface class"},
     {"name": "leakage-rates", "description": "Pressure-drop rate per gripper and roughness range"},
     {"name": "ejectors", "description": "Vacuum generators"},
@@ -92,7 +92,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
                        upload_limit=settings.max_upload_bytes)
     origins = [o.strip() for o in settings.cors_origins.split(",") if o.strip()]
     if origins:
-        # listed origins only: "*" with credentials would let any site in (ENGINEERING.md)
+        # listed origins only: "*" with credentials would let any site in (docs/engineering.md)
         app.add_middleware(CORSMiddleware, allow_origins=origins, allow_methods=["*"], allow_headers=["*"],
                            # the headers a page reads: an ETag for If-Match, a created row's Location,
                            # a result's staleness, a list's total, a busy writer's wait, a CSV's name

@@ -2,7 +2,7 @@
 
 One handler per error family. Validation errors are sanitised before they are echoed: a
 non-finite number (``NaN``, ``Infinity``, ``1e309``) in the request cannot be serialised as
-JSON, which is what turned such input into a 500 with the stock handler (ENGINEERING.md).
+JSON, which is what turned such input into a 500 with the stock handler (docs/engineering.md).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gripdb.db import is_lock_timeout
-from gripdb.errors import (Conflict, Forbidden, GripdbError, InvalidInput, NotFound, PayloadTooLarge,
+from gripdb.errors import (Busy, Conflict, Forbidden, GripdbError, InvalidInput, NotFound, PayloadTooLarge,
                            PreconditionFailed, PreconditionRequired, Unauthorized, UnsupportedMediaType)
 from gripdb.validation import BOUND_KEYS, error_fields, error_limit
 
@@ -57,6 +57,7 @@ ERROR_STATUS: dict[type[GripdbError], tuple[int, str, str]] = {
     Forbidden: (403, "Forbidden", "forbidden"),
     PayloadTooLarge: (413, "Payload too large", "payload-too-large"),
     UnsupportedMediaType: (415, "Unsupported media type", "unsupported-media-type"),
+    Busy: (503, "Busy", "busy"),
     GripdbError: (400, "Bad request", "bad-request"),
 }
 

@@ -24,7 +24,7 @@ from gripdb.errors import (
     InvalidInput,
     NotFound,
     PreconditionFailed,
-    ServiceUnavailable,
+    Busy,
 )
 from gripdb.models import DatasetState, Gripper, LeakageRate, RowRevision, SurfaceClass
 from gripdb.models.base import utcnow
@@ -67,10 +67,10 @@ def _update_dataset_state(session: Session, increment: int) -> int:
                                  .values(version=DatasetState.version + increment))
     except OperationalError as exc:
         if is_lock_timeout(exc):
-            raise ServiceUnavailable(
+            raise Busy(
                 f"another write to the data tables (e.g. a CSV import) is in progress; retry in {BUSY_WAIT_S} s",
                 errors=[{"field": "dataset", "problem": "busy", "limit": {"wait_s": BUSY_WAIT_S}}],
-                headers={"Retry-After": str(BUSY_WAIT_S)}) from None
+                retry_after_s=BUSY_WAIT_S) from None
         raise
     finally:
         if dialect == "sqlite":

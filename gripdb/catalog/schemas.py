@@ -30,7 +30,7 @@ CupDiameterMm = Annotated[float, Field(ge=0.1, le=2000)]
 EffectiveAreaMm2 = Annotated[float, Field(ge=0.005, le=4e6)]
 #: an ejector flow, l/min
 FlowLMin = Annotated[float, Field(ge=0.001, le=100000)]
-#: nGOI (MODEL.md §1: 0 < nGOI ≤ 1.5); below 0.001 a cup holds nothing worth computing
+#: nGOI (docs/model.md §1: 0 < nGOI ≤ 1.5); below 0.001 a cup holds nothing worth computing
 Ngoi = Annotated[float, Field(ge=0.001, le=1.5, description="force on this geometry / manufacturer's force")]
 #: ids are 32-bit integers in every database; larger values are rejected, not overflowed
 DB_INT_MAX = 2**31 - 1
@@ -91,7 +91,7 @@ class GripperOut(_Out):
 
 
 def suction_area_mm2(diameter_mm: float, effective_area_mm2: float | None) -> float:
-    """The stored effective area, else the circle's π·d²/4 (MODEL.md §1)."""
+    """The stored effective area, else the circle's π·d²/4 (docs/model.md §1)."""
     return effective_area_mm2 if effective_area_mm2 is not None else math.pi * diameter_mm ** 2 / 4.0
 
 

@@ -1,6 +1,6 @@
 """Holding force: what one cup can hold, what the part needs, and how the load is shared.
 
-MODEL.md §1. Units throughout: pressure differences Δp in mbar (vacuum below ambient), areas in
+docs/model.md §1. Units throughout: pressure differences Δp in mbar (vacuum below ambient), areas in
 mm², lengths in mm, forces in N, mass in kg, accelerations in m/s², angles in degrees.
 
 ``1 mbar = 100 Pa`` and ``1 mm² = 1e-6 m²``, hence ``F[N] = Δp[mbar] · A[mm²] · 1e-4`` and the
@@ -69,7 +69,7 @@ def cup_area_mm2(diameter_mm: npt.ArrayLike) -> npt.NDArray[np.float64]:
 
 
 def theoretical_force_n(vacuum_mbar: npt.ArrayLike, area_mm2: npt.ArrayLike) -> npt.NDArray[np.float64]:
-    """Theoretical holding force ``F_th = Δp · A`` (MODEL.md §1), in N.
+    """Theoretical holding force ``F_th = Δp · A`` (docs/model.md §1), in N.
 
     vacuum_mbar : float or array, mbar;  area_mm2 : float or array, mm²  (broadcast together).
     Check: 600 mbar on d = 60 mm (2827.4 mm²) gives 169.6 N.
@@ -81,7 +81,7 @@ def theoretical_force_n(vacuum_mbar: npt.ArrayLike, area_mm2: npt.ArrayLike) -> 
 
 def achievable_force_n(vacuum_mbar: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike
                        ) -> npt.NDArray[np.float64]:
-    """Achievable force on the real object ``F = nGOI · Δp · A`` (MODEL.md §1), in N.
+    """Achievable force on the real object ``F = nGOI · Δp · A`` (docs/model.md §1), in N.
 
     ngoi : dimensionless gripper-object interaction factor (1 = manufacturer's value).
     All arguments broadcast together.
@@ -186,7 +186,7 @@ def reference_required_force_n(reference_vacuum_mbar: float, reference_ngoi: npt
 
 def oversizing_factor(ngoi: npt.ArrayLike, area_mm2: npt.ArrayLike, reference_ngoi: npt.ArrayLike,
                       reference_area_mm2: npt.ArrayLike) -> float:
-    """Oversizing factor ``k = Σ nGOI_i·A_i / Σ_ref nGOI·A0`` (MODEL.md §1, a Decision).
+    """Oversizing factor ``k = Σ nGOI_i·A_i / Σ_ref nGOI·A0`` (docs/model.md §1, a Decision).
 
     ngoi, area_mm2 : (n,) per cup of the configuration (or scalars, broadcast);
     reference_ngoi, reference_area_mm2 : (n0,) per cup of the reference (or scalars).
@@ -281,7 +281,7 @@ def _cup_arrays(area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike, n: int | None = No
 
 def rigid_load_distribution_n(required_force_n: float, area_mm2: npt.ArrayLike, positions_mm: npt.ArrayLike,
                               load_point_mm: npt.ArrayLike = (0.0, 0.0)) -> tuple[npt.NDArray[np.float64], float]:
-    """Normal load per cup for a rigid gripper body on cups of stiffness ∝ area (MODEL.md §1).
+    """Normal load per cup for a rigid gripper body on cups of stiffness ∝ area (docs/model.md §1).
 
     ``F_i = A_i·(α + β·(p_i − p̄))`` with ``p̄ = Σ A_i p_i / Σ A_i`` the area centroid of the cups.
     In that frame the force balance decouples from the moments:
@@ -290,7 +290,7 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2: npt.ArrayLike, 
     - moments about the load point ``c``: ``Σ F_i (p_i − c) = 0``  →  ``J β = F (c − p̄)``,
       with ``J = Σ A_i (p_i − p̄)(p_i − p̄)ᵀ`` the 2×2 area second moment of the cup layout.
 
-    (Equivalent to the ``α + β_x x_i + β_y y_i`` form of MODEL.md with the origin moved.)
+    (Equivalent to the ``α + β_x x_i + β_y y_i`` form of docs/model.md with the origin moved.)
     **Singular layouts**, by a criterion on the layout alone (scale-, rotation- and, for rank 1,
     translation-free): with ``λ_1 ≥ λ_2`` the eigenvalues of J, an axis is not carried when
     ``λ_2 ≤ 10⁻¹² λ_1`` (rms width of the layout across its long axis ≤ 10⁻⁶ of its rms length:
@@ -381,7 +381,7 @@ def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np
 def load_share(required_force_n: float, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike, *,
                distribution: Distribution = "rigid", positions_mm: npt.ArrayLike | None = None,
                load_point_mm: npt.ArrayLike = (0.0, 0.0)) -> LoadShare:
-    """Share ``required_force_n`` among the cups and derive the required vacuum Δp_req (MODEL.md §1).
+    """Share ``required_force_n`` among the cups and derive the required vacuum Δp_req (docs/model.md §1).
 
     - ``"sum"``: every cup at the same vacuum, ``Δp_req = F_req / Σ nGOI_i·A_i`` (paper's rule);
       cup i then carries ``F_req · nGOI_i A_i / Σ nGOI·A``.
@@ -425,7 +425,7 @@ def rigid_required_vacuum_mbar(required_force_n: float, area_mm2: npt.ArrayLike,
                                positions_mm: npt.ArrayLike, load_point_mm: npt.ArrayLike = (0.0, 0.0)
                                ) -> npt.NDArray[np.float64]:
     """Δp_req of the rigid distribution for S layouts of the same n cups at once (e.g. the
-    perturbed placements of MODEL.md §6.9): ``max_i F_i / (nGOI_i·A_i)`` per layout, as
+    perturbed placements of docs/model.md §6.9): ``max_i F_i / (nGOI_i·A_i)`` per layout, as
     :func:`load_share` with ``"rigid"``, and ``inf`` where the layout tilts (cannot carry the
     load's moment, so no vacuum holds the part).
 

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-#: The surface-class vocabulary of MODEL.md §1, in code order. Code -1 = ungraspable.
+#: The surface-class vocabulary of docs/model.md §1, in code order. Code -1 = ungraspable.
 SURFACE_CLASSES: tuple[str, ...] = (
     "plane", "gable", "convex_dome", "concave_dome", "convex_arc", "concave_arc",
 )
@@ -52,7 +52,7 @@ class PlacementGrid:
     """What the placement optimiser needs to know about a part for one cup diameter.
 
     feasible : (H, W) bool   pixel centre is an admissible cup centre for this diameter:
-                             inside the graspable area eroded by d/2 + tolerance (MODEL.md §6.5)
+                             inside the graspable area eroded by d/2 + tolerance (docs/model.md §6.5)
                              AND on a graspable surface class with an nGOI row (nGOI > 0)
     ngoi     : (H, W) float  nGOI of this gripper on the surface class under a cup centred
                              there (0 where ungraspable or no nGOI row exists)

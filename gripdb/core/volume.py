@@ -1,4 +1,4 @@
-"""Dead volume of a gripping system: the air the ejector has to pump out (MODEL.md §2).
+"""Dead volume of a gripping system: the air the ejector has to pump out (docs/model.md §2).
 
 All cups hang on one central vacuum distributor, one hose each (paper §3):
 
@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from gripdb.core.errors import InvalidInput
 
-#: Defaults of MODEL.md §2. The paper's 85 cm³ reference volume is 3 m of 8/6 mm tubing.
+#: Defaults of docs/model.md §2. The paper's 85 cm³ reference volume is 3 m of 8/6 mm tubing.
 DEFAULT_HOSE_INNER_DIAMETER_MM = 6.0
 DEFAULT_EXTRA_HOSE_LENGTH_MM = 100.0
 DEFAULT_DISTRIBUTOR_VOLUME_CM3 = 40.0
@@ -79,7 +79,7 @@ def dead_volume_cm3(cup_positions_mm: npt.ArrayLike, cup_internal_volume_cm3: np
                     extra_hose_length_mm: float = DEFAULT_EXTRA_HOSE_LENGTH_MM,
                     distributor_volume_cm3: float = DEFAULT_DISTRIBUTOR_VOLUME_CM3,
                     fitting_volume_cm3: float = DEFAULT_FITTING_VOLUME_CM3) -> float | npt.NDArray[np.float64]:
-    """Total dead volume of the gripping system, cm³ (MODEL.md §2).
+    """Total dead volume of the gripping system, cm³ (docs/model.md §2).
 
     ``V = V_dist + Σ_i [V_cup,i + V_fitting + a_hose·(L_extra + ‖P_i − P_dist‖)]``
 

@@ -1,2 +1,2 @@
-"""Dimensioning jobs (MODEL.md §5): request schema, the pure per-task computation, the Dask
+"""Dimensioning jobs (docs/model.md §5): request schema, the pure per-task computation, the Dask
 engine and the nightly recalculation."""

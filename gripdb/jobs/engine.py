@@ -23,6 +23,7 @@ from gripdb.errors import InvalidInput
 from gripdb.jobs import compute, service
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.base import utcnow
+from gripdb.models.jobs import JobStatus, TaskStatus
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.core.geometry.pipeline import PartGeometry
 from gripdb.parts import geometry as part_geometry
@@ -152,12 +153,12 @@ class JobEngine:
             # a job resumed after an upgrade: configurations placed by other code are placed again,
             # so one result never mixes code versions
             for t in tasks:
-                if t.status == "done" and (t.result or {}).get("code_version") != code_version():
-                    t.status, t.result, t.seconds = "pending", None, None
-            done = [t for t in tasks if t.status == "done"]
-            service.mark(session, job, status="running", started_at=job.started_at or utcnow(),
+                if t.status == TaskStatus.DONE and (t.result or {}).get("code_version") != code_version():
+                    t.status, t.result, t.seconds = TaskStatus.PENDING, None, None
+            done = [t for t in tasks if t.status == TaskStatus.DONE]
+            service.mark(session, job, status=JobStatus.RUNNING, started_at=job.started_at or utcnow(),
                          attempts=job.attempts + 1, progress_done=len(done))
-            pending = [(t.id, service.task_spec(job.request, snapshot, t)) for t in tasks if t.status != "done"]
+            pending = [(t.id, service.task_spec(job.request, snapshot, t)) for t in tasks if t.status != TaskStatus.DONE]
             return job.request, snapshot, pending
 
     def _geometry_input(self, part_id: int, geometry_params: dict[str, Any]) -> tuple[bytes | None, bytes | None]:
@@ -180,7 +181,7 @@ class JobEngine:
 
         with self.session_factory() as session, session.begin():
             task = session.get(DimensioningTask, task_id)
-            task.result, task.status, task.seconds = result, "done", result.get("seconds")
+            task.result, task.status, task.seconds = result, TaskStatus.DONE, result.get("seconds")
             job = service.get_job(session, task.dimensioning_id)
             job.progress_done = min(job.progress_total, job.progress_done + 1)
 
@@ -206,12 +207,12 @@ class JobEngine:
                                                      for t in tasks}}
             prov = service.provenance(snapshot, job, [t.result.get("code_version") or "unknown" for t in tasks])
             service.store_result(session, job, result, prov)
-            service.mark(session, job, status="succeeded", finished_at=utcnow(), progress_done=job.progress_total)
+            service.mark(session, job, status=JobStatus.SUCCEEDED, finished_at=utcnow(), progress_done=job.progress_total)
 
     def _fail(self, job_id: str, message: str) -> None:
         with self.session_factory() as session, session.begin():
             job = service.get_job(session, job_id)
-            service.mark(session, job, status="failed", error=message[:4000], finished_at=utcnow())
+            service.mark(session, job, status=JobStatus.FAILED, error=message[:4000], finished_at=utcnow())
 
     async def _run(self, job_id: str) -> None:
         started = time.perf_counter()

@@ -22,6 +22,7 @@ from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import InvalidInput, NotFound
 from gripdb.core.pneumatics import DEFAULT_LEAK_REFERENCE_VOLUME_CM3
 from gripdb.jobs.schemas import DimensioningRequest
+from gripdb.models.jobs import UNFINISHED, JobStatus, TaskStatus
 from gripdb.models import (Dimensioning, DimensioningResult, DimensioningTask, Ejector, Gripper, HoldingFactor,
                            LeakageRate, Part)
 from gripdb.models.base import utcnow
@@ -173,7 +174,7 @@ def create_job(session: Session, request: DimensioningRequest, idempotency_key: 
                                             "problem": "reused with a different body"}])
             return existing, False
     validate_request(session, request)
-    job = Dimensioning(id=str(uuid.uuid4()), part_id=request.part_id, status="queued", request=body,
+    job = Dimensioning(id=str(uuid.uuid4()), part_id=request.part_id, status=JobStatus.QUEUED, request=body,
                        request_sha256=digest, idempotency_key=idempotency_key, revision=1)
     try:
         with session.begin_nested():
@@ -350,10 +351,10 @@ def list_jobs(session: Session, *, part_id: int | None = None, status: str | Non
 
 def start_revision(session: Session, job: Dimensioning) -> None:
     """Queue a new computation of a finished job (recalculation); its earlier results stay."""
-    if job.status in ("queued", "running"):
+    if job.status in UNFINISHED:
         return
     job.revision += 1
-    job.status = "queued"
+    job.status = JobStatus.QUEUED
     job.error = None
     job.progress_done = 0
     job.finished_at = None
@@ -376,11 +377,11 @@ def ensure_tasks(session: Session, job: Dimensioning, snapshot: dict[str, Any]) 
     for gid in snapshot["candidate_gripper_ids"]:
         for n in request["cup_counts"]:
             tasks.append(DimensioningTask(dimensioning_id=job.id, revision=job.revision, role="candidate",
-                                          cup_count=n, gripper_id=gid, status="pending"))
+                                          cup_count=n, gripper_id=gid, status=TaskStatus.PENDING))
     if request.get("reference"):
         tasks.append(DimensioningTask(dimensioning_id=job.id, revision=job.revision, role="reference",
                                       cup_count=request["reference"]["cup_count"],
-                                      gripper_id=snapshot["reference_gripper_id"], status="pending"))
+                                      gripper_id=snapshot["reference_gripper_id"], status=TaskStatus.PENDING))
     session.add_all(tasks)
     job.progress_total = len(tasks)
     session.flush()
@@ -450,6 +451,6 @@ def store_result(session: Session, job: Dimensioning, result: dict[str, Any], pr
 
 
 def unfinished_jobs(session: Session) -> list[str]:
-    return list(session.execute(select(Dimensioning.id).where(Dimensioning.status.in_(("queued", "running")))
+    return list(session.execute(select(Dimensioning.id).where(Dimensioning.status.in_(UNFINISHED))
                                 .order_by(Dimensioning.created_at)).scalars())
 

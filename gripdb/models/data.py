@@ -1,4 +1,4 @@
-"""The measured-data tables (MODEL.md §1–§4): grippers, surface classes, holding factors
+"""The measured-data tables (docs/model.md §1–§4): grippers, surface classes, holding factors
 (nGOI), leakage rates and ejectors, plus the revision log that keeps every version of every
 row retrievable.
 
@@ -50,7 +50,7 @@ class SurfaceClass(TimestampMixin, Base):
 
 
 class HoldingFactor(TimestampMixin, Base):
-    """nGOI of one gripper on one surface class (MODEL.md §1); one row per pair."""
+    """nGOI of one gripper on one surface class (docs/model.md §1); one row per pair."""
 
     __tablename__ = "holding_factors"
     __table_args__ = (
@@ -71,7 +71,7 @@ class HoldingFactor(TimestampMixin, Base):
 
 class LeakageRate(TimestampMixin, Base):
     """Pressure-drop rate of one gripper on a roughness range [rz_min_um, rz_max_um) measured with
-    dead volume ``reference_volume_cm3`` (MODEL.md §3)."""
+    dead volume ``reference_volume_cm3`` (docs/model.md §3)."""
 
     __tablename__ = "leakage_rates"
     __table_args__ = (

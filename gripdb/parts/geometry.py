@@ -168,7 +168,7 @@ def require_graspable(grid, diameter_mm: float) -> None:
 
 def pitch_warnings(geometry: pipeline.PartGeometry) -> list[str]:
     """A warning when the raster pitch used is coarser than the one asked for: the pitch is raised
-    so the part's raster stays within ``max_raster_pixels`` (MODEL.md §6.4), and a caller who
+    so the part's raster stays within ``max_raster_pixels`` (docs/model.md §6.4), and a caller who
     asked for 0.25 mm must not read the answer as resolved to 0.25 mm."""
     asked, used = float(geometry.params.pitch_mm), float(geometry.pitch_mm)
     if used <= asked * (1 + 1e-9):
@@ -214,7 +214,7 @@ def segmentation_document(geometry, grid, cup_count: int, variants: int, start_a
     if start_angle_deg is not None:
         from gripdb.core.geometry.segmentation import segment_mass_points, variant_start_angles
 
-        # the caller's α shifts the standard variant angles α_k = k·2π/(N·P) (MODEL.md §6.7)
+        # the caller's α shifts the standard variant angles α_k = k·2π/(N·P) (docs/model.md §6.7)
         feasible = grid is not None and pipeline.center_of_mass_feasible(geometry, grid)
         angles = variant_start_angles(cup_count, variants, feasible) + np.deg2rad(start_angle_deg)
         segs = [segment_mass_points(geometry.mass_points_xy_mm.astype(np.float64), cup_count,

@@ -44,7 +44,7 @@ def list_ejectors(session: Session) -> list[Ejector]:
 def find_leakage_rate(session: Session, gripper_id: int, roughness_rz_um: float, *,
                       field: str = "roughness_rz_um") -> LeakageRate:
     """The leakage row of the gripper whose range [rz_min_um, rz_max_um) holds the roughness.
-    No extrapolation (MODEL.md §3): a roughness outside every range is an error."""
+    No extrapolation (docs/model.md §3): a roughness outside every range is an error."""
     row = session.execute(select(LeakageRate).where(LeakageRate.gripper_id == gripper_id,
                                                     LeakageRate.rz_min_um <= roughness_rz_um,
                                                     LeakageRate.rz_max_um > roughness_rz_um)).scalars().first()
@@ -59,7 +59,7 @@ def find_leakage_rate(session: Session, gripper_id: int, roughness_rz_um: float,
 
 
 def get_holding_factor(session: Session, gripper_id: int, surface_class: str) -> HoldingFactor | None:
-    """The nGOI row, or None: a class without a row is not graspable for that gripper (MODEL.md §1)."""
+    """The nGOI row, or None: a class without a row is not graspable for that gripper (docs/model.md §1)."""
     return session.execute(select(HoldingFactor).where(HoldingFactor.gripper_id == gripper_id,
                                                        HoldingFactor.surface_class == surface_class)
                            ).scalars().first()

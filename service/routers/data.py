@@ -17,7 +17,7 @@ from gripdb.errors import InvalidInput, UnsupportedMediaType
 from service.deps import IfMatch, SessionDep, WriteKey
 from service.http import etag, expected_version, media_charset, media_type, wants_csv
 from service.problems import problem_responses
-from service.schemas import Offset, Output, RowIdPath
+from service.schemas import Offset, Output, Page, RowIdPath
 
 router = APIRouter()
 
@@ -75,8 +75,7 @@ def _add_table_routes(spec: TableSpec) -> None:
     plural = spec.table
     tag = spec.name
     Fields, Patch, Out = spec.fields, spec.patch, spec.out
-    ListOut = create_model(f"{Out.__name__}Page", __base__=Output, items=(list[Out], ...), total=(int, ...),
-                           limit=(int, ...), offset=(int, ...))
+    ListOut = create_model(f"{Out.__name__}Page", __base__=Page[Out])
     filter_dep = _filter_dependency(spec)
 
     def _one(row, response: Response) -> BaseModel:

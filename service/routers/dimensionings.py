@@ -1,16 +1,17 @@
-"""Dimensioning jobs (MODEL.md §5) and recalculations: 202 + Location, status resources."""
+"""Dimensioning jobs (docs/model.md §5) and recalculations: 202 + Location, status resources."""
 
 from typing import Annotated, Any, Literal, Optional
 
 from fastapi import APIRouter, FastAPI, Header, Query, Request, Response
 
 from gripdb.jobs import service as jobs
+from gripdb.models.jobs import FINISHED, UNFINISHED, JobStatus
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models import Dimensioning, Recalculation
 from service.deps import SessionDep, WriteKey
 from service.problems import problem_responses
 from gripdb.parameters import DB_INT_MAX
-from service.schemas import Offset, Output, StrictInput
+from service.schemas import Offset, Output, Page, StrictInput
 
 router = APIRouter(tags=["dimensionings"])
 
@@ -18,7 +19,7 @@ router = APIRouter(tags=["dimensionings"])
 class JobOut(Output):
     id: str
     part_id: int
-    status: Literal["queued", "running", "succeeded", "failed"]
+    status: JobStatus
     progress: dict[str, int]
     revision: int
     error: Optional[str] = None
@@ -32,11 +33,8 @@ class JobOut(Output):
     provenance: Optional[dict[str, Any]] = None
 
 
-class JobPage(Output):
-    items: list[JobOut]
-    total: int
-    limit: int
-    offset: int
+class JobPage(Page[JobOut]):
+    """A page of dimensioning jobs (without their results)."""
 
 
 class ResultRevision(Output):
@@ -93,7 +91,7 @@ async def create_dimensioning(body: DimensioningRequest, request: Request, respo
 
     job, created = await run_in_threadpool(jobs.create_job, session, body, idempotency_key)
     await run_in_threadpool(session.commit)
-    if created or job.status in ("queued", "running"):
+    if created or job.status in UNFINISHED:
         _engine(request).submit(job.id)
     response.headers["Location"] = f"/v1/dimensionings/{job.id}"
     return await run_in_threadpool(_job_out, session, job)
@@ -101,7 +99,7 @@ async def create_dimensioning(body: DimensioningRequest, request: Request, respo
 
 @router.get("/v1/dimensionings", operation_id="list_dimensionings", response_model=JobPage)
 def list_dimensionings(session: SessionDep, part_id: Annotated[Optional[int], Query(ge=1, le=DB_INT_MAX)] = None,
-                       status: Optional[Literal["queued", "running", "succeeded", "failed"]] = None,
+                       status: Optional[JobStatus] = None,
                        stale: Optional[bool] = None,
                        sort: Annotated[Literal["created_at", "-created_at"], Query(
                            description="created_at: oldest first; -created_at: newest first")] = "created_at",
@@ -131,10 +129,10 @@ def list_results(job_id: str, session: SessionDep):
 
 def _recalc_out(session, rec: Recalculation) -> RecalculationOut:
     rows = [session.get(Dimensioning, j) for j in rec.job_ids]
-    done = sum(1 for j in rows if j is not None and j.status in ("succeeded", "failed"))
+    done = sum(1 for j in rows if j is not None and j.status in FINISHED)
     status = rec.status
-    if status == "running" and done == len(rows):
-        status = "succeeded" if all(j.status == "succeeded" for j in rows if j) else "failed"
+    if status == JobStatus.RUNNING and done == len(rows):
+        status = JobStatus.SUCCEEDED if all(j.status == JobStatus.SUCCEEDED for j in rows if j) else JobStatus.FAILED
         rec.status = status
         from gripdb.models.base import utcnow
         rec.finished_at = utcnow()

@@ -203,7 +203,7 @@ def test_stale_after_leakage_change_and_recalculation_keeps_old(client, plate_pa
 
 
 def rigid_required_mbar(cups, area_mm2, force_n):
-    """MODEL.md §1 rigid distribution, solved here independently: F_i = A(α + βx·x_i + βy·y_i)
+    """docs/model.md §1 rigid distribution, solved here independently: F_i = A(α + βx·x_i + βy·y_i)
     with ΣF_i = F and Σ F_i x_i = Σ F_i y_i = 0 (load at the centre of mass, the frame origin)."""
     xy = np.array([c["frame_xy_mm"] for c in cups])
     ngoi = np.array([c["ngoi"] for c in cups])

@@ -1,4 +1,4 @@
-"""Every write route answers malformed bodies with a 4xx problem, never a 500 (ENGINEERING.md:
+"""Every write route answers malformed bodies with a 4xx problem, never a 500 (docs/engineering.md:
 non-finite numbers and wrong types were the 500s seen with these versions)."""
 
 from __future__ import annotations

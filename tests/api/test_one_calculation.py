@@ -23,6 +23,11 @@ def plate_part(client):
     return resp.json()["id"]
 
 
+def _first_ejector(client) -> int:
+    # by the table, not 1: PostgreSQL hands out new ids after the fixture empties the tables
+    return client.get("/v1/ejectors").json()["items"][0]["id"]
+
+
 def _explicit(entry: dict) -> dict:
     cups = entry["placement"]["cups"]
     return {"gripper_id": entry["gripper_id"], "positions_mm": [c["frame_xy_mm"] for c in cups],
@@ -53,7 +58,7 @@ def _same_cells(job_entry: dict, calculated: dict) -> None:
 
 def test_load_mode_job_and_grid_calculator_agree(client, plate_part):
     body = job_body(plate_part, cup_counts=[3, 4], diameters_mm=[40.0], reference=None, load=LOAD,
-                    ejector_ids=[1])
+                    ejector_ids=[_first_ejector(client)])
     job = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])
     assert job["status"] == "succeeded", job["error"]
     entries = [e for e in job["result"]["configurations"] if e["feasible"]]
@@ -75,7 +80,7 @@ def test_load_mode_job_and_grid_calculator_agree(client, plate_part):
 
 
 def test_reference_mode_job_and_grid_calculator_agree(client, plate_part):
-    body = job_body(plate_part, cup_counts=[4], diameters_mm=[40.0], ejector_ids=[1])
+    body = job_body(plate_part, cup_counts=[4], diameters_mm=[40.0], ejector_ids=[_first_ejector(client)])
     job = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])
     assert job["status"] == "succeeded", job["error"]
     (entry,) = [e for e in job["result"]["configurations"] if e["feasible"]]

@@ -1,4 +1,4 @@
-"""Holding force, required force and load distribution (MODEL.md §1) against hand-derived numbers."""
+"""Holding force, required force and load distribution (docs/model.md §1) against hand-derived numbers."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def test_cup_area_d60():
 
 
 def test_theoretical_force_600_mbar_d60_is_169_6_n():
-    # MODEL.md §1 check: 600 mbar · 2827.433 mm² · 1e-4 N/(mbar·mm²) = 169.646 N
+    # docs/model.md §1 check: 600 mbar · 2827.433 mm² · 1e-4 N/(mbar·mm²) = 169.646 N
     force = holding.theoretical_force_n(600.0, holding.cup_area_mm2(60.0))
     assert round(float(force), 1) == 169.6
     assert_allclose(force, 169.64600, rtol=1e-6)

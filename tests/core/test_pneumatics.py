@@ -1,4 +1,4 @@
-"""Leakage scaling and the cycle of paper Eqs. 4–10 (MODEL.md §3–§5) against hand-derived numbers.
+"""Leakage scaling and the cycle of paper Eqs. 4–10 (docs/model.md §3–§5) against hand-derived numbers.
 
 The worked cycle used throughout ("the hand cycle"):
     V = 600 cm³ = 0.6 l, S = 60 l/min = 1 l/s, k_ev = 1.3     →  τ = k_ev·V/S = 0.78 s
@@ -101,7 +101,7 @@ def test_energy():
     assert cycle().energy_wh is None
 
 
-# --- edge cases (MODEL.md §4) ------------------------------------------------------------------
+# --- edge cases (docs/model.md §4) ------------------------------------------------------------------
 
 def test_no_leak_means_evacuation_only():
     # L = 0: no re-evacuation, C = C_E = 2 · 0.7147068 = 1.4294135 l whatever t_P
@@ -170,7 +170,7 @@ def test_impossible_input_raises_naming_the_field(over, field):
     assert err.value.errors[0]["field"] == field
 
 
-# --- leakage scaling (MODEL.md §3) ------------------------------------------------------------
+# --- leakage scaling (docs/model.md §3) ------------------------------------------------------------
 
 def test_inverse_scaling():
     # 4 cups at 20 mbar/s measured with 85 cm³; system volume 680 cm³:

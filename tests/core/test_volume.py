@@ -1,4 +1,4 @@
-"""Dead volume (MODEL.md §2) against hand-derived numbers."""
+"""Dead volume (docs/model.md §2) against hand-derived numbers."""
 
 from __future__ import annotations
 

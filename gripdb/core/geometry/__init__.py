@@ -1,4 +1,4 @@
-"""Geometry pipeline (MODEL.md §6.1–§6.7, §6.10): mesh in -> frame, height map, graspable
+"""Geometry pipeline (docs/model.md §6.1–§6.7, §6.10): mesh in -> frame, height map, graspable
 area, surface classes, segmentation.
 
 Public API::

@@ -1,10 +1,10 @@
-"""Surface class under a cup footprint (MODEL.md §6.6).
+"""Surface class under a cup footprint (docs/model.md §6.6).
 
 At every pixel c a quadric h = a s² + b s t + c t² + d s + e t + f (s, t = offsets / r) is fitted
 by least squares to the height map over the footprint disc of radius r = d/2, using only
 pixels that carry surface. The normal equations are sums over the disc of monomials times the
 mask (and times h, h²): correlations of three images with 22 monomial-weighted disc kernels,
-done by FFT, so a whole raster costs milliseconds at any radius (ENGINEERING.md; trimesh's
+done by FFT, so a whole raster costs milliseconds at any radius (docs/engineering.md; trimesh's
 curvature measures loop in Python per point).
 
 Principal curvatures from the shape operator of the fitted surface at the centre, signed
@@ -82,7 +82,7 @@ class QuadricFit:
 
 def fit_quadric(height_mm: npt.NDArray[np.floating[Any]], valid: npt.NDArray[np.bool_], pitch_mm: float,
                 radius_mm: float, where: npt.NDArray[np.bool_] | None = None) -> QuadricFit:
-    """Least-squares quadric over the disc of ``radius_mm`` around every pixel (MODEL.md §6.6).
+    """Least-squares quadric over the disc of ``radius_mm`` around every pixel (docs/model.md §6.6).
 
     height_mm : (H, W) heights (NaN allowed where ``valid`` is False); valid : (H, W) bool;
     where : (H, W) bool pixels to solve at (default every valid pixel). The 22 correlations
@@ -163,7 +163,7 @@ def classify_surface(height_mm: npt.NDArray[np.floating[Any]], valid: npt.NDArra
                      where: npt.NDArray[np.bool_] | None = None
                      ) -> npt.NDArray[np.int8]:
     """(H, W) int8 surface-class code (index into ``SURFACE_CLASSES``, -1 ungraspable) of a cup of
-    ``diameter_mm`` centred at each pixel of ``where`` (-1 elsewhere). MODEL.md §6.6."""
+    ``diameter_mm`` centred at each pixel of ``where`` (-1 elsewhere). docs/model.md §6.6."""
     radius = 0.5 * float(diameter_mm)
     if where is None:
         where = valid

@@ -1,4 +1,4 @@
-"""The part's PCA frame (MODEL.md §6.3).
+"""The part's PCA frame (docs/model.md §6.3).
 
 Origin at the centre of mass, axes the principal axes of the mass distribution, z the axis of
 least variance (the sheet normal). Eigenvectors carry no sign, so the signs are fixed by
@@ -107,7 +107,7 @@ def pca_frame_from_triangles(tri: npt.NDArray[np.float64], areas: npt.NDArray[np
                              centroid: npt.NDArray[np.float64], covariance: npt.NDArray[np.float64],
                              origin_mm: npt.ArrayLike | None = None
                              ) -> tuple[Frame, npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """PCA frame of a uniform-thickness sheet given as triangles (MODEL.md §6.3).
+    """PCA frame of a uniform-thickness sheet given as triangles (docs/model.md §6.3).
 
     tri (F, 3, 3) mm, areas (F,), centroid (3,), covariance (3, 3) from
     :func:`~gripdb.core.geometry.mass.surface_moments`. The sign moments are exact triangle

@@ -1,6 +1,6 @@
-"""Mass model of a sheet part (MODEL.md §6.2).
+"""Mass model of a sheet part (docs/model.md §6.2).
 
-Decision (MODEL.md): uniform sheet thickness, so mass ∝ surface area. The centre of mass and
+Decision (docs/model.md): uniform sheet thickness, so mass ∝ surface area. The centre of mass and
 the second moments are the *exact* area integrals over the triangles (independent of how the
 surface is meshed); the mass points used by the segmentation are equal-mass surface samples
 drawn with a seeded generator. The paper's variant (every distinct vertex one equal mass) is
@@ -41,7 +41,7 @@ def triangle_areas(tri: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
 
 
 def surface_moments(tri: npt.NDArray[np.float64], areas: npt.NDArray[np.float64] | None = None) -> SurfaceMoments:
-    """Exact area, centroid and central covariance of a triangle soup (MODEL.md §6.2).
+    """Exact area, centroid and central covariance of a triangle soup (docs/model.md §6.2).
 
     tri : (F, 3, 3) float64 triangle corners, mm. Uses E[p pᵀ] = (Σ vᵢvᵢᵀ + s sᵀ)/12 per triangle,
     s = a + b + c; computed about a reference point (the mean corner) for numerical stability.
@@ -83,7 +83,7 @@ def third_moment(tri_f: npt.NDArray[np.float64], tri_g: npt.NDArray[np.float64],
 
 def sample_surface(tri: npt.NDArray[np.float64], areas: npt.NDArray[np.float64], n_points: int, seed: int
                    ) -> npt.NDArray[np.float64]:
-    """Equal-mass surface samples: (n_points, 3) float64 mm (MODEL.md §6.2).
+    """Equal-mass surface samples: (n_points, 3) float64 mm (docs/model.md §6.2).
 
     Stratified along the cumulative area (sample k falls in the slice [k, k+1)/n of the total
     area, at a seeded random position inside it), then uniform inside the chosen triangle.
@@ -115,7 +115,3 @@ def distinct_vertices(vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.i
     _, first = np.unique(q, axis=0, return_index=True)
     return used[np.sort(first)]
 
-
-def sheet_mass_kg(area_mm2: float, thickness_mm: float, density_kg_m3: float) -> float:
-    """Mass of a sheet of uniform thickness: area · thickness · density (mm², mm, kg/m³ -> kg)."""
-    return float(area_mm2) * float(thickness_mm) * 1e-9 * float(density_kg_m3)

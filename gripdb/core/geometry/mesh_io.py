@@ -1,6 +1,6 @@
-"""Mesh in (MODEL.md §6.1): bytes of an upload -> validated triangle arrays in mm.
+"""Mesh in (docs/model.md §6.1): bytes of an upload -> validated triangle arrays in mm.
 
-trimesh fails silently on bad files (ENGINEERING.md): a lying binary-STL header or random
+trimesh fails silently on bad files (docs/engineering.md): a lying binary-STL header or random
 bytes load as an empty scene, bad OBJ indices raise ``IndexError``, random bytes as PLY raise
 ``UnicodeDecodeError``. So: the file type is whitelisted, binary STL (the common, and the
 large, case) is parsed here with ``numpy.frombuffer`` after checking its declared triangle
@@ -59,7 +59,7 @@ def normalise_file_type(file_type: str) -> str:
 
 def load_mesh(data: bytes, file_type: str, units: str = "mm", max_faces: int = 4_000_000
               ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
-    """Parse and validate a mesh file (MODEL.md §6.1).
+    """Parse and validate a mesh file (docs/model.md §6.1).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Raster masks -> polygons with holes (MODEL.md §6.4), GeoJSON-able.
+"""Raster masks -> polygons with holes (docs/model.md §6.4), GeoJSON-able.
 
 Contours of the mask at level 0.5 (skimage marching squares) run half-way between covered and
 uncovered pixel centres, i.e. on the boundary the raster resolves (±pitch/2). Rings are nested

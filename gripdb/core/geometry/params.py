@@ -1,4 +1,4 @@
-"""Parameters of the geometry pipeline (MODEL.md §6.1–§6.7), one frozen, hashable object.
+"""Parameters of the geometry pipeline (docs/model.md §6.1–§6.7), one frozen, hashable object.
 
 Every number the pipeline uses that is not a physical fact of the part is a named field here,
 with its unit in the name. The object is hashable (cache key of derived geometry per
@@ -24,7 +24,7 @@ MASS_MODELS = ("surface", "vertices")
 class GeometryParams:
     """Settings of the geometry pipeline. All lengths in mm, angles in degrees.
 
-    Raster (MODEL.md §6.4)
+    Raster (docs/model.md §6.4)
         pitch_mm = 2.0 (``DEFAULT_PITCH_MM``)
             Raster pitch. The part's pitch floor is the finest pitch at which the raster of its
             bounding box in the PCA frame stays within ``max_raster_pixels``
@@ -40,7 +40,7 @@ class GeometryParams:
             The distances to the outline and holes come from a coverage raster this many times
             finer (capped at 16 M pixels), so edge margins are resolved to pitch/(2·factor)
             instead of pitch/2; 1 = off.
-    Mass (MODEL.md §6.2)
+    Mass (docs/model.md §6.2)
         mass_model = "surface"
             ``"surface"``: uniform sheet thickness, the centre of mass and principal axes are the
             exact area moments of the triangles and the mass points are area-weighted samples.
@@ -52,13 +52,13 @@ class GeometryParams:
         center_of_mass_mm = None
             Caller's override of the centre of mass, original coordinates (x, y, z) mm. The
             frame origin moves there; the axes stay the part's principal axes.
-    Frame (MODEL.md §6.3)
+    Frame (docs/model.md §6.3)
         grip_side = "auto"
             ``"+z"`` / ``"-z"``: the side of the PCA frame the cups approach from;
             ``"auto"``: the side with the larger graspable area (ties within
             ``auto_side_tie_rel`` go to ``+z``, which the sign rule points at the convex side).
         auto_side_tie_rel = 0.01
-    Graspable area (MODEL.md §6.5)
+    Graspable area (docs/model.md §6.5)
         tilt_limit_deg = 30.0
             Largest angle between the surface normal and the grip direction.
         edge_margin_mm = 5.0
@@ -72,7 +72,7 @@ class GeometryParams:
             walls parallel to the grip direction, overlaps, scan tears.
         normal_smoothing_mm = 2.0
             Gaussian sigma used to smooth the per-pixel face normals (scan noise); 0 = off.
-    Creases (MODEL.md §6.5–§6.6)
+    Creases (docs/model.md §6.5–§6.6)
         crease_probe_mm = 6.0
             Creases are found by comparing normals at ±probe across each pixel (4 directions);
             must exceed the half-width of the crease's round (5 mm round at 45° → 1.9 mm).
@@ -88,7 +88,7 @@ class GeometryParams:
         gable_reach = 1.0
             A cup centre is on a gable when a gable crease line passes within
             ``gable_reach · d/2`` of it (1.0: the footprint straddles the crease).
-    Surface class (MODEL.md §6.6)
+    Surface class (docs/model.md §6.6)
         curvature_threshold_per_mm = 0.002
             A principal curvature below this (radius above 500 mm) counts as flat.
         fit_residual_max_mm = 0.5
@@ -96,7 +96,7 @@ class GeometryParams:
             neither plane, arc nor dome (steps, bumps, kinks): ungraspable.
         min_footprint_coverage = 0.9
             Share of the footprint's pixels that must carry surface for a fit.
-    Outline (MODEL.md §6.4)
+    Outline (docs/model.md §6.4)
         outline_simplify_mm = 0.5
             Douglas–Peucker tolerance for the outline polygons.
         min_ring_area_mm2 = 0.0
@@ -195,7 +195,7 @@ class GeometryParams:
 
     def feasible_clearance_mm(self, diameter_mm: float) -> float:
         """Distance a feasible cup centre keeps from every graspable-area boundary:
-        margin + d/2 + tolerance zone (MODEL.md §6.5)."""
+        margin + d/2 + tolerance zone (docs/model.md §6.5)."""
         return self.edge_margin_mm + 0.5 * float(diameter_mm) + self.tolerance_zone_mm
 
     def pitch_below_floor(self, floor_mm: float) -> InvalidInput | None:

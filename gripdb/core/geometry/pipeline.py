@@ -1,4 +1,4 @@
-"""The geometry pipeline's entry points (MODEL.md §6.1–§6.7, §6.10).
+"""The geometry pipeline's entry points (docs/model.md §6.1–§6.7, §6.10).
 
 ::
 
@@ -12,7 +12,7 @@ Everything here is array-in / array-out; :class:`PartGeometry` is a bundle of a 
 :meth:`PartGeometry.to_bytes`: an npz archive of plain arrays and JSON, read back without
 unpickling anything (a cache row is data, never code).
 Frame coordinates are those of the grip frame: origin at the centre of mass, z towards the
-gripper (MODEL.md §6.3), raster convention of :mod:`gripdb.core.types`.
+gripper (docs/model.md §6.3), raster convention of :mod:`gripdb.core.types`.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ class StoredGeometryError(ValueError):
 
 @dataclass(frozen=True, eq=False)
 class PartGeometry:
-    """Derived geometry of one part under one :class:`GeometryParams` (MODEL.md §6.1–§6.5).
+    """Derived geometry of one part under one :class:`GeometryParams` (docs/model.md §6.1–§6.5).
 
     params : GeometryParams             what produced it
     frame : Frame                       grip frame (origin = centre of mass, z towards the gripper)
@@ -171,7 +171,7 @@ class PartGeometry:
 
     @property
     def graspable(self) -> npt.NDArray[np.bool_]:
-        """(H, W) bool graspable area (MODEL.md §6.5) at the params' edge margin."""
+        """(H, W) bool graspable area (docs/model.md §6.5) at the params' edge margin."""
         return self.view.graspable(self.params.edge_margin_mm)
 
     @property
@@ -219,7 +219,7 @@ class PartGeometry:
 
 # ---------------------------------------------------------------------------------- analysis
 def analyse_part(vertices: npt.ArrayLike, faces: npt.ArrayLike, params: GeometryParams | None = None) -> PartGeometry:
-    """Run MODEL.md §6.2–§6.5 on a mesh.
+    """Run docs/model.md §6.2–§6.5 on a mesh.
 
     vertices : (V, 3) float mm (original coordinates); faces : (F, 3) int indices.
     Returns a :class:`PartGeometry`. Raises :class:`InvalidInput` for meshes
@@ -309,7 +309,7 @@ def _check_diameter(diameter_mm: float) -> float:
 def feasible_centres(geometry: PartGeometry, diameter_mm: float, params: GeometryParams | None = None
                      ) -> npt.NDArray[np.bool_]:
     """(H, W) bool: centres where a cup of ``diameter_mm`` fits the graspable area
-    (eroded by d/2 + tolerance zone, MODEL.md §6.5), regardless of surface class."""
+    (eroded by d/2 + tolerance zone, docs/model.md §6.5), regardless of surface class."""
     params = params or geometry.params
     return geometry.view.feasible(params.feasible_clearance_mm(_check_diameter(diameter_mm)))
 
@@ -329,7 +329,7 @@ def surface_class_map(geometry: PartGeometry, diameter_mm: float, params: Geomet
 def surface_class_areas(geometry: PartGeometry, diameter_mm: float, params: GeometryParams | None = None,
                         class_map: npt.NDArray[np.int8] | None = None) -> dict[str, float]:
     """Area (mm², projected) of the feasible centres of ``diameter_mm`` in each surface class,
-    plus ``"ungraspable"`` for feasible-by-size centres of class -1 (MODEL.md §6.6)."""
+    plus ``"ungraspable"`` for feasible-by-size centres of class -1 (docs/model.md §6.6)."""
     params = params or geometry.params
     feas = feasible_centres(geometry, diameter_mm, params)
     cls = surface_class_map(geometry, diameter_mm, params, where=feas) if class_map is None else class_map
@@ -341,10 +341,10 @@ def surface_class_areas(geometry: PartGeometry, diameter_mm: float, params: Geom
 
 def placement_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: dict[str, float],
                    params: GeometryParams | None = None) -> PlacementGrid:
-    """The GA's view of the part for one cup diameter (MODEL.md §6.5–§6.6, §1).
+    """The GA's view of the part for one cup diameter (docs/model.md §6.5–§6.6, §1).
 
     ngoi_by_class : nGOI of the gripper per surface class name; a class without an entry (or
-    with nGOI 0) is not graspable for this gripper (MODEL.md §1).
+    with nGOI 0) is not graspable for this gripper (docs/model.md §1).
     params : per-diameter parameters (tolerance zone, curvature and gable settings); the
     raster-level ones are those the geometry was analysed with. Default ``geometry.params``.
 
@@ -399,7 +399,7 @@ def center_of_mass_feasible(geometry: PartGeometry, grid_or_mask: PlacementGrid 
 
 def segment_part(geometry: PartGeometry, grid_or_mask: PlacementGrid | npt.ArrayLike | None, n_segments: int,
                  n_variants: int = 1) -> list[Segmentation]:
-    """MODEL.md §6.7 on the part's mass points; the centre disc is used when the centre of
+    """docs/model.md §6.7 on the part's mass points; the centre disc is used when the centre of
     mass is feasible in ``grid_or_mask`` (None: never)."""
     feasible = False if grid_or_mask is None else center_of_mass_feasible(geometry, grid_or_mask)
     return segmentation_variants(geometry.mass_points_xy_mm.astype(np.float64), n_segments, n_variants,
@@ -469,7 +469,7 @@ def outline_geojson(geometry: PartGeometry) -> dict[str, Any]:
 def graspable_geojson(geometry: PartGeometry, diameter_mm: float | None = None,
                       params: GeometryParams | None = None) -> dict[str, Any]:
     """GeoJSON FeatureCollection (grip frame xy, mm): the graspable area and, for a diameter,
-    the feasible centres in each surface class (MODEL.md §6.5–§6.6)."""
+    the feasible centres in each surface class (docs/model.md §6.5–§6.6)."""
     params = params or geometry.params
     feats = [polygons_to_geojson(mask_to_polygons(geometry.graspable, geometry.raster,
                                                   simplify_mm=params.outline_simplify_mm),

@@ -1,11 +1,11 @@
-"""Projection of the part into height maps (MODEL.md §6.4).
+"""Projection of the part into height maps (docs/model.md §6.4).
 
 A z-buffer of the triangles sampled at the pixel centres, vectorised numpy: every pixel centre
 inside a triangle's projection is a candidate (pixel, z, face); the top of each pixel's
 candidates is what a cup approaching from +z touches, the bottom what one from −z touches.
 That is ray casting along z at every pixel centre, done in one pass for both sides. Memory is
 bounded by processing the faces in chunks of at most ``chunk_candidates`` candidate pixels.
-trimesh's ``projected()`` is not used (slow and wrong on scans, ENGINEERING.md).
+trimesh's ``projected()`` is not used (slow and wrong on scans, docs/engineering.md).
 """
 
 from __future__ import annotations

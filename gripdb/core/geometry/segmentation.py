@@ -1,4 +1,4 @@
-"""Segmentation into N equal-mass groups and the initial grasp points (MODEL.md §6.7).
+"""Segmentation into N equal-mass groups and the initial grasp points (docs/model.md §6.7).
 
 The mass points (equal masses, frame xy) are sorted by polar angle about the centre of mass,
 counted from the start angle α, and cut into N groups of equal count; the initial grasp
@@ -8,9 +8,9 @@ and the remaining points are cut into N − 1 sectors.
 
 Variants: start angles α_k = k · 2π / (S · P), k = 0..P−1, S the number of sectors (N, or N − 1
 with the disc): turning the cut by a whole sector 2π/S repeats it, so the P variants spread
-over one sector. (MODEL.md writes 2π/(N·P) for the sector-only case, S = N.)
+over one sector. (docs/model.md writes 2π/(N·P) for the sector-only case, S = N.)
 
-r_max (the GA's confinement, MODEL.md §6.8): half the radius of a disc of the segment's area.
+r_max (the GA's confinement, docs/model.md §6.8): half the radius of a disc of the segment's area.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ class Segmentation:
 def segment_mass_points(points_xy_mm: npt.ArrayLike, n_segments: int, *, start_angle_rad: float = 0.0,
                         center_xy_mm: tuple[float, float] = (0.0, 0.0), center_feasible: bool = False,
                         total_area_mm2: float | None = None) -> Segmentation:
-    """Cut equal-mass points into ``n_segments`` groups (MODEL.md §6.7).
+    """Cut equal-mass points into ``n_segments`` groups (docs/model.md §6.7).
 
     points_xy_mm : (M, 2) frame xy of equal-mass points; center_xy_mm : the centre of mass;
     center_feasible : whether a cup may sit at the centre of mass (then segment 0 is the disc);
@@ -116,7 +116,7 @@ def variant_start_angles(n_segments: int, n_variants: int, center_feasible: bool
 def segmentation_variants(points_xy_mm: npt.ArrayLike, n_segments: int, n_variants: int, *,
                           center_xy_mm: tuple[float, float] = (0.0, 0.0), center_feasible: bool = False,
                           total_area_mm2: float | None = None) -> list[Segmentation]:
-    """The P segmentation variants of MODEL.md §6.7 (one per start angle)."""
+    """The P segmentation variants of docs/model.md §6.7 (one per start angle)."""
     return [segment_mass_points(points_xy_mm, n_segments, start_angle_rad=float(a), center_xy_mm=center_xy_mm,
                                 center_feasible=center_feasible, total_area_mm2=total_area_mm2)
             for a in variant_start_angles(n_segments, n_variants, center_feasible)]

@@ -1,4 +1,4 @@
-"""What a cup can touch, seen from one grip side (MODEL.md §6.4–§6.5).
+"""What a cup can touch, seen from one grip side (docs/model.md §6.4–§6.5).
 
 From the z-buffer of one side: the height map, per-pixel normals (of the face hit at the pixel
 centre, smoothed against scan noise), then the exclusions of the graspable area:
@@ -92,7 +92,7 @@ class SideView:
 
 def side_view(zbuf: ZBuffer, face_normals: npt.NDArray[np.float64], raster: RasterFrame, side: str,
               params: GeometryParams, edge_distance_mm: npt.NDArray[np.float64] | None = None) -> SideView:
-    """Build the :class:`SideView` of grip side ``"+z"`` or ``"-z"`` (MODEL.md §6.4–§6.5).
+    """Build the :class:`SideView` of grip side ``"+z"`` or ``"-z"`` (docs/model.md §6.4–§6.5).
 
     zbuf : the two-sided z-buffer in the PCA frame; face_normals : (F, 3) unit face normals in
     the PCA frame (any winding); raster : the PCA-frame raster of ``zbuf``. For ``-z`` the

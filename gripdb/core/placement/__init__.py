@@ -1,4 +1,4 @@
-"""Cup placement (MODEL.md §6.8–§6.9): the constrained genetic algorithm and robustness.
+"""Cup placement (docs/model.md §6.8–§6.9): the constrained genetic algorithm and robustness.
 
 Public API::
 

@@ -1,4 +1,4 @@
-"""A small vectorised genetic algorithm for :class:`PlacementProblem` (MODEL.md §6.8).
+"""A small vectorised genetic algorithm for :class:`PlacementProblem` (docs/model.md §6.8).
 
 Why our own and not pymoo: the fitness of one population costs ~0.1 ms, pymoo's per-generation
 overhead ~2.5 ms; on the same problem, budget, initial population and repair this GA measured

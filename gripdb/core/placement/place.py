@@ -1,5 +1,5 @@
 """``place_cups``: optimise the cup positions of one (n, d) candidate over all segmentation
-variants and keep the best (MODEL.md §6.8).
+variants and keep the best (docs/model.md §6.8).
 
 Variants are independent GA runs; the best is the feasible one of least fitness, else the
 infeasible one of least violation. Randomness: ``numpy.random.SeedSequence(seed).spawn(V)``

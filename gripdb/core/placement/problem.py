@@ -1,4 +1,4 @@
-"""The constrained placement problem of MODEL.md §6.8 (paper §2.1, Eqs. 1–3), vectorised.
+"""The constrained placement problem of docs/model.md §6.8 (paper §2.1, Eqs. 1–3), vectorised.
 
 Genes: the N moved grasp points ``P_M`` (mm, PCA frame), an individual is an (N, 2) array and a
 population a (pop, N, 2) array. Every function here works on whole populations at once.
@@ -37,7 +37,7 @@ from gripdb.core.errors import InvalidInput
 #: Default clearance between neighbouring cup rims (mm): room for the fittings and the
 #: placement tolerance of the robot, so cups of diameter d sit at least d + 5 mm apart.
 DEFAULT_CLEARANCE_MM = 5.0
-#: Default weights (w1, w2, w3) of f1, f2, f3: equal, as MODEL.md §6.8.
+#: Default weights (w1, w2, w3) of f1, f2, f3: equal, as docs/model.md §6.8.
 DEFAULT_WEIGHTS = (1.0, 1.0, 1.0)
 #: nGOI floor for f3 when a configuration touches no nGOI at all: f3 = 1 / floor = 1000 instead
 #: of infinity (such a configuration is also marked infeasible).

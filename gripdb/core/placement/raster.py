@@ -1,4 +1,4 @@
-"""Vectorised look-ups into a :class:`~gripdb.core.types.PlacementGrid` (MODEL.md §6.5–§6.8).
+"""Vectorised look-ups into a :class:`~gripdb.core.types.PlacementGrid` (docs/model.md §6.5–§6.8).
 
 Every constraint of the placement problem is a raster look-up, so they share one convention:
 a frame point ``xy`` (mm) belongs to the pixel whose centre is nearest

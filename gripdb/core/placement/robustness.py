@@ -1,4 +1,4 @@
-"""Robustness of a placement to positioning errors (MODEL.md §6.9, beyond the paper).
+"""Robustness of a placement to positioning errors (docs/model.md §6.9, beyond the paper).
 
 The share of K random perturbations of the cup positions under which (a) every cup is still a
 feasible centre (raster look-up, off the raster infeasible) and (b) the configuration still holds
@@ -27,7 +27,7 @@ import numpy.typing as npt
 from gripdb.core.placement.raster import RasterLookup
 from gripdb.core.types import PlacementGrid
 
-#: Default placement tolerance σ (mm), MODEL.md §6.9.
+#: Default placement tolerance σ (mm), docs/model.md §6.9.
 DEFAULT_TOLERANCE_MM = 2.0
 #: Default number of random perturbations K: the share then has a standard error of at most
 #: 0.5/sqrt(K) ≈ 0.016.

@@ -1,4 +1,4 @@
-"""Mesh in (MODEL.md §6.1): every kind of bad file raises the right error, good files load."""
+"""Mesh in (docs/model.md §6.1): every kind of bad file raises the right error, good files load."""
 
 from __future__ import annotations
 

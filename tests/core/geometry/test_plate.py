@@ -1,4 +1,4 @@
-"""The 400 × 300 mm plate with a 100 mm hole (MODEL.md §6.2–§6.5), against hand-derived numbers,
+"""The 400 × 300 mm plate with a 100 mm hole (docs/model.md §6.2–§6.5), against hand-derived numbers,
 as meshed and after an arbitrary rotation + translation, evenly and very unevenly meshed.
 
 Raster tolerance: the raster resolves a boundary to ±pitch/2, so an area bounded by a curve of

@@ -1,4 +1,4 @@
-"""Segmentation and initial grasp points (MODEL.md §6.7)."""
+"""Segmentation and initial grasp points (docs/model.md §6.7)."""
 
 from __future__ import annotations
 

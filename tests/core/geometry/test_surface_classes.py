@@ -1,4 +1,4 @@
-"""Surface classes (MODEL.md §6.6) on analytic parts: cylinder r 125 (arcs), sphere r 125 (domes),
+"""Surface classes (docs/model.md §6.6) on analytic parts: cylinder r 125 (arcs), sphere r 125 (domes),
 135° gable; each as meshed and after an arbitrary rotation + translation."""
 
 from __future__ import annotations

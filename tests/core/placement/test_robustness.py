@@ -1,4 +1,4 @@
-"""Robustness (MODEL.md §6.9) against the analytic Gaussian answer."""
+"""Robustness (docs/model.md §6.9) against the analytic Gaussian answer."""
 
 from __future__ import annotations
 
