@@ -102,7 +102,7 @@ def test_a_database_data_error_is_a_problem_document_not_a_500(app, client, back
             raise DataError("SELECT", {}, ValueError("text fields cannot contain NUL (0x00) bytes"))
         session.execute(select(Gripper).where(Gripper.name == "a\x00b")).all()
 
-    body = assert_problem(client.get("/test-only/nul"), 422)
+    body = assert_problem(client.get("/test-only/nul", headers=WRITE), 422)      # a route outside the policy table
     assert "NUL" in body["detail"] and body["errors"][0]["field"] == "request"
 
 
