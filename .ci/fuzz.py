@@ -7,8 +7,9 @@ schemathesis 4.x with every check and the examples, coverage, fuzzing and statef
 GRIPDB_FUZZ_EXAMPLES (default 5) generated cases per operation and phase. The amount of work is
 fixed by that count and the seed, not by the clock (schemathesis' ``--max-time`` splits a budget
 between the phases and skipped fuzzing and stateful testing when coverage took it all on a loaded
-machine); GRIPDB_FUZZ_TIMEOUT_S (default 600) bounds each backend's run (measured: 337 s for
-SQLite, 5 553 cases, on a 2-core machine shared with other test runs). Any failed check (a 5xx,
+machine); GRIPDB_FUZZ_TIMEOUT_S (default 1200) bounds each backend's run (measured: 337 s for
+SQLite, 5 553 cases, on a 2-core machine shared with other test runs; PostgreSQL had not finished
+the coverage phase after 600 s beside a running test suite). Any failed check (a 5xx,
 a response that breaks its schema, an undeclared status or content type, ...), an errored
 request or a phase that did not run fails it.
 
@@ -35,7 +36,7 @@ BIN = Path(sys.executable).parent
 PG_ADMIN_URL = os.environ.get("GRIPDB_TEST_PG_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
 BACKENDS = [b.strip() for b in os.environ.get("GRIPDB_TEST_BACKENDS", "sqlite,postgresql").split(",") if b.strip()]
 EXAMPLES = int(os.environ.get("GRIPDB_FUZZ_EXAMPLES", "5"))
-TIMEOUT_S = int(os.environ.get("GRIPDB_FUZZ_TIMEOUT_S", "600"))
+TIMEOUT_S = int(os.environ.get("GRIPDB_FUZZ_TIMEOUT_S", "1200"))
 SEED = os.environ.get("GRIPDB_FUZZ_SEED", "20261217")
 CONFIG = Path(__file__).resolve().parent / "schemathesis.toml"
 #: a response slower than this fails the run (schemathesis' max_response_time). Generous: the
