@@ -14,6 +14,7 @@ from gripdb.models import GeometryCache
 from service.app import create_app
 from tests.api.test_parts_api import upload
 from tests.meshes import plate, stl_bytes
+from tests.conftest import WRITE
 
 # The 400 × 300 mm test plate at the default 2 mm pitch: a 156 × 206 raster of 22 bytes a pixel
 # (height 4, normal 12, exclusion 1, boundary distance 4, gable line 1) and 20 000 mass points of
@@ -68,7 +69,8 @@ def test_the_cache_stays_within_its_bound_and_evicts_the_least_recently_used(set
         part = upload(client, stl_bytes(plate()), roughness_rz_um=2.0, mass_kg=3.0).json()["id"]
 
         def get(margin_mm):
-            resp = client.get(f"/v1/parts/{part}/geometry", params={"edge_margin_mm": margin_mm})
+            resp = client.get(f"/v1/parts/{part}/geometry", params={"edge_margin_mm": margin_mm},
+                              headers=WRITE)   # a geometry parameter: a compute request
             assert resp.status_code == 200, resp.text
             assert resp.json()["parameters"]["edge_margin_mm"] == margin_mm
 
