@@ -27,7 +27,7 @@ from gripdb.catalog.rows import (
     referencing_counts,
     stored_rows,
 )
-from gripdb.catalog.schemas import DB_INT_MAX
+from gripdb.parameters import DB_INT_MAX
 from gripdb.catalog.tables import TableSpec
 from gripdb.errors import Conflict, GripdbError, InvalidInput, PreconditionFailed
 from gripdb.models import Gripper, LeakageRate, SurfaceClass

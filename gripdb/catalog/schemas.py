@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field, model_validator
 
+from gripdb.parameters import CupDiameterMm, FlowLMin, MaxVacuumMbar, Ngoi, RowId, StrictInput
 from gripdb.text import check_storable
 from gripdb.validation import cross_field_error
 
@@ -21,24 +22,13 @@ Name = Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9]
 Text = Annotated[str, Field(max_length=4000), AfterValidator(check_storable)]
 ShortText = Annotated[str, Field(max_length=64), AfterValidator(check_storable)]
 SurfaceClassName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[a-z][a-z0-9_]*$")]
-# Physical floors, not just "> 0": a row of 5e-324 (denormal garbage, seen in fuzzing) was stored
-# and every calculation using it underflowed. The floors lie far below any real suction cup or
-# ejector, so no measurement is refused.
-#: a cup diameter, mm: micro cups start near 1 mm
-CupDiameterMm = Annotated[float, Field(ge=0.1, le=2000)]
+# Physical floors, not just "> 0", from gripdb.parameters (one definition for the tables and the
+# requests): a row of 5e-324 would make every calculation using it underflow. The floors lie far
+# below any real suction cup or ejector, so no measurement is refused.
 #: an effective suction area, mm² (π·(0.1 mm)²/4 ≈ 0.008 mm²)
 EffectiveAreaMm2 = Annotated[float, Field(ge=0.005, le=4e6)]
-#: an ejector flow, l/min
-FlowLMin = Annotated[float, Field(ge=0.001, le=100000)]
-#: nGOI (docs/model.md §1: 0 < nGOI ≤ 1.5); below 0.001 a cup holds nothing worth computing
-Ngoi = Annotated[float, Field(ge=0.001, le=1.5, description="force on this geometry / manufacturer's force")]
-#: ids are 32-bit integers in every database; larger values are rejected, not overflowed
-DB_INT_MAX = 2**31 - 1
-RowId = Annotated[int, Field(ge=1, le=DB_INT_MAX)]
 
-
-class _In(BaseModel):
-    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
+_In = StrictInput
 
 
 class _Out(BaseModel):
@@ -185,7 +175,7 @@ class EjectorFields(_In):
     name: Name
     suction_flow_l_min: FlowLMin
     air_consumption_l_min: FlowLMin
-    max_vacuum_mbar: Annotated[float, Field(ge=1, lt=1013.25)]
+    max_vacuum_mbar: MaxVacuumMbar
     source: Text = ""
 
 
@@ -193,7 +183,7 @@ class EjectorPatch(_In):
     name: Name | None = None
     suction_flow_l_min: FlowLMin | None = None
     air_consumption_l_min: FlowLMin | None = None
-    max_vacuum_mbar: Annotated[float, Field(ge=1, lt=1013.25)] | None = None
+    max_vacuum_mbar: MaxVacuumMbar | None = None
     source: Text | None = None
 
 

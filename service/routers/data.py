@@ -11,7 +11,7 @@ from pydantic import BaseModel, create_model
 
 from gripdb.catalog import csv_io
 from gripdb.catalog import rows as catalog
-from gripdb.catalog.schemas import DB_INT_MAX
+from gripdb.parameters import DB_INT_MAX
 from gripdb.catalog.tables import TABLES, TableSpec
 from gripdb.errors import InvalidInput, UnsupportedMediaType
 from service.deps import IfMatch, SessionDep, WriteKey
