@@ -242,7 +242,7 @@ def _unused_id(session: Session, spec: TableSpec) -> int | None:
     SQLite tables without AUTOINCREMENT give a new row max(id) + 1, so deleting the newest row
     and creating another hands the deleted row's id out again: its history and every stored
     result that recorded "gripper 7 at version 1" would then name a different row (and the
-    history's unique key refused the commit: a 500 found by fuzzing). The revisions remember
+    history's unique key would refuse the commit). The revisions remember
     every id a table has used. PostgreSQL sequences never hand an id out twice."""
     if session.get_bind().dialect.name != "sqlite":
         return None

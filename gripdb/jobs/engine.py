@@ -234,8 +234,7 @@ class JobEngine:
                            for task_id, spec in pending}
                 # the client's own loop: without it as_completed follows the process's default
                 # client, and another client opened and closed in this process (a diagnostic, a
-                # test's observer) left every running job waiting for ever (found by the
-                # external-cluster test)
+                # test's observer) would leave every running job waiting for ever
                 async for future in as_completed(list(futures), loop=client.loop):
                     result = await future
                     await asyncio.to_thread(self._store_task, futures[future], result)

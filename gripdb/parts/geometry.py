@@ -120,7 +120,7 @@ def store_geometry_blob(session: Session, part: Part, params: GeometryParams, bl
     used rows are evicted so that the cache stays within :func:`cache_max_bytes`; bytes larger
     than the whole bound are not stored. A concurrent writer of the same key wins harmlessly. A
     database that refuses the write (SQLite refuses at once a transaction that has read and wants
-    to write while another connection writes; found by fuzzing as a 503 on a GET) costs only
+    to write while another connection writes) costs only
     the cache: the geometry is computed and answered."""
     limit = cache_max_bytes(session)
     if len(blob) > limit:
