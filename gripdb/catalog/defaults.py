@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session
 
 from gripdb.catalog import rows
 from gripdb.catalog.tables import EJECTORS, GRIPPERS, HOLDING_FACTORS, LEAKAGE_RATES, SURFACE_CLASSES
+from gripdb.core.pneumatics import DEFAULT_LEAK_REFERENCE_VOLUME_CM3
 from gripdb.models import Gripper
 
 ILLUSTRATIVE = ("ILLUSTRATIVE default data set of gripdb, not measured values: the measurements of "
@@ -67,7 +68,7 @@ def load_defaults(session: Session) -> dict[str, int]:
         for (rz_min, rz_max), rate in zip(RZ_RANGES_UM, LEAK_MBAR_S[diameter_mm]):
             rows.create_row(session, LEAKAGE_RATES, {
                 "gripper_id": gripper.id, "rz_min_um": float(rz_min), "rz_max_um": float(rz_max),
-                "leak_rate_mbar_s": float(rate), "reference_volume_cm3": 85.0, "source": ILLUSTRATIVE})
+                "leak_rate_mbar_s": float(rate), "reference_volume_cm3": DEFAULT_LEAK_REFERENCE_VOLUME_CM3, "source": ILLUSTRATIVE})
             counts["leakage_rates"] += 1
     for name, suction, air, vacuum in EJECTOR_ROWS:
         rows.create_row(session, EJECTORS, {

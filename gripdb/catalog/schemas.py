@@ -12,7 +12,8 @@ from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field, model_validator
 
-from gripdb.parameters import CupDiameterMm, FlowLMin, MaxVacuumMbar, Ngoi, RowId, StrictInput
+from gripdb.parameters import (LEAK_REFERENCE_VOLUME_DEFAULT, CupDiameterMm, FlowLMin, LeakReferenceVolumeCm3,
+                               MaxVacuumMbar, Ngoi, RowId, StrictInput)
 from gripdb.text import check_storable
 from gripdb.validation import cross_field_error
 
@@ -147,7 +148,7 @@ class LeakageRateFields(_RzRange, _In):
     rz_min_um: Annotated[float, Field(ge=0, le=1000)]
     rz_max_um: Annotated[float, Field(gt=0, le=1000)]
     leak_rate_mbar_s: Annotated[float, Field(ge=0, le=10000)]
-    reference_volume_cm3: Annotated[float, Field(gt=0, le=100000)] = 85.0
+    reference_volume_cm3: LeakReferenceVolumeCm3 = LEAK_REFERENCE_VOLUME_DEFAULT
     source: Text = ""
 
 
@@ -156,7 +157,7 @@ class LeakageRatePatch(_RzRange, _In):
     rz_min_um: Annotated[float, Field(ge=0, le=1000)] | None = None
     rz_max_um: Annotated[float, Field(gt=0, le=1000)] | None = None
     leak_rate_mbar_s: Annotated[float, Field(ge=0, le=10000)] | None = None
-    reference_volume_cm3: Annotated[float, Field(gt=0, le=100000)] | None = None
+    reference_volume_cm3: LeakReferenceVolumeCm3 | None = None
     source: Text | None = None
 
 

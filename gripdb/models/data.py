@@ -16,6 +16,7 @@ from sqlalchemy import (JSON, CheckConstraint, Float, ForeignKey, Integer, Strin
                         UniqueConstraint)
 from sqlalchemy.orm import Mapped, mapped_column
 
+from gripdb.core.pneumatics import DEFAULT_LEAK_REFERENCE_VOLUME_CM3
 from gripdb.models.base import Base, TimestampMixin, UTCDateTime, utcnow
 
 
@@ -85,7 +86,7 @@ class LeakageRate(TimestampMixin, Base):
     rz_min_um: Mapped[float] = mapped_column(Float)
     rz_max_um: Mapped[float] = mapped_column(Float)
     leak_rate_mbar_s: Mapped[float] = mapped_column(Float)
-    reference_volume_cm3: Mapped[float] = mapped_column(Float, default=85.0)
+    reference_volume_cm3: Mapped[float] = mapped_column(Float, default=DEFAULT_LEAK_REFERENCE_VOLUME_CM3)
     source: Mapped[str] = mapped_column(Text, default="")
     version: Mapped[int] = mapped_column(Integer, default=1)
     __mapper_args__ = {"version_id_col": version}
