@@ -26,6 +26,7 @@ from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requi
                                       evaluate, finite, name_cup_fields, percent, reference_task, requirement)
 from gripdb.calculation.requests import (AirConsumptionRequest, CupSpec, GridConfiguration, GridPressureRange,
                                          GridRequest, HoldingForceRequest)
+from gripdb.catalog.schemas import suction_area_mm2
 from gripdb.core import holding, pneumatics, volume
 from gripdb.core.pneumatics import CycleGrid
 from gripdb.errors import InvalidInput, invalid
@@ -124,8 +125,8 @@ class _Tables:
 
 
 def gripper_area_mm2(row: Gripper) -> float:
-    """The stored effective area wins over the nominal π d²/4 (docs/model.md §1)."""
-    return float(row.effective_area_mm2) if row.effective_area_mm2 else float(holding.cup_area_mm2(row.diameter_mm))
+    """A table gripper's suction area by the tables' own rule (effective area, else π d²/4)."""
+    return suction_area_mm2(row.diameter_mm, row.effective_area_mm2)
 
 
 # --------------------------------------------------------------------------------------------
