@@ -217,9 +217,11 @@ def test_scaling_rejects_bad_input():
 
 # --- the grid --------------------------------------------------------------------------------
 
-def test_reason_table_is_stable():
-    assert pn.REASONS == ("ok", "minimum_not_below_target", "above_ejector_max",
-                          "target_not_reached_in_process_time", "below_required_minimum")
+def test_reason_table_is_the_precedence_of_model_8_5():
+    # the strings are the API's; the order is the precedence of docs/model.md §8.5
+    assert pn.REASONS == ("ok", "minimum_not_below_target", "above_ejector_max", "leak_exceeds_suction",
+                          "hysteresis_below_minimum", "target_not_reached_in_process_time",
+                          "switching_too_frequent", "below_required_minimum")
 
 
 def test_pressure_axis():
@@ -241,7 +243,8 @@ def test_grid_hand_cells_and_reasons():
                          minimum_mbar=[400.0, 500.0, 600.0], process_time_s=5.0, ambient_mbar=1000.0,
                          max_vacuum_mbar=[650.0, math.inf], required_minimum_mbar=[450.0, 0.0])
     assert g.shape == (2, 3, 3)
-    ok, nb, mx, req = 0, 1, 2, 4
+    ok, nb, mx, req = (pn.REASONS.index(r) for r in ("ok", "minimum_not_below_target", "above_ejector_max",
+                                                     "below_required_minimum"))
     assert g.reason[0].tolist() == [[req, nb, nb], [req, ok, nb], [mx, mx, mx]]
     assert g.reason[1].tolist() == [[ok, nb, nb], [ok, ok, nb], [ok, ok, ok]]
     assert (g.feasible == (g.reason == 0)).all()
@@ -280,7 +283,7 @@ def test_grid_process_too_short_and_blocking_do_not_change_results():
               minimum_mbar=np.arange(0.0, 851.0, 50.0), process_time_s=0.8, ambient_mbar=1000.0)
     whole = pn.evaluate_grid(**kw)
     # t_P = 0.8 s; t_E = 0.78 · ln(1000/(1000 − Δp)) > 0.8 ⇔ Δp > 1000·(1 − e^(−0.8/0.78)) = 641.4 mbar
-    not_reached = whole.reason[0] == 3
+    not_reached = whole.reason[0] == pn.REASONS.index("target_not_reached_in_process_time")
     assert (not_reached.any(axis=1) == (whole.target_mbar > 641.4)).all()
     # tiny blocks (one target row at a time) and two threads must give the same arrays
     for other in (pn.evaluate_grid(**kw, block_cells=1), pn.evaluate_grid(**kw, workers=2)):

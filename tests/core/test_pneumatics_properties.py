@@ -80,7 +80,13 @@ def test_consumption_non_decreasing_in_leak_rate(point, more_leak):
     low = pn.evaluate_cycle(**point)
     high = pn.evaluate_cycle(**{**point, "system_leak_rate_mbar_s": point["system_leak_rate_mbar_s"] + more_leak})
     assume(low.feasible)
-    assert high.feasible
+    if not high.feasible:
+        # more leak can only fail the leak equilibrium (docs/model.md §8.3): the constant model's
+        # Δp_reach = p_a − L_sys·τ, τ = k_ev·V/S, falls to the target or below
+        tau_s = pn.DEFAULT_EVACUATION_FACTOR * point["dead_volume_cm3"] / 1000.0 / (point["suction_flow_l_min"] / 60.0)
+        assert high.reason == "leak_exceeds_suction"
+        assert point["target_mbar"] >= AMBIENT - high.system_leak_rate_mbar_s * tau_s * (1 + 1e-12)
+        return
     assert high.air_consumption_l >= low.air_consumption_l * (1 - 1e-12)
 
 

@@ -36,16 +36,29 @@ LeakScaling = Literal["inverse", "linear"]
 REASON_OK = 0
 REASON_MINIMUM_NOT_BELOW_TARGET = 1
 REASON_ABOVE_EJECTOR_MAX = 2
-REASON_TARGET_NOT_REACHED = 3
-REASON_BELOW_REQUIRED_MINIMUM = 4
-#: Reason code → string, index = code. Stable: the API exposes the strings.
+REASON_LEAK_EXCEEDS_SUCTION = 3
+REASON_HYSTERESIS_BELOW_MINIMUM = 4
+REASON_TARGET_NOT_REACHED = 5
+REASON_SWITCHING_TOO_FREQUENT = 6
+REASON_BELOW_REQUIRED_MINIMUM = 7
+#: Reason code → string, index = code. A cell failing several rules reports the lowest code > 0,
+#: so the codes are numbered in the order of docs/model.md §8.5. The API exposes the strings only;
+#: the codes may be renumbered when a rule is added (stored results keep strings).
 REASONS: tuple[str, ...] = (
     "ok",
     "minimum_not_below_target",
     "above_ejector_max",
+    "leak_exceeds_suction",
+    "hysteresis_below_minimum",
     "target_not_reached_in_process_time",
+    "switching_too_frequent",
     "below_required_minimum",
 )
+#: Codes under which the cycle does not exist (NaN in the grid, None in the scalar result): no
+#: hysteresis, a target the ejector or the leak equilibrium never reaches, or not in time. Under
+#: the others the cycle is computed (the cell is drawn) but not admissible.
+UNDEFINED_CYCLE_REASONS: tuple[int, ...] = (REASON_MINIMUM_NOT_BELOW_TARGET, REASON_ABOVE_EJECTOR_MAX,
+                                            REASON_LEAK_EXCEEDS_SUCTION, REASON_TARGET_NOT_REACHED)
 
 
 #: A float64 array of any shape (0-d for a scalar).

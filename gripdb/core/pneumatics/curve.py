@@ -33,21 +33,14 @@ import numpy as np
 import numpy.typing as npt
 
 from gripdb.core.errors import InvalidInput
-from gripdb.core.pneumatics.common import CM3_PER_L, DEFAULT_LEAK_REFERENCE_VOLUME_CM3, S_PER_MIN, FloatArray, limit
+from gripdb.core.pneumatics.common import (CM3_PER_L, DEFAULT_LEAK_REFERENCE_VOLUME_CM3, REASONS, S_PER_MIN,
+                                           FloatArray, limit)
 
 #: Reference pressure of the normal litre (Nl, Ncm³), mbar (docs/model.md §8).
 NORMAL_PRESSURE_MBAR = 1013.25
 
-#: §8.5: a cell failing several rules reports the first of these.
-REASON_PRECEDENCE: tuple[str, ...] = (
-    "minimum_not_below_target",
-    "above_ejector_max",
-    "leak_exceeds_suction",
-    "hysteresis_below_minimum",
-    "target_not_reached_in_process_time",
-    "switching_too_frequent",
-    "below_required_minimum",
-)
+#: §8.5: a cell failing several rules reports the first of these (the reason codes' order).
+REASON_PRECEDENCE: tuple[str, ...] = REASONS[1:]
 
 BoolArray = npt.NDArray[np.bool_]
 IntArray = npt.NDArray[np.intp]

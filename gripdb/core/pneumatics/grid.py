@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -14,9 +14,12 @@ from gripdb.core.buffers import BufferPool, aligned_empty
 from gripdb.core.errors import InvalidInput
 from gripdb.core.pneumatics.common import (CM3_PER_L, DEFAULT_AMBIENT_MBAR, DEFAULT_EVACUATION_FACTOR,
                                            MIN_LEAK_RATE_MBAR_S, PRESSURE_RESOLUTION_MBAR, REASON_ABOVE_EJECTOR_MAX,
-                                           REASON_BELOW_REQUIRED_MINIMUM, REASON_MINIMUM_NOT_BELOW_TARGET,
-                                           REASON_TARGET_NOT_REACHED, S_PER_MIN, check_ambient_and_factor,
-                                           check_pressures, limit, unresolvable)
+                                           REASON_BELOW_REQUIRED_MINIMUM, REASON_HYSTERESIS_BELOW_MINIMUM,
+                                           REASON_LEAK_EXCEEDS_SUCTION, REASON_MINIMUM_NOT_BELOW_TARGET,
+                                           REASON_SWITCHING_TOO_FREQUENT, REASON_TARGET_NOT_REACHED, S_PER_MIN,
+                                           check_ambient_and_factor, check_pressures, limit, unresolvable)
+from gripdb.core.pneumatics.curve import (NORMAL_PRESSURE_MBAR, EjectorCurve, cumulative_time_s, pulse_count,
+                                          reachable_vacuum_mbar, stack_curves)
 
 #: An array of any dtype; the grid's arrays are float64 but for ``reason`` (int8) and ``feasible``.
 Array = npt.NDArray[Any]
@@ -37,8 +40,10 @@ class CycleGrid:
     leak_fraction, reevacuation_fraction : (K, T, M) float   y, z
     feasible : (K, T, M) bool             reason == 0
     reason : (K, T, M) int8               code into :data:`REASONS`
-    evacuation_time_s : (K, T) float      t_E; NaN above the ejector's maximum
+    evacuation_time_s : (K, T) float      t_E; NaN above the ejector's maximum or Δp_reach
     continuous_air_consumption_l : (K,)   C_EJ·t_P
+    reachable_vacuum_mbar : (K,) float    min(Δp_reach, Δp_max), docs/model.md §8.3 (NaN: not given)
+    pulses : (K, T, M) float              N_p = x + [z > 0], §8.4 (from x and z, computed on access)
 
     x, y, z may be given as arrays or, through ``details`` (a callable returning ``(x, y, z)``),
     computed on first access and then kept: no caller of the dimensioning reads them, and writing
@@ -47,7 +52,7 @@ class CycleGrid:
     """
 
     __slots__ = ("target_mbar", "minimum_mbar", "air_consumption_l", "ejector_on_time_s", "feasible", "reason",
-                 "evacuation_time_s", "continuous_air_consumption_l", "_xyz", "_details")
+                 "evacuation_time_s", "continuous_air_consumption_l", "reachable_vacuum_mbar", "_xyz", "_details")
     target_mbar: Array
     minimum_mbar: Array
     air_consumption_l: Array
@@ -56,6 +61,7 @@ class CycleGrid:
     reason: Array
     evacuation_time_s: Array
     continuous_air_consumption_l: Array
+    reachable_vacuum_mbar: Array
     _xyz: CycleDetails | None
     _details: Callable[[], CycleDetails] | None
 
@@ -63,7 +69,8 @@ class CycleGrid:
                  ejector_on_time_s: Array, feasible: Array, reason: Array, evacuation_time_s: Array,
                  continuous_air_consumption_l: Array, full_cycles: Array | None = None,
                  leak_fraction: Array | None = None, reevacuation_fraction: Array | None = None,
-                 details: Callable[[], CycleDetails] | None = None) -> None:
+                 details: Callable[[], CycleDetails] | None = None,
+                 reachable_vacuum_mbar: Array | None = None) -> None:
         given = (full_cycles, leak_fraction, reevacuation_fraction)
         missing = [v is None for v in given]
         if (details is None and any(missing)) or (details is not None and not all(missing)):
@@ -71,6 +78,8 @@ class CycleGrid:
         values = dict(target_mbar=target_mbar, minimum_mbar=minimum_mbar, air_consumption_l=air_consumption_l,
                       ejector_on_time_s=ejector_on_time_s, feasible=feasible, reason=reason,
                       evacuation_time_s=evacuation_time_s, continuous_air_consumption_l=continuous_air_consumption_l,
+                      reachable_vacuum_mbar=(np.full(np.shape(continuous_air_consumption_l), np.nan)
+                                             if reachable_vacuum_mbar is None else reachable_vacuum_mbar),
                       _xyz=None if details is not None else given, _details=details)
         for name, value in values.items():
             object.__setattr__(self, name, value)
@@ -114,21 +123,27 @@ class CycleGrid:
         """(K, T, M) float: z, Eqs. 8/9."""
         return self._cycle_details()[2]
 
+    @property
+    def pulses(self) -> Array:
+        """(K, T, M) float: N_p = x + [z > 0], the re-evacuation pulses in the holding time (§8.4)."""
+        return pulse_count(self.full_cycles, self.reevacuation_fraction)
+
 
 _PICKLED = ("target_mbar", "minimum_mbar", "air_consumption_l", "ejector_on_time_s", "feasible", "reason",
             "evacuation_time_s", "continuous_air_consumption_l", "full_cycles", "leak_fraction",
-            "reevacuation_fraction")
+            "reevacuation_fraction", "reachable_vacuum_mbar")
 
 
 def _rebuild_cycle_grid(target_mbar: Array, minimum_mbar: Array, air_consumption_l: Array, ejector_on_time_s: Array,
                         feasible: Array, reason: Array, evacuation_time_s: Array,
                         continuous_air_consumption_l: Array, full_cycles: Array, leak_fraction: Array,
-                        reevacuation_fraction: Array) -> CycleGrid:
+                        reevacuation_fraction: Array, reachable_vacuum_mbar: Array) -> CycleGrid:
     """A pickled grid back (the arguments in the order of ``_PICKLED``)."""
     return CycleGrid(target_mbar=target_mbar, minimum_mbar=minimum_mbar, air_consumption_l=air_consumption_l,
                      ejector_on_time_s=ejector_on_time_s, feasible=feasible, reason=reason,
                      evacuation_time_s=evacuation_time_s, continuous_air_consumption_l=continuous_air_consumption_l,
-                     full_cycles=full_cycles, leak_fraction=leak_fraction, reevacuation_fraction=reevacuation_fraction)
+                     full_cycles=full_cycles, leak_fraction=leak_fraction, reevacuation_fraction=reevacuation_fraction,
+                     reachable_vacuum_mbar=reachable_vacuum_mbar)
 
 
 def pressure_axis_points(start: float, stop: float, step: float) -> int:
@@ -207,48 +222,69 @@ class _Scratch:
     docs/benchmarks.md, 100 × 13 × 50 cells: ``a + b`` into a strided sub-block 0.83 ns a cell,
     into contiguous scratch 0.18, a strided ``copyto`` 0.27."""
 
-    NAMES = ("t_r", "t_l", "a", "b")
+    NAMES = ("t_r", "t_l", "a", "b", "c")
     DETAIL_NAMES = ("x", "y", "z")
 
     def __init__(self, cells: int, empty: Allocator = np.empty, details: bool = False) -> None:
         names = self.NAMES + (self.DETAIL_NAMES if details else ())
         self._buffers = [empty((cells,), float) for _ in names]
+        self._flags = empty((cells,), np.bool_)
 
     def views(self, shape: tuple[int, ...]) -> list[Array]:
+        """The float buffers as (C, R, M) views (t_r, t_l, a, b, c, then x, y, z), then the flags."""
         n = math.prod(shape)
-        return [b[:n].reshape(shape) for b in self._buffers]
+        return [b[:n].reshape(shape) for b in self._buffers] + [self._flags[:n].reshape(shape)]
 
 
 def _grid_block(scratch: _Scratch, *, tau_s: Array, inv_leak: Array, consumption_l_s: Array, hold_s: Array,
-                t_e: Array, log_gap_tm: Array, hyst_tm: Array, no_leak: Array | None, details: bool
-                ) -> dict[str, Array]:
-    """Eqs. 6–10 on one block of C configurations × R targets × M minima.
+                t_e: Array, log_gap_tm: Array, hyst_tm: Array, no_leak: Array | None, details: bool,
+                f_target: Array | None = None, f_minimum: Array | None = None, switch_s: Array | None = None,
+                max_hz: Array | None = None) -> dict[str, Array]:
+    """Eqs. 6–10 and the valve rules of docs/model.md §8.4 on one block of C configurations ×
+    R targets × M minima.
 
     Per configuration (C, 1, 1): tau_s = k_ev·V/S (s), inv_leak = 1/L_sys (s/mbar, 0 =
     leak-free), consumption_l_s = C_EJ (l/s); no_leak: indices of the leak-free ones, or None.
     Per (configuration, target) (C, R, 1): hold_s = t_P − t_E (s), NaN where Δp is above the
-    ejector's maximum or not reached in time; t_e (s). Per (target, minimum) (1, R, M),
-    contiguous: log_gap_tm = ln((p_a − Δp_min)/(p_a − Δp)), NaN where Δp_min ≥ Δp;
-    hyst_tm = Δp − Δp_min (mbar).
-    Returns (C, R, M) scratch views: ``t_on`` (s), ``air_l`` (l) and, with ``details``, ``x``,
-    ``y``, ``z``; valid until the next block.
+    ejector's maximum, at or above Δp_reach, or not reached in time; t_e (s). Per (target,
+    minimum) (1, R, M), contiguous: log_gap_tm = ln((p_a − Δp_min)/(p_a − Δp)), NaN where
+    Δp_min ≥ Δp; hyst_tm = Δp − Δp_min (mbar).
+    The re-evacuation time: t_R = tau_s·log_gap_tm (the constant model, the paper's form), or,
+    for ejectors with a curve, t_R = f_target − f_minimum with f_target (C, R, 1) = F(Δp) and
+    f_minimum (C, 1, M) = F(Δp_min), F the cumulated evacuation time of §8.3 (then tau_s and
+    log_gap_tm are not read). The valves, (C, 1, 1) or None (rule off for the whole block):
+    switch_s = t_sw (s) adds (1 + N_p)·t_sw to t_on; max_hz = f_max (Hz, inf = off) flags cells
+    with 1/(t_L + t_R) > f_max.
+    Returns (C, R, M) scratch views: ``t_on`` (s), ``air_l`` (l), with ``max_hz`` the bool
+    ``too_frequent`` and, with ``details``, ``x``, ``y``, ``z``; valid until the next block.
 
     The NaN marking "no cycle here" rides on the inputs and propagates through every step
     (floor, minimum and maximum all keep NaN), so undefined cells need no masking pass.
     The ejector's time after the evacuation is formed as in the scalar,
     ``(x + z)·t_R = max(x·t_R, hold − (x + 1)·t_L)`` (Eqs. 7 and 9 with z eliminated), so the
-    plain path never forms Δt, y or z: 12 passes over the block.
+    plain path never forms Δt, y or z: 12 passes over the block. N_p = x + [z > 0] the same way:
+    z > 0 ⇔ hold − (x + 1)·t_L > x·t_R.
     """
     views = scratch.views((tau_s.shape[0], log_gap_tm.shape[1], log_gap_tm.shape[2]))
-    t_r, t_l, a, b = views[:4]
-    np.multiply(tau_s, log_gap_tm, out=t_r)      # one re-evacuation
+    t_r, t_l, a, b, c = views[:5]
+    flags = views[-1]
+    if f_target is not None and f_minimum is not None:
+        np.subtract(f_target, f_minimum, out=t_r)    # one re-evacuation, T(Δp_min → Δp) of §8.3
+    else:
+        np.multiply(tau_s, log_gap_tm, out=t_r)      # one re-evacuation
     np.multiply(inv_leak, hyst_tm, out=t_l)      # one leak phase
     np.add(t_l, t_r, out=a)                      # the period t_L + t_R
+    result = {"t_on": b, "air_l": a}
+    if max_hz is not None:                       # §8.4: 1/(t_L + t_R) > f_max, as the scalar
+        np.divide(1.0, a, out=c)
+        np.greater(c, max_hz, out=flags)
+        if no_leak is not None:                  # no leak: never switches
+            flags[no_leak] = False
+        result["too_frequent"] = flags
     np.divide(hold_s, a, out=b)
     np.floor(b, out=b)                           # x, Eq. 7
-    result = {"t_on": b, "air_l": a}
     if details:                                  # the same steps as the scalar
-        x, y, z = views[4:]
+        x, y, z = views[5:8]
         np.copyto(x, b)
         np.multiply(b, a, out=a)
         np.subtract(hold_s, a, out=a)            # Δt = hold − x·period, Eq. 7
@@ -262,16 +298,28 @@ def _grid_block(scratch: _Scratch, *, tau_s: Array, inv_leak: Array, consumption
     np.multiply(b, t_l, out=a)
     np.add(a, t_l, out=a)                        # (x + 1)·t_L
     np.subtract(hold_s, a, out=a)                # hold − (x + 1)·t_L
-    np.multiply(b, t_r, out=b)                   # x·t_R
-    np.maximum(a, b, out=b)                      # (x + z)·t_R
+    if switch_s is not None:
+        np.multiply(b, t_r, out=t_l)             # x·t_R (t_L is not needed any more)
+        np.greater(a, t_l, out=c)                # [z > 0]
+        np.add(c, b, out=c)                      # N_p
+        np.add(c, 1.0, out=c)
+        np.multiply(c, switch_s, out=c)          # (1 + N_p)·t_sw, §8.4
+        np.maximum(a, t_l, out=b)                # (x + z)·t_R
+    else:
+        np.multiply(b, t_r, out=b)               # x·t_R
+        np.maximum(a, b, out=b)                  # (x + z)·t_R
     if no_leak is not None:                      # the first leak phase never ends: x = y = z = 0
         # 0·(t_R + hold) is 0 where a cycle exists and NaN where not, like everything else.
         zero = (t_r[no_leak] + hold_s[no_leak]) * 0.0
         b[no_leak] = zero
+        if switch_s is not None:                 # N_p = 0: the first switch-on only
+            c[no_leak] = zero + switch_s[no_leak]
         if details:
             for name in ("x", "y", "z"):
                 result[name][no_leak] = zero
     np.add(b, t_e, out=b)                        # t_on = t_E + (x + z)·t_R, Eq. 10 / C_EJ
+    if switch_s is not None:
+        np.add(b, c, out=b)                      # + (1 + N_p)·t_sw
     np.multiply(b, consumption_l_s, out=a)       # C, Eq. 10
     return result
 
@@ -331,8 +379,11 @@ def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: np
                   evacuation_factor: float = DEFAULT_EVACUATION_FACTOR,
                   block_cells: int = DEFAULT_BLOCK_CELLS, workers: int = 1,
                   cycle_details: bool = False, out: CycleGrid | None = None,
-                  buffers: BufferPool | None = GRID_BUFFERS) -> CycleGrid:
-    """Evaluate the cycle for K configurations × T targets × M minima at once (Eqs. 4–10).
+                  buffers: BufferPool | None = GRID_BUFFERS,
+                  ejector_curves: Sequence[EjectorCurve | None] | None = None,
+                  switching_time_s: npt.ArrayLike = 0.0, min_hysteresis_mbar: npt.ArrayLike = 0.0,
+                  max_switching_hz: npt.ArrayLike = math.inf) -> CycleGrid:
+    """Evaluate the cycle for K configurations × T targets × M minima at once (Eqs. 4–10, §8).
 
     Per configuration, scalar or (K,): ``dead_volume_cm3`` (cm³), ``system_leak_rate_mbar_s``
     (mbar/s), ``suction_flow_l_min``, ``air_consumption_l_min`` (l/min), ``process_time_s`` (s),
@@ -340,6 +391,16 @@ def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: np
     K is the longest of these (1 when all are scalars).
     ``target_mbar`` (T,) and ``minimum_mbar`` (M,): the Δp and Δp_min axes, mbar.
     ``ambient_mbar``, ``evacuation_factor``: scalars.
+
+    The ejector model (docs/model.md §8), per configuration: ``ejector_curves`` (K,) or (1,),
+    None entries (or None for all) for the constant model of §4 — t_E, t_R in the paper's form
+    from S and k_ev, with the leak equilibrium Δp_reach = p_a − L_sys·τ of its equivalent curve —,
+    an :class:`EjectorCurve` for §8.3 — t_E = F(Δp), t_R = F(Δp) − F(Δp_min), F tabulated once per
+    configuration on each axis (:func:`cumulative_time_s`) and broadcast over the cells, the
+    maximum vacuum the lower of ``max_vacuum_mbar`` and the curve's last point,
+    ``suction_flow_l_min`` not read. Valves (§8.4), scalar or (K,): ``switching_time_s`` t_sw ≥ 0,
+    ``min_hysteresis_mbar`` h_min ≥ 0, ``max_switching_hz`` f_max > 0 (inf: off). 0, 0 and inf
+    give Eqs. 4–10 exactly. Reasons as :data:`REASONS`, the lowest code of a cell winning (§8.5).
 
     Everything is numpy broadcasting: terms depending on one or two axes (the logarithms, t_E,
     the masks) are computed on those axes; the (K, T, M) arithmetic runs block by block
@@ -350,7 +411,8 @@ def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: np
     configurations in that many threads (numpy releases the GIL in its loops); the default 1 suits
     callers that are themselves parallel (API worker threads, Dask tasks).
     A cell agrees with :func:`evaluate_cycle` at the same point to rounding.
-    Feasible: Δp_min < Δp, Δp ≤ max vacuum, t_P > t_E, Δp_min ≥ Δp_req (docs/model.md §5).
+    Feasible: Δp_min < Δp, Δp ≤ max vacuum, Δp < Δp_reach, Δp − Δp_min ≥ h_min, t_P > t_E,
+    1/(t_L + t_R) ≤ f_max, Δp_min ≥ Δp_req (docs/model.md §5, §8).
     ``cycle_details``: also write x, y, z in this pass; by default they are evaluated again on
     first access to ``CycleGrid.full_cycles`` & co. (the dimensioning reads only C, t_on,
     feasible and reason; three more (K,T,M) arrays made the grid ≈ 1.5× slower).
@@ -378,54 +440,96 @@ def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: np
         "process_time_s": limit("process_time_s", process_time_s, gt=0.0),
         "max_vacuum_mbar": limit("max_vacuum_mbar", max_vacuum_mbar, gt=0.0, allow_inf=True),
         "required_minimum_mbar": limit("required_minimum_mbar", required_minimum_mbar, allow_inf=True),
+        "switching_time_s": limit("switching_time_s", switching_time_s, ge=0.0),
+        "min_hysteresis_mbar": limit("min_hysteresis_mbar", min_hysteresis_mbar, ge=0.0),
+        "max_switching_hz": limit("max_switching_hz", max_switching_hz, gt=0.0, allow_inf=True),
     }
     no_configs = [name for name, v in per_config.items() if np.ndim(v) > 0 and np.size(v) == 0]
     if no_configs:
         raise InvalidInput(f"{no_configs[0]} has no configuration",
                            errors=[{"field": no_configs[0], "value": 0, "limit": {"min_items": 1}}])
-    k = max([int(np.size(v)) for v in per_config.values() if np.ndim(v) > 0] or [1])
+    sizes = [int(np.size(v)) for v in per_config.values() if np.ndim(v) > 0]
+    if ejector_curves is not None:
+        sizes.append(len(ejector_curves))
+    k = max(sizes or [1])
     cfg = {name: _per_config(name, value, k) for name, value in per_config.items()}
+    curves = _per_config_curves(ejector_curves, k)
     n_t, n_m = target.size, minimum.size
 
     # --- terms on one axis only -------------------------------------------------------------
     tau_s = kev * (cfg["dead_volume_cm3"] / CM3_PER_L) / (cfg["suction_flow_l_min"] / S_PER_MIN)   # (K,)
     absolute = pa - target                                                                     # (T,) p_e
     t_e = tau_s[:, None] * np.log1p(target / absolute)[None, :]                                # (K,T) Eq. 4
-    hold_s = cfg["process_time_s"][:, None] - t_e                                              # (K,T)
     leak = cfg["system_leak_rate_mbar_s"]
     # 1/L with 0 marking "no leak" (handled in the kernel); the scalar does (Δp−Δp_min)·(1/L) too.
     inv_leak = np.divide(1.0, leak, out=np.zeros(k), where=leak >= MIN_LEAK_RATE_MBAR_S)
     no_leak = inv_leak == 0.0                                                                  # (K,)
+    # The leak equilibrium (§8.3); for the constant model that of its equivalent curve (§8.1).
+    reach = np.where(no_leak, pa, pa - leak * tau_s)                                           # (K,)
+    max_vac = cfg["max_vacuum_mbar"].copy()
+    # Ejectors with a curve (§8.3): F on both axes, once per configuration.
+    with_curve = np.array([c is not None for c in curves], dtype=bool)
+    curve_rows = np.flatnonzero(with_curve)
+    f_target = f_minimum = None
+    if curve_rows.size:
+        stack = stack_curves([c for c in curves if c is not None])
+        volume_c = cfg["dead_volume_cm3"][curve_rows]
+        leak_ncm3_s = np.where(no_leak[curve_rows], 0.0, leak[curve_rows]) * volume_c / NORMAL_PRESSURE_MBAR  # q, §8.2
+        f_target = np.full((k, n_t), np.nan)
+        f_minimum = np.full((k, n_m), np.nan)
+        f_target[curve_rows] = cumulative_time_s(stack, volume_c, leak_ncm3_s, target)
+        f_minimum[curve_rows] = cumulative_time_s(stack, volume_c, leak_ncm3_s, minimum)
+        t_e[curve_rows] = f_target[curve_rows]
+        reach[curve_rows] = reachable_vacuum_mbar(stack, leak_ncm3_s)
+        max_vac[curve_rows] = np.minimum(max_vac[curve_rows], stack.max_vacuum_mbar)
+    hold_s = cfg["process_time_s"][:, None] - t_e                                              # (K,T)
     hyst = target[:, None] - minimum[None, :]                                                  # (T,M)
     not_below = hyst < PRESSURE_RESOLUTION_MBAR                                                # (T,M)
     with np.errstate(invalid="ignore"):     # log1p(< −1) where Δp_min > Δp: masked, never used
         log_gap = np.log1p(hyst / absolute[:, None])                                           # (T,M)
-    # t_R = τ·log_gap must be > 0 and hold/t_R finite in every cell with hysteresis (Eq. 7
-    # divides by the period, Eq. 9 by t_R); checked once with the extremes (conservative).
+    # t_R must be > 0 and hold/t_R finite in every cell with hysteresis (Eq. 7 divides by the
+    # period, Eq. 9 by t_R); checked once with the extremes (conservative). With a curve,
+    # t_R ≥ (V/p_n)·(Δp − Δp_min)/Q_0, the suction never being above Q_0.
     if not not_below.all():
-        shortest_t_r = float(tau_s.min()) * float(log_gap[~not_below].min())
+        shortest_hyst = float(hyst[~not_below].min())
+        bounds = []
+        if curve_rows.size < k:
+            bounds.append(float(tau_s[~with_curve].min()) * float(log_gap[~not_below].min()))
+        if curve_rows.size:
+            q0 = stack.suction_flow_nl_min[:, 0] * CM3_PER_L / S_PER_MIN
+            bounds.append(float((cfg["dead_volume_cm3"][curve_rows] / NORMAL_PRESSURE_MBAR / q0).min()) * shortest_hyst)
+        shortest_t_r = min(bounds)
         with np.errstate(divide="ignore", over="ignore"):
             if shortest_t_r <= 0.0 or not math.isfinite(max(float(hold_s.max()), 0.0) / shortest_t_r):
                 raise unresolvable()
-    above_max = target[None, :] > cfg["max_vacuum_mbar"][:, None]                              # (K,T)
-    not_reached = hold_s <= 0.0                                                                # (K,T)
+    above_max = target[None, :] > max_vac[:, None]                                             # (K,T)
+    leak_exceeds = target[None, :] >= reach[:, None]                                           # (K,T)
+    not_reached = ~(hold_s > 0.0)                                                              # (K,T)
     req_ok = minimum[None, :] >= cfg["required_minimum_mbar"][:, None]                         # (K,M)
 
     consumption_l_s = cfg["air_consumption_l_min"] / S_PER_MIN                                 # (K,)
     shape = (k, n_t, n_m)
-    # Reason codes per plane, "no reason" as 8: the lowest code > 0 wins, so the cell's code is
-    # the minimum over the three planes (one np.minimum each), and & 7 turns 8 into 0 (ok).
-    # A lookup (np.take) instead cost 1.3 ms per 10⁶ cells, these four int8 passes 0.3 ms.
-    code_tm = np.where(not_below, np.int8(REASON_MINIMUM_NOT_BELOW_TARGET), np.int8(8))        # (T,M)
+    # Reason codes per plane, "no reason" as 8: the lowest code > 0 wins (§8.5), so the cell's
+    # code is the minimum over the planes (one np.minimum each), and & 7 turns 8 into 0 (ok).
+    # A lookup (np.take) instead cost 1.3 ms per 10⁶ cells, these int8 passes 0.3 ms.
+    # The hysteresis rule depends on (T, M) and the configuration's h_min: one (T, M) plane per
+    # distinct h_min (a few ejectors), picked per configuration.
+    h_values, h_of_config = np.unique(cfg["min_hysteresis_mbar"], return_inverse=True)
+    code_htm = np.where(not_below[None], np.int8(REASON_MINIMUM_NOT_BELOW_TARGET),
+                        np.where(hyst[None] < h_values[:, None, None], np.int8(REASON_HYSTERESIS_BELOW_MINIMUM),
+                                 np.int8(8)))                                                  # (H,T,M)
     code_kt = np.where(above_max, np.int8(REASON_ABOVE_EJECTOR_MAX),
-                       np.where(not_reached, np.int8(REASON_TARGET_NOT_REACHED), np.int8(8)))  # (K,T)
+                       np.where(leak_exceeds, np.int8(REASON_LEAK_EXCEEDS_SUCTION),
+                                np.where(not_reached, np.int8(REASON_TARGET_NOT_REACHED), np.int8(8))))  # (K,T)
     code_km = np.where(req_ok, np.int8(8), np.int8(REASON_BELOW_REQUIRED_MINIMUM))            # (K,M)
-    row_extent = _extent(~(above_max | not_reached))     # (K,) rows beyond have no cycle
+    no_cycle_kt = above_max | leak_exceeds | not_reached
+    row_extent = _extent(~no_cycle_kt)                    # (K,) rows beyond have no cycle
     col_extent = _extent(~not_below)                      # (T,) minima beyond have no cycle
 
     # "No cycle" as NaN in the kernel's inputs (see _grid_block): on the (T,M) and (K,T) planes only.
     log_gap_nan = np.where(not_below, np.nan, log_gap)                                         # (T,M)
-    hold_nan = np.where(above_max | not_reached, np.nan, hold_s)                               # (K,T)
+    hold_nan = np.where(no_cycle_kt, np.nan, hold_s)                                           # (K,T)
+    switch_s, max_hz = cfg["switching_time_s"], cfg["max_switching_hz"]
     workers = max(1, min(int(workers), k))
     empty = _allocator(buffers)
 
@@ -456,16 +560,24 @@ def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: np
 
         def configurations(lo: int, hi: int) -> None:
             """Configurations lo:hi — reasons, then Eqs. 6–10 where a cycle can exist, NaN elsewhere."""
-            if with_reason:
-                reason = out["reason"][lo:hi]
-                np.minimum(code_tm[None, :, :], code_kt[lo:hi, :, None], out=reason)
+            reason = out["reason"][lo:hi] if with_reason else None
+            if reason is not None:
+                if h_values.size == 1:
+                    np.minimum(code_htm[0][None, :, :], code_kt[lo:hi, :, None], out=reason)
+                else:
+                    np.take(code_htm, h_of_config[lo:hi], axis=0, out=reason)
+                    np.minimum(reason, code_kt[lo:hi, :, None], out=reason)
                 np.minimum(reason, code_km[lo:hi, None, :], out=reason)
-                np.equal(reason, 8, out=out["feasible"][lo:hi])
-                np.bitwise_and(reason, 7, out=reason)
             extent = row_extent[lo:hi]
+            curve_r = with_curve[lo:hi]
             bands = _blocks(extent, col_extent, n_t, n_m, block_cells)
-            scratch = _Scratch(max([_count(configs) * (r_hi - r0) * m_hi for r0, _, m_hi, blocks in bands
-                                    for configs, r_hi in blocks] or [0]), empty, details)
+            # a block is all constant-model or all curve configurations (one t_R formula each)
+            by_model = ([(False, bands)] if not curve_r.any() else
+                        [(False, _blocks(np.where(curve_r, 0, extent), col_extent, n_t, n_m, block_cells)),
+                         (True, _blocks(np.where(curve_r, extent, 0), col_extent, n_t, n_m, block_cells))])
+            scratch = _Scratch(max([_count(configs) * (r_hi - r0) * m_hi for _, model_bands in by_model
+                                    for r0, _, m_hi, blocks in model_bands for configs, r_hi in blocks] or [0]),
+                               empty, details)
             arrays = [out[name][lo:hi] for name in names]
             # NaN where no cycle can exist, as slices (a fancy-indexed fill of only the blocks'
             # configurations cost 2.5× more): each configuration's rows from its extent on, and
@@ -481,24 +593,41 @@ def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: np
             # this range's per-configuration terms, indexed by the blocks' local configurations
             tau_r, inv_leak_r, consumption_r = tau_s[lo:hi], inv_leak[lo:hi], consumption_l_s[lo:hi]
             no_leak_r, hold_r, t_e_r = no_leak[lo:hi], hold_nan[lo:hi], t_e[lo:hi]
+            switch_r, max_hz_r = switch_s[lo:hi], max_hz[lo:hi]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                for r0, r1, m_hi, blocks in bands:
-                    if m_hi == 0:
-                        continue
-                    tm = (None, slice(r0, r1), slice(0, m_hi))
-                    log_gap_band, hyst_band = _aligned_copy(log_gap_nan[tm]), _aligned_copy(hyst[tm])
-                    for configs, r_hi in blocks:
-                        rows = slice(r0, r_hi)
-                        leak_free = no_leak_r[configs]
-                        results = _grid_block(
-                            scratch, tau_s=tau_r[configs, None, None], inv_leak=inv_leak_r[configs, None, None],
-                            consumption_l_s=consumption_r[configs, None, None],
-                            hold_s=hold_r[configs, rows, None], t_e=t_e_r[configs, rows, None],
-                            no_leak=np.flatnonzero(leak_free) if leak_free.any() else None,
-                            log_gap_tm=log_gap_band[:, :r_hi - r0], hyst_tm=hyst_band[:, :r_hi - r0],
-                            details=details)
-                        for name, arr in zip(names, arrays):
-                            arr[configs, rows, :m_hi] = results[name]
+                for curve_model, model_bands in by_model:
+                    for r0, r1, m_hi, blocks in model_bands:
+                        if m_hi == 0:
+                            continue
+                        tm = (None, slice(r0, r1), slice(0, m_hi))
+                        log_gap_band, hyst_band = _aligned_copy(log_gap_nan[tm]), _aligned_copy(hyst[tm])
+                        for configs, r_hi in blocks:
+                            rows = slice(r0, r_hi)
+                            leak_free = no_leak_r[configs]
+                            sw, hz = switch_r[configs], max_hz_r[configs]
+                            curve_terms = {}
+                            if curve_model:
+                                assert f_target is not None and f_minimum is not None
+                                curve_terms = dict(f_target=f_target[lo:hi][configs, rows, None],
+                                                   f_minimum=f_minimum[lo:hi][configs, None, :m_hi])
+                            results = _grid_block(
+                                scratch, tau_s=tau_r[configs, None, None], inv_leak=inv_leak_r[configs, None, None],
+                                consumption_l_s=consumption_r[configs, None, None],
+                                hold_s=hold_r[configs, rows, None], t_e=t_e_r[configs, rows, None],
+                                no_leak=np.flatnonzero(leak_free) if leak_free.any() else None,
+                                log_gap_tm=log_gap_band[:, :r_hi - r0], hyst_tm=hyst_band[:, :r_hi - r0],
+                                details=details, switch_s=sw[:, None, None] if sw.any() else None,
+                                max_hz=hz[:, None, None] if np.isfinite(hz).any() else None, **curve_terms)
+                            for name, arr in zip(names, arrays):
+                                arr[configs, rows, :m_hi] = results[name]
+                            if reason is not None and "too_frequent" in results:
+                                cells = reason[configs, rows, :m_hi]
+                                reason[configs, rows, :m_hi] = np.where(
+                                    results["too_frequent"], np.minimum(cells, np.int8(REASON_SWITCHING_TOO_FREQUENT)),
+                                    cells)
+            if reason is not None:
+                np.equal(reason, 8, out=out["feasible"][lo:hi])
+                np.bitwise_and(reason, 7, out=reason)
 
         # Threads over disjoint ranges of configurations: numpy releases the GIL inside each
         # ufunc, so on n cores the (K,T,M) work runs up to n-fold in parallel. No two threads
@@ -519,11 +648,25 @@ def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: np
         again = evaluate(True, with_reason=False, reuse={})
         return again["x"], again["y"], again["z"]
 
-    t_e_out = np.where(above_max, np.nan, t_e)
+    t_e_out = np.where(above_max | leak_exceeds, np.nan, t_e)
     continuous_l = cfg["air_consumption_l_min"] / S_PER_MIN * cfg["process_time_s"]
     return CycleGrid(target_mbar=target, minimum_mbar=minimum, air_consumption_l=result["air_l"],
                      ejector_on_time_s=result["t_on"], feasible=result["feasible"], reason=result["reason"],
                      evacuation_time_s=t_e_out, continuous_air_consumption_l=continuous_l,
                      full_cycles=result.get("x"), leak_fraction=result.get("y"),
-                     reevacuation_fraction=result.get("z"), details=None if cycle_details else details)
+                     reevacuation_fraction=result.get("z"), details=None if cycle_details else details,
+                     reachable_vacuum_mbar=np.minimum(reach, max_vac))
 
+
+def _per_config_curves(curves: Sequence[EjectorCurve | None] | None, k: int) -> list[EjectorCurve | None]:
+    """(K,) curves (None: the constant model) from None, one for all, or one per configuration."""
+    if curves is None:
+        return [None] * k
+    curves = list(curves)
+    if len(curves) not in (1, k):
+        raise InvalidInput("ejector_curves must be one curve or one per configuration",
+                           errors=[{"field": "ejector_curves", "value": len(curves), "problem": f"1 or {k} entries"}])
+    if any(c is not None and not isinstance(c, EjectorCurve) for c in curves):
+        raise InvalidInput("ejector_curves entries must be EjectorCurve or None",
+                           errors=[{"field": "ejector_curves", "problem": "not an EjectorCurve"}])
+    return curves * k if len(curves) == 1 else curves
