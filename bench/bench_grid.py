@@ -83,7 +83,7 @@ def run_loop(problem: dict, cells: list[tuple[int, int, int]], details: bool = F
     pa, kev = p["ambient_mbar"], p["evacuation_factor"]
     out = []
     for c, t, m in cells:
-        code, _, _, _, _, _, _, t_on = pn.cycle_point(volume_l[c], leak[c], suction_l_s[c], target[t],
+        code, _, _, _, _, _, _, t_on, _ = pn.cycle_point(volume_l[c], leak[c], suction_l_s[c], target[t],
                                                        minimum[m], process[c], pa, kev, max_vac[c], required[c],
                                                        details)
         out.append((code, None if t_on is None else consumption_l_s[c] * t_on))

@@ -22,22 +22,45 @@ Reason = Literal[REASONS]  # type: ignore[valid-type]
 # Air consumption at one operating point
 # --------------------------------------------------------------------------------------------
 
+class EjectorUsed(Output):
+    """The ejector a calculation used (docs/model.md §4, §8), from the table or the request."""
+
+    ejector_id: int | None = Field(description="the table row, null for an ejector given in the request")
+    ejector_name: str | None
+    ejector_model: Literal["constant", "curve"] = Field(
+        description="constant: suction S with the allowance k_ev (§4); curve: the characteristic Q(Δp) (§8.1)")
+    suction_flow_l_min: float | None = Field(description="S (the data sheet's nominal value where a curve is used)")
+    air_consumption_l_min: float = Field(description="C_EJ while on")
+    max_vacuum_mbar: float | None = Field(description="the maximum vacuum the cycle used (a curve's last point)")
+    switching_time_s: float = Field(description="t_sw per switch-on (0: rule off), §8.4")
+    min_hysteresis_mbar: float = Field(description="h_min (0: rule off), §8.4")
+    max_switching_hz: float | None = Field(description="f_max (null: rule off), §8.4")
+
+
 class AirConsumptionResponse(Output):
     """Fields are null where the quantity does not exist at this point (see ``reason``)."""
 
     system_leak_rate_mbar_s: float = Field(description="L_sys scaled to the dead volume")
-    evacuation_time_s: float | None = Field(description="t_E, Eq. 4 (null above the ejector's maximum)")
+    evacuation_time_s: float | None = Field(description="t_E, Eq. 4 or §8.3 (null above the ejector's maximum "
+                                                        "or the reachable vacuum)")
     reevacuation_time_s: float | None = Field(description="t_R, one re-evacuation Δp_min → Δp")
     leak_phase_time_s: float | None = Field(description="t_L, one leak phase (null when L_sys = 0)")
     full_cycles: int | None = Field(description="x, complete leak + re-evacuation cycles, Eq. 7")
     leak_fraction: float | None = Field(description="y, Eqs. 8/9")
     reevacuation_fraction: float | None = Field(description="z, Eqs. 8/9")
-    ejector_on_time_s: float | None = Field(description="t_on = t_E + (x + z)·t_R")
+    ejector_on_time_s: float | None = Field(description="t_on = t_E + (x + z)·t_R + (1 + N_p)·t_sw")
     air_consumption_l: float | None = Field(description="C, Eq. 10, normal litres")
     continuous_air_consumption_l: float = Field(description="baseline: ejector on for all of t_P")
     feasible: bool
     reason: Reason
     energy_wh: float | None = Field(None, description="C·e_air, only when e_air was given")
+    reachable_vacuum_mbar: float = Field(description="the highest vacuum this ejector reaches against this leak: "
+                                                     "min(Δp_reach, maximum vacuum), §8.3")
+    pulses: int | None = Field(description="N_p, re-evacuation pulses in the holding time, §8.4")
+    switching_frequency_hz: float | None = Field(description="1/(t_L + t_R), pulses a second while holding "
+                                                             "(null without a leak)")
+    leak_throughput_ncm3_s: float = Field(description="q = L_sys·V/p_n, the leaks' air flow, §8.2")
+    ejector: EjectorUsed
 
 
 # --------------------------------------------------------------------------------------------
@@ -78,13 +101,16 @@ class GridCell(Output):
     ejector_on_time_s: float
     continuous_air_consumption_l: float
     energy_wh: float | None = None
+    pulses: int | None = Field(None, description="N_p at this cell, §8.4")
+    switching_frequency_hz: float | None = Field(None, description="1/(t_L + t_R) at this cell (null: no leak)")
 
 
 class GridConfigurationResult(Output):
     """One configuration's grid: 2-D arrays indexed [target][minimum] on the response's axes.
 
     ``air_consumption_l`` is null where the cell is infeasible; ``ejector_on_time_s`` is null only
-    where no cycle exists (reasons 1–3), so cells under the required minimum can still be drawn.
+    where no cycle exists (no hysteresis, above the maximum or the reachable vacuum, not in time),
+    so cells that fail a valve rule or the required minimum can still be drawn.
     """
 
     index: int
@@ -100,9 +126,17 @@ class GridConfigurationResult(Output):
                     "of mass off their line), N·mm; > 0: the part tilts, and every cell is infeasible "
                     "(below_required_minimum)")
     pushed_cups: list[int]
-    suction_flow_l_min: float
+    ejector_id: int | None
+    ejector_model: Literal["constant", "curve"]
+    suction_flow_l_min: float | None
     air_consumption_l_min: float
     max_vacuum_mbar: float | None
+    switching_time_s: float
+    min_hysteresis_mbar: float
+    max_switching_hz: float | None
+    reachable_vacuum_mbar: float = Field(description="min(Δp_reach, maximum vacuum), §8.3: targets at or above "
+                                                     "it are leak_exceeds_suction")
+    pulses: list[list[float | None]] = Field(description="N_p per cell (null where no cycle exists)")
     continuous_air_consumption_l: float
     air_consumption_l: list[list[float | None]]
     ejector_on_time_s: list[list[float | None]]

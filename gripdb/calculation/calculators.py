@@ -23,9 +23,11 @@ from sqlalchemy.orm import Session
 
 from gripdb.calculation import loads
 from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, choose, default_distribution,
-                                      evaluate, finite, name_cup_fields, percent, reference_task, requirement)
+                                      cycle_at, ejector_from_values, evaluate, finite, name_cup_fields, percent, reference_task,
+                                      requirement, switching)
 from gripdb.calculation.requests import (AirConsumptionRequest, CupSpec, GridConfiguration, GridPressureRange,
-                                         GridRequest, HoldingForceRequest)
+                                         GridRequest, HoldingForceRequest, InlineEjector)
+from gripdb.core.pneumatics.curve import EjectorCurve
 from gripdb.catalog.schemas import suction_area_mm2
 from gripdb.core import holding, pneumatics, volume
 from gripdb.core.pneumatics import CycleGrid
@@ -107,21 +109,52 @@ class _Tables:
                                  "not graspable there", value=surface_class, problem="no nGOI row")
         return float(row.ngoi)
 
-    def ejector(self, prefix: str, ejector_id: int | None, suction_flow_l_min: float | None,
-                air_consumption_l_min: float | None, max_vacuum_mbar: float | None) -> Ejector:
-        """The ejector of the table or of explicit values (one or the other)."""
+    def ejector(self, prefix: str, ejector_id: int | None, inline: InlineEjector | None) -> Ejector:
+        """The ejector of the table (``ejector_id``) or of the request's values (``inline``), one or
+        the other (docs/model.md §4, §8); fields named under ``prefix``."""
+        given = [] if inline is None else [n for n in _INLINE_EJECTOR_FIELDS if getattr(inline, n) is not None]
         if ejector_id is not None:
-            explicit = [n for n, v in (("suction_flow_l_min", suction_flow_l_min),
-                                       ("air_consumption_l_min", air_consumption_l_min),
-                                       ("max_vacuum_mbar", max_vacuum_mbar)) if v is not None]
-            if explicit:
-                raise invalid(prefix + explicit[0], "give ejector_id or the ejector's values, not both")
+            if given:
+                raise invalid(prefix + given[0], "give ejector_id or the ejector's values, not both")
             row = repo.get_ejector(self.session, ejector_id, field=prefix + "ejector_id")
-            return Ejector(row.suction_flow_l_min, row.air_consumption_l_min, row.max_vacuum_mbar, row.id, row.name)
-        if suction_flow_l_min is None or air_consumption_l_min is None:
-            name = "suction_flow_l_min" if suction_flow_l_min is None else "air_consumption_l_min"
-            raise invalid(prefix + name, f"{name} is required unless ejector_id is given", problem="missing")
-        return Ejector(suction_flow_l_min, air_consumption_l_min, max_vacuum_mbar)
+            with fields_under(prefix):
+                points = repo.ejector_curve(self.session, row.id)
+            return ejector_from_values({
+                "id": row.id, "name": row.name, "suction_flow_l_min": row.suction_flow_l_min,
+                "air_consumption_l_min": row.air_consumption_l_min, "max_vacuum_mbar": row.max_vacuum_mbar,
+                "curve": None if points is None else list(zip(*points)),
+                "switching_time_s": row.switching_time_s, "min_hysteresis_mbar": row.min_hysteresis_mbar,
+                "max_switching_hz": row.max_switching_hz})
+        if inline is None or inline.air_consumption_l_min is None:
+            raise invalid(prefix + "air_consumption_l_min", "air_consumption_l_min is required unless ejector_id "
+                                                            "is given", problem="missing")
+        if inline.suction_flow_l_min is not None and inline.ejector_curve is not None:
+            raise invalid(prefix + "ejector_curve", "give suction_flow_l_min (constant model) or ejector_curve, "
+                                                    "not both")
+        curve = None
+        if inline.ejector_curve is not None:
+            if inline.max_vacuum_mbar is not None:
+                raise invalid(prefix + "max_vacuum_mbar", "the curve's last point is the ejector's maximum vacuum: "
+                                                          "give max_vacuum_mbar or ejector_curve, not both")
+            with fields_under(prefix):
+                curve = EjectorCurve(np.array([p.vacuum_mbar for p in inline.ejector_curve]),
+                                     np.array([p.suction_flow_nl_min for p in inline.ejector_curve]))
+        elif inline.suction_flow_l_min is None:
+            raise invalid(prefix + "suction_flow_l_min", "suction_flow_l_min or ejector_curve is required unless "
+                                                         "ejector_id is given", problem="missing")
+        elif inline.max_vacuum_mbar is None:
+            raise invalid(prefix + "max_vacuum_mbar", "a vacuum ejector has a maximum vacuum: give max_vacuum_mbar "
+                                                      "with suction_flow_l_min (or its ejector_curve)",
+                          problem="missing")
+        return Ejector(inline.suction_flow_l_min, inline.air_consumption_l_min, inline.max_vacuum_mbar, curve=curve,
+                       switching_time_s=inline.switching_time_s or 0.0,
+                       min_hysteresis_mbar=inline.min_hysteresis_mbar or 0.0,
+                       max_switching_hz=inline.max_switching_hz)
+
+
+#: The request fields that describe an ejector inline (excluded by ``ejector_id``).
+_INLINE_EJECTOR_FIELDS = ("suction_flow_l_min", "ejector_curve", "air_consumption_l_min", "max_vacuum_mbar",
+                          "switching_time_s", "min_hysteresis_mbar", "max_switching_hz")
 
 
 def gripper_area_mm2(row: Gripper) -> float:
@@ -152,19 +185,22 @@ def air_consumption(body: AirConsumptionRequest, session: Session) -> dict[str, 
         leak_rate, reference_volume = row.leak_rate_mbar_s, row.reference_volume_cm3
     _below_ambient("target_mbar", body.target_mbar, body.ambient_mbar)
     _below_ambient("max_vacuum_mbar", body.max_vacuum_mbar, body.ambient_mbar)
-    ejector = _Tables(session).ejector("", body.ejector_id, body.suction_flow_l_min, body.air_consumption_l_min,
-                                       body.max_vacuum_mbar)
+    ejector = _Tables(session).ejector("", body.ejector_id, body)
     system_leak = pneumatics.system_leak_rate_mbar_s(
         leak_rate, body.dead_volume_cm3, cup_count=body.cup_count, reference_volume_cm3=reference_volume,
         scaling=body.leak_scaling)
     result = pneumatics.evaluate_cycle(
         dead_volume_cm3=body.dead_volume_cm3, system_leak_rate_mbar_s=system_leak,
-        suction_flow_l_min=ejector.suction_flow_l_min, air_consumption_l_min=ejector.air_consumption_l_min,
+        suction_flow_l_min=None if ejector.curve is not None else ejector.suction_flow_l_min,
+        ejector_curve=ejector.curve, air_consumption_l_min=ejector.air_consumption_l_min,
         target_mbar=body.target_mbar, minimum_mbar=body.minimum_mbar, process_time_s=body.process_time_s,
         ambient_mbar=body.ambient_mbar, evacuation_factor=body.evacuation_factor,
         max_vacuum_mbar=math.inf if ejector.max_vacuum_mbar is None else ejector.max_vacuum_mbar,
-        air_specific_energy_kwh_per_m3=body.air_specific_energy_kwh_per_m3)
-    fields = dataclasses.asdict(result)
+        air_specific_energy_kwh_per_m3=body.air_specific_energy_kwh_per_m3,
+        switching_time_s=ejector.switching_time_s, min_hysteresis_mbar=ejector.min_hysteresis_mbar,
+        max_switching_hz=ejector.max_switching_hz)
+    fields = dataclasses.asdict(result) | {"ejector": ejector.describe(),
+                                           "switching_frequency_hz": switching(result)["switching_frequency_hz"]}
     if body.air_specific_energy_kwh_per_m3 is None:
         del fields["energy_wh"]            # only when asked
     for name, value in fields.items():
@@ -341,8 +377,7 @@ def _resolve_configuration(spec: GridConfiguration, index: int, prefix: str, bod
         system_leak = pneumatics.system_leak_rate_mbar_s(leak, dead_volume, cup_count=n,
                                                          reference_volume_cm3=reference_volume,
                                                          scaling=body.leak_scaling)
-    ejector = (tables.ejector(prefix, spec.ejector_id, None, None, None) if spec.ejector_id is not None
-               else default_ejector())
+    ejector = tables.ejector(prefix, spec.ejector_id, None) if spec.ejector_id is not None else default_ejector()
     config = Configuration(areas_mm2=np.full(n, area), ngoi=np.array(ngoi, float),
                            positions_mm=None if positions is None else positions[:, :2],
                            dead_volume_cm3=float(dead_volume), system_leak_rate_mbar_s=float(system_leak))
@@ -378,6 +413,9 @@ class GridAnswer:
     savings_vs_reference_percent: float | None
     savings_vs_continuous_percent: float | None
     air_specific_energy_kwh_per_m3: float | None
+    process_time_s: float
+    ambient_mbar: float
+    evacuation_factor: float
 
     def cell(self, best: pneumatics.BestCell | None) -> dict[str, Any] | None:
         """A best cell as the answer names it (configuration index -1 = the reference)."""
@@ -386,13 +424,17 @@ class GridAnswer:
         row = self.rows[best.configuration]
         energy = (None if self.air_specific_energy_kwh_per_m3 is None
                   else best.air_consumption_l * self.air_specific_energy_kwh_per_m3)
+        valves = switching(cycle_at(row.config, row.ejector, target_mbar=best.target_mbar,
+                                    minimum_mbar=best.minimum_mbar, process_time_s=self.process_time_s,
+                                    ambient_mbar=self.ambient_mbar, evacuation_factor=self.evacuation_factor))
         return {"configuration": row.index, "name": row.name, "target_mbar": best.target_mbar,
                 "minimum_mbar": best.minimum_mbar,
                 "air_consumption_l": finite("air_consumption_l", best.air_consumption_l),
                 "ejector_on_time_s": finite("ejector_on_time_s", best.ejector_on_time_s),
                 "continuous_air_consumption_l": finite("continuous_air_consumption_l",
                                                        best.continuous_air_consumption_l),
-                "energy_wh": finite("energy_wh", energy)}
+                "energy_wh": finite("energy_wh", energy), "pulses": valves["pulses"],
+                "switching_frequency_hz": valves["switching_frequency_hz"]}
 
     def configuration(self, i: int) -> dict[str, Any]:
         """Row i's numbers and its [target][minimum] arrays (None where infeasible or undefined)."""
@@ -407,9 +449,10 @@ class GridAnswer:
             "distribution": need.distribution,
             "unbalanced_moment_nmm": finite("unbalanced_moment_nmm", need.share.unbalanced_moment_nmm),
             "pushed_cups": np.flatnonzero(need.share.pushed).tolist(),
-            "suction_flow_l_min": row.ejector.suction_flow_l_min,
-            "air_consumption_l_min": row.ejector.air_consumption_l_min,
-            "max_vacuum_mbar": row.ejector.max_vacuum_mbar,
+            **{k: v for k, v in row.ejector.describe().items() if k not in ("ejector_id", "ejector_name")},
+            "ejector_id": row.ejector.id,
+            "reachable_vacuum_mbar": finite("reachable_vacuum_mbar", grid.reachable_vacuum_mbar[i]),
+            "pulses": nullable_grid("pulses", grid.pulses[i], np.ones_like(feasible)),
             "continuous_air_consumption_l": finite("continuous_air_consumption_l",
                                                    grid.continuous_air_consumption_l[i]),
             "air_consumption_l": nullable_grid("air_consumption_l", grid.air_consumption_l[i], feasible),
@@ -454,8 +497,7 @@ def grid(body: GridRequest, session: Session) -> GridAnswer:
 
     def default_ejector() -> Ejector:
         if not request_ejector:     # resolved once, and only if some configuration needs it
-            request_ejector.append(tables.ejector("", body.ejector_id, body.suction_flow_l_min,
-                                                  body.air_consumption_l_min, body.max_vacuum_mbar))
+            request_ejector.append(tables.ejector("", body.ejector_id, body))
         return request_ejector[0]
 
     rows = [_resolve_configuration(c, i, f"configurations.{i}.", body, tables, default_ejector)
@@ -495,4 +537,6 @@ def grid(body: GridRequest, session: Session) -> GridAnswer:
                                                           percent(choice.savings_vs_reference)),
                       savings_vs_continuous_percent=finite("savings_vs_continuous_percent",
                                                            percent(choice.savings_vs_continuous)),
-                      air_specific_energy_kwh_per_m3=body.air_specific_energy_kwh_per_m3)
+                      air_specific_energy_kwh_per_m3=body.air_specific_energy_kwh_per_m3,
+                      process_time_s=body.process_time_s, ambient_mbar=body.ambient_mbar,
+                      evacuation_factor=body.evacuation_factor)

@@ -28,6 +28,7 @@ import numpy as np
 from gripdb.core import holding, pneumatics
 from gripdb.core.holding import LoadShare
 from gripdb.core.pneumatics import CycleGrid, GridChoice
+from gripdb.core.pneumatics.curve import EjectorCurve
 from gripdb.errors import InvalidInput, invalid
 
 Mode = Literal["reference", "load"]
@@ -36,14 +37,60 @@ Distribution = Literal["sum", "rigid"]
 
 @dataclass(frozen=True)
 class Ejector:
-    """An ejector as the cycle sees it: suction flow S and consumption C_EJ (l/min), maximum
-    vacuum (mbar, None = no limit); ``id`` and ``name`` when it is a table row."""
+    """An ejector as the cycle sees it (docs/model.md §4, §8): suction flow S and consumption C_EJ
+    (l/min), maximum vacuum (mbar, None = no limit); ``id`` and ``name`` when it is a table row.
 
-    suction_flow_l_min: float
+    curve : its characteristic (§8.1), or None for the constant model of §4 (S with k_ev). With a
+    curve, S is the data sheet's nominal value, not used, and the maximum is the curve's last point.
+    switching_time_s t_sw, min_hysteresis_mbar h_min, max_switching_hz f_max: the valve rules of
+    §8.4 (0, 0 and None: off).
+    """
+
+    suction_flow_l_min: float | None
     air_consumption_l_min: float
     max_vacuum_mbar: float | None
     id: int | None = None
     name: str | None = None
+    curve: EjectorCurve | None = None
+    switching_time_s: float = 0.0
+    min_hysteresis_mbar: float = 0.0
+    max_switching_hz: float | None = None
+
+    @property
+    def model(self) -> Literal["curve", "constant"]:
+        """Which ejector model the cycle uses (§8.1)."""
+        return "constant" if self.curve is None else "curve"
+
+    @property
+    def effective_max_vacuum_mbar(self) -> float:
+        """The maximum vacuum the cycle uses: the curve's last point, else the given maximum (inf: none)."""
+        given = math.inf if self.max_vacuum_mbar is None else float(self.max_vacuum_mbar)
+        return given if self.curve is None else min(given, self.curve.max_vacuum_mbar)
+
+    def describe(self) -> dict[str, Any]:
+        """The ejector's numbers as the answers show them (curve as points, Nl/min at mbar)."""
+        return {"ejector_id": self.id, "ejector_name": self.name, "ejector_model": self.model,
+                "suction_flow_l_min": self.suction_flow_l_min, "air_consumption_l_min": self.air_consumption_l_min,
+                "max_vacuum_mbar": finite("max_vacuum_mbar", self.effective_max_vacuum_mbar)
+                if math.isfinite(self.effective_max_vacuum_mbar) else None,
+                "switching_time_s": self.switching_time_s, "min_hysteresis_mbar": self.min_hysteresis_mbar,
+                "max_switching_hz": self.max_switching_hz}
+
+
+def ejector_from_values(values: dict[str, Any]) -> Ejector:
+    """An :class:`Ejector` from a table row's or a job snapshot's values: ``suction_flow_l_min``,
+    ``air_consumption_l_min``, ``max_vacuum_mbar``, optional ``id``, ``name``, ``curve``
+    ([[vacuum_mbar, suction_flow_nl_min], …] or None) and the valve fields (None = rule off)."""
+    points = values.get("curve")
+    curve = None
+    if points:
+        curve = EjectorCurve(np.array([p[0] for p in points], dtype=float), np.array([p[1] for p in points], dtype=float))
+    return Ejector(suction_flow_l_min=values.get("suction_flow_l_min"),
+                   air_consumption_l_min=float(values["air_consumption_l_min"]),
+                   max_vacuum_mbar=values.get("max_vacuum_mbar"), id=values.get("id"), name=values.get("name"),
+                   curve=curve, switching_time_s=float(values.get("switching_time_s") or 0.0),
+                   min_hysteresis_mbar=float(values.get("min_hysteresis_mbar") or 0.0),
+                   max_switching_hz=values.get("max_switching_hz") or None)
 
 
 @dataclass(frozen=True)
@@ -162,15 +209,52 @@ def evaluate(rows: Sequence[tuple[Configuration, Ejector, Requirement]], *, targ
     def column(values: list[float]) -> np.ndarray:
         return np.array(values, dtype=float)
 
+    ejectors = [e for _, e, _ in rows]
     return pneumatics.evaluate_grid(
         dead_volume_cm3=column([c.dead_volume_cm3 for c, _, _ in rows]),
         system_leak_rate_mbar_s=column([c.system_leak_rate_mbar_s for c, _, _ in rows]),
-        suction_flow_l_min=column([e.suction_flow_l_min for _, e, _ in rows]),
-        air_consumption_l_min=column([e.air_consumption_l_min for _, e, _ in rows]),
-        max_vacuum_mbar=column([math.inf if e.max_vacuum_mbar is None else e.max_vacuum_mbar for _, e, _ in rows]),
+        # with a curve S is not read; any positive number passes the constant model's check
+        suction_flow_l_min=column([1.0 if e.curve is not None or e.suction_flow_l_min is None
+                                   else e.suction_flow_l_min for e in ejectors]),
+        air_consumption_l_min=column([e.air_consumption_l_min for e in ejectors]),
+        max_vacuum_mbar=column([math.inf if e.max_vacuum_mbar is None else e.max_vacuum_mbar for e in ejectors]),
         required_minimum_mbar=column([r.grid_minimum_mbar for _, _, r in rows]),
         target_mbar=target_mbar, minimum_mbar=minimum_mbar, process_time_s=process_time_s,
-        ambient_mbar=ambient_mbar, evacuation_factor=evacuation_factor)
+        ambient_mbar=ambient_mbar, evacuation_factor=evacuation_factor,
+        ejector_curves=[e.curve for e in ejectors],
+        switching_time_s=column([e.switching_time_s for e in ejectors]),
+        min_hysteresis_mbar=column([e.min_hysteresis_mbar for e in ejectors]),
+        max_switching_hz=column([math.inf if e.max_switching_hz is None else e.max_switching_hz for e in ejectors]))
+
+
+def cycle_at(config: Configuration, ejector: Ejector, *, target_mbar: float, minimum_mbar: float,
+             process_time_s: float, ambient_mbar: float, evacuation_factor: float,
+             required_minimum_mbar: float = 0.0) -> pneumatics.CycleResult:
+    """The cycle of one (configuration, ejector) at one cell, through the same model as
+    :func:`evaluate` (the scalar of docs/model.md §4/§8): what a grid cell is made of."""
+    return pneumatics.evaluate_cycle(
+        dead_volume_cm3=config.dead_volume_cm3, system_leak_rate_mbar_s=config.system_leak_rate_mbar_s,
+        suction_flow_l_min=None if ejector.curve is not None else ejector.suction_flow_l_min,
+        ejector_curve=ejector.curve, air_consumption_l_min=ejector.air_consumption_l_min,
+        target_mbar=target_mbar, minimum_mbar=minimum_mbar, process_time_s=process_time_s,
+        ambient_mbar=ambient_mbar, evacuation_factor=evacuation_factor,
+        max_vacuum_mbar=math.inf if ejector.max_vacuum_mbar is None else ejector.max_vacuum_mbar,
+        required_minimum_mbar=required_minimum_mbar, switching_time_s=ejector.switching_time_s,
+        min_hysteresis_mbar=ejector.min_hysteresis_mbar, max_switching_hz=ejector.max_switching_hz)
+
+
+def switching(result: pneumatics.CycleResult) -> dict[str, Any]:
+    """What a valve engineer reads off a cell (docs/model.md §8.4): the hysteresis's pulses N_p,
+    the switching frequency 1/(t_L + t_R) (Hz, None without a leak: it never switches again), one
+    pulse's on-time t_R and one leak phase t_L (s)."""
+    t_l, t_r = result.leak_phase_time_s, result.reevacuation_time_s
+    return {"pulses": result.pulses,
+            "switching_frequency_hz": None if t_l is None or t_r is None else finite(
+                "switching_frequency_hz", 1.0 / (t_l + t_r)),
+            "reevacuation_time_s": finite("reevacuation_time_s", t_r),
+            "leak_phase_time_s": finite("leak_phase_time_s", t_l),
+            "evacuation_time_s": finite("evacuation_time_s", result.evacuation_time_s),
+            "reachable_vacuum_mbar": finite("reachable_vacuum_mbar", result.reachable_vacuum_mbar)}
 
 
 def choose(grid: CycleGrid, *, candidates: Sequence[int], references: Sequence[int] = ()) -> GridChoice:

@@ -18,21 +18,55 @@ from gripdb.calculation.loads import CalculatorLoad
 from gripdb.parameters import (AMBIENT_DEFAULT, DISTRIBUTOR_VOLUME_DEFAULT, EVACUATION_FACTOR_DEFAULT,
                                EXTRA_HOSE_LENGTH_DEFAULT, FITTING_VOLUME_DEFAULT, HOSE_INNER_DIAMETER_DEFAULT,
                                LEAK_REFERENCE_VOLUME_DEFAULT, MAX_CUPS, AirSpecificEnergy, AmbientMbar, CupDiameterMm,
-                               CupInternalVolumeCm3, DeadVolumeCm3, Distribution, DistributorVolumeCm3,
+                               CupInternalVolumeCm3, CurveFlowNlMin, CurveVacuumMbar, DeadVolumeCm3, Distribution, DistributorVolumeCm3,
                                EvacuationFactor, ExtraHoseLengthMm, FittingVolumeCm3, FlowLMin, HoseInnerDiameterMm,
-                               LeakRateMbarS, LeakReferenceVolumeCm3, LeakScaling, MaxVacuumMbar, Ngoi, PositionMm,
+                               LeakRateMbarS, LeakReferenceVolumeCm3, LeakScaling, MAX_CURVE_POINTS, MaxSwitchingHz,
+                               MaxVacuumMbar, MinHysteresisMbar, Ngoi, PositionMm,
                                PressureStepMbar, ProcessTimeS, RoughnessRzUm, RowId, StrictInput,
-                               SurfaceClassName, TargetMbar, VacuumMbar)
+                               SurfaceClassName, SwitchingTimeS, TargetMbar, VacuumMbar)
 
 CupCount = Annotated[int, Field(ge=1, le=MAX_CUPS, description="number of cups (identical)")]
 
 
-class AirConsumptionRequest(StrictInput):
-    """One configuration at one operating point (paper Eqs. 4–10).
+class EjectorCurvePoint(StrictInput):
+    """One point of an ejector's characteristic (docs/model.md §8.1)."""
+
+    vacuum_mbar: CurveVacuumMbar
+    suction_flow_nl_min: CurveFlowNlMin
+
+
+class InlineEjector(StrictInput):
+    """An ejector given in the request (docs/model.md §4, §8), or ``ejector_id`` for a table row.
+
+    Its suction: ``suction_flow_l_min`` (the constant model, with ``max_vacuum_mbar``, which a
+    vacuum ejector always has) **or** ``ejector_curve`` (points from 0 mbar, vacuum strictly
+    increasing, flow never increasing, the last point's flow 0: that point is the maximum vacuum).
+    Valves (§8.4): ``switching_time_s``, ``min_hysteresis_mbar``, ``max_switching_hz``; omitted,
+    0 or null switch a rule off (the paper's model). ``ejector_id`` takes all of these from the
+    table and excludes every one of them.
+    """
+
+    ejector_id: RowId | None = Field(None, description="take S or the curve, C_EJ, the maximum and the valve "
+                                                       "values from this ejector")
+    suction_flow_l_min: FlowLMin | None = Field(None, description="ejector suction flow S (constant model)")
+    ejector_curve: list[EjectorCurvePoint] | None = Field(
+        None, min_length=2, max_length=MAX_CURVE_POINTS,
+        description="the ejector's characteristic instead of suction_flow_l_min")
+    air_consumption_l_min: FlowLMin | None = Field(None, description="ejector compressed-air consumption C_EJ "
+                                                                    "while on")
+    max_vacuum_mbar: MaxVacuumMbar | None = Field(None, description="the ejector's maximum vacuum (required with "
+                                                                    "suction_flow_l_min; a curve ends at it)")
+    switching_time_s: SwitchingTimeS | None = None
+    min_hysteresis_mbar: MinHysteresisMbar | None = None
+    max_switching_hz: MaxSwitchingHz | None = None
+
+
+class AirConsumptionRequest(InlineEjector):
+    """One configuration at one operating point (paper Eqs. 4–10, docs/model.md §8).
 
     Leakage: ``leak_rate_mbar_s`` (per cup, measured at ``leak_reference_volume_cm3``) **or**
-    ``gripper_id`` + ``roughness_rz_um`` (the leakage table's row). Ejector: ``suction_flow_l_min``
-    + ``air_consumption_l_min`` (+ optional ``max_vacuum_mbar``) **or** ``ejector_id``.
+    ``gripper_id`` + ``roughness_rz_um`` (the leakage table's row). Ejector: see
+    :class:`InlineEjector`.
     """
 
     cup_count: CupCount
@@ -42,11 +76,6 @@ class AirConsumptionRequest(StrictInput):
     gripper_id: RowId | None = Field(None, description="take the leak rate from this gripper's table")
     roughness_rz_um: RoughnessRzUm | None = None
     leak_scaling: LeakScaling = Field("inverse", description="docs/model.md §3: inverse (default) or linear")
-    suction_flow_l_min: FlowLMin | None = Field(None, description="ejector suction flow S")
-    air_consumption_l_min: FlowLMin | None = Field(None, description="ejector compressed-air consumption C_EJ "
-                                                                    "while on")
-    max_vacuum_mbar: MaxVacuumMbar | None = None
-    ejector_id: RowId | None = Field(None, description="take S, C_EJ and the maximum from this ejector")
     target_mbar: TargetMbar = Field(description="target vacuum Δp (< ambient_mbar)")
     minimum_mbar: VacuumMbar = Field(description="re-evacuation threshold Δp_min")
     process_time_s: ProcessTimeS
@@ -115,7 +144,7 @@ class GridReference(StrictInput):
     target_mbar: TargetMbar = Field(description="Δp_ref")
 
 
-class GridRequest(StrictInput):
+class GridRequest(InlineEjector):
     configurations: list[GridConfiguration] = Field(min_length=1, max_length=64)
     reference: GridReference | None = Field(None, description="reference mode (exactly one of reference, load)")
     load: CalculatorLoad | None = Field(None, description="load mode")
@@ -128,10 +157,6 @@ class GridRequest(StrictInput):
     target_mbar: GridPressureRange
     minimum_mbar: GridPressureRange
     process_time_s: ProcessTimeS
-    ejector_id: RowId | None = None
-    suction_flow_l_min: FlowLMin | None = None
-    air_consumption_l_min: FlowLMin | None = None
-    max_vacuum_mbar: MaxVacuumMbar | None = None
     ambient_mbar: AmbientMbar = AMBIENT_DEFAULT
     evacuation_factor: EvacuationFactor = EVACUATION_FACTOR_DEFAULT
     hose_inner_diameter_mm: HoseInnerDiameterMm = HOSE_INNER_DIAMETER_DEFAULT

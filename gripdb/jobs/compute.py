@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 
 from gripdb.calculation import loads
-from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, choose, evaluate, percent,
-                                      reference_task, requirement, robustness)
+from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, choose, cycle_at,
+                                      ejector_from_values, evaluate, percent, reference_task, requirement, robustness,
+                                      switching)
 from gripdb.core import holding, pneumatics, volume
 from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
@@ -170,7 +171,9 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
 
     configs : results of :func:`place_configuration` for every (n, gripper) candidate
     reference : the same for the reference configuration, or None (load mode without reference)
-    ejectors : [{id, name, suction_flow_l_min, air_consumption_l_min, max_vacuum_mbar}]
+    ejectors : the snapshot's [{id, name, suction_flow_l_min, air_consumption_l_min, max_vacuum_mbar, curve,
+    switching_time_s, min_hysteresis_mbar, max_switching_hz}] (:func:`ejector_from_values`; a snapshot
+    from before the curves has no curve and no valve rules: the constant model of §4)
     """
     load = request.get("load")
     ref_spec = request.get("reference")
@@ -210,8 +213,7 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
                             "mass (cups on a line, or one cup, beside it): the part tilts, no cell is feasible")
         for ej in ejectors:
             rows.append((role, config, ej, need))
-            numbers.append((placed, Ejector(ej["suction_flow_l_min"], ej["air_consumption_l_min"],
-                                            ej["max_vacuum_mbar"], ej["id"], ej["name"]), need))
+            numbers.append((placed, ejector_from_values(ej), need))
     if not rows:
         return _no_answer(mode, out_configs, warnings + ["no configuration could be placed"], task.required_force_n)
     grid = evaluate(numbers, target_mbar=targets, minimum_mbar=minima, process_time_s=request["process_time_s"],
@@ -231,6 +233,8 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
             "unbalanced_moment_nmm": float(need.share.unbalanced_moment_nmm),
             "dead_volume_cm3": config["dead_volume_cm3"], "system_leak_rate_mbar_s": config["system_leak_rate_mbar_s"],
             "placement": config["placement"],
+            "ejector_model": numbers[i][1].model,
+            "reachable_vacuum_mbar": _f(grid.reachable_vacuum_mbar[i]),
             "continuous_air_consumption_l": _f(grid.continuous_air_consumption_l[i]),
             "grid": {
                 "target_mbar": [float(t) for t in targets], "minimum_mbar": [float(m) for m in minima],
@@ -255,9 +259,19 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
         if cell is None:
             return None
         _, config, ej, need = rows[cell.configuration]
+        placed, ejector, _ = numbers[cell.configuration]
+        valves = switching(cycle_at(placed, ejector, target_mbar=cell.target_mbar, minimum_mbar=cell.minimum_mbar,
+                                    process_time_s=request["process_time_s"], ambient_mbar=request["ambient_mbar"],
+                                    evacuation_factor=request["evacuation_factor"]))
         return {"cup_count": config["cup_count"], "gripper_id": config["gripper_id"],
                 "diameter_mm": config["diameter_mm"], "ejector_id": ej["id"], "ejector_name": ej["name"],
+                "ejector_model": ejector.model,
                 "target_mbar": cell.target_mbar, "minimum_mbar": cell.minimum_mbar,
+                "hysteresis_mbar": cell.target_mbar - cell.minimum_mbar,
+                "pulses": valves["pulses"], "switching_frequency_hz": valves["switching_frequency_hz"],
+                "reevacuation_time_s": valves["reevacuation_time_s"],
+                "evacuation_time_s": valves["evacuation_time_s"],
+                "reachable_vacuum_mbar": valves["reachable_vacuum_mbar"],
                 "air_consumption_l": cell.air_consumption_l, "ejector_on_time_s": cell.ejector_on_time_s,
                 "continuous_air_consumption_l": cell.continuous_air_consumption_l,
                 "required_minimum_mbar": _f(need.required_minimum_mbar), "oversizing_factor": _f(need.oversizing_factor),

@@ -17,8 +17,8 @@ PROBLEM = "application/problem+json"
 URL = "/v1/calculations"
 
 HAND = dict(cup_count=4, dead_volume_cm3=600.0, leak_rate_mbar_s=50.0, leak_reference_volume_cm3=150.0,
-            suction_flow_l_min=60.0, air_consumption_l_min=120.0, target_mbar=600.0, minimum_mbar=500.0,
-            process_time_s=5.0, ambient_mbar=1000.0)
+            suction_flow_l_min=60.0, air_consumption_l_min=120.0, max_vacuum_mbar=900.0, target_mbar=600.0,
+            minimum_mbar=500.0, process_time_s=5.0, ambient_mbar=1000.0)
 
 
 def air(client, **over):
@@ -182,7 +182,8 @@ def test_impossible_or_malformed_input_is_422_naming_the_field(client, over, fie
 
 
 def test_unknown_ejector_and_uncovered_roughness(client):
-    no_ejector = {**HAND, "suction_flow_l_min": None, "air_consumption_l_min": None, "ejector_id": 999_999}
+    no_ejector = {**HAND, "suction_flow_l_min": None, "air_consumption_l_min": None, "max_vacuum_mbar": None,
+                  "ejector_id": 999_999}
     assert "ejector_id" in problem_fields(client.post(f"{URL}/air-consumption", json=no_ejector))
     # Rz 20 µm: the default ranges stop at 18 µm, no extrapolation
     table = {**HAND, "leak_rate_mbar_s": None, "gripper_id": gripper_id(client, 50), "roughness_rz_um": 20.0}

@@ -215,12 +215,15 @@ def test_grid_with_curves_and_valves_equals_the_scalar_cell_by_cell():
     k = 9
     curves = [random_curve(rng) if i % 3 else None for i in range(k)]          # constant and curve mixed
     spec = dict(dead_volume_cm3=rng.uniform(50.0, 2000.0, k),
-                system_leak_rate_mbar_s=np.concatenate([[0.0, 3000.0, 800.0], np.exp(rng.uniform(-1.0, 5.5, k - 3))]),
+                system_leak_rate_mbar_s=np.concatenate([[3000.0, 0.0, 800.0, 0.0], np.exp(rng.uniform(-1.0, 5.5, k - 4))]),
                 suction_flow_l_min=rng.uniform(10.0, 200.0, k), air_consumption_l_min=rng.uniform(20.0, 200.0, k),
                 process_time_s=rng.uniform(1.0, 20.0, k), max_vacuum_mbar=rng.uniform(600.0, 950.0, k),
                 required_minimum_mbar=rng.uniform(0.0, 300.0, k),
                 switching_time_s=rng.choice([0.0, 0.01], k), min_hysteresis_mbar=rng.choice([0.0, 10.0, 30.0], k),
                 max_switching_hz=rng.choice([math.inf, 2.0, 0.7], k))
+    # leak-free with a curve and a switching time (1), and without (3): the kernel's special rows
+    spec["switching_time_s"][[1, 3]] = 0.01
+    spec["max_switching_hz"][1] = 2.0
     target = np.arange(50.0, 951.0, 25.0)
     minimum = np.arange(0.0, 900.0, 20.0)
     grid = pn.evaluate_grid(**spec, ejector_curves=curves, target_mbar=target, minimum_mbar=minimum,
@@ -232,9 +235,7 @@ def test_grid_with_curves_and_valves_equals_the_scalar_cell_by_cell():
         if curves[c] is not None:
             one.update(suction_flow_l_min=None, ejector_curve=curves[c])
         for t, dp in enumerate(target):
-            for m, dp_min in enumerate(minimum):
-                if dp_min >= dp:
-                    continue
+            for m, dp_min in enumerate(minimum):          # all cells, Δp_min ≥ Δp included
                 r = pn.evaluate_cycle(**one, target_mbar=dp, minimum_mbar=dp_min)
                 seen.add(r.reason)
                 assert pn.REASONS[grid.reason[c, t, m]] == r.reason, (c, dp, dp_min)
@@ -245,7 +246,7 @@ def test_grid_with_curves_and_valves_equals_the_scalar_cell_by_cell():
                     assert grid.pulses[c, t, m] == r.pulses
         assert grid.reachable_vacuum_mbar[c] == pytest.approx(
             pn.evaluate_cycle(**one, target_mbar=60.0, minimum_mbar=10.0).reachable_vacuum_mbar, rel=1e-12)
-    assert seen >= {"ok", "leak_exceeds_suction", "hysteresis_below_minimum", "switching_too_frequent",
+    assert seen >= {"ok", "minimum_not_below_target", "leak_exceeds_suction", "hysteresis_below_minimum", "switching_too_frequent",
                     "below_required_minimum", "above_ejector_max"}, seen
 
 

@@ -248,7 +248,7 @@ def _grid_block(scratch: _Scratch, *, tau_s: Array, inv_leak: Array, consumption
     Per (configuration, target) (C, R, 1): hold_s = t_P − t_E (s), NaN where Δp is above the
     ejector's maximum, at or above Δp_reach, or not reached in time; t_e (s). Per (target,
     minimum) (1, R, M), contiguous: log_gap_tm = ln((p_a − Δp_min)/(p_a − Δp)), NaN where
-    Δp_min ≥ Δp; hyst_tm = Δp − Δp_min (mbar).
+    Δp_min ≥ Δp; hyst_tm = Δp − Δp_min (mbar), NaN there too for curve blocks.
     The re-evacuation time: t_R = tau_s·log_gap_tm (the constant model, the paper's form), or,
     for ejectors with a curve, t_R = f_target − f_minimum with f_target (C, R, 1) = F(Δp) and
     f_minimum (C, 1, M) = F(Δp_min), F the cumulated evacuation time of §8.3 (then tau_s and
@@ -273,6 +273,10 @@ def _grid_block(scratch: _Scratch, *, tau_s: Array, inv_leak: Array, consumption
     else:
         np.multiply(tau_s, log_gap_tm, out=t_r)      # one re-evacuation
     np.multiply(inv_leak, hyst_tm, out=t_l)      # one leak phase
+    if no_leak is not None:
+        # 0·(t_R + t_L + hold) is 0 where a cycle exists and NaN where not, like everything else
+        # (the "no cycle" NaN rides on t_R in the constant model, on t_L = 0·NaN with a curve).
+        zero = (t_r[no_leak] + t_l[no_leak] + hold_s[no_leak]) * 0.0
     np.add(t_l, t_r, out=a)                      # the period t_L + t_R
     result = {"t_on": b, "air_l": a}
     if max_hz is not None:                       # §8.4: 1/(t_L + t_R) > f_max, as the scalar
@@ -309,8 +313,6 @@ def _grid_block(scratch: _Scratch, *, tau_s: Array, inv_leak: Array, consumption
         np.multiply(b, t_r, out=b)               # x·t_R
         np.maximum(a, b, out=b)                  # (x + z)·t_R
     if no_leak is not None:                      # the first leak phase never ends: x = y = z = 0
-        # 0·(t_R + hold) is 0 where a cycle exists and NaN where not, like everything else.
-        zero = (t_r[no_leak] + hold_s[no_leak]) * 0.0
         b[no_leak] = zero
         if switch_s is not None:                 # N_p = 0: the first switch-on only
             c[no_leak] = zero + switch_s[no_leak]
@@ -528,6 +530,8 @@ def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: np
 
     # "No cycle" as NaN in the kernel's inputs (see _grid_block): on the (T,M) and (K,T) planes only.
     log_gap_nan = np.where(not_below, np.nan, log_gap)                                         # (T,M)
+    # With a curve t_R = F(Δp) − F(Δp_min) carries no NaN: there it rides on t_L via Δp − Δp_min.
+    hyst_nan = np.where(not_below, np.nan, hyst)                                               # (T,M)
     hold_nan = np.where(no_cycle_kt, np.nan, hold_s)                                           # (K,T)
     switch_s, max_hz = cfg["switching_time_s"], cfg["max_switching_hz"]
     workers = max(1, min(int(workers), k))
@@ -600,7 +604,8 @@ def evaluate_grid(*, dead_volume_cm3: npt.ArrayLike, system_leak_rate_mbar_s: np
                         if m_hi == 0:
                             continue
                         tm = (None, slice(r0, r1), slice(0, m_hi))
-                        log_gap_band, hyst_band = _aligned_copy(log_gap_nan[tm]), _aligned_copy(hyst[tm])
+                        log_gap_band = _aligned_copy(log_gap_nan[tm])
+                        hyst_band = _aligned_copy((hyst_nan if curve_model else hyst)[tm])
                         for configs, r_hi in blocks:
                             rows = slice(r0, r_hi)
                             leak_free = no_leak_r[configs]
