@@ -1,0 +1,127 @@
+"""The calculators with ejector curves, leak equilibrium and valve rules (issue 13, docs/model.md §8),
+against hand-derived numbers, on SQLite and PostgreSQL.
+
+The hand curve: one segment from 60 Nl/min (1000 Ncm³/s) at 0 mbar to 0 at 900 mbar. One cup with
+L_ref = 100 mbar/s measured at V_ref = 1013.25 cm³ in V = 1013.25 cm³ (V/p_n = 1 cm³/mbar): the leak
+passes q = L_ref·V_ref/p_n = 100 Ncm³/s and L_sys = 100 mbar/s. g(Δp) = Q − q = 900 − (10/9)·Δp
+Ncm³/s, zero at Δp_reach = 810 mbar, and T(a → b) = ∫ dΔp/g = 0.9·ln(g(a)/g(b)) s:
+    t_E = 0.9·ln(900/233.333) = 1.2149340 s;  t_R(500 → 600) = 0.9·ln(344.444/233.333) = 0.3505183 s
+    t_L = 100/100 = 1 s;  t_P = 5 s: hold 3.7850660, period 1.3505183 → x = 2, Δt = 1.0840294 ≥ t_L →
+    z = 0.2397289 > 0, N_p = 3;  t_on = t_P − (x + 1)·t_L + (1 + N_p)·t_sw = 2 + 4·0.01 = 2.04 s
+    (Eq. 6 in the Eq. 9 branch); C_EJ = 120 l/min = 2 l/s → C = 4.08 l; 1/(t_L + t_R) = 0.7404565 Hz.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from tests.api.test_calculations import URL, problem_fields
+from tests.conftest import WRITE
+
+CURVE = [{"vacuum_mbar": 0.0, "suction_flow_nl_min": 60.0}, {"vacuum_mbar": 900.0, "suction_flow_nl_min": 0.0}]
+HAND = dict(cup_count=1, dead_volume_cm3=1013.25, leak_rate_mbar_s=100.0, leak_reference_volume_cm3=1013.25,
+            ejector_curve=CURVE, air_consumption_l_min=120.0, target_mbar=600.0, minimum_mbar=500.0,
+            process_time_s=5.0, switching_time_s=0.01)
+
+
+def air(client, **over):
+    body = {k: v for k, v in {**HAND, **over}.items() if v is not None}
+    return client.post(f"{URL}/air-consumption", json=body)
+
+
+def test_curve_with_leak_and_switching_by_hand(client):
+    resp = air(client)
+    assert resp.status_code == 200, resp.text
+    out = resp.json()
+    assert out["feasible"] and out["reason"] == "ok"
+    assert out["leak_throughput_ncm3_s"] == pytest.approx(100.0, rel=1e-12)
+    assert out["reachable_vacuum_mbar"] == pytest.approx(810.0, rel=1e-12)
+    assert out["evacuation_time_s"] == pytest.approx(0.9 * math.log(900.0 / (900.0 - 600.0 / 0.9)), rel=1e-9)
+    assert out["reevacuation_time_s"] == pytest.approx(0.9 * math.log((900.0 - 500.0 / 0.9) / (900.0 - 600.0 / 0.9)),
+                                                       rel=1e-9)
+    assert out["full_cycles"] == 2 and out["pulses"] == 3
+    assert out["ejector_on_time_s"] == pytest.approx(2.04, rel=1e-9)
+    assert out["air_consumption_l"] == pytest.approx(4.08, rel=1e-9)
+    assert out["switching_frequency_hz"] == pytest.approx(0.7404565, rel=1e-6)
+    assert out["ejector"]["ejector_model"] == "curve" and out["ejector"]["max_vacuum_mbar"] == 900.0
+
+
+def test_valve_rules_at_their_boundaries(client):
+    assert air(client, min_hysteresis_mbar=100.0).json()["reason"] == "ok"             # equal allowed
+    out = air(client, min_hysteresis_mbar=100.5).json()
+    assert out["reason"] == "hysteresis_below_minimum" and out["air_consumption_l"] == pytest.approx(4.08, rel=1e-9)
+    assert air(client, max_switching_hz=0.75).json()["reason"] == "ok"                 # 0.7405 Hz ≤ 0.75
+    assert air(client, max_switching_hz=0.74).json()["reason"] == "switching_too_frequent"
+    # 0 and null switch the rules off: the time of the pulses only remains
+    off = air(client, switching_time_s=0.0, min_hysteresis_mbar=0.0, max_switching_hz=None).json()
+    assert off["ejector_on_time_s"] == pytest.approx(2.0, rel=1e-9)
+
+
+def test_targets_at_or_beyond_the_leak_equilibrium_are_not_reached(client):
+    out = air(client, target_mbar=810.0, minimum_mbar=700.0).json()
+    assert out["reason"] == "leak_exceeds_suction" and out["evacuation_time_s"] is None
+    assert out["air_consumption_l"] is None
+    # just below it the target is reached, slowly: g(809) = 1.11 Ncm³/s, t_E = 0.9·ln(900/1.11) = 6.03 s
+    assert air(client, target_mbar=809.0, minimum_mbar=700.0, process_time_s=20.0).json()["reason"] == "ok"
+
+
+def test_a_leak_larger_than_the_suction_is_infeasible_under_the_constant_model(client):
+    # The issue's case: 10 000 mbar/s per cup against 30 l/min. Four cups, V = 100 cm³, V_ref = 85:
+    # L_sys = 4·10 000·85/100 = 34 000 mbar/s; τ = 1.3·0.1/0.5 = 0.26 s; Δp_reach = 1013.25 − 8840 < 0.
+    out = air(client, ejector_curve=None, switching_time_s=None, suction_flow_l_min=30.0, max_vacuum_mbar=850.0,
+               cup_count=4, dead_volume_cm3=100.0, leak_rate_mbar_s=10_000.0, leak_reference_volume_cm3=85.0,
+               target_mbar=600.0, minimum_mbar=500.0).json()
+    assert out["feasible"] is False and out["reason"] == "leak_exceeds_suction"
+    assert out["ejector"]["ejector_model"] == "constant"
+
+
+def test_ejector_inputs_are_checked(client):
+    # a curve and a constant suction flow: one or the other
+    assert problem_fields(air(client, suction_flow_l_min=60.0)) == ["ejector_curve"]
+    # a constant ejector without a maximum vacuum does not exist
+    assert problem_fields(air(client, ejector_curve=None, suction_flow_l_min=60.0)) == ["max_vacuum_mbar"]
+    # a curve ends at its maximum: a second maximum beside it is refused
+    assert problem_fields(air(client, max_vacuum_mbar=800.0)) == ["max_vacuum_mbar"]
+    # an invalid curve names its point
+    bad = CURVE[:1] + [{"vacuum_mbar": 400.0, "suction_flow_nl_min": 70.0}] + CURVE[1:]
+    resp = air(client, ejector_curve=bad)
+    assert problem_fields(resp) == ["ejector_curve.1.suction_flow_nl_min"]
+    assert resp.json()["errors"][0]["limit"] == {"le": 60.0}
+    no_end = [CURVE[0], {"vacuum_mbar": 900.0, "suction_flow_nl_min": 5.0}]
+    assert problem_fields(air(client, ejector_curve=no_end)) == ["ejector_curve.1.suction_flow_nl_min"]
+    # out of bounds, as the parameters say
+    assert problem_fields(air(client, switching_time_s=-0.1)) == ["switching_time_s"]
+    assert problem_fields(air(client, max_switching_hz=0.0)) == ["max_switching_hz"]
+
+
+def test_grid_calculator_with_a_curve_and_valve_rules(client):
+    body = {"configurations": [{"cup_count": 1, "diameter_mm": 50.0, "leak_rate_mbar_s": 100.0,
+                                "leak_reference_volume_cm3": 1013.25, "dead_volume_cm3": 1013.25}],
+            "load": {"mass_kg": 1.0, "acceleration_m_s2": 0.0}, "process_time_s": 5.0,
+            "ejector_curve": CURVE, "air_consumption_l_min": 120.0, "switching_time_s": 0.01,
+            "min_hysteresis_mbar": 50.0, "max_switching_hz": 0.75,
+            "target_mbar": {"start": 500.0, "stop": 850.0, "step": 50.0},
+            "minimum_mbar": {"start": 400.0, "stop": 800.0, "step": 50.0}}
+    resp = client.post(f"{URL}/grid", json=body, headers=WRITE)
+    assert resp.status_code == 200, resp.text
+    out = resp.json()
+    config = out["configurations"][0]
+    assert config["ejector_model"] == "curve" and config["reachable_vacuum_mbar"] == pytest.approx(810.0, rel=1e-12)
+    targets, minima = out["target_mbar"], out["minimum_mbar"]
+    cell = config["reason"]
+    t600, m500, m550 = targets.index(600.0), minima.index(500.0), minima.index(550.0)
+    assert config["air_consumption_l"][t600][m500] == pytest.approx(4.08, rel=1e-9)       # the hand cell
+    assert config["pulses"][t600][m500] == 3
+    assert cell[t600][m550] != "hysteresis_below_minimum"                 # Δp − Δp_min = 50 = h_min: allowed
+    assert [cell[targets.index(t)][0] for t in (800.0, 850.0)] == ["ok", "leak_exceeds_suction"]
+    # every cell says the reason §8.5 gives it: recomputed here from the rules' inputs
+    for ti, dp in enumerate(targets):
+        for mi, dp_min in enumerate(minima):
+            if dp_min >= dp:
+                assert cell[ti][mi] == "minimum_not_below_target"
+            elif dp >= 810.0:
+                assert cell[ti][mi] == "leak_exceeds_suction"
+            elif dp - dp_min < 50.0:
+                assert cell[ti][mi] == "hysteresis_below_minimum"
