@@ -69,6 +69,39 @@ RoughnessRzUm = Annotated[float, Field(ge=0.0, le=1000.0, description="the part'
 LeakScaling = Literal["inverse", "linear"]
 Distribution = Literal["sum", "rigid"]
 
+# --- the ejector's characteristic and its valve (docs/model.md §8.1, §8.4) -------------------------------
+#: A point's vacuum Δp_j on an ejector curve, mbar: 0 (the first point) up to the maximum vacuum,
+#: which, as ``MaxVacuumMbar``, lies below the standard atmosphere.
+CurveVacuumMbar = Annotated[float, Field(ge=0.0, lt=DEFAULT_AMBIENT_MBAR,
+                                         description="vacuum Δp_j of a curve point, mbar")]
+#: A point's suction flow Q_j, Nl/min: 0 at the maximum vacuum, at most ``FlowLMin``'s ceiling.
+CurveSuctionFlowNlMin = Annotated[float, Field(ge=0.0, le=1e5, description="suction flow Q_j at that vacuum, "
+                                                                           "normal litres per minute")]
+#: Points of one curve: vendors tabulate about ten; the grid's cost grows with the count.
+MAX_CURVE_POINTS = 100
+
+
+class CurvePoint(StrictInput):
+    """One point (Δp_j, Q_j) of an ejector characteristic (docs/model.md §8.1); linear between points."""
+
+    vacuum_mbar: CurveVacuumMbar
+    suction_flow_nl_min: CurveSuctionFlowNlMin
+
+
+#: A whole curve as requests give it: ≥ 2 points (0 mbar first, the maximum vacuum with flow 0 last);
+#: the order rules are :func:`gripdb.core.pneumatics.curve.validate_curve`'s.
+CurvePoints = Annotated[list[CurvePoint], Field(min_length=2, max_length=MAX_CURVE_POINTS)]
+#: t_sw, the valve's response added to each switch-on, s (0 or null: rule off, §8.4).
+SwitchingTimeS = Annotated[float, Field(ge=0.0, le=10.0, description="valve switching time t_sw added to every "
+                                                                     "switch-on, s (0: none)")]
+#: h_min, the least hysteresis Δp − Δp_min an air-saving controller accepts, mbar (0 or null: rule off).
+MinHysteresisMbar = Annotated[float, Field(ge=0.0, lt=DEFAULT_AMBIENT_MBAR,
+                                           description="least hysteresis Δp − Δp_min the controller accepts, "
+                                                       "mbar (0: no minimum)")]
+#: f_max, the most re-evacuations a second before the controller gives up, Hz (null: rule off).
+MaxSwitchingHz = Annotated[float, Field(gt=0.0, le=1000.0, description="most switch-ons per second the "
+                                                                      "controller allows, Hz")]
+
 # --- hoses (docs/model.md §2) --------------------------------------------------------------------
 #: ≥ 0.5 mm: the model counts a hose's volume, not its flow resistance, so a hair-thin hose would
 #: look like a saving (5e-324 mm "won" with less air than the 6 mm default).

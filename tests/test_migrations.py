@@ -71,7 +71,7 @@ def test_0004_deletes_the_pickled_geometry_cache_and_keeps_everything_else(datab
                          {"key": "k" * 64, "data": pickle.dumps({"a": 1}), "now": "2026-12-12 10:00:00+00:00"})
     finally:
         old.dispose()
-    migrate.upgrade(database_url)
+    migrate.upgrade(database_url, "0004")
     new = make_engine(database_url)
     try:
         with new.connect() as conn:
@@ -83,4 +83,94 @@ def test_0004_deletes_the_pickled_geometry_cache_and_keeps_everything_else(datab
             assert conn.execute(text("SELECT version_num FROM alembic_version")).scalar_one() == "0004"
     finally:
         new.dispose()
+    migrate.upgrade(database_url)
+    wipe(engine)
+
+
+def _rows(conn, table: str, columns: str) -> list[tuple]:
+    from sqlalchemy import text
+
+    return [tuple(r) for r in conn.execute(text(f"SELECT {columns} FROM {table} ORDER BY id"))]
+
+
+EJECTOR_COLUMNS = "id, name, suction_flow_l_min, air_consumption_l_min, max_vacuum_mbar, source, version"
+
+
+def test_0005_keeps_every_row_and_result_and_switches_the_new_rules_off(database_url, engine):
+    # A database at 0004 with ejectors, a part, a job and its stored result: the upgrade adds the
+    # valve columns as NULL (rules off, so the stored numbers stay what the model computes) and an
+    # empty curve table, and changes no row; the downgrade drops both again and keeps the rest.
+    from sqlalchemy import inspect, insert, text
+
+    from gripdb.catalog import defaults
+    from gripdb.db import make_session_factory
+
+    wipe(engine)
+    engine.dispose()
+    migrate.downgrade(database_url, "0004")
+    old = make_engine(database_url)
+    result = {"best": {"ejector_id": 2, "air_consumption_l": 1.2345678901234567}, "configurations": []}
+    try:
+        assert "ejector_curve_points" not in inspect(old).get_table_names()
+        with old.begin() as conn:
+            for i, (name, suction, air, vacuum) in enumerate(defaults.EJECTOR_ROWS, start=1):
+                conn.execute(text("INSERT INTO ejectors (id, name, suction_flow_l_min, air_consumption_l_min, "
+                                  "max_vacuum_mbar, source, version) VALUES (:i, :n, :s, :a, :v, 'lab', 2)"),
+                             {"i": i, "n": name, "s": suction, "a": air, "v": vacuum})
+            conn.execute(text(
+                "INSERT INTO parts (id, name, sha256, file_type, units, size_bytes, face_count, vertex_count, "
+                "grip_side, summary, created_at) VALUES (7, 'door', :sha, 'stl', 'mm', 10, 1, 3, 'auto', '{}', "
+                ":now)"), {"sha": "ab" * 32, "now": "2026-12-12 10:00:00+00:00"})
+            # the jobs tables are the same at 0004 and at head, so the models' tables can write them
+            conn.execute(insert(Base.metadata.tables["dimensionings"]).values(
+                id="job-1", part_id=7, status="succeeded", request={"ejector_ids": None}, request_sha256="0" * 64,
+                revision=1, progress_done=1, progress_total=1, attempts=1))
+            conn.execute(insert(Base.metadata.tables["dimensioning_results"]).values(
+                dimensioning_id="job-1", revision=1, result=result, provenance={"data_versions": {}}))
+            ejectors_before = _rows(conn, "ejectors", EJECTOR_COLUMNS)
+    finally:
+        old.dispose()
+
+    migrate.upgrade(database_url)
+    new = make_engine(database_url)
+    try:
+        with new.connect() as conn:
+            assert _rows(conn, "ejectors", EJECTOR_COLUMNS) == ejectors_before
+            assert _rows(conn, "ejectors", "switching_time_s, min_hysteresis_mbar, max_switching_hz") == \
+                [(None, None, None)] * len(defaults.EJECTOR_ROWS)
+            assert conn.execute(text("SELECT count(*) FROM ejector_curve_points")).scalar_one() == 0
+            assert conn.execute(text("SELECT name FROM parts WHERE id = 7")).scalar_one() == "door"
+            stored = conn.execute(Base.metadata.tables["dimensioning_results"].select()).one()
+            assert stored.result == result and stored.dimensioning_id == "job-1"
+            assert conn.execute(text("SELECT version_num FROM alembic_version")).scalar_one() == "0005"
+    finally:
+        new.dispose()
+
+    # at head the new data is written; the downgrade removes it and nothing else
+    factory = make_session_factory(new)
+    with factory() as session, session.begin():
+        from gripdb.catalog import rows
+        from gripdb.catalog.tables import EJECTOR_CURVE_POINTS, EJECTORS
+
+        ejector = rows.get_row(session, EJECTORS, 1)
+        rows.update_row(session, EJECTORS, ejector, {"switching_time_s": 0.01}, 2)
+        for vacuum, flow in ((0.0, 30.0), (800.0, 0.0)):
+            rows.create_row(session, EJECTOR_CURVE_POINTS, {"ejector_id": 1, "vacuum_mbar": vacuum,
+                                                             "suction_flow_nl_min": flow, "source": ""})
+    new.dispose()
+    migrate.downgrade(database_url, "0004")
+    old = make_engine(database_url)
+    try:
+        assert "ejector_curve_points" not in inspect(old).get_table_names()
+        assert "switching_time_s" not in {c["name"] for c in inspect(old).get_columns("ejectors")}
+        with old.connect() as conn:
+            assert [r[:2] for r in _rows(conn, "ejectors", EJECTOR_COLUMNS)] == [r[:2] for r in ejectors_before]
+            assert conn.execute(text("SELECT count(*) FROM row_revisions WHERE table_name = "
+                                     "'ejector_curve_points'")).scalar_one() == 0
+            assert conn.execute(text("SELECT count(*) FROM row_revisions WHERE table_name = "
+                                     "'ejectors'")).scalar_one() == 1     # the update's revision is kept
+            assert conn.execute(Base.metadata.tables["dimensioning_results"].select()).one().result == result
+    finally:
+        old.dispose()
+    migrate.upgrade(database_url)
     wipe(engine)

@@ -1,5 +1,5 @@
-"""The measured-data tables (docs/model.md §1–§4): grippers, surface classes, holding factors
-(nGOI), leakage rates and ejectors, plus the revision log that keeps every version of every
+"""The measured-data tables (docs/model.md §1–§4, §8): grippers, surface classes, holding factors
+(nGOI), leakage rates, ejectors and their curve points, plus the revision log that keeps every version of every
 row retrievable.
 
 Every data row carries ``version`` (SQLAlchemy's ``version_id_col``): an UPDATE is emitted as
@@ -93,11 +93,20 @@ class LeakageRate(TimestampMixin, Base):
 
 
 class Ejector(TimestampMixin, Base):
+    """An ejector: the constant model's suction flow (docs/model.md §4), its air consumption and
+    maximum vacuum, and its valve (§8.4): ``switching_time_s`` t_sw, ``min_hysteresis_mbar``
+    h_min, ``max_switching_hz`` f_max, each NULL when the rule does not apply (t_sw and h_min
+    also 0). Its characteristic curve, when it has one, is its rows of ``ejector_curve_points``."""
+
     __tablename__ = "ejectors"
     __table_args__ = (
         CheckConstraint("suction_flow_l_min > 0", name="suction_positive"),
         CheckConstraint("air_consumption_l_min > 0", name="air_positive"),
         CheckConstraint("max_vacuum_mbar > 0", name="vacuum_positive"),
+        # NULL passes a CHECK: a rule switched off
+        CheckConstraint("switching_time_s >= 0", name="switching_time_nonnegative"),
+        CheckConstraint("min_hysteresis_mbar >= 0", name="hysteresis_nonnegative"),
+        CheckConstraint("max_switching_hz > 0", name="switching_rate_positive"),
     )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
@@ -105,6 +114,31 @@ class Ejector(TimestampMixin, Base):
     suction_flow_l_min: Mapped[float] = mapped_column(Float)
     air_consumption_l_min: Mapped[float] = mapped_column(Float)
     max_vacuum_mbar: Mapped[float] = mapped_column(Float)
+    switching_time_s: Mapped[float | None] = mapped_column(Float, nullable=True)
+    min_hysteresis_mbar: Mapped[float | None] = mapped_column(Float, nullable=True)
+    max_switching_hz: Mapped[float | None] = mapped_column(Float, nullable=True)
+    source: Mapped[str] = mapped_column(Text, default="")
+    version: Mapped[int] = mapped_column(Integer, default=1)
+    __mapper_args__ = {"version_id_col": version}
+
+
+class EjectorCurvePoint(TimestampMixin, Base):
+    """One point (Δp_j, Q_j) of an ejector's characteristic (docs/model.md §8.1): suction flow in
+    normal litres per minute at a vacuum in mbar; one row per (ejector, vacuum). The ejector's
+    rows ordered by vacuum are its curve; the rules a whole curve obeys are checked where a
+    whole curve is written or used (``gripdb.catalog.curves``)."""
+
+    __tablename__ = "ejector_curve_points"
+    __table_args__ = (
+        UniqueConstraint("ejector_id", "vacuum_mbar", name="uq_ejector_curve_points_point"),
+        CheckConstraint("vacuum_mbar >= 0", name="vacuum_nonnegative"),
+        CheckConstraint("suction_flow_nl_min >= 0", name="flow_nonnegative"),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    ejector_id: Mapped[int] = mapped_column(ForeignKey("ejectors.id", ondelete="RESTRICT"))
+    vacuum_mbar: Mapped[float] = mapped_column(Float)
+    suction_flow_nl_min: Mapped[float] = mapped_column(Float)
     source: Mapped[str] = mapped_column(Text, default="")
     version: Mapped[int] = mapped_column(Integer, default=1)
     __mapper_args__ = {"version_id_col": version}
