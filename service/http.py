@@ -49,18 +49,26 @@ def expected_version(if_match: str | None, current_version: int) -> int:
     strong comparison (§13.1.1): the opaque tags are equal character for character and neither
     is weak, so ``W/"v3"`` and ``"v03"`` do not match ``"v3"``; ``*`` alone matches the row
     (it exists); a field that is neither ``*`` nor a list of entity tags matches nothing."""
+    check_if_match(if_match, etag(current_version))
+    return current_version
+
+
+def check_if_match(if_match: str | None, current: str, resource: str = "an existing row",
+                   example: str = '"v3"') -> None:
+    """Refuse a write whose If-Match does not match the current ETag ``current`` (``"v3"``, an
+    ejector curve's ``"c…"``), by the rules of :func:`expected_version`: 428 without one, 412
+    when it does not match. ``resource`` and ``example`` word the 428."""
     if if_match is None:
         raise PreconditionRequired(
-            'this write changes an existing row: send If-Match with the ETag you read (e.g. If-Match: "v3")',
+            f"this write changes {resource}: send If-Match with the ETag you read (e.g. If-Match: {example})",
             errors=[{"field": "If-Match", "problem": "missing"}])
-    current = etag(current_version)
     if if_match.strip() == "*":
-        return current_version
+        return
     tags = _entity_tags(if_match.strip())
     if tags is None:
         problem = f'not "*" nor a list of entity tags such as {current}'
     elif any(not weak and f'"{opaque}"' == current for weak, opaque in tags):
-        return current_version
+        return
     elif any(weak and f'"{opaque}"' == current for weak, opaque in tags):
         problem = f"a weak ETag never matches If-Match (RFC 9110 §13.1.1); send {current}"
     else:

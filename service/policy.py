@@ -69,7 +69,7 @@ WRITE_LIMITED = RoutePolicy("write", limited=True)
 GEOMETRY_PARAMETERS = frozenset({"grip_side", "tilt_limit_deg", "edge_margin_mm", "tolerance_zone_mm", "pitch_mm"})
 OPEN_UNLESS_GEOMETRY = RoutePolicy("none", limited=True, compute_if_query=GEOMETRY_PARAMETERS)
 
-DATA_TABLES = ("grippers", "surface-classes", "holding-factors", "leakage-rates", "ejectors")
+DATA_TABLES = ("grippers", "surface-classes", "holding-factors", "leakage-rates", "ejectors", "ejector-curve-points")
 
 
 def _data_table_policy() -> dict[tuple[str, str], RoutePolicy]:
@@ -88,6 +88,8 @@ POLICY: dict[tuple[str, str], RoutePolicy] = {
     ("GET", "/healthz"): OPEN,
     ("GET", "/readyz"): OPEN,
     **_data_table_policy(),
+    ("GET", "/v1/ejectors/{row_id}/curve"): OPEN,
+    ("PUT", "/v1/ejectors/{row_id}/curve"): WRITE,
     ("GET", "/v1/dataset"): OPEN,
     # scalar calculators: one operating point, no storage, well under a millisecond of model
     ("POST", "/v1/calculations/air-consumption"): OPEN,

@@ -28,9 +28,10 @@ from gripdb.catalog.rows import (
     stored_rows,
 )
 from gripdb.parameters import DB_INT_MAX
-from gripdb.catalog.tables import TableSpec
+from gripdb.catalog.tables import Parent, TableSpec
 from gripdb.errors import Conflict, GripdbError, InvalidInput, PreconditionFailed
-from gripdb.models import Gripper, LeakageRate, SurfaceClass
+from gripdb.catalog.curves import FinalRow, import_problem
+from gripdb.models import EjectorCurvePoint, LeakageRate, SurfaceClass
 from gripdb.validation import error_fields, error_limit
 
 MAX_CSV_ROWS = 100_000
@@ -49,8 +50,8 @@ TEXT_MARK = "'"
 
 def csv_columns(spec: TableSpec) -> list[str]:
     cols = ["id", "version"] + spec.field_names
-    if spec.has_gripper:
-        cols.insert(cols.index("gripper_id") + 1, "gripper")
+    if spec.parent is not None:
+        cols.insert(cols.index(spec.parent.column) + 1, spec.parent.name_column)
     return cols
 
 
@@ -88,9 +89,11 @@ def iter_csv(session: Session, spec: TableSpec, filters: dict[str, Any] | None =
     columns = [model.id, model.version] + [getattr(model, f) for f in spec.field_names]
     names = ["id", "version", *spec.field_names]
     stmt = select(*columns)
-    if spec.has_gripper:
-        stmt = select(*columns, Gripper.name).outerjoin(Gripper, Gripper.id == model.gripper_id)
-        names.append("gripper")
+    parent = spec.parent
+    if parent is not None:
+        stmt = select(*columns, parent.model.name).outerjoin(parent.model,
+                                                             parent.model.id == getattr(model, parent.column))
+        names.append(parent.name_column)
     stmt = filtered(spec, filters or {}, stmt).order_by(model.id).execution_options(yield_per=chunk_rows)
     buf = io.StringIO()
     # RFC 4180 line ends: the writer quotes a field holding any character of the line
@@ -183,6 +186,28 @@ def _header(spec: TableSpec, cells: list[str]) -> list[str]:
     return header
 
 
+def _parent_by_name(row_number: int, parent: Parent, data: dict[str, Any], ids_by_name: dict[str, int]) -> None:
+    """Resolve the parent's name cell (``gripper``, ``ejector``) into ``data``: the id column is
+    set from the name when blank; when both are given they must name the same row (an edited
+    name beside a kept id is a mistake either way, and taking one silently would hide it)."""
+    name = data.pop(parent.name_column, "")
+    if parent.column in data:
+        try:
+            given = int(data[parent.column])
+        except ValueError:           # not a whole number: the row schema names the id cell
+            return
+        if name and ids_by_name.get(name) != given:
+            raise _csv_error(row_number, parent.name_column, name,
+                             f"{parent.what} {name!r} is not {parent.column} {data[parent.column]}; "
+                             f"give one of them or both of the same {parent.what}")
+        return
+    if not name:
+        raise _csv_error(row_number, parent.column, "", f"give {parent.column} or {parent.name_column} (name)")
+    if name not in ids_by_name:
+        raise _csv_error(row_number, parent.name_column, name, f"no {parent.what} of that name")
+    data[parent.column] = ids_by_name[name]
+
+
 def parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
     """Parse and validate every row; raise on the first bad one with its row number (the header
     is row 1, so data rows start at 2, as a spreadsheet shows them)."""
@@ -193,7 +218,8 @@ def parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
                            errors=[{"row": 1, "column": None, "problem": "no header"}])
     header = _header(spec, first[1])
     width = len(header)
-    gripper_ids = dict(session.execute(select(Gripper.name, Gripper.id)).all()) if spec.has_gripper else {}
+    parent = spec.parent
+    parent_ids = dict(session.execute(select(parent.model.name, parent.model.id)).all()) if parent else {}
     validate = spec.fields.model_validate
     parsed: list[CsvRow] = []
     for n, cells in records:
@@ -217,14 +243,8 @@ def parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
                 data[key] = v
         row_id = _whole_number(n, "id", data.pop("id", None))
         version = _whole_number(n, "version", data.pop("version", None))
-        if spec.has_gripper:
-            name = data.pop("gripper", "")
-            if "gripper_id" not in data:
-                if not name:
-                    raise _csv_error(n, "gripper_id", "", "give gripper_id or gripper (name)")
-                if name not in gripper_ids:
-                    raise _csv_error(n, "gripper", name, "no gripper of that name")
-                data["gripper_id"] = gripper_ids[name]
+        if parent is not None:
+            _parent_by_name(n, parent, data, parent_ids)
         try:
             model = validate(data, strict=False)
         except ValidationError as exc:
@@ -275,23 +295,26 @@ def _check_csv_version(spec: TableSpec, item: CsvRow, existing: StoredRow) -> No
 
 
 class _References:
-    """The rows a table's rows may point at, read once: gripper ids and surface-class names."""
+    """The rows a table's rows may point at, read once: the parent's ids and surface-class names."""
 
     def __init__(self, session: Session, spec: TableSpec) -> None:
-        self.gripper_ids = set(session.execute(select(Gripper.id)).scalars()) if spec.has_gripper else set()
+        parent = spec.parent
+        self.parent_ids = set(session.execute(select(parent.model.id)).scalars()) if parent else set()
         self.check_classes = "surface_class" in spec.field_names and spec.model is not SurfaceClass
         self.classes = set(session.execute(select(SurfaceClass.name)).scalars()) if self.check_classes else set()
 
     def check(self, spec: TableSpec, item: CsvRow) -> None:
         values, n = item.values, item.row_number
-        if spec.has_gripper and values["gripper_id"] not in self.gripper_ids:
-            raise _csv_error(n, "gripper_id", values["gripper_id"], f"gripper_id {values['gripper_id']} does not exist")
+        parent = spec.parent
+        if parent is not None and values[parent.column] not in self.parent_ids:
+            raise _csv_error(n, parent.column, values[parent.column],
+                             f"{parent.column} {values[parent.column]} does not exist")
         if self.check_classes and values["surface_class"] not in self.classes:
             raise _csv_error(n, "surface_class", values["surface_class"],
                              f"surface class {values['surface_class']!r} does not exist")
 
 
-def _check_leak_overlaps(final: list[tuple[int | None, int | None, dict[str, Any]]]) -> None:
+def _check_leak_overlaps(final: list[FinalRow]) -> None:
     """Refuse roughness ranges of one gripper that overlap in the table as the import leaves it.
     ``final``: (CSV row number or None, stored id or None, values) of every row that will be stored."""
     by_gripper: dict[int, list] = {}
@@ -308,6 +331,20 @@ def _check_leak_overlaps(final: list[tuple[int | None, int | None, dict[str, Any
                 problem = (f"roughness range [{v['rz_min_um']}, {v['rz_max_um']}) µm overlaps {what} "
                            f"[{o['rz_min_um']}, {o['rz_max_um']}) µm of gripper {gripper_id}")
                 raise _csv_error(row[0], "rz_min_um", v["rz_min_um"], problem)
+
+
+def _check_curves(final: list[FinalRow], ejector_ids: set[int]) -> None:
+    """Refuse an import that leaves the curve of an ejector the file names incomplete or invalid
+    (``gripdb.catalog.curves``): per ejector, the file is a whole curve or completes one."""
+    found = import_problem(final, ejector_ids)
+    if found is None:
+        return
+    row, point, broken = found.row, found.point, found.problem
+    problem = f"the curve of ejector {row.values['ejector_id']} as the import leaves it: {broken.problem}"
+    if point is not None and point is not row:      # a stored point the file leaves as it is
+        problem += f" at its stored point id {point.row_id} ({point.values['vacuum_mbar']} mbar)"
+    value = broken.value if point is row else row.values.get(found.column)
+    raise _csv_error(row.row_number, found.column, value, problem, limit=broken.limit)
 
 
 def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert", *,
@@ -366,11 +403,15 @@ def import_csv(session: Session, spec: TableSpec, text: str, mode: str = "upsert
             _check_csv_version(spec, item, existing)
             updates.append((existing, item))
     deletes = [r for i, r in sorted(stored.items()) if i not in kept] if mode == "replace" else []
-    if spec.model is LeakageRate:
-        final = [(item.row_number, None, item.values) for item in creates]
-        final += [(item.row_number if item else None, i, item.values if item else stored[i].values)
+    if spec.model in (LeakageRate, EjectorCurvePoint):
+        # every row as the import leaves the table: rules between rows are checked on that
+        final = [FinalRow(item.row_number, None, item.values) for item in creates]
+        final += [FinalRow(item.row_number if item else None, i, item.values if item else stored[i].values)
                   for i, item in ((i, kept.get(i)) for i in stored) if mode == "upsert" or item is not None]
-        _check_leak_overlaps(final)
+        if spec.model is LeakageRate:
+            _check_leak_overlaps(final)
+        else:
+            _check_curves(final, {item.values["ejector_id"] for item in parsed})
     if deletes and spec.referenced_by:
         _check_deletable(session, spec, deletes, cascade, cascade_option)
     apply_bulk(session, spec, [item.values for item in creates],

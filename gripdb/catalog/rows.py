@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 from sqlalchemy import Select, func, select, update
 from sqlalchemy.exc import IntegrityError, OperationalError
 from sqlalchemy.orm import Session
 from sqlalchemy.orm.exc import StaleDataError
 
-from gripdb.catalog.tables import BY_NAME, TABLES, Reference, TableSpec
+from gripdb.catalog import curves
+from gripdb.catalog.tables import BY_NAME, EJECTOR_CURVE_POINTS, EJECTORS, TABLES, Reference, TableSpec
 from gripdb.db import SQLITE_BUSY_TIMEOUT_S, is_lock_timeout
 from gripdb.errors import (
     Conflict,
@@ -26,7 +28,7 @@ from gripdb.errors import (
     PreconditionFailed,
     Busy,
 )
-from gripdb.models import DatasetState, Gripper, LeakageRate, RowRevision, SurfaceClass
+from gripdb.models import DatasetState, EjectorCurvePoint, LeakageRate, RowRevision, SurfaceClass
 from gripdb.models.base import utcnow
 
 
@@ -140,6 +142,20 @@ def list_rows(session: Session, spec: TableSpec, filters: dict[str, Any], limit:
     return rows, count_rows(session, spec, filters)
 
 
+def outputs(session: Session, spec: TableSpec, rows: Sequence[Any]) -> list[BaseModel]:
+    """The rows as the API shows them (``spec.out``), with the fields other tables hold
+    (``spec.inline``: an ejector's curve) read in one query for all of them."""
+    if spec.inline is None:
+        return [spec.out.model_validate(r) for r in rows]
+    extra = spec.inline(session, [r.id for r in rows])
+    own = [name for name in spec.out.model_fields if name not in next(iter(extra.values()), {})]
+    return [spec.out.model_validate({name: getattr(r, name) for name in own} | extra[r.id]) for r in rows]
+
+
+def output(session: Session, spec: TableSpec, row: Any) -> BaseModel:
+    return outputs(session, spec, [row])[0]
+
+
 def get_row(session: Session, spec: TableSpec, row_id: int) -> Any:
     row = session.get(spec.model, row_id)
     if row is None:
@@ -159,10 +175,11 @@ def history(session: Session, spec: TableSpec, row_id: int) -> list[RowRevision]
 # --- checks ---------------------------------------------------------------------------------------
 
 def _check_references(session: Session, spec: TableSpec, data: dict[str, Any]) -> None:
-    if spec.has_gripper and session.get(Gripper, data["gripper_id"]) is None:
-        raise InvalidInput(f"gripper_id {data['gripper_id']} does not exist",
-                           errors=[{"field": "gripper_id", "value": data["gripper_id"],
-                                    "problem": "no such gripper"}])
+    parent = spec.parent
+    if parent is not None and session.get(parent.model, data[parent.column]) is None:
+        raise InvalidInput(f"{parent.column} {data[parent.column]} does not exist",
+                           errors=[{"field": parent.column, "value": data[parent.column],
+                                    "problem": f"no such {parent.what}"}])
     if "surface_class" in data and spec.model is not SurfaceClass:
         exists = session.execute(select(SurfaceClass.id).where(SurfaceClass.name == data["surface_class"])).first()
         if exists is None:
@@ -216,6 +233,8 @@ def _validate_all(session: Session, spec: TableSpec, data: dict[str, Any], self_
     _check_unique(session, spec, data, self_id)
     if spec.model is LeakageRate:
         _check_leak_overlap(session, data, self_id)
+    elif spec.model is EjectorCurvePoint:
+        curves.check_point(session, data, self_id)
 
 
 def _flush(session: Session, spec: TableSpec) -> None:
@@ -348,12 +367,15 @@ class StoredRow(NamedTuple):
     values: dict[str, Any]          # the data fields, as ``spec.field_names``
 
 
-def stored_rows(session: Session, spec: TableSpec) -> dict[int, StoredRow]:
-    """Every row of the table by id, read in one statement as plain values (no ORM objects: a
-    100 000-row table loads in well under a second)."""
+def stored_rows(session: Session, spec: TableSpec, filters: dict[str, Any] | None = None) -> dict[int, StoredRow]:
+    """Every row of the table by id (those matching ``filters`` with them), read in one statement
+    as plain values (no ORM objects: a 100 000-row table loads in well under a second)."""
     table = spec.model.__table__
     names = spec.field_names
-    result = session.execute(select(table.c.id, table.c.version, *(table.c[f] for f in names)))
+    stmt = select(table.c.id, table.c.version, *(table.c[f] for f in names))
+    for key, value in (filters or {}).items():
+        stmt = stmt.where(table.c[key] == value)
+    result = session.execute(stmt)
     return {r[0]: StoredRow(r[0], r[1], dict(zip(names, r[2:]))) for r in result}
 
 
@@ -511,3 +533,39 @@ def _write_bulk(session: Session, spec: TableSpec, creates: list[dict[str, Any]]
 def _delete(driver: _Driver, spec: TableSpec, ids: list[int]) -> None:
     if ids and driver.delete(spec.table, ids) != len(ids):
         raise PreconditionFailed(f"{spec.table} rows were deleted by another writer during the import; retry")
+
+
+# --- an ejector's whole curve (PUT /v1/ejectors/{id}/curve) ----------------------------------------------
+
+def curve_of(session: Session, ejector_id: int) -> tuple[list[EjectorCurvePoint], str]:
+    """The ejector's curve rows in vacuum order and the curve's ETag (``curves.curve_etag``)."""
+    points = curves.points_by_ejector(session, [ejector_id]).get(ejector_id, [])
+    return points, curves.curve_etag([(p.id, p.version) for p in points])
+
+
+def replace_curve(session: Session, ejector_id: int, points: list[dict[str, Any]],
+                  precondition: Callable[[str], None]) -> tuple[list[EjectorCurvePoint], str]:
+    """Make ``points`` (``vacuum_mbar``, ``suction_flow_nl_min``, ``source``; in vacuum order,
+    checked whole) the ejector's curve, [] removing it; (the rows, the new ETag).
+
+    ``precondition(etag)`` is called with the curve's ETag once the data set's write lock is
+    held (so no other writer moves it between the check and the write) and raises to refuse.
+    Points are matched to the stored rows by vacuum: a matched row keeps its id and is updated
+    only if its flow or source differ, the others are deleted and created, all as one data-set
+    version (none when nothing changes), each with its revision, as a CSV import writes them."""
+    lock_dataset(session)
+    get_row(session, EJECTORS, ejector_id)
+    _stored, etag = curve_of(session, ejector_id)
+    precondition(etag)
+    if points:
+        curves.check_write(points)
+    spec = EJECTOR_CURVE_POINTS
+    stored = {r.values["vacuum_mbar"]: r for r in stored_rows(session, spec, {"ejector_id": ejector_id}).values()}
+    wanted = [{"ejector_id": ejector_id, **p} for p in points]
+    creates = [values for values in wanted if values["vacuum_mbar"] not in stored]
+    updates = [(stored[values["vacuum_mbar"]], values) for values in wanted
+               if values["vacuum_mbar"] in stored and stored[values["vacuum_mbar"]].values != values]
+    kept = {values["vacuum_mbar"] for values in wanted}
+    deletes = [row for vacuum, row in stored.items() if vacuum not in kept]
+    apply_bulk(session, spec, creates, updates, deletes, cascade=False)
+    return curve_of(session, ejector_id)

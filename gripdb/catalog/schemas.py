@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field, model_validator
 
-from gripdb.parameters import (LEAK_REFERENCE_VOLUME_DEFAULT, CupDiameterMm, FlowLMin, LeakReferenceVolumeCm3,
-                               MaxVacuumMbar, Ngoi, RowId, StrictInput)
+from gripdb.parameters import (LEAK_REFERENCE_VOLUME_DEFAULT, MAX_CURVE_POINTS, CupDiameterMm, CurvePoint,
+                               CurveSuctionFlowNlMin, CurveVacuumMbar, FlowLMin, LeakReferenceVolumeCm3,
+                               MaxSwitchingHz, MaxVacuumMbar, MinHysteresisMbar, Ngoi, RowId, StrictInput,
+                               SwitchingTimeS)
 from gripdb.text import check_storable
 from gripdb.validation import cross_field_error
 
@@ -171,12 +173,16 @@ class LeakageRateOut(_Out):
 
 
 # --- ejectors ------------------------------------------------------------------------------------
+# The valve's rules (docs/model.md §8.4) are null where they do not apply; t_sw and h_min are off at 0 too.
 
 class EjectorFields(_In):
     name: Name
     suction_flow_l_min: FlowLMin
     air_consumption_l_min: FlowLMin
     max_vacuum_mbar: MaxVacuumMbar
+    switching_time_s: SwitchingTimeS | None = None
+    min_hysteresis_mbar: MinHysteresisMbar | None = None
+    max_switching_hz: MaxSwitchingHz | None = None
     source: Text = ""
 
 
@@ -185,7 +191,15 @@ class EjectorPatch(_In):
     suction_flow_l_min: FlowLMin | None = None
     air_consumption_l_min: FlowLMin | None = None
     max_vacuum_mbar: MaxVacuumMbar | None = None
+    switching_time_s: SwitchingTimeS | None = None
+    min_hysteresis_mbar: MinHysteresisMbar | None = None
+    max_switching_hz: MaxSwitchingHz | None = None
     source: Text | None = None
+
+
+class CurvePointOut(BaseModel):
+    vacuum_mbar: float
+    suction_flow_nl_min: float
 
 
 class EjectorOut(_Out):
@@ -193,4 +207,58 @@ class EjectorOut(_Out):
     suction_flow_l_min: float
     air_consumption_l_min: float
     max_vacuum_mbar: float
+    switching_time_s: float | None
+    min_hysteresis_mbar: float | None
+    max_switching_hz: float | None
     source: str
+    curve: list[CurvePointOut] | None = Field(
+        default=None, description="the ejector's rows of ejector-curve-points, ordered by vacuum; null: none "
+                                  "(the constant model of suction_flow_l_min)")
+    curve_complete: bool | None = Field(
+        default=None, description="whether the curve is one a calculation can use (starts at 0 mbar, vacuum "
+                                  "increasing, flow never increasing, last flow 0); null without a curve")
+
+
+# --- ejector curve points (docs/model.md §8.1) -----------------------------------------------------
+
+class EjectorCurvePointFields(_In):
+    ejector_id: RowId
+    vacuum_mbar: CurveVacuumMbar
+    suction_flow_nl_min: CurveSuctionFlowNlMin
+    source: Text = ""
+
+
+class EjectorCurvePointPatch(_In):
+    ejector_id: RowId | None = None
+    vacuum_mbar: CurveVacuumMbar | None = None
+    suction_flow_nl_min: CurveSuctionFlowNlMin | None = None
+    source: Text | None = None
+
+
+class EjectorCurvePointOut(_Out):
+    ejector_id: int
+    vacuum_mbar: float
+    suction_flow_nl_min: float
+    source: str
+
+
+class CurvePointWrite(CurvePoint):
+    """A point of ``PUT /v1/ejectors/{id}/curve``: the row it becomes, without its ejector."""
+
+    source: Text = ""
+
+
+class CurveWrite(_In):
+    """The whole curve of one ejector, replacing its rows of ejector-curve-points; [] removes it."""
+
+    curve: Annotated[list[CurvePointWrite], Field(max_length=MAX_CURVE_POINTS)]
+
+
+class CurveOut(BaseModel):
+    """An ejector's curve, with whether a calculation can use it and, if not, why."""
+
+    ejector_id: int
+    curve: list[CurvePointOut] | None
+    curve_complete: bool | None
+    problems: list[dict[str, Any]] = Field(default_factory=list, description="what keeps an incomplete curve "
+                                                                             "from being used, point by point")

@@ -1,5 +1,6 @@
 """REST endpoints of the measured-data tables, generated from one ``TableSpec`` each so the
-five tables share one code path (list/get/create/replace/patch/delete/versions/CSV)."""
+six tables share one code path (list/get/create/replace/patch/delete/versions/CSV), and an
+ejector's whole curve (``/v1/ejectors/{id}/curve``)."""
 
 import inspect
 from typing import Annotated, Any, Literal, Optional
@@ -9,13 +10,14 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, create_model
 
-from gripdb.catalog import csv_io
+from gripdb.catalog import csv_io, curves
 from gripdb.catalog import rows as catalog
+from gripdb.catalog.schemas import CurveOut, CurveWrite
 from gripdb.parameters import DB_INT_MAX
-from gripdb.catalog.tables import TABLES, TableSpec
+from gripdb.catalog.tables import EJECTORS, TABLES, TableSpec
 from gripdb.errors import InvalidInput, UnsupportedMediaType
 from service.deps import IfMatch, SessionDep, WriteKey
-from service.http import etag, expected_version, media_charset, media_type, wants_csv
+from service.http import check_if_match, etag, expected_version, media_charset, media_type, wants_csv
 from service.problems import problem_responses
 from service.schemas import Offset, Output, Page, RowIdPath
 
@@ -78,9 +80,9 @@ def _add_table_routes(spec: TableSpec) -> None:
     ListOut = create_model(f"{Out.__name__}Page", __base__=Page[Out])
     filter_dep = _filter_dependency(spec)
 
-    def _one(row, response: Response) -> BaseModel:
+    def _one(session, row, response: Response) -> BaseModel:
         response.headers["ETag"] = etag(row.version)
-        return Out.model_validate(row)
+        return catalog.output(session, spec, row)
 
     @router.get(base, operation_id=f"list_{plural}", tags=[tag], response_model=ListOut,
                 summary=f"List {spec.name}", responses={200: {"content": CSV_CONTENT}, **problem_responses(422)},
@@ -92,7 +94,7 @@ def _add_table_routes(spec: TableSpec) -> None:
         if wants_csv(request, format):
             return _csv_export(request, filters)
         rows, total = catalog.list_rows(session, spec, filters, limit, offset)
-        return ListOut(items=[Out.model_validate(r) for r in rows], total=total, limit=limit, offset=offset)
+        return ListOut(items=catalog.outputs(session, spec, rows), total=total, limit=limit, offset=offset)
 
     def _csv_export(request: Request, filters: dict) -> StreamingResponse:
         paging = [name for name in ("limit", "offset") if name in request.query_params]
@@ -131,19 +133,19 @@ def _add_table_routes(spec: TableSpec) -> None:
     def create_row(body: Fields, session: SessionDep, response: Response):
         row = catalog.create_row(session, spec, body.model_dump())
         response.headers["Location"] = f"{base}/{row.id}"
-        return _one(row, response)
+        return _one(session, row, response)
 
     @router.get(base + "/{row_id}", operation_id=f"get_{spec.singular}", tags=[tag], response_model=Out,
                 responses=problem_responses(404))
     def get_row(row_id: RowIdPath, session: SessionDep, response: Response):
-        return _one(catalog.get_row(session, spec, row_id), response)
+        return _one(session, catalog.get_row(session, spec, row_id), response)
 
     @router.put(base + "/{row_id}", operation_id=f"replace_{spec.singular}", tags=[tag], response_model=Out,
                 dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
     def replace_row(row_id: RowIdPath, body: Fields, session: SessionDep, response: Response, if_match: IfMatch = None):
         row = catalog.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
-        return _one(catalog.update_row(session, spec, row, body.model_dump(), version), response)
+        return _one(session, catalog.update_row(session, spec, row, body.model_dump(), version), response)
 
     @router.patch(base + "/{row_id}", operation_id=f"update_{spec.singular}", tags=[tag], response_model=Out,
                   dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
@@ -151,7 +153,7 @@ def _add_table_routes(spec: TableSpec) -> None:
         row = catalog.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
         changes = body.model_dump(exclude_unset=True)
-        return _one(catalog.update_row(session, spec, row, changes, version), response)
+        return _one(session, catalog.update_row(session, spec, row, changes, version), response)
 
     @router.delete(base + "/{row_id}", operation_id=f"delete_{spec.singular}", tags=[tag], status_code=204,
                    dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 428))
@@ -193,6 +195,41 @@ def _add_table_routes(spec: TableSpec) -> None:
 
 for _spec in TABLES:
     _add_table_routes(_spec)
+
+
+def _curve_out(ejector_id: int, points, curve_etag: str, response: Response) -> CurveOut:
+    response.headers["ETag"] = curve_etag
+    return CurveOut(ejector_id=ejector_id, **curves.curve_fields(points), problems=curves.point_problems(points)
+                    if points else [])
+
+
+@router.get("/v1/ejectors/{row_id}/curve", operation_id="get_ejector_curve", tags=["ejectors"],
+            response_model=CurveOut, responses=problem_responses(404),
+            summary="The ejector's characteristic curve (its rows of ejector-curve-points) and the curve's ETag",
+            description="`curve` ordered by vacuum (null: none); `curve_complete` whether a calculation can use "
+                        "it; `problems` what keeps it from that, naming each point's row. The ETag changes with any "
+                        "write to one of its points; `PUT` takes it in If-Match.")
+def get_ejector_curve(row_id: RowIdPath, session: SessionDep, response: Response):
+    catalog.get_row(session, EJECTORS, row_id)
+    points, curve_etag = catalog.curve_of(session, row_id)
+    return _curve_out(row_id, points, curve_etag, response)
+
+
+@router.put("/v1/ejectors/{row_id}/curve", operation_id="replace_ejector_curve", tags=["ejectors"],
+            response_model=CurveOut, dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 412, 422, 428),
+            summary="Replace the ejector's whole curve atomically ([] removes it)",
+            description="The points in vacuum order, checked whole (starts at 0 mbar, vacuum strictly increasing, "
+                        "flow never increasing, last flow 0; a 422 names the point, `curve.3.suction_flow_nl_min`, "
+                        "and stores nothing). If-Match: the ETag of `GET /v1/ejectors/{id}/curve` (or `*`). Points are "
+                        "matched to the stored rows by vacuum (kept ids, updated when they differ), the rest deleted "
+                        "and created: one data-set version, none when nothing changes.")
+def replace_ejector_curve(row_id: RowIdPath, body: CurveWrite, session: SessionDep, response: Response,
+                          if_match: IfMatch = None):
+    def precondition(current: str) -> None:
+        check_if_match(if_match, current, resource="the ejector's curve", example=current)
+
+    points, curve_etag = catalog.replace_curve(session, row_id, [p.model_dump() for p in body.curve], precondition)
+    return _curve_out(row_id, points, curve_etag, response)
 
 
 @router.get("/v1/dataset", operation_id="get_dataset", tags=["dataset"], response_model=DatasetInfo,

@@ -34,7 +34,9 @@ def test_if_match_is_declared_required_on_every_write_to_an_existing_row(client)
                     assert param["required"] is True and param["schema"]["type"] == "string", (method, path)
                     assert "428" in operation["responses"] and "412" in operation["responses"], (method, path)
     assert {m for m, _ in seen} == {"put", "patch", "delete"}
-    assert ("delete", "/v1/grippers/{row_id}") in seen and len(seen) == 3 * 5   # three writes × five tables
+    # three writes × six tables, and the PUT of an ejector's whole curve
+    assert ("delete", "/v1/grippers/{row_id}") in seen and len(seen) == 3 * 6 + 1
+    assert ("put", "/v1/ejectors/{row_id}/curve") in seen
     # and the service still answers its absence with the 428 the document declares
     gripper = client.get("/v1/grippers").json()["items"][0]
     from tests.conftest import WRITE
