@@ -166,7 +166,8 @@ def test_serve_preparation_skips_an_example_part_over_the_face_limit(tmp_path, c
     engine = create_engine(settings.resolved_database_url)
     with engine.connect() as conn:
         assert conn.execute(select(func.count()).select_from(Part)).scalar_one() == 0
-        assert conn.execute(select(func.count()).select_from(Ejector)).scalar_one() == 3   # the data set loaded
+        # the data set loaded: three constant ejectors and compact-1.5-curve
+        assert conn.execute(select(func.count()).select_from(Ejector)).scalar_one() == 4
     engine.dispose()
     prepare_database(settings.model_copy(update={"max_mesh_faces": 4_000_000}))   # a later start with room
     engine = create_engine(settings.resolved_database_url)

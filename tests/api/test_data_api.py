@@ -364,12 +364,15 @@ def test_importing_an_old_export_over_a_newer_row_is_a_412_and_changes_nothing(c
     blanked = edit_csv(edited, lambda row: row.update(version=""))
     resp = client.post("/v1/ejectors:import", content=blanked, headers=CSV)
     assert resp.status_code == 200, resp.text
-    assert (resp.json()["updated"], resp.json()["unchanged"]) == (2, 1)
+    # compact-1.0 edited, compact-2.5 reverted; compact-1.5 and compact-1.5-curve as they were
+    assert (resp.json()["updated"], resp.json()["unchanged"]) == (2, 2)
     rows = {r["name"]: r for r in client.get("/v1/ejectors").json()["items"]}
     assert rows["compact-1.0"]["air_consumption_l_min"] == 50.0 and rows["compact-1.0"]["version"] == 2
     assert rows["compact-2.5"]["air_consumption_l_min"] == 180.0 and rows["compact-2.5"]["version"] == 3
-    no_column = edit_csv(old_export, lambda _row: None, columns=["name", "suction_flow_l_min",
-                                                                "air_consumption_l_min", "max_vacuum_mbar", "source"])
+    # (the valve columns stay: a column left out is its default, null, which would change every row)
+    no_column = edit_csv(old_export, lambda _row: None, columns=[
+        "name", "suction_flow_l_min", "air_consumption_l_min", "max_vacuum_mbar", "switching_time_s",
+        "min_hysteresis_mbar", "max_switching_hz", "source"])
     resp = client.post("/v1/ejectors:import", content=no_column, headers=CSV)
     assert resp.status_code == 200 and resp.json()["updated"] == 1, resp.text   # compact-1.0 back to 45
     # a fresh export (versions current) imports an edit
@@ -454,7 +457,9 @@ def test_replace_import_of_grippers_deletes_referencing_rows_only_with_cascade(c
     for path, per_gripper in (("/v1/holding-factors", 6), ("/v1/leakage-rates", 4)):
         rows = client.get(path, params={"limit": 500}).json()["items"]
         assert sorted(r["gripper_id"] for r in rows) == sorted([ids["SAB 30"], ids["SAB 40"]] * per_gripper), path
-    assert client.get("/v1/surface-classes").json()["total"] == 6 and client.get("/v1/ejectors").json()["total"] == 3
+    # the other tables untouched: 4 ejectors (three constant, compact-1.5-curve) with its 9 curve points
+    assert client.get("/v1/surface-classes").json()["total"] == 6 and client.get("/v1/ejectors").json()["total"] == 4
+    assert client.get("/v1/ejector-curve-points").json()["total"] == 9
     assert client.get(f"/v1/grippers/{ids['SAB 60']}/versions").json()[-1]["operation"] == "delete"
 
 

@@ -153,7 +153,7 @@ def test_formula_cells_are_neutralised_and_the_export_imports_back_unchanged(cli
     assert client.get("/v1/surface-classes", params={"limit": 1000}).json() == before
     # numbers are no formulas: a number column is written as the number and read as one
     ejectors = read_csv(client.get("/v1/ejectors", params={"format": "csv"}).text)
-    assert {r["max_vacuum_mbar"] for r in ejectors} <= {"850.0", "900.0", "800.0", "880.0"}
+    assert {r["max_vacuum_mbar"] for r in ejectors} <= {"850.0", "900.0", "800.0", "880.0", "810.6"}
     body = assert_problem(client.post("/v1/grippers:import", headers=CSV,
                                       content="name,diameter_mm,internal_volume_cm3\r\nNEG,20,-5\r\n"), 422)
     assert body["errors"][0]["limit"] == {"ge": 0}          # -5 read as the number −5, below the floor
