@@ -23,8 +23,8 @@ from gripdb.errors import InvalidInput, NotFound
 from gripdb.core.pneumatics import DEFAULT_LEAK_REFERENCE_VOLUME_CM3
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.jobs import UNFINISHED, JobStatus, TaskStatus
-from gripdb.models import (Dimensioning, DimensioningResult, DimensioningTask, Ejector, Gripper, HoldingFactor,
-                           LeakageRate, Part)
+from gripdb.models import (Dimensioning, DimensioningResult, DimensioningTask, Ejector, EjectorCurvePoint, Gripper,
+                           HoldingFactor, LeakageRate, Part)
 from gripdb.models.base import utcnow
 from gripdb.parts import service as parts
 from gripdb.repositories import data as repo
@@ -102,12 +102,17 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
                                     "limit": {"lt": request.ambient_mbar}}])
     grippers = _grippers(session, request)
     ref_gripper = _reference_gripper(session, request)
+    # each ejector with the request field that chose it, which names it in an error about its curve
     if request.ejector_ids is not None:
-        ejectors = [repo.get_ejector(session, eid, field=f"ejector_ids[{i}]") for i, eid in enumerate(request.ejector_ids)]
+        chosen = [(repo.get_ejector(session, eid, field=f"ejector_ids[{i}]"), f"ejector_ids[{i}]")
+                  for i, eid in enumerate(request.ejector_ids)]
     else:
-        ejectors = repo.list_ejectors(session)
-        if not ejectors:
+        chosen = [(e, "ejector_ids") for e in repo.list_ejectors(session)]
+        if not chosen:
             raise InvalidInput("the ejector table is empty", errors=[{"field": "ejector_ids", "problem": "no ejectors"}])
+    ejectors = [e for e, _ in chosen]
+    # an incomplete curve (being built point by point) is a 422 now, naming the ejector and the point
+    curve_points = {e.id: repo.ejector_curve_points(session, e.id, field=field) for e, field in chosen}
     configurations = len(request.cup_counts) * len(grippers) + (1 if request.reference else 0)
     n_targets = pneumatics.pressure_axis_points(**grid.target_mbar.model_dump())
     n_minima = pneumatics.pressure_axis_points(**grid.minimum_mbar.model_dump())
@@ -118,8 +123,10 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
                            "coarsen pressure_grid or give fewer cup_counts, grippers or ejector_ids",
                            errors=[{"field": "pressure_grid", "value": cells, "limit": {"max_cells": MAX_JOB_CELLS}}])
     all_grippers = {g.id: g for g in grippers + ([ref_gripper] if ref_gripper else [])}
-    illustrative: dict[str, list[int]] = {"grippers": [], "holding_factors": [], "leakage_rates": [], "ejectors": []}
-    gripper_data, versions = {}, {"grippers": {}, "holding_factors": {}, "leakage_rates": {}, "ejectors": {}}
+    illustrative: dict[str, list[int]] = {"grippers": [], "holding_factors": [], "leakage_rates": [], "ejectors": [],
+                                          "ejector_curve_points": []}
+    gripper_data, versions = {}, {"grippers": {}, "holding_factors": {}, "leakage_rates": {}, "ejectors": {},
+                                  "ejector_curve_points": {}}
     for g in all_grippers.values():
         leak = repo.find_leakage_rate(session, g.id, roughness)
         factors = repo.holding_factors_by_class(session, g.id)
@@ -141,6 +148,10 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
         versions["ejectors"][str(e.id)] = e.version
         if ILLUSTRATIVE in (e.source or ""):
             illustrative["ejectors"].append(e.id)
+        for point in curve_points[e.id] or []:
+            versions["ejector_curve_points"][str(point.id)] = point.version
+            if ILLUSTRATIVE in (point.source or ""):
+                illustrative["ejector_curve_points"].append(point.id)
     geometry = geometry_params_for(part, request)
     return {
         "part": {"id": part.id, "sha256": part.sha256, "mass_kg": part.mass_kg},
@@ -148,9 +159,7 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
         "grippers": gripper_data,
         "candidate_gripper_ids": [g.id for g in grippers],
         "reference_gripper_id": ref_gripper.id if ref_gripper else None,
-        "ejectors": [{"id": e.id, "name": e.name, "suction_flow_l_min": e.suction_flow_l_min,
-                      "air_consumption_l_min": e.air_consumption_l_min, "max_vacuum_mbar": e.max_vacuum_mbar}
-                     for e in ejectors],
+        "ejectors": [repo.ejector_snapshot(e, curve_points[e.id]) for e in ejectors],
         "geometry_params": geometry.to_dict(),
         "data_versions": versions,
         "dataset_version": dataset_version(session),
@@ -205,16 +214,25 @@ def results(session: Session, job: Dimensioning) -> list[DimensioningResult]:
                                 .order_by(DimensioningResult.revision)).scalars())
 
 
+#: the tables whose rows a result used, as its provenance's ``data_versions`` names them
+VERSIONED_TABLES = (("grippers", Gripper), ("holding_factors", HoldingFactor), ("leakage_rates", LeakageRate),
+                    ("ejectors", Ejector), ("ejector_curve_points", EjectorCurvePoint))
+#: dependent table → (its model, the column naming the parent, the parent's table, the parent's
+#: singular): a result used every row of these of its grippers and ejectors, so one added makes it stale
+DEPENDENT_TABLES = {"holding_factors": (HoldingFactor, "gripper_id", "grippers", "gripper"),
+                    "leakage_rates": (LeakageRate, "gripper_id", "grippers", "gripper"),
+                    "ejector_curve_points": (EjectorCurvePoint, "ejector_id", "ejectors", "ejector")}
+
+
 def current_versions(session: Session) -> dict[str, dict[str, int]]:
     out: dict[str, dict[str, int]] = {}
-    for name, model in (("grippers", Gripper), ("holding_factors", HoldingFactor),
-                        ("leakage_rates", LeakageRate), ("ejectors", Ejector)):
+    for name, model in VERSIONED_TABLES:
         out[name] = {str(i): v for i, v in session.execute(select(model.id, model.version))}
     return out
 
 
 def stale_reasons(provenance: dict[str, Any], current: dict[str, dict[str, int]],
-                  current_gripper_rows: dict[str, dict[str, set[str]]] | None = None) -> list[str]:
+                  current_dependent_rows: dict[str, dict[str, set[str]]] | None = None) -> list[str]:
     """Why a stored result no longer matches the data and code it would be computed from now."""
     reasons = []
     if provenance.get("code_version") != code_version():
@@ -236,22 +254,28 @@ def stale_reasons(provenance: dict[str, Any], current: dict[str, dict[str, int]]
         added = sorted(int(i) for i in set(current.get("ejectors", {})) - recorded)
         if added:
             reasons.append(f"ejectors rows {added} added (the job uses every ejector)")
-    if current_gripper_rows:
-        for table, per_gripper in current_gripper_rows.items():
+    # a row added to a used gripper's nGOI or leakage rows, or a used ejector's curve (a result
+    # stored before the curves existed recorded none: any curve point of its ejectors is added)
+    if current_dependent_rows:
+        for table, per_parent in current_dependent_rows.items():
+            _model, _column, parent_table, what = DEPENDENT_TABLES[table]
             recorded = set(provenance.get("data_versions", {}).get(table, {}))
-            for gid, ids in per_gripper.items():
-                if gid in provenance.get("data_versions", {}).get("grippers", {}):
+            for parent_id, ids in per_parent.items():
+                if parent_id in provenance.get("data_versions", {}).get(parent_table, {}):
                     added = ids - recorded
                     if added:
-                        reasons.append(f"{table} rows {sorted(added)} added for gripper {gid}")
+                        reasons.append(f"{table} rows {sorted(int(i) for i in added)} added for {what} {parent_id}")
     return reasons
 
 
-def gripper_rows(session: Session) -> dict[str, dict[str, set[str]]]:
-    out: dict[str, dict[str, set[str]]] = {"holding_factors": {}, "leakage_rates": {}}
-    for table, model in (("holding_factors", HoldingFactor), ("leakage_rates", LeakageRate)):
-        for row_id, gid in session.execute(select(model.id, model.gripper_id)):
-            out[table].setdefault(str(gid), set()).add(str(row_id))
+def dependent_rows(session: Session) -> dict[str, dict[str, set[str]]]:
+    """Per table of :data:`DEPENDENT_TABLES`: parent id → the ids of its rows (as strings, the
+    provenance's JSON keys)."""
+    out: dict[str, dict[str, set[str]]] = {}
+    for table, (model, column, _parent, _what) in DEPENDENT_TABLES.items():
+        out[table] = {}
+        for row_id, parent_id in session.execute(select(model.id, getattr(model, column))):
+            out[table].setdefault(str(parent_id), set()).add(str(row_id))
     return out
 
 
@@ -271,7 +295,7 @@ def _latest_provenance(session: Session, job_ids: list[str]) -> dict[str, dict[s
 def job_staleness(session: Session, jobs: list[Dimensioning]) -> dict[str, list[str] | None]:
     """Per job, why its current result is stale ([] = up to date), or None without a result.
     Reads only the provenance of each job's newest result, not the result itself."""
-    current, rows = current_versions(session), gripper_rows(session)
+    current, rows = current_versions(session), dependent_rows(session)
     latest = _latest_provenance(session, [job.id for job in jobs])
     return {job.id: None if job.id not in latest else stale_reasons(latest[job.id], current, rows) for job in jobs}
 
@@ -333,7 +357,7 @@ def list_jobs(session: Session, *, part_id: int | None = None, status: str | Non
         return page, total, job_staleness(session, page)
     if stale:
         filters.append(exists().where(DimensioningResult.dimensioning_id == Dimensioning.id))
-    current, rows = current_versions(session), gripper_rows(session)
+    current, rows = current_versions(session), dependent_rows(session)
     total, page_reasons = 0, {}
     for batch in _ordered_job_keys(session, filters, newest_first):
         latest = _latest_provenance(session, batch)

@@ -3,11 +3,14 @@ request field that pointed at it."""
 
 from __future__ import annotations
 
+from typing import Any
+
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from gripdb.catalog import curves
 from gripdb.errors import InvalidInput
-from gripdb.models import Ejector, Gripper, HoldingFactor, LeakageRate
+from gripdb.models import Ejector, EjectorCurvePoint, Gripper, HoldingFactor, LeakageRate
 
 
 def _get(session: Session, model, row_id: int, field: str, what: str):
@@ -39,6 +42,51 @@ def get_ejector(session: Session, ejector_id: int, *, field: str = "ejector_id")
 
 def list_ejectors(session: Session) -> list[Ejector]:
     return list(session.execute(select(Ejector).order_by(Ejector.id)).scalars())
+
+
+def ejector_curve_points(session: Session, ejector_id: int, *, field: str = "ejector_id"
+                         ) -> list[EjectorCurvePoint] | None:
+    """The ejector's rows of ejector-curve-points in vacuum order, checked to be a whole curve
+    (docs/model.md §8.1); None when it has none (the constant model).
+
+    An incomplete or invalid curve (one still being built point by point) raises InvalidInput:
+    one entry per broken rule, ``field`` the request field that named the ejector (value: its
+    id), ``point`` the row of the table at fault (``{"field": "ejector-curve-points/<id>.<column>",
+    "value", "problem", "limit"}``)."""
+    points = curves.points_by_ejector(session, [ejector_id]).get(ejector_id)
+    if not points:
+        return None
+    problems = curves.point_problems(points)
+    if problems:
+        first = problems[0]
+        raise InvalidInput(
+            f"ejector {ejector_id}'s curve cannot be used: {first['field']} {first.get('value')!r}: "
+            f"{first['problem']}; complete it (PUT /v1/ejectors/{ejector_id}/curve) or remove it",
+            errors=[{"field": field, "value": ejector_id, "problem": f"curve: {p['field']}: {p['problem']}",
+                     **({"limit": p["limit"]} if "limit" in p else {}), "point": p} for p in problems])
+    return points
+
+
+def ejector_curve(session: Session, ejector_id: int, *, field: str = "ejector_id"
+                  ) -> tuple[list[float], list[float]] | None:
+    """(vacuum Δp_j mbar, suction flow Q_j Nl/min), both (J+1,) in vacuum order, of the ejector's
+    curve, as ``gripdb.core.pneumatics.curve.validate_curve`` accepts it; None without a curve.
+    Errors as :func:`ejector_curve_points`."""
+    points = ejector_curve_points(session, ejector_id, field=field)
+    if points is None:
+        return None
+    return [p.vacuum_mbar for p in points], [p.suction_flow_nl_min for p in points]
+
+
+def ejector_snapshot(ejector: Ejector, points: list[EjectorCurvePoint] | None) -> dict[str, Any]:
+    """An ejector as a computation sees it (JSON-able: the job snapshot's ``ejectors`` entry): its
+    constant-model values, the valve rules (None: off) and ``curve`` [[Δp_j mbar, Q_j Nl/min], …]
+    in vacuum order or None; ``points`` as :func:`ejector_curve_points` returns them (checked)."""
+    return {"id": ejector.id, "name": ejector.name, "suction_flow_l_min": ejector.suction_flow_l_min,
+            "air_consumption_l_min": ejector.air_consumption_l_min, "max_vacuum_mbar": ejector.max_vacuum_mbar,
+            "switching_time_s": ejector.switching_time_s, "min_hysteresis_mbar": ejector.min_hysteresis_mbar,
+            "max_switching_hz": ejector.max_switching_hz,
+            "curve": None if points is None else [[p.vacuum_mbar, p.suction_flow_nl_min] for p in points]}
 
 
 def find_leakage_rate(session: Session, gripper_id: int, roughness_rz_um: float, *,

@@ -110,7 +110,8 @@ def test_job_end_to_end(client, plate_part):
     prov = job["provenance"]
     assert prov["mesh_sha256"] == client.get(f"/v1/parts/{plate_part}").json()["sha256"]
     assert prov["illustrative_data"] is True and "ILLUSTRATIVE" in prov["data_note"]
-    assert set(prov["data_versions"]) == {"grippers", "holding_factors", "leakage_rates", "ejectors"}
+    assert set(prov["data_versions"]) == {"grippers", "holding_factors", "leakage_rates", "ejectors",
+                                          "ejector_curve_points"}
     assert prov["code_version"] and prov["seed"] == 0
     assert job["stale"] is False
 
