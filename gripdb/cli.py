@@ -119,7 +119,8 @@ def build_parser(extra_commands: Sequence[Callable[[Any], None]] = ()) -> argpar
     data_dir(p)
     p.set_defaults(func=cmd_load_defaults)
     p = data.add_parser("export", help="write a table as CSV")
-    p.add_argument("table", help="grippers, surface-classes, holding-factors, leakage-rates, ejectors")
+    p.add_argument("table", help="grippers, surface-classes, holding-factors, leakage-rates, ejectors, "
+                                 "ejector-curve-points")
     p.add_argument("file", nargs="?", default=None)
     data_dir(p)
     p.set_defaults(func=cmd_export)

@@ -20,7 +20,10 @@ def test_upgrade_load_export_import(tmp_path):
     assert loaded.returncode == 0, loaded.stderr
     assert run(["data", "load-defaults"], data).returncode == 1  # not on a non-empty catalogue
     out = run(["data", "export", "ejectors"], data)
-    assert out.returncode == 0 and out.stdout.count("\n") == 4 and "compact-1.5" in out.stdout
+    # the header and the four default ejectors
+    assert out.returncode == 0 and out.stdout.count("\n") == 5 and "compact-1.5-curve" in out.stdout
+    points = run(["data", "export", "ejector-curve-points"], data)
+    assert points.returncode == 0 and points.stdout.count("\n") == 1 + 9, points.stderr
     csv_file = tmp_path / "ej.csv"
     csv_file.write_text("name,suction_flow_l_min,air_consumption_l_min,max_vacuum_mbar\nbig,200,300,900\n")
     imported = run(["data", "import", "ejectors", str(csv_file)], data)
