@@ -75,6 +75,7 @@ def main() -> int:
                 time.sleep(0.2)
         key = open(os.path.join(data_dir, "api-key")).read().strip()
         part = _call(base, "GET", "/v1/parts")["items"][0]
+        ejectors = _call(base, "GET", "/v1/ejectors")["total"]      # the job uses every one of them
         body = {"part_id": part["id"], "cup_counts": [3, 4, 5], "diameters_mm": [30.0, 40.0, 50.0],
                 "reference": {"cup_count": 3, "diameter_mm": 30.0, "target_mbar": 600.0},
                 "pressure_grid": {"target_mbar": {"start": 300, "stop": 800, "step": 10},
@@ -99,7 +100,7 @@ def main() -> int:
         server.terminate()
         server.wait(30)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
-    print(f"example part: {part['face_count']} faces; grid 51 × 70 (Δp × Δp_min) × 3 ejectors; "
+    print(f"example part: {part['face_count']} faces; grid 51 × 70 (Δp × Δp_min) × {ejectors} ejectors; "
           "9 configurations + reference, 8 variants")
     print(f"{'measurement':<34}{'value':>12}  status")
     for label, seconds, status in rows:
