@@ -50,21 +50,6 @@ TargetMbar = Annotated[float, Field(ge=1.0, le=MAX_AMBIENT_MBAR)]
 #: An ejector's maximum vacuum, as data sheets state it: against the standard atmosphere.
 MaxVacuumMbar = Annotated[float, Field(ge=1.0, lt=DEFAULT_AMBIENT_MBAR, description="ejector maximum vacuum, mbar")]
 PressureStepMbar = Annotated[float, Field(gt=0.0, le=1000.0)]
-# The valve rules of docs/model.md §8.4 (ejector columns and calculator inputs alike); 0 or null
-# switches a rule off. Upper bounds: no valve takes 10 s to switch, no controller asks a
-# hysteresis of ambient or more, no ejector valve switches 1000 times a second.
-SwitchingTimeS = Annotated[float, Field(ge=0.0, le=10.0, description="t_sw: on-time a switch-on adds without "
-                                                                      "evacuating (valve response), s; 0 = off")]
-MinHysteresisMbar = Annotated[float, Field(ge=0.0, lt=DEFAULT_AMBIENT_MBAR,
-                                           description="h_min: least Δp − Δp_min the controller accepts, mbar; 0 = off")]
-MaxSwitchingHz = Annotated[float, Field(gt=0.0, le=1000.0, description="f_max: most re-evacuation pulses a second "
-                                                                       "before the controller sucks continuously, Hz; "
-                                                                       "null = off")]
-#: A point of an ejector's characteristic (docs/model.md §8.1): vacuum, mbar, and normal suction flow, Nl/min.
-CurveVacuumMbar = Annotated[float, Field(ge=0.0, lt=DEFAULT_AMBIENT_MBAR, description="Δp_j, mbar")]
-CurveFlowNlMin = Annotated[float, Field(ge=0.0, le=1e5, description="Q_j, suction flow at Δp_j, Nl/min")]
-#: Most points of one ejector curve (data sheets give 5–20).
-MAX_CURVE_POINTS = 200
 #: Points of one pressure axis.
 MAX_AXIS_POINTS = 2001
 EvacuationFactor = Annotated[float, Field(ge=1.0, le=10.0, description="k_ev (≥ 1: no ejector beats its own "

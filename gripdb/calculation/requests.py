@@ -18,21 +18,14 @@ from gripdb.calculation.loads import CalculatorLoad
 from gripdb.parameters import (AMBIENT_DEFAULT, DISTRIBUTOR_VOLUME_DEFAULT, EVACUATION_FACTOR_DEFAULT,
                                EXTRA_HOSE_LENGTH_DEFAULT, FITTING_VOLUME_DEFAULT, HOSE_INNER_DIAMETER_DEFAULT,
                                LEAK_REFERENCE_VOLUME_DEFAULT, MAX_CUPS, AirSpecificEnergy, AmbientMbar, CupDiameterMm,
-                               CupInternalVolumeCm3, CurveFlowNlMin, CurveVacuumMbar, DeadVolumeCm3, Distribution, DistributorVolumeCm3,
+                               CupInternalVolumeCm3, CurvePoints, DeadVolumeCm3, Distribution, DistributorVolumeCm3,
                                EvacuationFactor, ExtraHoseLengthMm, FittingVolumeCm3, FlowLMin, HoseInnerDiameterMm,
-                               LeakRateMbarS, LeakReferenceVolumeCm3, LeakScaling, MAX_CURVE_POINTS, MaxSwitchingHz,
+                               LeakRateMbarS, LeakReferenceVolumeCm3, LeakScaling, MaxSwitchingHz,
                                MaxVacuumMbar, MinHysteresisMbar, Ngoi, PositionMm,
                                PressureStepMbar, ProcessTimeS, RoughnessRzUm, RowId, StrictInput,
                                SurfaceClassName, SwitchingTimeS, TargetMbar, VacuumMbar)
 
 CupCount = Annotated[int, Field(ge=1, le=MAX_CUPS, description="number of cups (identical)")]
-
-
-class EjectorCurvePoint(StrictInput):
-    """One point of an ejector's characteristic (docs/model.md §8.1)."""
-
-    vacuum_mbar: CurveVacuumMbar
-    suction_flow_nl_min: CurveFlowNlMin
 
 
 class InlineEjector(StrictInput):
@@ -49,9 +42,8 @@ class InlineEjector(StrictInput):
     ejector_id: RowId | None = Field(None, description="take S or the curve, C_EJ, the maximum and the valve "
                                                        "values from this ejector")
     suction_flow_l_min: FlowLMin | None = Field(None, description="ejector suction flow S (constant model)")
-    ejector_curve: list[EjectorCurvePoint] | None = Field(
-        None, min_length=2, max_length=MAX_CURVE_POINTS,
-        description="the ejector's characteristic instead of suction_flow_l_min")
+    ejector_curve: CurvePoints | None = Field(
+        None, description="the ejector's characteristic instead of suction_flow_l_min")
     air_consumption_l_min: FlowLMin | None = Field(None, description="ejector compressed-air consumption C_EJ "
                                                                     "while on")
     max_vacuum_mbar: MaxVacuumMbar | None = Field(None, description="the ejector's maximum vacuum (required with "

@@ -120,7 +120,10 @@ def test_air_consumption_from_tables(client):
     # L_sys = 3·8·85/170 = 12 mbar/s.  Ejector compact-1.5: S = 60 l/min = 1 l/s, C_EJ = 90 l/min = 1.5 l/s.
     # τ = 1.3·0.17/1 = 0.221 s; t_E = 0.221·ln 2.5 = 0.2025003 s; t_R = 0.221·ln 1.25 = 0.0493147 s;
     # t_L = 100/12 = 8.3333 s.  t_P = 10: 9.7974997/8.3826481 → x = 1, Δt = 1.4148517 < t_L,
-    # y = 0.1697822, z = 0;  t_on = t_E + t_R = 0.2518150 s;  C = 1.5 · 0.2518150 = 0.3777225 l
+    # y = 0.1697822, z = 0;  Eq. 10: t_E + t_R = 0.2518150 s. The default compact-1.5 carries the valve
+    # defaults of docs/model.md §8.4: N_p = x = 1 pulse, so t_sw = 10 ms is paid twice (the evacuation and
+    # the pulse): t_on = 0.2518150 + 0.02 = 0.2718150 s;  C = 1.5 · 0.2718150 = 0.4077225 l. Its pulse
+    # rate 1/(t_L + t_R) = 0.119 Hz is under f_max = 2 Hz and its hysteresis 100 mbar over h_min = 10.
     body = {"cup_count": 3, "dead_volume_cm3": 170.0, "gripper_id": gripper_id(client, 50), "roughness_rz_um": 5.0,
             "ejector_id": ejector_id(client, "compact-1.5"), "target_mbar": 600.0, "minimum_mbar": 500.0,
             "process_time_s": 10.0, "ambient_mbar": 1000.0}
@@ -131,7 +134,9 @@ def test_air_consumption_from_tables(client):
     assert out["evacuation_time_s"] == pytest.approx(0.2025003, rel=1e-6)
     assert out["full_cycles"] == 1 and out["reevacuation_fraction"] == 0.0
     assert out["leak_fraction"] == pytest.approx(0.1697822, rel=1e-6)
-    assert out["air_consumption_l"] == pytest.approx(0.3777225, rel=1e-6)
+    assert out["pulses"] == 1 and out["ejector"]["switching_time_s"] == 0.010
+    assert out["ejector_on_time_s"] == pytest.approx(0.2718150, rel=1e-6)
+    assert out["air_consumption_l"] == pytest.approx(0.4077225, rel=1e-6)
     assert out["continuous_air_consumption_l"] == pytest.approx(15.0)      # 1.5 l/s · 10 s
 
 
