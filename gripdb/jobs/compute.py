@@ -56,7 +56,12 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
     n = int(spec["cup_count"])
     d = float(gripper["diameter_mm"])
     ga = spec["ga"]
-    grid = pipeline.placement_grid(geometry, d, gripper["ngoi_by_class"])
+    samples = int(spec.get("robustness_samples", 0))
+    # a perturbed cup is judged on the graspable area eroded by d/2 only (§6.9); its classes are
+    # a superset of the GA's, so one classification serves both grids
+    footprint = pipeline.footprint_grid(geometry, d, gripper["ngoi_by_class"]) if samples else None
+    grid = pipeline.placement_grid(geometry, d, gripper["ngoi_by_class"],
+                                   class_map=None if footprint is None else footprint.surface_class)
     variants = pipeline.segment_part(geometry, grid, n, int(spec["variants"]))
     initial = np.stack([v.grasp_points_mm for v in variants])              # (V, N, 2)
     r_max = ga.get("r_max_mm") or np.stack([v.r_max_mm for v in variants])  # (V, N)
@@ -82,9 +87,8 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
         float(gripper["leak_rate_mbar_s"]), dead_volume, cup_count=n,
         reference_volume_cm3=gripper["leak_reference_volume_cm3"], scaling=spec["leak_scaling"]))
     ngoi = np.asarray(placement.ngoi, dtype=float)
-    samples = int(spec.get("robustness_samples", 0))
     robustness = None
-    if samples:
+    if footprint is not None:
         captured: dict[str, np.ndarray] = {}
 
         def capture(positions, ngoi_samples):
@@ -92,9 +96,9 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
             captured["positions"], captured["ngoi"] = positions, ngoi_samples
             return np.ones(positions.shape[0], dtype=bool)
 
-        robust = placement_robustness(grid, cups_xy, tolerance_mm=float(spec["placement_tolerance_mm"]),
+        lookup = RasterLookup.from_grid(footprint)
+        robust = placement_robustness(lookup, cups_xy, tolerance_mm=float(spec["placement_tolerance_mm"]),
                                       samples=samples, holds=capture, seed=int(spec["seed"]))
-        lookup = RasterLookup.from_grid(grid)
         # Δp_req of each perturbed layout per newton of F_req under the rigid distribution (it is
         # linear in F_req, which is known only when the answer is assembled); None where it tilts.
         rigid_per_n = holding.rigid_required_vacuum_mbar(1.0, area, captured["ngoi"], captured["positions"])

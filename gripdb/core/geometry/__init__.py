@@ -10,6 +10,7 @@ Public API::
     analyse_part(vertices, faces, params) -> PartGeometry
     placement_grid(geometry, diameter_mm, ngoi_by_class, params=None) -> PlacementGrid
     feasible_centres(geometry, diameter_mm) -> (H,W) bool
+    footprint_grid(geometry, diameter_mm, ngoi_by_class, params=None) -> PlacementGrid   (§6.9)
     surface_class_map(geometry, diameter_mm) -> (H,W) int8
     surface_class_areas(geometry, diameter_mm) -> {class: mm²}
     segment_part(geometry, grid, n_segments, n_variants) -> [Segmentation]
@@ -32,6 +33,7 @@ from gripdb.core.geometry.pipeline import (
     analyse_part,
     center_of_mass_feasible,
     feasible_centres,
+    footprint_grid,
     graspable_geojson,
     outline_geojson,
     placement_grid,
@@ -58,6 +60,7 @@ __all__ = [
     "build_car_door",
     "center_of_mass_feasible",
     "feasible_centres",
+    "footprint_grid",
     "graspable_geojson",
     "example_part_stl_bytes",
     "load_mesh",

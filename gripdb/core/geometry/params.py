@@ -198,6 +198,14 @@ class GeometryParams:
         margin + d/2 + tolerance zone (docs/model.md §6.5)."""
         return self.edge_margin_mm + 0.5 * float(diameter_mm) + self.tolerance_zone_mm
 
+    def footprint_clearance_mm(self, diameter_mm: float) -> float:
+        """Distance a cup centre keeps from every graspable-area boundary when the cup's footprint
+        (radius d/2) just lies in the graspable area: margin + d/2, without the tolerance zone
+        (docs/model.md §6.9). A cup placed by the GA with an error up to the tolerance zone still
+        lies there: that zone is the margin kept for the placement error, so a perturbed cup is
+        judged by this clearance, not by :meth:`feasible_clearance_mm` again."""
+        return self.edge_margin_mm + 0.5 * float(diameter_mm)
+
     def pitch_below_floor(self, floor_mm: float) -> InvalidInput | None:
         """The 422 for an asked pitch finer than the part's floor ``floor_mm`` (the finest pitch
         whose raster fits ``max_raster_pixels``), or None when the pitch stands or is the

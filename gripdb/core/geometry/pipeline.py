@@ -333,20 +333,29 @@ def surface_class_areas(geometry: PartGeometry, diameter_mm: float, params: Geom
     params = params or geometry.params
     feas = feasible_centres(geometry, diameter_mm, params)
     cls = surface_class_map(geometry, diameter_mm, params, where=feas) if class_map is None else class_map
-    p2 = geometry.pitch_mm**2
+    return _class_areas(cls, feas, geometry.pitch_mm)
+
+
+def _class_areas(cls: npt.NDArray[np.int8], feas: npt.NDArray[np.bool_], pitch_mm: float) -> dict[str, float]:
+    """Area (mm²) of the centres ``feas`` (H, W) in each class of ``cls`` (H, W), and ungraspable."""
+    p2 = pitch_mm**2
     out = {name: float(((cls == k) & feas).sum()) * p2 for k, name in enumerate(SURFACE_CLASSES)}
     out["ungraspable"] = float(((cls == UNGRASPABLE) & feas).sum()) * p2
     return out
 
 
 def placement_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: dict[str, float],
-                   params: GeometryParams | None = None) -> PlacementGrid:
+                   params: GeometryParams | None = None, *,
+                   class_map: npt.NDArray[np.int8] | None = None) -> PlacementGrid:
     """The GA's view of the part for one cup diameter (docs/model.md §6.5–§6.6, §1).
 
     ngoi_by_class : nGOI of the gripper per surface class name; a class without an entry (or
     with nGOI 0) is not graspable for this gripper (docs/model.md §1).
     params : per-diameter parameters (tolerance zone, curvature and gable settings); the
     raster-level ones are those the geometry was analysed with. Default ``geometry.params``.
+    class_map : (H, W) int8 surface classes of this diameter already computed on a superset of
+    the feasible centres (:func:`footprint_grid`'s ``surface_class``), so the footprints are not
+    classified twice; a pixel's class does not depend on where else the classifier runs.
 
     Returns a :class:`~gripdb.core.types.PlacementGrid` whose ``feasible`` = fits by size AND
     has a graspable class AND that class has nGOI > 0. ``extra`` holds
@@ -356,6 +365,25 @@ def placement_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: di
     """
     params = params or geometry.params
     d = _check_diameter(diameter_mm)
+    return _grid(geometry, d, ngoi_by_class, params, feasible_centres(geometry, d, params), class_map)
+
+
+def footprint_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: dict[str, float],
+                   params: GeometryParams | None = None) -> PlacementGrid:
+    """The grid a perturbed cup is judged on (docs/model.md §6.9): as :func:`placement_grid`, but
+    a centre fits by size when the cup's footprint lies in the graspable area, i.e. the graspable
+    area eroded by d/2 only (:meth:`GeometryParams.footprint_clearance_mm`). The tolerance zone
+    the placement keeps on top is the margin for exactly that placement error; judging a
+    perturbed cup by it again would count a cup moved 1 mm inside that margin as off the part.
+    Its feasible set contains :func:`placement_grid`'s."""
+    params = params or geometry.params
+    d = _check_diameter(diameter_mm)
+    return _grid(geometry, d, ngoi_by_class, params, geometry.view.feasible(params.footprint_clearance_mm(d)), None)
+
+
+def _grid(geometry: PartGeometry, d: float, ngoi_by_class: dict[str, float], params: GeometryParams,
+          feas_size: npt.NDArray[np.bool_], class_map: npt.NDArray[np.int8] | None) -> PlacementGrid:
+    """A placement grid of diameter ``d`` whose centres fit by size at ``feas_size`` (H, W)."""
     # The surface-class table is extensible (users add classes and their nGOI), but the
     # classifier recognises only SURFACE_CLASSES: no footprint is ever of another class, so its
     # nGOI never applies. Listed in ``extra``, not refused: refusing would make every gripper
@@ -371,19 +399,22 @@ def placement_grid(geometry: PartGeometry, diameter_mm: float, ngoi_by_class: di
             raise InvalidInput(f"nGOI of {name} must be finite and >= 0",
                                errors=[{"field": f"ngoi_by_class.{name}", "value": repr(value), "problem": ">= 0"}])
         table[k] = value
-    feas_size = feasible_centres(geometry, d, params)
-    cls = surface_class_map(geometry, d, params, where=feas_size)
+    if class_map is None:
+        cls = surface_class_map(geometry, d, params, where=feas_size)
+    else:
+        cls = np.where(feas_size, np.asarray(class_map, dtype=np.int8), np.int8(UNGRASPABLE)).astype(np.int8)
     ngoi = table[np.where(cls >= 0, cls, len(SURFACE_CLASSES))]
     ngoi = np.where(feas_size, ngoi, 0.0)
     feasible = feas_size & (cls >= 0) & (ngoi > 0)
-    areas = surface_class_areas(geometry, d, params, class_map=cls)
+    p2 = geometry.pitch_mm**2
+    areas = _class_areas(cls, feas_size, geometry.pitch_mm)
     missing = [name for name in SURFACE_CLASSES if areas[name] > 0 and name not in ngoi_by_class]
     return PlacementGrid(
         frame=geometry.raster, feasible=feasible, ngoi=ngoi, surface_class=cls, diameter_mm=d,
         center_of_mass_xy_mm=(0.0, 0.0),
         extra={"class_areas_mm2": areas, "classes_without_ngoi": missing, "classes_not_detectable": undetectable,
-               "size_feasible_area_mm2": float(feas_size.sum()) * geometry.pitch_mm**2,
-               "feasible_area_mm2": float(feasible.sum()) * geometry.pitch_mm**2},
+               "size_feasible_area_mm2": float(feas_size.sum()) * p2,
+               "feasible_area_mm2": float(feasible.sum()) * p2},
     )
 
 

@@ -13,6 +13,7 @@ import pytest
 from gripdb.core.geometry import (
     GeometryParams,
     analyse_part,
+    footprint_grid,
     graspable_geojson,
     load_mesh,
     outline_geojson,
@@ -172,6 +173,20 @@ def test_placement_grid_contract(plate):
     assert not other.feasible.any()
     assert other.extra["classes_without_ngoi"] == ["plane"]
     assert other.extra["size_feasible_area_mm2"] == grid.extra["size_feasible_area_mm2"]
+
+
+@pytest.mark.parametrize("diameter", [30.0, 50.0])
+def test_one_classification_serves_the_placement_and_the_footprint_grid(door, diameter):
+    # the footprint grid's classes (computed on a superset of the GA's centres) give the GA's
+    # grid exactly, class by class, on a part that has every class
+    footprint = footprint_grid(door, diameter, ALL_NGOI)
+    shared = placement_grid(door, diameter, ALL_NGOI, class_map=footprint.surface_class)
+    alone = placement_grid(door, diameter, ALL_NGOI)
+    assert len(set(np.unique(alone.surface_class[alone.feasible]).tolist())) == len(SURFACE_CLASSES)
+    for name in ("feasible", "ngoi", "surface_class"):
+        np.testing.assert_array_equal(getattr(shared, name), getattr(alone, name))
+    assert shared.extra == alone.extra
+    assert footprint.feasible.sum() > alone.feasible.sum() and not (alone.feasible & ~footprint.feasible).any()
 
 
 def test_placement_grid_rejects_bad_input(plate):

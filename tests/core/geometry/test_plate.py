@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gripdb.core.geometry import GeometryParams, analyse_part, feasible_centres, placement_grid, to_original
+from gripdb.core.geometry import (GeometryParams, analyse_part, feasible_centres, footprint_grid, placement_grid,
+                                  to_original)
 from gripdb.core.geometry.outline import ring_counts
 
 from .meshes import HOLE_C, HOLE_R, PLATE_H, PLATE_W, moved, plate_facts, plate_with_hole
@@ -127,6 +128,25 @@ def test_feasible_centres_and_all_plane(plates, key, diameter):
     assert grid.extra["class_areas_mm2"]["plane"] == pytest.approx(grid.feasible.sum() * p2)
     assert set(np.unique(grid.surface_class[grid.feasible])) == {0}
     assert np.all(grid.ngoi[grid.feasible] == 1.0) and np.all(grid.ngoi[~grid.feasible] == 0.0)
+
+
+@pytest.mark.parametrize("key", KEYS)
+@pytest.mark.parametrize("diameter", [30.0, 50.0])
+def test_a_perturbed_footprint_is_judged_without_the_tolerance_zone(plates, key, diameter):
+    # docs/model.md §6.9: a perturbed cup fits while its footprint lies in the graspable area,
+    # i.e. its centre is margin + d/2 from every boundary (the tolerance zone is the margin kept
+    # for that very error); the GA's centres keep the tolerance zone on top, a subset
+    g, _, _ = plates[key]
+    area, length = shrunk_plate(g.params.edge_margin_mm + diameter / 2)
+    footprint = footprint_grid(g, diameter, {"plane": 1.0})
+    p2 = g.pitch_mm**2
+    assert abs(footprint.feasible.sum() * p2 - area) < length * g.pitch_mm / 4
+    placement = placement_grid(g, diameter, {"plane": 1.0})
+    assert not (placement.feasible & ~footprint.feasible).any()
+    # the band between them is the tolerance zone: ≈ its width times the boundary's length
+    band = (footprint.feasible & ~placement.feasible).sum() * p2
+    outer, _ = shrunk_plate(g.params.edge_margin_mm + diameter / 2 + g.params.tolerance_zone_mm)
+    assert abs(band - (area - outer)) < length * g.pitch_mm / 2
 
 
 def test_frame_invariant_answers_agree(plates):
