@@ -116,6 +116,12 @@ RobustnessSamples = Annotated[int, Field(ge=0, le=10000)]
 ROBUSTNESS_SAMPLES_DEFAULT = 200
 PlacementToleranceMm = Annotated[float, Field(ge=0.0, le=100.0)]
 PLACEMENT_TOLERANCE_DEFAULT = robustness.DEFAULT_TOLERANCE_MM
+#: The share of the perturbed placements (docs/model.md §6.9) in which the chosen Δp_min must
+#: hold: the requirement is the perturbed layouts' Δp_req at this quantile (never below the
+#: nominal layout's). 0 = the nominal layout only (the paper's rule); 1 = every sampled layout.
+MinRobustness = Annotated[float, Field(ge=0.0, le=1.0, description=(
+    "share of the perturbed placements in which the chosen Δp_min must hold (0 = the nominal layout only)"))]
+MIN_ROBUSTNESS_DEFAULT = 0.95
 
 # --- geometry (docs/model.md §6.4–6.5); None = the part's or the pipeline's default ----------------------
 GripSide = Literal["auto", "+z", "-z"]

@@ -58,10 +58,12 @@ def test_dimension_and_recalculate_from_the_command_line(tmp_path):
     part.write_bytes(stl_bytes(plate()))
     out = run(["dimension", str(part), "--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:50",
                "--minimum-mbar", "100:750:50", "--process-time-s", "5", "--variants", "1", "--json",
-               "--parallel", "1"], data)
+               "--parallel", "1", "--min-robustness", "0.9"], data)
     assert out.returncode == 0, out.stderr[-2000:]
     job = json.loads(out.stdout)
     assert job["status"] == "succeeded" and job["result"]["best"]["diameter_mm"] == 40.0
+    assert job["provenance"]["parameters"]["min_robustness"] == 0.9
+    assert job["result"]["best"]["robustness"]["min_robustness"] == 0.9
     assert "configurations" in out.stderr  # the progress bar
     nothing = run(["recalculate", "--stale"], data)
     assert nothing.returncode == 0 and "nothing to recalculate" in nothing.stdout

@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
+from gripdb.calculation import model
 from gripdb.jobs import compute
 
 AREA_MM2 = 1000.0
@@ -18,8 +20,11 @@ EJECTOR = {"id": 1, "name": "E", "suction_flow_l_min": 60.0, "air_consumption_l_
            "max_vacuum_mbar": 900.0}
 
 
-def request(minimum_mbar: float) -> dict:
-    return {"load": {"mass_kg": 3.0, "acceleration_m_s2": 5.0, "load_case": "I", "safety_factor": 1.5,
+def request(minimum_mbar: float, min_robustness: float = 0.0) -> dict:
+    """A load-mode request with one Δp_min; ``min_robustness`` 0 judges the nominal layout alone,
+    so the holding rules are checked without the robust requirement unless a test asks for it."""
+    return {"min_robustness": min_robustness,
+            "load": {"mass_kg": 3.0, "acceleration_m_s2": 5.0, "load_case": "I", "safety_factor": 1.5,
                      "distribution": "rigid"},
             "reference": None,
             "pressure_grid": {"target_mbar": {"start": 600.0, "stop": 800.0, "step": 100.0},
@@ -97,3 +102,256 @@ def test_sum_distribution_keeps_the_capacity_rule():
     result = compute.assemble(body, [EJECTOR], [config(triangle(), samples)], None, mass_kg=3.0)
     robustness = result["configurations"][0]["robustness"]
     assert robustness["holding_rule"] == "capacity" and robustness["share"] == 1.0
+
+
+# --- the robust requirement (docs/model.md §6.9) ------------------------------------------------
+
+NOMINAL_MBAR = FORCE_N / 3 / AREA_MM2 * 1e4          # 222.15 mbar: three equal shares of 66.645 N
+#: a fixed shuffle of 0..19, so no test depends on the samples arriving sorted
+ORDER = [7, 13, 2, 19, 0, 11, 5, 16, 9, 3, 18, 1, 14, 6, 10, 17, 4, 12, 8, 15]
+
+
+def test_the_quantile_is_the_least_vacuum_holding_in_that_share():
+    # 20 values 10, 20, …, 200 mbar: at least 95 % (19 of 20) hold at the 19th, 190 mbar;
+    # half at the 10th; 51 % needs 11 of 20 (10.2 rounded up); all at the 20th; any share
+    # above 0 at least one, the least.
+    values = np.array([10.0 * (k + 1) for k in ORDER])
+    assert model.quantile_requirement_mbar(values, 0.95) == 190.0
+    assert model.quantile_requirement_mbar(values, 0.5) == 100.0
+    assert model.quantile_requirement_mbar(values, 0.51) == 110.0
+    assert model.quantile_requirement_mbar(values, 1.0) == 200.0
+    assert model.quantile_requirement_mbar(values, 0.01) == 10.0
+    # q·K in floats is 55.000000000000007: still the 55th of 100, not the 56th
+    assert model.quantile_requirement_mbar(np.arange(1.0, 101.0), 0.55) == 55.0
+    # two of 20 (those needing 200 and 100 mbar) now hold at no vacuum: 95 % is out of reach,
+    # 90 % is the 18th, the largest of 10…190 without 100
+    values[[ORDER.index(19), ORDER.index(9)]] = np.inf
+    assert model.quantile_requirement_mbar(values, 0.95) == math.inf
+    assert model.quantile_requirement_mbar(values, 0.9) == 190.0
+    assert model.quantile_requirement_mbar(values, 0.85) == 180.0
+
+
+def rigid_samples(factors, feasible=None) -> dict:
+    """Perturbed layouts of :func:`triangle` whose rigid Δp_req is 222.15 mbar × factor (None:
+    the layout tilts)."""
+    per_n = [None if f is None else 1e4 / (3 * AREA_MM2) * f for f in factors]
+    return {"samples": len(factors), "tolerance_mm": 2.0, "feasible_share": 1.0,
+            "sample_feasible": feasible or [True] * len(factors),
+            "sample_capacity_mm2": [3 * AREA_MM2] * len(factors), "sample_rigid_mbar_per_n": per_n}
+
+
+def minima_request(min_robustness: float) -> dict:
+    body = request(200.0, min_robustness)
+    body["pressure_grid"]["minimum_mbar"] = {"start": 200.0, "stop": 400.0, "step": 10.0}
+    return body
+
+
+def cells_at(entry: dict, minimum_mbar: float) -> tuple[list[bool], list[str]]:
+    g = entry["grid"]
+    j = g["minimum_mbar"].index(minimum_mbar)
+    return [row[j] for row in g["feasible"]], [row[j] for row in g["reason"]]
+
+
+def test_the_grid_asks_the_min_robustness_quantile_of_the_perturbed_requirements():
+    # Twenty perturbed layouts need 222.15 · (1 + k/100) mbar, k = 0…19. At 95 % the requirement
+    # is the 19th, k = 18: 222.15 · 1.18 = 262.137 mbar, so Δp_min = 260 fails and 270 holds;
+    # the nominal 222.15 is still reported.
+    factors = [1 + k / 100 for k in ORDER]
+    result = compute.assemble(minima_request(0.95), [EJECTOR], [config(triangle(), rigid_samples(factors))], None,
+                              mass_kg=3.0)
+    (entry,) = result["configurations"]
+    robust = NOMINAL_MBAR * 1.18
+    assert entry["required_minimum_mbar"] == pytest.approx(NOMINAL_MBAR, rel=1e-9)
+    block = entry["robustness"]
+    assert block["min_robustness"] == 0.95
+    assert block["required_minimum_mbar_nominal"] == pytest.approx(NOMINAL_MBAR, rel=1e-9)
+    assert block["required_minimum_mbar_robust"] == pytest.approx(robust, rel=1e-9)
+    assert cells_at(entry, 260.0) == ([False] * 3, ["below_required_minimum"] * 3)
+    assert all(cells_at(entry, 270.0)[0])
+    for row_feasible, row_minima in zip(entry["grid"]["feasible"], [entry["grid"]["minimum_mbar"]] * 3):
+        assert all(m >= robust for m, ok in zip(row_minima, row_feasible) if ok)
+    # the share achieved, counted here from the factors at the chosen Δp_min
+    best = result["best"]
+    expected = sum(NOMINAL_MBAR * f <= best["minimum_mbar"] for f in factors) / 20
+    assert best["robustness"]["share"] == expected >= 0.95
+
+
+def test_min_robustness_0_is_the_nominal_layout_alone():
+    factors = [1 + k / 100 for k in ORDER]
+    result = compute.assemble(minima_request(0.0), [EJECTOR], [config(triangle(), rigid_samples(factors))], None,
+                              mass_kg=3.0)
+    (entry,) = result["configurations"]
+    assert entry["robustness"]["required_minimum_mbar_robust"] is None
+    assert cells_at(entry, 220.0)[1] == ["below_required_minimum"] * 3 and all(cells_at(entry, 230.0)[0])
+    # the share is reported all the same: at Δp_min = 230 mbar the layouts with
+    # 222.15 · (1 + k/100) ≤ 230, k ≤ 3, hold: 4 of 20
+    best = result["best"]
+    assert best["minimum_mbar"] == 230.0 and best["robustness"]["share"] == 0.2
+
+
+def test_the_nominal_layout_is_the_floor():
+    # perturbed layouts that all need less (222.15 · (1 − k/100)): their 95 % quantile, the 19th
+    # smallest (k = 1, 219.93 mbar), is below the nominal requirement, which stands
+    factors = [1 - k / 100 for k in ORDER]
+    result = compute.assemble(minima_request(0.95), [EJECTOR], [config(triangle(), rigid_samples(factors))], None,
+                              mass_kg=3.0)
+    (entry,) = result["configurations"]
+    assert entry["robustness"]["required_minimum_mbar_robust"] == pytest.approx(NOMINAL_MBAR * 0.99, rel=1e-9)
+    assert cells_at(entry, 220.0)[1] == ["below_required_minimum"] * 3 and all(cells_at(entry, 230.0)[0])
+
+
+def test_layouts_that_leave_the_part_or_tilt_hold_nowhere():
+    # of twenty layouts one leaves the admissible centres and one tilts: 18 of 20 hold somewhere,
+    # 90 %, so 95 % is out of reach at any vacuum (the configuration is infeasible, and says why),
+    # while 90 % asks the largest of the 18 finite ones, k = 19: 222.15 · 1.19 = 264.3585 mbar
+    factors = [1 + k / 100 for k in range(20)]
+    factors[7] = None
+    feasible = [k != 3 for k in range(20)]
+    samples = rigid_samples(factors, feasible)
+    result = compute.assemble(minima_request(0.95), [EJECTOR], [config(triangle(), samples)], None, mass_kg=3.0)
+    (entry,) = result["configurations"]
+    assert result["best"] is None
+    assert {r for row in entry["grid"]["reason"] for r in row} == {"below_required_minimum"}
+    assert entry["robustness"]["required_minimum_mbar_robust"] is None and entry["robustness"]["share"] is None
+    assert "only 90.0 % of the 20 perturbed layouts" in entry["robustness"]["note"]
+    assert any("3 × 35.7 mm" in w and "fewer than 95 %" in w for w in result["warnings"])
+    result = compute.assemble(minima_request(0.9), [EJECTOR], [config(triangle(), samples)], None, mass_kg=3.0)
+    (entry,) = result["configurations"]
+    assert entry["robustness"]["required_minimum_mbar_robust"] == pytest.approx(NOMINAL_MBAR * 1.19, rel=1e-9)
+    assert cells_at(entry, 260.0)[1] == ["below_required_minimum"] * 3 and all(cells_at(entry, 270.0)[0])
+    assert result["best"]["robustness"]["share"] == 0.9
+
+
+def test_the_capacity_rule_takes_the_quantile_of_the_capacity_ratio():
+    # sum rule: a perturbed layout with Σ nGOI·A = 3000 mm² · (1 − k/100) needs
+    # 222.15 / (1 − k/100) mbar; at 95 %, k = 18: 222.15 / 0.82 = 270.9146 mbar
+    capacity = [3 * AREA_MM2 * (1 - k / 100) for k in ORDER]
+    samples = rigid_samples([1.0] * 20) | {"sample_capacity_mm2": capacity}
+    body = minima_request(0.95)
+    body["load"]["distribution"] = "sum"
+    (entry,) = compute.assemble(body, [EJECTOR], [config(triangle(), samples)], None, mass_kg=3.0)["configurations"]
+    assert entry["robustness"]["holding_rule"] == "capacity"
+    assert entry["robustness"]["required_minimum_mbar_robust"] == pytest.approx(NOMINAL_MBAR / 0.82, rel=1e-9)
+    assert cells_at(entry, 270.0)[1] == ["below_required_minimum"] * 3 and all(cells_at(entry, 280.0)[0])
+
+
+def test_unsampled_configurations_say_that_min_robustness_was_not_applied():
+    result = compute.assemble(request(500.0, 0.95), [EJECTOR], [config([(-100.0, 0.0), (100.0, 0.0)])], None,
+                              mass_kg=3.0)
+    assert result["configurations"][0]["robustness"] is None
+    assert result["warnings"] == ["candidate 2 × 35.7 mm: not sampled (robustness_samples = 0), so judged by the "
+                                  "nominal layout alone; min_robustness = 0.95 is not applied"]
+
+
+# --- the axes' edges (docs/model.md §5) ---------------------------------------------------------
+
+def edge_result(target_stop_mbar: float, max_vacuum_mbar: float = 900.0, minimum_start_mbar: float = 300.0):
+    # two cups through the centre of mass holding 4.4 kg: F = 4.4 · 14.81 · 1.5 = 97.746 N,
+    # Δp_req = 97.746 / 2000 mm² · 1e4 = 488.73 mbar, so the threshold is 490 (the minimum
+    # axis's top) and the target just above it, 500 mbar
+    body = request(300.0)
+    body["load"]["mass_kg"] = 4.4
+    body["pressure_grid"] = {"target_mbar": {"start": 300.0, "stop": target_stop_mbar, "step": 20.0},
+                             "minimum_mbar": {"start": minimum_start_mbar, "stop": 490.0, "step": 10.0}}
+    return compute.assemble(body, [EJECTOR | {"max_vacuum_mbar": max_vacuum_mbar}],
+                            [config([(-100.0, 0.0), (100.0, 0.0)])], None, mass_kg=4.4)
+
+
+def test_a_best_cell_on_the_top_of_a_cut_target_axis_is_warned_about():
+    cut = edge_result(500.0)
+    assert (cut["best"]["target_mbar"], cut["best"]["minimum_mbar"]) == (500.0, 490.0)
+    assert cut["best"]["required_minimum_mbar"] == pytest.approx(488.73, rel=1e-9)
+    (warning,) = cut["warnings"]
+    assert "top of the requested target axis" in warning and "stops at 500 mbar" in warning
+    assert "ejector reaches 900 mbar" in warning and "Δp = 500 mbar, Δp_min = 490 mbar" in warning
+    # the same cell inside a wider axis, or at the ejector's own maximum: the physics chose it
+    assert edge_result(900.0)["warnings"] == [] and edge_result(900.0)["best"]["target_mbar"] == 500.0
+    assert edge_result(500.0, max_vacuum_mbar=500.0)["warnings"] == []
+    # one step more (520 mbar) would still be within an ejector reaching 520 mbar, not 519
+    assert len(edge_result(500.0, max_vacuum_mbar=520.0)["warnings"]) == 1
+    assert edge_result(500.0, max_vacuum_mbar=519.0)["warnings"] == []
+
+
+def test_a_threshold_on_the_bottom_of_the_minimum_axis_above_the_requirement_is_warned_about():
+    # 2 kg: F = 2 · 14.81 · 1.5 = 44.43 N, Δp_req = 44.43 / 2000 mm² · 1e4 = 222.15 mbar. Over
+    # 5 s with 5 mbar/s of leak the widest hysteresis wins, so a minimum axis from 300 mbar
+    # stops the threshold at 300 while 230…290 hold too (and 230 is what the wider axis picks)
+    def answer(minimum_start_mbar):
+        body = minima_request(0.0)
+        body["load"]["mass_kg"] = 2.0
+        body["pressure_grid"]["minimum_mbar"] = {"start": minimum_start_mbar, "stop": 400.0, "step": 10.0}
+        result = compute.assemble(body, [EJECTOR], [config([(-100.0, 0.0), (100.0, 0.0)])], None, mass_kg=2.0)
+        return result["best"], [w for w in result["warnings"] if "minimum axis" in w]
+
+    best, (warning,) = answer(300.0)
+    assert best["minimum_mbar"] == 300.0
+    assert "bottom of the requested minimum axis" in warning and "starts at 300 mbar" in warning
+    assert "Δp_req = 222.1 mbar" in warning
+    # from 230 mbar one step lower (220) would no longer hold: the requirement, not the axis, stops it
+    best, warnings = answer(230.0)
+    assert best["minimum_mbar"] == 230.0 and warnings == []
+    assert answer(200.0) == (best, [])
+
+
+# --- a perturbed cup on the graspable area (docs/model.md §6.9) ---------------------------------
+
+def test_cups_on_the_border_of_their_centres_stay_on_the_part_within_the_tolerance(monkeypatch):
+    # The 400 × 300 mm plate (frame origin at its centre), 40 mm cups, margin 5 mm, tolerance
+    # zone 2 mm: the GA's centres keep 5 + 20 + 2 = 27 mm from the edges, a perturbed cup's
+    # footprint must keep 25 mm. Three cups on the last raster column / row of the GA's centres
+    # (towards +x, −x and +y), moved by σ = 2 mm per axis: cup i stays while its error towards its
+    # edge e_i rounds to a pixel still ≥ 25 mm inside, e_i < b_i + pitch/2 with b_i the distance
+    # to the last such pixel centre, so the share is Π Φ((b_i + pitch/2) / σ), about 0.81; judged
+    # by the GA's 27 mm again (b_i = 0) it would be Φ(1/2)³ ≈ 0.33.
+    from dataclasses import replace
+
+    from scipy.stats import norm
+
+    from gripdb.core.geometry import analyse_part
+    from gripdb.core.geometry.params import GeometryParams
+    from tests.meshes import plate
+
+    mesh = plate()
+    geometry = analyse_part(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces),
+                            GeometryParams(pitch_mm=2.0, edge_margin_mm=5.0, tolerance_zone_mm=2.0))
+    pitch = geometry.pitch_mm
+    x0, y0 = geometry.raster.origin_mm
+    height, width = geometry.raster.shape
+    xs, ys = x0 + pitch * np.arange(width), y0 + pitch * np.arange(height)
+
+    def last(centres, edge_mm, clearance_mm):
+        """The pixel centre nearest to the edge that keeps more than the clearance from it."""
+        inside = centres[np.abs(edge_mm - centres) > clearance_mm + 1e-6]
+        return inside[np.argmin(np.abs(edge_mm - inside))]
+
+    cups, reach = [], []
+    for centres, edge, axis in ((xs, 200.0, 0), (xs, -200.0, 0), (ys, 150.0, 1)):
+        placed, footprint = last(centres, edge, 27.0), last(centres, edge, 25.0)
+        other = (xs if axis else ys)[np.argmin(np.abs(xs if axis else ys))]     # the centre line
+        cups.append((placed, other) if axis == 0 else (other, placed))
+        reach.append(abs(footprint - placed) + pitch / 2)
+    expected = float(np.prod(norm.cdf(np.array(reach) / 2.0)))
+    assert 0.75 < expected < 0.9 and all(r == pytest.approx(pitch * 1.5) for r in reach)
+
+    real = compute.place_cups
+
+    def at_the_border(*args, **kwargs):
+        result = real(*args, **kwargs)
+        return replace(result, cups_xy_mm=np.array(cups), ngoi=np.ones(3), surface_class=np.zeros(3, dtype=np.int8))
+
+    monkeypatch.setattr(compute, "place_cups", at_the_border)
+    spec = {"cup_count": 3, "seed": 0, "variants": 1, "leak_scaling": "inverse",
+            "gripper": {"id": 1, "diameter_mm": 40.0, "area_mm2": math.pi * 400.0, "internal_volume_cm3": 4.4,
+                        "ngoi_by_class": {"plane": 1.0}, "leak_rate_mbar_s": 12.6, "leak_reference_volume_cm3": 85.0},
+            "ga": {"population": 8, "generations": 2, "stall_generations": 2, "weights": [1.0, 1.0, 1.0],
+                   "clearance_mm": 5.0, "r_max_mm": None},
+            "hose": {"inner_diameter_mm": 6.0, "extra_length_mm": 100.0, "distributor_volume_cm3": 40.0,
+                     "fitting_volume_cm3": 0.0},
+            "robustness_samples": 4000, "placement_tolerance_mm": 2.0}
+    samples = compute.place_configuration(geometry, spec)["robustness_samples"]
+    # 4000 samples: a standard error of at most 0.008
+    assert samples["feasible_share"] == pytest.approx(expected, abs=0.03)
+    assert np.mean(samples["sample_feasible"]) == samples["feasible_share"]
+    # every layout that stays feasible keeps its full nGOI under each cup (the plate is plane)
+    kept = np.array(samples["sample_feasible"])
+    assert np.allclose(np.array(samples["sample_capacity_mm2"])[kept], 3 * math.pi * 400.0)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -90,12 +90,15 @@ class HoldingTask:
 class Requirement:
     """What one configuration must hold: its load share, the rule that shared it, the oversizing
     factor k (whenever a reference is known, else None) and Δp_req, mbar (the force balance's,
-    also where the layout tilts)."""
+    also where the layout tilts). ``robust_minimum_mbar``: the perturbed layouts' Δp_req at the
+    request's ``min_robustness`` quantile (:func:`robust_requirement`, docs/model.md §6.9; ``inf``
+    when too few of them hold at any vacuum), None when the nominal layout alone is judged."""
 
     share: LoadShare
     distribution: Distribution
     oversizing_factor: float | None
     required_minimum_mbar: float
+    robust_minimum_mbar: float | None = None
 
     @property
     def tilts(self) -> bool:
@@ -104,8 +107,13 @@ class Requirement:
     @property
     def grid_minimum_mbar(self) -> float:
         """Δp_req as the grid uses it: a layout that tilts holds at no Δp_min, so every cell of it
-        is ``below_required_minimum``."""
-        return math.inf if self.tilts else self.required_minimum_mbar
+        is ``below_required_minimum``; with a robust requirement, the larger of the nominal and
+        the robust Δp_req (the nominal layout must hold as well)."""
+        if self.tilts:
+            return math.inf
+        if self.robust_minimum_mbar is None:
+            return self.required_minimum_mbar
+        return max(self.required_minimum_mbar, self.robust_minimum_mbar)
 
 
 def default_distribution(mode: Mode, explicit: Distribution | None, has_positions: bool) -> Distribution:
@@ -181,6 +189,56 @@ def choose(grid: CycleGrid, *, candidates: Sequence[int], references: Sequence[i
                                   reference_configurations=list(references))
 
 
+def axis_edge_warnings(cell: pneumatics.BestCell, *, targets_mbar: np.ndarray, minima_mbar: np.ndarray,
+                       required_minimum_mbar: float, max_vacuum_mbar: float | None,
+                       ambient_mbar: float) -> list[str]:
+    """Warnings, in words and with the values, when the best ``cell`` lies on an edge of the
+    requested pressure axes that the bounds, not the physics, put there (docs/model.md §5): when
+    one more step of that axis, beyond the edge, would give a cell that is admissible next to it
+    (so the answer may change if the axis is widened):
+
+    - Δp at the top of the target axis, and Δp + step still within the ejector's maximum vacuum
+      (``max_vacuum_mbar``, None: no limit) and below ambient. At the ejector's maximum the
+      ejector chose it.
+    - Δp at the bottom of the target axis, and Δp − step still above the cell's Δp_min.
+    - Δp_min at the bottom of the minimum axis, and Δp_min − step still ≥ Δp_req
+      (``required_minimum_mbar``, the grid's): a wider hysteresis would hold as well.
+    - Δp_min at the top of the minimum axis, and Δp_min + step still below Δp.
+
+    An axis of one point is the caller's fixed choice, not a bound that cut a search: no warning.
+    targets_mbar : (T,), minima_mbar : (M,) the axes, mbar.
+    """
+    targets, minima = np.asarray(targets_mbar, dtype=float), np.asarray(minima_mbar, dtype=float)
+    dp, dp_min = cell.target_mbar, cell.minimum_mbar
+    where = f"the best cell (Δp = {dp:g} mbar, Δp_min = {dp_min:g} mbar)"
+    out = []
+    if targets.size > 1:
+        step = float(targets[1] - targets[0])
+        limit = math.inf if max_vacuum_mbar is None else max_vacuum_mbar
+        if cell.target_index == targets.size - 1 and dp + step <= limit and dp + step < ambient_mbar:
+            reach = (f"the ejector reaches {max_vacuum_mbar:g} mbar" if max_vacuum_mbar is not None
+                     else "the ejector states no maximum vacuum")
+            out.append(f"{where} is at the top of the requested target axis (pressure_grid.target_mbar stops at "
+                       f"{targets[-1]:g} mbar), while {reach}: the axis, not the ejector, capped the target; raise "
+                       "pressure_grid.target_mbar.stop to see whether a higher target uses less air")
+        if cell.target_index == 0 and dp - step > dp_min:
+            out.append(f"{where} is at the bottom of the requested target axis (pressure_grid.target_mbar starts at "
+                       f"{targets[0]:g} mbar), while targets down to Δp_min would be cells too: lower "
+                       "pressure_grid.target_mbar.start to see whether a lower target uses less air")
+    if minima.size > 1:
+        step = float(minima[1] - minima[0])
+        if cell.minimum_index == 0 and dp_min - step >= required_minimum_mbar:
+            out.append(f"{where} is at the bottom of the requested minimum axis (pressure_grid.minimum_mbar starts "
+                       f"at {minima[0]:g} mbar), while the part is held down to Δp_req = {required_minimum_mbar:.4g} "
+                       "mbar: the axis, not the holding requirement, set the switch-on threshold; lower "
+                       "pressure_grid.minimum_mbar.start to see whether a wider hysteresis uses less air")
+        if cell.minimum_index == minima.size - 1 and dp_min + step < dp:
+            out.append(f"{where} is at the top of the requested minimum axis (pressure_grid.minimum_mbar stops at "
+                       f"{minima[-1]:g} mbar), while thresholds up to the target would be cells too: raise "
+                       "pressure_grid.minimum_mbar.stop to see whether a narrower hysteresis uses less air")
+    return out
+
+
 def percent(fraction: float | None) -> float | None:
     """A saving given as a fraction in percent, None for None."""
     return None if fraction is None else 100.0 * fraction
@@ -206,30 +264,110 @@ def name_cup_fields(exc: InvalidInput) -> InvalidInput:
     return exc
 
 
-def robustness(samples: dict[str, Any] | None, capacity_mm2: float, requirement_: Requirement,
-               minimum_mbar: float | None, *, rigid_force_n: float | None) -> dict[str, Any] | None:
-    """Share of perturbed placements (docs/model.md §6.9) that stay feasible and still hold at the
-    chosen Δp_min, judged by the rule that gave the nominal Δp_req:
+#: A perturbed layout meeting its requirement exactly must not fail on rounding (relative slack).
+_HOLD_SLACK = 1 - 1e-12
 
-    - sum rule and reference mode (Δp_req ∝ 1/Σ nGOI·A): a perturbed layout holds when its
-      Σ nGOI·A still meets the force the nominal layout needs at Δp_req,
-      capacity_s · Δp_min ≥ capacity · Δp_req;
-    - rigid distribution (``rigid_force_n`` = F_req, N): when its own rigid Δp_req,
-      F_req · ``sample_rigid_mbar_per_n``, is ≤ Δp_min (a layout that tilts never holds).
 
-    samples : the placement's ``robustness_samples`` (or None: not sampled); minimum_mbar : the
-    chosen cell's Δp_min (None: no feasible cell). Returns None when either is missing.
+def holding_rule(samples: dict[str, Any], rigid_force_n: float | None) -> Literal["rigid", "capacity"]:
+    """The rule a perturbed layout is judged by: that of the nominal Δp_req (docs/model.md §6.9)."""
+    return "rigid" if rigid_force_n is not None and "sample_rigid_mbar_per_n" in samples else "capacity"
+
+
+def sample_required_minimum_mbar(samples: dict[str, Any], capacity_mm2: float, requirement_: Requirement, *,
+                                 rigid_force_n: float | None) -> np.ndarray:
+    """(K,) Δp_req of each perturbed layout (docs/model.md §6.9), mbar, by the rule that gave the
+    nominal one (:func:`holding_rule`):
+
+    - rigid distribution (``rigid_force_n`` = F_req, N): its own rigid Δp_req,
+      F_req · ``sample_rigid_mbar_per_n`` (``inf`` where it tilts, stored as None);
+    - sum rule and reference mode (Δp_req ∝ 1/Σ nGOI·A): Δp_req · capacity / capacity_s, the
+      vacuum at which its Σ nGOI·A carries the force the nominal layout carries at Δp_req
+      (``inf`` where no cup of it holds anything).
+
+    ``inf`` wherever a cup of the layout left the admissible centres (``sample_feasible``).
+    samples : the placement's ``robustness_samples``; capacity_mm2 : the nominal Σ nGOI·A, mm².
     """
-    if not samples or minimum_mbar is None:
-        return None
     feasible = np.asarray(samples["sample_feasible"], dtype=bool)
-    slack = 1 - 1e-12     # the nominal layout meeting its requirement exactly must not fail on rounding
-    rule = "rigid" if rigid_force_n is not None and "sample_rigid_mbar_per_n" in samples else "capacity"
-    if rule == "rigid":
+    if holding_rule(samples, rigid_force_n) == "rigid":
         per_n = np.array([np.inf if v is None else v for v in samples["sample_rigid_mbar_per_n"]], dtype=float)
-        holds = minimum_mbar >= rigid_force_n * per_n * slack
+        required = rigid_force_n * per_n
     else:
         capacity = np.asarray(samples["sample_capacity_mm2"], dtype=float)
-        holds = capacity * minimum_mbar >= capacity_mm2 * requirement_.required_minimum_mbar * slack
-    return {"share": float((feasible & holds).mean()), "feasible_share": float(feasible.mean()),
-            "samples": int(samples["samples"]), "tolerance_mm": samples["tolerance_mm"], "holding_rule": rule}
+        with np.errstate(divide="ignore", invalid="ignore"):
+            required = np.where(capacity > 0, requirement_.required_minimum_mbar * capacity_mm2 / capacity, np.inf)
+    return np.where(feasible, required, np.inf)
+
+
+def quantile_requirement_mbar(sample_required_mbar: np.ndarray, min_robustness: float) -> float:
+    """The least vacuum at which at least ``min_robustness`` of the K perturbed layouts hold:
+    the k-th smallest of ``sample_required_mbar`` (K,) mbar, k = ⌈q·K⌉ (at least 1), so k/K ≥ q.
+
+    This is numpy's ``quantile(..., method="inverted_cdf")`` (the empirical distribution's
+    inverse), with the rank taken in exact arithmetic up to a relative 1e-12: numpy forms q·K in
+    floats, and 0.55 · 100 = 55.000000000000007 made it take the 56th of 100 samples instead of
+    the 55th. ``inf`` when fewer than that share hold at any vacuum. (Interpolating methods would
+    return a vacuum between two samples, which holds in fewer than q of them.)
+
+    >>> quantile_requirement_mbar(np.arange(1.0, 21.0), 0.95)      # the 19th of 20
+    19.0
+    """
+    values = np.sort(np.asarray(sample_required_mbar, dtype=float).ravel())
+    if values.size == 0:
+        raise ValueError("no perturbed layouts to take a quantile of")
+    if not 0.0 <= min_robustness <= 1.0:
+        raise ValueError(f"min_robustness {min_robustness!r} is not a share in [0, 1]")
+    rank = max(1, math.ceil(min_robustness * values.size * (1 - 1e-12)))
+    return float(values[rank - 1])
+
+
+def robust_requirement(requirement_: Requirement, samples: dict[str, Any] | None, capacity_mm2: float,
+                       min_robustness: float, *, rigid_force_n: float | None) -> Requirement:
+    """``requirement_`` with its robust Δp_req (docs/model.md §6.9): the perturbed layouts' Δp_req
+    (:func:`sample_required_minimum_mbar`) at the ``min_robustness`` quantile
+    (:func:`quantile_requirement_mbar`), so that a Δp_min at or above it holds in at least that
+    share of the perturbations. Unchanged (nominal only) when ``min_robustness`` is 0, when the
+    placement was not sampled or when the nominal layout tilts."""
+    if min_robustness <= 0 or not samples or requirement_.tilts:
+        return requirement_
+    required = sample_required_minimum_mbar(samples, capacity_mm2, requirement_, rigid_force_n=rigid_force_n)
+    return replace(requirement_, robust_minimum_mbar=quantile_requirement_mbar(required, min_robustness))
+
+
+def robustness(samples: dict[str, Any] | None, capacity_mm2: float, requirement_: Requirement,
+               minimum_mbar: float | None, *, rigid_force_n: float | None,
+               min_robustness: float = 0.0) -> dict[str, Any] | None:
+    """Share of perturbed placements (docs/model.md §6.9) that stay feasible and still hold at the
+    chosen Δp_min: whose own Δp_req (:func:`sample_required_minimum_mbar`, by the rule that gave
+    the nominal one) is ≤ Δp_min. A rigid layout is judged by its own rigid Δp_req (one that tilts
+    never holds); under the sum rule and in reference mode, by whether its Σ nGOI·A still carries
+    the force the nominal layout carries at Δp_req.
+
+    samples : the placement's ``robustness_samples`` (or None: not sampled); minimum_mbar : the
+    chosen cell's Δp_min (None: no feasible cell, ``share`` None); min_robustness : the share
+    asked, q (0: nominal only). Besides the share: ``required_minimum_mbar_nominal`` and
+    ``required_minimum_mbar_robust`` (the q-quantile, None when q = 0, or when too few perturbed
+    layouts hold at any vacuum, which ``note`` then says in words). None when not sampled.
+    """
+    if not samples:
+        return None
+    required = sample_required_minimum_mbar(samples, capacity_mm2, requirement_, rigid_force_n=rigid_force_n)
+    share = None if minimum_mbar is None else float((minimum_mbar >= required * _HOLD_SLACK).mean())
+    robust = requirement_.robust_minimum_mbar
+    out: dict[str, Any] = {
+        "share": share, "feasible_share": float(np.asarray(samples["sample_feasible"], dtype=bool).mean()),
+        "samples": int(samples["samples"]), "tolerance_mm": samples["tolerance_mm"],
+        "holding_rule": holding_rule(samples, rigid_force_n), "min_robustness": float(min_robustness),
+        "required_minimum_mbar_nominal": finite_or_none(requirement_.required_minimum_mbar),
+        "required_minimum_mbar_robust": None if robust is None else finite_or_none(robust)}
+    if robust is not None and not math.isfinite(robust):
+        holding = float(np.isfinite(required).mean())
+        out["note"] = (f"only {100 * holding:.1f} % of the {out['samples']} perturbed layouts (cups moved by "
+                       f"σ = {out['tolerance_mm']:g} mm) hold at any vacuum, fewer than the "
+                       f"{100 * min_robustness:g} % asked (min_robustness): no Δp_min holds in that share, so "
+                       "every cell is below_required_minimum")
+    return out
+
+
+def finite_or_none(value: float) -> float | None:
+    """A float as JSON can carry it: None for ±inf and NaN."""
+    return float(value) if math.isfinite(value) else None

@@ -44,6 +44,9 @@ def register(sub) -> None:
     p.add_argument("--minimum-mbar", type=_range, default=_range("100:790:10"))
     p.add_argument("--process-time-s", type=float, default=2.0)
     p.add_argument("--variants", type=int, default=4)
+    p.add_argument("--min-robustness", type=float, default=None,
+                   help="share of the perturbed placements in which Δp_min must hold (default 0.95; "
+                        "0 = the nominal layout only)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--parallel", type=int, default=None, help="Dask workers (default: cores)")
     p.add_argument("--json", action="store_true", help="print the whole job as JSON")
@@ -116,6 +119,8 @@ def cmd_dimension(args) -> int:
             "reference": _parse_reference(args.reference),
             "pressure_grid": {"target_mbar": args.target_mbar, "minimum_mbar": args.minimum_mbar},
             "process_time_s": args.process_time_s, "segmentation_variants": args.variants, "seed": args.seed}
+    if args.min_robustness is not None:
+        body["min_robustness"] = args.min_robustness
     if args.load_case:
         body["load"] = {"load_case": args.load_case, "mass_kg": args.mass_kg}
     try:
@@ -162,12 +167,18 @@ def _print_summary(job: dict, seconds: float) -> None:
     print(f"  best: {best['cup_count']} × d {best['diameter_mm']:g} mm, ejector {best['ejector_name']}, "
           f"Δp {best['target_mbar']:g} mbar, Δp_min {best['minimum_mbar']:g} mbar")
     print(f"        air {best['air_consumption_l']:.3f} l, ejector on {best['ejector_on_time_s']:.3f} s")
+    robustness = best.get("robustness")
+    if robustness and robustness.get("share") is not None:
+        print(f"        holds in {100 * robustness['share']:.1f} % of {robustness['samples']} placements perturbed by "
+              f"σ = {robustness['tolerance_mm']:g} mm (asked: {100 * robustness.get('min_robustness', 0.0):g} %)")
     if ref:
         print(f"  reference: {ref['cup_count']} × d {ref['diameter_mm']:g} mm: air {ref['air_consumption_l']:.3f} l, "
               f"on {ref['ejector_on_time_s']:.3f} s")
     if sav["vs_reference_percent"] is not None:
         print(f"  savings: {sav['vs_reference_percent']:.1f} % vs reference, "
               f"{sav['vs_continuous_percent']:.1f} % vs continuous suction")
+    for warning in job["result"]["warnings"]:
+        print(f"  warning: {warning}")
     if job["provenance"].get("illustrative_data"):
         print("  note: computed from the ILLUSTRATIVE default data set, not measurements")
 

@@ -16,9 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from gripdb import parameters as P
 from gripdb.calculation import loads
-from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, choose, evaluate, percent,
-                                      reference_task, requirement, robustness)
+from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, axis_edge_warnings, choose,
+                                      evaluate, percent, reference_task, requirement, robust_requirement, robustness)
 from gripdb.core import holding, pneumatics, volume
 from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
@@ -167,6 +168,31 @@ def _no_answer(mode: str, configurations: list[dict[str, Any]], warnings: list[s
             "warnings": warnings, "required_force_n": _f(force)}
 
 
+def _robustness_warnings(rows: list[tuple[str, dict[str, Any], dict[str, Any], Requirement]],
+                         entries: list[dict[str, Any]], min_robustness: float) -> list[str]:
+    """What the robust requirement (docs/model.md §6.9) could not do, once per configuration: no
+    samples to judge by, or too few perturbed layouts holding at any vacuum."""
+    if min_robustness <= 0:
+        return []
+    unsampled, unreachable = [], []
+    for (role, config, _, need), entry in zip(rows, entries):
+        name = f"{role} {config['cup_count']} × {config['diameter_mm']:g} mm"
+        block = entry["robustness"]
+        if block is None:
+            unsampled.append(name)
+        elif need.robust_minimum_mbar is not None and not math.isfinite(need.robust_minimum_mbar):
+            unreachable.append(f"{name} ({100 * block['feasible_share']:.1f} % of its perturbed layouts stay on "
+                               "admissible centres)")
+    out = []
+    if unsampled:
+        out.append(f"{', '.join(dict.fromkeys(unsampled))}: not sampled (robustness_samples = 0), so judged by "
+                   f"the nominal layout alone; min_robustness = {min_robustness:g} is not applied")
+    if unreachable:
+        out.append(f"{', '.join(dict.fromkeys(unreachable))}: fewer than {100 * min_robustness:g} % of the perturbed "
+                   "layouts hold at any vacuum (min_robustness), so no cell of it is feasible")
+    return out
+
+
 def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: list[dict[str, Any]],
              reference: dict[str, Any] | None, *, mass_kg: float | None) -> dict[str, Any]:
     """The job's answer from the placed configurations (docs/model.md §5), through
@@ -195,6 +221,9 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     targets = pneumatics.pressure_axis_mbar(**grid_spec["target_mbar"])
     minima = pneumatics.pressure_axis_mbar(**grid_spec["minimum_mbar"])
     all_configs = [("candidate", c) for c in configs] + ([("reference", reference)] if reference else [])
+    # a stored request from before min_robustness existed is judged by today's default
+    min_robustness = float(request.get("min_robustness", P.MIN_ROBUSTNESS_DEFAULT))
+    rigid_force = task.required_force_n if task.mode == "load" else None
     rows: list[tuple[str, dict[str, Any], dict[str, Any], Requirement]] = []
     numbers: list[tuple[Configuration, Ejector, Requirement]] = []
     out_configs = []
@@ -208,6 +237,9 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
             continue
         placed = placed_configuration(config)
         need = requirement(placed, task)
+        # the grid's Δp_req: the perturbed layouts' at the min_robustness quantile (§6.9)
+        need = robust_requirement(need, config.get("robustness_samples"), float(config["capacity_mm2"]),
+                                  min_robustness, rigid_force_n=rigid_force if need.distribution == "rigid" else None)
         if need.tilts:
             warnings.append(f"{role} {config['cup_count']} × gripper {config['gripper_id']}: the cups cannot carry "
                             f"{need.share.unbalanced_moment_nmm:.4g} N·mm of the load's moment about the centre of "
@@ -223,7 +255,6 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     choice = choose(grid, candidates=[i for i, r in enumerate(rows) if r[0] == "candidate"],
                     references=[i for i, r in enumerate(rows) if r[0] == "reference"])
     reasons = pneumatics.REASONS
-    rigid_force = task.required_force_n if task.mode == "load" else None
     entries = []
     for i, (role, config, ej, need) in enumerate(rows):
         air = grid.air_consumption_l[i]
@@ -252,7 +283,7 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
         entry["robustness"] = robustness(
             config.get("robustness_samples"), float(config["capacity_mm2"]), need,
             None if cell is None else cell.minimum_mbar,
-            rigid_force_n=rigid_force if need.distribution == "rigid" else None)
+            rigid_force_n=rigid_force if need.distribution == "rigid" else None, min_robustness=min_robustness)
         entries.append(entry)
 
     def describe(cell: pneumatics.BestCell | None) -> dict[str, Any] | None:
@@ -267,8 +298,14 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
                 "required_minimum_mbar": _f(need.required_minimum_mbar), "oversizing_factor": _f(need.oversizing_factor),
                 "robustness": entries[cell.configuration]["robustness"]}
 
+    warnings += _robustness_warnings(rows, entries, min_robustness)
     if choice.best is None:
         warnings.append("no feasible cell: no configuration holds the part within the pressure grid")
+    else:
+        _, _, ej, need = rows[choice.best.configuration]
+        warnings += axis_edge_warnings(choice.best, targets_mbar=targets, minima_mbar=minima,
+                                       required_minimum_mbar=need.grid_minimum_mbar,
+                                       max_vacuum_mbar=ej["max_vacuum_mbar"], ambient_mbar=request["ambient_mbar"])
     return {
         "mode": mode, "required_force_n": _f(task.required_force_n),
         "best": describe(choice.best), "reference": describe(choice.reference_best),

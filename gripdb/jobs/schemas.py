@@ -100,6 +100,7 @@ class DimensioningRequest(PlacementOptions):
     roughness_rz_um: P.RoughnessRzUm | None = None
     ambient_mbar: P.AmbientMbar = P.AMBIENT_DEFAULT
     evacuation_factor: P.EvacuationFactor = P.EVACUATION_FACTOR_DEFAULT
+    min_robustness: P.MinRobustness = P.MIN_ROBUSTNESS_DEFAULT
 
     @model_validator(mode="after")
     def _choices(self) -> DimensioningRequest:

@@ -269,6 +269,23 @@ def test_example_part_with_the_default_data(client, settings):
     assert feasible_mask[ij[:, 0], ij[:, 1]].all()
     assert result["savings"]["vs_reference_percent"] == pytest.approx(
         100 * (1 - best["air_consumption_l"] / result["reference"]["air_consumption_l"]))
+    # docs/model.md §6.9: the best configuration holds in at least min_robustness (default 95 %)
+    # of its own perturbed placements; each configuration's cells start at its robust Δp_req, or it
+    # has none and says why
+    robustness = best["robustness"]
+    assert robustness["min_robustness"] == 0.95 and robustness["share"] >= 0.95
+    assert best["minimum_mbar"] >= robustness["required_minimum_mbar_robust"] - 1e-9
+    for entry in result["configurations"] + result["reference_configurations"]:
+        if not entry["feasible"]:
+            continue
+        block, g = entry["robustness"], entry["grid"]
+        cells = [m for row in g["feasible"] for m, ok in zip(g["minimum_mbar"], row) if ok]
+        if block["required_minimum_mbar_robust"] is None:
+            assert cells == [] and "fewer than the 95 % asked" in block["note"]
+        else:
+            assert all(m >= max(block["required_minimum_mbar_robust"], entry["required_minimum_mbar"]) - 1e-9
+                       for m in cells)
+            assert entry["best_cell"] is None or block["share"] >= 0.95
 
 
 def test_a_task_that_raises_fails_the_job_with_the_reason(client, plate_part, monkeypatch):
