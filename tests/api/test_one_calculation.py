@@ -2,7 +2,8 @@
 configuration gives the same numbers whichever way it is asked. A finished job's placed
 configurations are sent to the grid calculator as explicit configurations (the job's cup
 positions, nGOI per cup, dead volume, gripper and ejector rows); its required minimum, oversizing
-factor and every cell must come back as the job computed them."""
+factor and every cell must come back as the job computed them. The jobs judge the nominal layout
+alone here (``min_robustness`` 0): a calculator has no placement to perturb (docs/model.md §6.9)."""
 
 from __future__ import annotations
 
@@ -58,7 +59,7 @@ def _same_cells(job_entry: dict, calculated: dict) -> None:
 
 def test_load_mode_job_and_grid_calculator_agree(client, plate_part):
     body = job_body(plate_part, cup_counts=[3, 4], diameters_mm=[40.0], reference=None, load=LOAD,
-                    ejector_ids=[_first_ejector(client)])
+                    ejector_ids=[_first_ejector(client)], min_robustness=0.0)
     job = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])
     assert job["status"] == "succeeded", job["error"]
     entries = [e for e in job["result"]["configurations"] if e["feasible"]]
@@ -80,7 +81,8 @@ def test_load_mode_job_and_grid_calculator_agree(client, plate_part):
 
 
 def test_reference_mode_job_and_grid_calculator_agree(client, plate_part):
-    body = job_body(plate_part, cup_counts=[4], diameters_mm=[40.0], ejector_ids=[_first_ejector(client)])
+    body = job_body(plate_part, cup_counts=[4], diameters_mm=[40.0], ejector_ids=[_first_ejector(client)],
+                    min_robustness=0.0)
     job = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])
     assert job["status"] == "succeeded", job["error"]
     (entry,) = [e for e in job["result"]["configurations"] if e["feasible"]]
