@@ -149,7 +149,10 @@ def test_a_worker_killed_mid_placement_changes_nothing_but_time(settings, engine
     assert job["progress"]["done"] == job["progress"]["total"] == 7      # 3 counts × 2 grippers + reference
     assert job["result"]["best"] is not None and job["result"]["configurations"]
     feasible = [c for c in job["result"]["configurations"] if c["feasible"]]
-    assert feasible and all(any(any(row) for row in c["grid"]["feasible"]) for c in feasible)
+    # every placed configuration has cells, or none because too few of its perturbed layouts hold
+    # (docs/model.md §6.9), and says so
+    with_cells = [c for c in feasible if any(any(row) for row in c["grid"]["feasible"])]
+    assert with_cells and all("note" in c["robustness"] for c in feasible if c not in with_cells)
     assert job["result"]["best"] == undisturbed["result"]["best"]
     assert [c.get("grid") for c in job["result"]["configurations"]] == \
         [c.get("grid") for c in undisturbed["result"]["configurations"]]
