@@ -214,7 +214,8 @@ def test_layouts_that_leave_the_part_or_tilt_hold_nowhere():
     assert {r for row in entry["grid"]["reason"] for r in row} == {"below_required_minimum"}
     assert entry["robustness"]["required_minimum_mbar_robust"] is None and entry["robustness"]["share"] is None
     assert "only 90.0 % of the 20 perturbed layouts" in entry["robustness"]["note"]
-    assert any("3 × 35.7 mm" in w and "fewer than 95 %" in w for w in result["warnings"])
+    assert entry["robustness"]["share_at_any_vacuum"] == 0.9 and entry["robustness"]["feasible_share"] == 0.95
+    assert any("candidate 3 × 35.7 mm (90.0 %)" in w and "fewer than the 95 %" in w for w in result["warnings"])
     result = compute.assemble(minima_request(0.9), [EJECTOR], [config(triangle(), samples)], None, mass_kg=3.0)
     (entry,) = result["configurations"]
     assert entry["robustness"]["required_minimum_mbar_robust"] == pytest.approx(NOMINAL_MBAR * 1.19, rel=1e-9)

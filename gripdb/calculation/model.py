@@ -344,7 +344,8 @@ def robustness(samples: dict[str, Any] | None, capacity_mm2: float, requirement_
 
     samples : the placement's ``robustness_samples`` (or None: not sampled); minimum_mbar : the
     chosen cell's Δp_min (None: no feasible cell, ``share`` None); min_robustness : the share
-    asked, q (0: nominal only). Besides the share: ``required_minimum_mbar_nominal`` and
+    asked, q (0: nominal only). Besides the share: ``share_at_any_vacuum`` (of the layouts that
+    hold at some vacuum: the most any Δp_min achieves), ``required_minimum_mbar_nominal`` and
     ``required_minimum_mbar_robust`` (the q-quantile, None when q = 0, or when too few perturbed
     layouts hold at any vacuum, which ``note`` then says in words). None when not sampled.
     """
@@ -353,14 +354,14 @@ def robustness(samples: dict[str, Any] | None, capacity_mm2: float, requirement_
     required = sample_required_minimum_mbar(samples, capacity_mm2, requirement_, rigid_force_n=rigid_force_n)
     share = None if minimum_mbar is None else float((minimum_mbar >= required * _HOLD_SLACK).mean())
     robust = requirement_.robust_minimum_mbar
+    holding = float(np.isfinite(required).mean())
     out: dict[str, Any] = {
         "share": share, "feasible_share": float(np.asarray(samples["sample_feasible"], dtype=bool).mean()),
-        "samples": int(samples["samples"]), "tolerance_mm": samples["tolerance_mm"],
+        "share_at_any_vacuum": holding, "samples": int(samples["samples"]), "tolerance_mm": samples["tolerance_mm"],
         "holding_rule": holding_rule(samples, rigid_force_n), "min_robustness": float(min_robustness),
         "required_minimum_mbar_nominal": finite_or_none(requirement_.required_minimum_mbar),
         "required_minimum_mbar_robust": None if robust is None else finite_or_none(robust)}
     if robust is not None and not math.isfinite(robust):
-        holding = float(np.isfinite(required).mean())
         out["note"] = (f"only {100 * holding:.1f} % of the {out['samples']} perturbed layouts (cups moved by "
                        f"σ = {out['tolerance_mm']:g} mm) hold at any vacuum, fewer than the "
                        f"{100 * min_robustness:g} % asked (min_robustness): no Δp_min holds in that share, so "

@@ -181,15 +181,15 @@ def _robustness_warnings(rows: list[tuple[str, dict[str, Any], dict[str, Any], R
         if block is None:
             unsampled.append(name)
         elif need.robust_minimum_mbar is not None and not math.isfinite(need.robust_minimum_mbar):
-            unreachable.append(f"{name} ({100 * block['feasible_share']:.1f} % of its perturbed layouts stay on "
-                               "admissible centres)")
+            unreachable.append(f"{name} ({100 * block['share_at_any_vacuum']:.1f} %)")
     out = []
     if unsampled:
         out.append(f"{', '.join(dict.fromkeys(unsampled))}: not sampled (robustness_samples = 0), so judged by "
                    f"the nominal layout alone; min_robustness = {min_robustness:g} is not applied")
     if unreachable:
-        out.append(f"{', '.join(dict.fromkeys(unreachable))}: fewer than {100 * min_robustness:g} % of the perturbed "
-                   "layouts hold at any vacuum (min_robustness), so no cell of it is feasible")
+        out.append(f"{', '.join(dict.fromkeys(unreachable))}: fewer than the {100 * min_robustness:g} % of the "
+                   "perturbed layouts asked (min_robustness) hold at any vacuum (the share that does in brackets), so "
+                   "no cell of it is feasible")
     return out
 
 
