@@ -16,10 +16,11 @@ from typing import Any
 
 import numpy as np
 
+from gripdb import parameters as P
 from gripdb.calculation import loads
-from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, choose, cycle_at,
-                                      ejector_from_values, evaluate, percent, reference_task, requirement, robustness,
-                                      switching)
+from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, axis_edge_warnings, choose,
+                                      cycle_at, ejector_from_values, evaluate, percent, reference_task, requirement,
+                                      robust_requirement, robustness, switching)
 from gripdb.core import holding, pneumatics, volume
 from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
@@ -57,7 +58,12 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
     n = int(spec["cup_count"])
     d = float(gripper["diameter_mm"])
     ga = spec["ga"]
-    grid = pipeline.placement_grid(geometry, d, gripper["ngoi_by_class"])
+    samples = int(spec.get("robustness_samples", 0))
+    # a perturbed cup is judged on the graspable area eroded by d/2 only (§6.9); its classes are
+    # a superset of the GA's, so one classification serves both grids
+    footprint = pipeline.footprint_grid(geometry, d, gripper["ngoi_by_class"]) if samples else None
+    grid = pipeline.placement_grid(geometry, d, gripper["ngoi_by_class"],
+                                   class_map=None if footprint is None else footprint.surface_class)
     variants = pipeline.segment_part(geometry, grid, n, int(spec["variants"]))
     initial = np.stack([v.grasp_points_mm for v in variants])              # (V, N, 2)
     r_max = ga.get("r_max_mm") or np.stack([v.r_max_mm for v in variants])  # (V, N)
@@ -83,9 +89,8 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
         float(gripper["leak_rate_mbar_s"]), dead_volume, cup_count=n,
         reference_volume_cm3=gripper["leak_reference_volume_cm3"], scaling=spec["leak_scaling"]))
     ngoi = np.asarray(placement.ngoi, dtype=float)
-    samples = int(spec.get("robustness_samples", 0))
     robustness = None
-    if samples:
+    if footprint is not None:
         captured: dict[str, np.ndarray] = {}
 
         def capture(positions, ngoi_samples):
@@ -93,9 +98,9 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
             captured["positions"], captured["ngoi"] = positions, ngoi_samples
             return np.ones(positions.shape[0], dtype=bool)
 
-        robust = placement_robustness(grid, cups_xy, tolerance_mm=float(spec["placement_tolerance_mm"]),
+        lookup = RasterLookup.from_grid(footprint)
+        robust = placement_robustness(lookup, cups_xy, tolerance_mm=float(spec["placement_tolerance_mm"]),
                                       samples=samples, holds=capture, seed=int(spec["seed"]))
-        lookup = RasterLookup.from_grid(grid)
         # Δp_req of each perturbed layout per newton of F_req under the rigid distribution (it is
         # linear in F_req, which is known only when the answer is assembled); None where it tilts.
         rigid_per_n = holding.rigid_required_vacuum_mbar(1.0, area, captured["ngoi"], captured["positions"])
@@ -164,6 +169,31 @@ def _no_answer(mode: str, configurations: list[dict[str, Any]], warnings: list[s
             "warnings": warnings, "required_force_n": _f(force)}
 
 
+def _robustness_warnings(rows: list[tuple[str, dict[str, Any], dict[str, Any], Requirement]],
+                         entries: list[dict[str, Any]], min_robustness: float) -> list[str]:
+    """What the robust requirement (docs/model.md §6.9) could not do, once per configuration: no
+    samples to judge by, or too few perturbed layouts holding at any vacuum."""
+    if min_robustness <= 0:
+        return []
+    unsampled, unreachable = [], []
+    for (role, config, _, need), entry in zip(rows, entries):
+        name = f"{role} {config['cup_count']} × {config['diameter_mm']:g} mm"
+        block = entry["robustness"]
+        if block is None:
+            unsampled.append(name)
+        elif need.robust_minimum_mbar is not None and not math.isfinite(need.robust_minimum_mbar):
+            unreachable.append(f"{name} ({100 * block['share_at_any_vacuum']:.1f} %)")
+    out = []
+    if unsampled:
+        out.append(f"{', '.join(dict.fromkeys(unsampled))}: not sampled (robustness_samples = 0), so judged by "
+                   f"the nominal layout alone; min_robustness = {min_robustness:g} is not applied")
+    if unreachable:
+        out.append(f"{', '.join(dict.fromkeys(unreachable))}: fewer than the {100 * min_robustness:g} % of the "
+                   "perturbed layouts asked (min_robustness) hold at any vacuum (the share that does in brackets), so "
+                   "no cell of it is feasible")
+    return out
+
+
 def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: list[dict[str, Any]],
              reference: dict[str, Any] | None, *, mass_kg: float | None) -> dict[str, Any]:
     """The job's answer from the placed configurations (docs/model.md §5), through
@@ -194,6 +224,9 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     targets = pneumatics.pressure_axis_mbar(**grid_spec["target_mbar"])
     minima = pneumatics.pressure_axis_mbar(**grid_spec["minimum_mbar"])
     all_configs = [("candidate", c) for c in configs] + ([("reference", reference)] if reference else [])
+    # a stored request from before min_robustness existed is judged by today's default
+    min_robustness = float(request.get("min_robustness", P.MIN_ROBUSTNESS_DEFAULT))
+    rigid_force = task.required_force_n if task.mode == "load" else None
     rows: list[tuple[str, dict[str, Any], dict[str, Any], Requirement]] = []
     numbers: list[tuple[Configuration, Ejector, Requirement]] = []
     out_configs = []
@@ -207,6 +240,9 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
             continue
         placed = placed_configuration(config)
         need = requirement(placed, task)
+        # the grid's Δp_req: the perturbed layouts' at the min_robustness quantile (§6.9)
+        need = robust_requirement(need, config.get("robustness_samples"), float(config["capacity_mm2"]),
+                                  min_robustness, rigid_force_n=rigid_force if need.distribution == "rigid" else None)
         if need.tilts:
             warnings.append(f"{role} {config['cup_count']} × gripper {config['gripper_id']}: the cups cannot carry "
                             f"{need.share.unbalanced_moment_nmm:.4g} N·mm of the load's moment about the centre of "
@@ -221,7 +257,6 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     choice = choose(grid, candidates=[i for i, r in enumerate(rows) if r[0] == "candidate"],
                     references=[i for i, r in enumerate(rows) if r[0] == "reference"])
     reasons = pneumatics.REASONS
-    rigid_force = task.required_force_n if task.mode == "load" else None
     entries = []
     for i, (role, config, ej, need) in enumerate(rows):
         air = grid.air_consumption_l[i]
@@ -252,7 +287,7 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
         entry["robustness"] = robustness(
             config.get("robustness_samples"), float(config["capacity_mm2"]), need,
             None if cell is None else cell.minimum_mbar,
-            rigid_force_n=rigid_force if need.distribution == "rigid" else None)
+            rigid_force_n=rigid_force if need.distribution == "rigid" else None, min_robustness=min_robustness)
         entries.append(entry)
 
     def describe(cell: pneumatics.BestCell | None) -> dict[str, Any] | None:
@@ -277,8 +312,17 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
                 "required_minimum_mbar": _f(need.required_minimum_mbar), "oversizing_factor": _f(need.oversizing_factor),
                 "robustness": entries[cell.configuration]["robustness"]}
 
+    warnings += _robustness_warnings(rows, entries, min_robustness)
     if choice.best is None:
         warnings.append("no feasible cell: no configuration holds the part within the pressure grid")
+    else:
+        _, _, ej, need = rows[choice.best.configuration]
+        # the highest vacuum this ejector reaches on this configuration: its maximum, or lower, where
+        # suction and leak balance (docs/model.md §8.3)
+        warnings += axis_edge_warnings(choice.best, targets_mbar=targets, minima_mbar=minima,
+                                       required_minimum_mbar=need.grid_minimum_mbar,
+                                       max_vacuum_mbar=float(grid.reachable_vacuum_mbar[choice.best.configuration]),
+                                       ambient_mbar=request["ambient_mbar"])
     return {
         "mode": mode, "required_force_n": _f(task.required_force_n),
         "best": describe(choice.best), "reference": describe(choice.reference_best),
