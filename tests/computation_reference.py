@@ -112,9 +112,18 @@ def model_outputs() -> dict[str, Any]:
     cycle = pneumatics.evaluate_cycle(dead_volume_cm3=120.0, system_leak_rate_mbar_s=4.0, suction_flow_l_min=40.0,
                                       air_consumption_l_min=80.0, target_mbar=700.0, minimum_mbar=450.0,
                                       process_time_s=4.0)
+    # the same configuration with an ejector curve and the valve rules (docs/model.md §8)
+    curved = Ejector(None, 80.0, None, curve=pneumatics.EjectorCurve(np.array([0.0, 200.0, 500.0, 820.0]),
+                                                                     np.array([40.0, 26.0, 11.0, 0.0])),
+                     switching_time_s=0.01, min_hysteresis_mbar=30.0, max_switching_hz=2.0)
+    curve_grid = evaluate([(config, curved, need)], target_mbar=np.arange(300.0, 851.0, 25.0),
+                          minimum_mbar=np.arange(100.0, 826.0, 25.0), process_time_s=4.0, ambient_mbar=1013.25,
+                          evacuation_factor=1.3)
     return _plain({"reference_mode": _answer(by_reference), "load_mode": _answer(by_load),
                    "explicit": {"required_minimum_mbar": need.required_minimum_mbar,
                                 "air_consumption_l": grid.air_consumption_l, "reason": grid.reason},
+                   "explicit_curve": {"air_consumption_l": curve_grid.air_consumption_l, "reason": curve_grid.reason,
+                                      "reachable_vacuum_mbar": curve_grid.reachable_vacuum_mbar},
                    "cycle": cycle.__dict__})
 
 
