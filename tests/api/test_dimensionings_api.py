@@ -238,6 +238,13 @@ def test_load_mode_with_rigid_distribution(client, plate_part):
     assert result["best"]["minimum_mbar"] >= result["best"]["required_minimum_mbar"]
 
 
+def entry_leak_rate(result: dict, best: dict) -> float:
+    """L_sys of the best configuration's entry (mbar/s)."""
+    entry = next(e for e in result["configurations"] if e["feasible"] and e["cup_count"] == best["cup_count"]
+                 and e["gripper_id"] == best["gripper_id"] and e["ejector_id"] == best["ejector_id"])
+    return entry["system_leak_rate_mbar_s"]
+
+
 def test_example_part_with_the_default_data(client, settings):
     """The issue's end-to-end check on the shipped example part (car-door-like panel)."""
     from gripdb.parts.seed import seed_example_part
@@ -270,6 +277,16 @@ def test_example_part_with_the_default_data(client, settings):
     assert feasible_mask[ij[:, 0], ij[:, 1]].all()
     assert result["savings"]["vs_reference_percent"] == pytest.approx(
         100 * (1 - best["air_consumption_l"] / result["reference"]["air_consumption_l"]))
+    # docs/model.md §8.4: the recommended cell is one a valve can run: the default ejectors' hysteresis
+    # floor and pulse-rate ceiling hold (the paper's model chose a 10 mbar hysteresis at ~7 Hz here)
+    ejector = client.get(f"/v1/ejectors/{best['ejector_id']}").json()
+    assert ejector["min_hysteresis_mbar"] == 10.0 and ejector["max_switching_hz"] == 2.0
+    assert best["target_mbar"] - best["minimum_mbar"] >= ejector["min_hysteresis_mbar"]
+    assert best["switching_frequency_hz"] is None or best["switching_frequency_hz"] <= ejector["max_switching_hz"]
+    if best["switching_frequency_hz"] is not None:
+        assert best["switching_frequency_hz"] == pytest.approx(
+            1.0 / (best["reevacuation_time_s"] + (best["target_mbar"] - best["minimum_mbar"])
+                   / entry_leak_rate(result, best)), rel=1e-9)
     # docs/model.md §6.9: the best configuration holds in at least min_robustness (default 95 %)
     # of its own perturbed placements; each configuration's cells start at its robust Δp_req, or it
     # has none and says why
