@@ -125,3 +125,52 @@ def test_grid_calculator_with_a_curve_and_valve_rules(client):
                 assert cell[ti][mi] == "leak_exceeds_suction"
             elif dp - dp_min < 50.0:
                 assert cell[ti][mi] == "hysteresis_below_minimum"
+
+
+def test_calculator_agrees_with_an_independent_implementation_on_random_cases(client):
+    """The HTTP calculator against tests/core/test_ejector_model.py's independent §8 (quadrature,
+    bisection, Eqs. 6–10 written out), to 1e-6 relative, on random curves, leaks and valve values."""
+    import numpy as np
+
+    from tests.core.test_ejector_model import independent, random_curve
+
+    rng = np.random.default_rng(2026)
+    checked = 0
+    for _ in range(40):
+        curve = random_curve(rng)
+        top = float(curve.max_vacuum_mbar)
+        target = float(rng.uniform(0.05 * top, 0.98 * top))
+        body = dict(cup_count=int(rng.integers(1, 7)), dead_volume_cm3=float(rng.uniform(20.0, 3000.0)),
+                    leak_rate_mbar_s=float(np.exp(rng.uniform(-2.0, 5.0))), leak_reference_volume_cm3=85.0,
+                    ejector_curve=[{"vacuum_mbar": float(v), "suction_flow_nl_min": float(q)}
+                                   for v, q in zip(curve.vacuum_mbar, curve.suction_flow_nl_min)],
+                    air_consumption_l_min=float(rng.uniform(10.0, 300.0)), target_mbar=target,
+                    minimum_mbar=target - float(rng.uniform(1.0, target)), process_time_s=float(rng.uniform(0.5, 30.0)),
+                    switching_time_s=float(rng.choice([0.0, 0.01])), min_hysteresis_mbar=float(rng.choice([0.0, 20.0])))
+        out = client.post(f"{URL}/air-consumption", json=body).json()
+        # the system leak rate of §3's inverse rule: L_sys = n·L_ref·V_ref/V
+        leak = body["cup_count"] * body["leak_rate_mbar_s"] * 85.0 / body["dead_volume_cm3"]
+        case = dict(dead_volume_cm3=body["dead_volume_cm3"], system_leak_rate_mbar_s=leak, ejector_curve=curve,
+                    air_consumption_l_min=body["air_consumption_l_min"], ambient_mbar=1013.25,
+                    target_mbar=target, minimum_mbar=body["minimum_mbar"], process_time_s=body["process_time_s"],
+                    switching_time_s=body["switching_time_s"], min_hysteresis_mbar=body["min_hysteresis_mbar"])
+        reason, t_on, pulses = independent(case)
+        assert out["reason"] == reason, (body, out)
+        if t_on is not None:
+            checked += 1
+            assert out["ejector_on_time_s"] == pytest.approx(t_on, rel=1e-6)
+            assert out["pulses"] == pulses
+    assert checked >= 10
+
+
+def test_the_default_curve_ejector_from_the_table(client):
+    eid = client.get("/v1/ejectors", params={"name": "compact-1.5-curve"}).json()["items"][0]["id"]
+    body = {k: v for k, v in HAND.items() if k not in ("ejector_curve", "air_consumption_l_min", "switching_time_s")}
+    out = client.post(f"{URL}/air-consumption", json={**body, "ejector_id": eid}).json()
+    assert out["ejector"]["ejector_model"] == "curve" and out["ejector"]["ejector_id"] == eid
+    # 9 points, the Pneumax shape of docs/model.md §8.1 scaled to 60 Nl/min, ending at 80 % of 1013.25
+    assert out["ejector"]["max_vacuum_mbar"] == pytest.approx(810.6)
+    assert out["ejector"]["switching_time_s"] == 0.010 and out["ejector"]["max_switching_hz"] == 2.0
+    # with an ejector_id every inline ejector value is refused
+    assert problem_fields(client.post(f"{URL}/air-consumption", json={**HAND, "ejector_id": eid})) == [
+        "ejector_curve"]
