@@ -43,19 +43,6 @@ def plate_part(client):
     return resp.json()["id"]
 
 
-def cycle_air_l(V_cm3, L, S_l_min, C_l_min, dp, dp_min, tP, pa=1013.25, k=1.3):
-    """Eqs. 4–10 of the paper, written out independently of gripdb.core."""
-    V = V_cm3 / 1000.0
-    S = S_l_min / 60.0
-    tE = k * V * math.log(pa / (pa - dp)) / S
-    tR = k * V * math.log((pa - dp_min) / (pa - dp)) / S
-    tL = (dp - dp_min) / L
-    x = math.floor((tP - tE) / (tL + tR))
-    dt = (tP - tE) - x * (tL + tR)
-    z = 0.0 if dt < tL else (dt - tL) / tR
-    return C_l_min / 60.0 * (tE + (x + z) * tR)
-
-
 def test_job_end_to_end(client, plate_part):
     resp = client.post("/v1/dimensionings", json=job_body(plate_part), headers=WRITE)
     assert resp.status_code == 202, resp.text
@@ -85,11 +72,26 @@ def test_job_end_to_end(client, plate_part):
     cfg = chosen[1]
     assert (best["cup_count"], best["diameter_mm"], best["target_mbar"], best["minimum_mbar"]) == (
         cfg["cup_count"], cfg["diameter_mm"], chosen[2], chosen[3])
-    # the same cell from the paper's equations, from the returned V and L_sys and the ejector table
+    # the same cell by the independent implementation of §4/§8 (quadrature where the ejector has a
+    # curve, the paper's equations written out otherwise, plus one t_sw per switch-on), from the
+    # returned V and L_sys and the ejector table
+    from gripdb.core.pneumatics import EjectorCurve
+    from tests.core.test_ejector_model import independent
+
     ej = client.get(f"/v1/ejectors/{best['ejector_id']}").json()
-    expected = cycle_air_l(cfg["dead_volume_cm3"], cfg["system_leak_rate_mbar_s"], ej["suction_flow_l_min"],
-                           ej["air_consumption_l_min"], best["target_mbar"], best["minimum_mbar"], 5.0)
-    assert best["air_consumption_l"] == pytest.approx(expected, rel=1e-9)
+    case = dict(dead_volume_cm3=cfg["dead_volume_cm3"], system_leak_rate_mbar_s=cfg["system_leak_rate_mbar_s"],
+                air_consumption_l_min=ej["air_consumption_l_min"], target_mbar=best["target_mbar"],
+                minimum_mbar=best["minimum_mbar"], process_time_s=5.0, ambient_mbar=1013.25, evacuation_factor=1.3,
+                max_vacuum_mbar=ej["max_vacuum_mbar"], switching_time_s=ej["switching_time_s"] or 0.0,
+                min_hysteresis_mbar=ej["min_hysteresis_mbar"] or 0.0, max_switching_hz=ej["max_switching_hz"])
+    if ej["curve"]:
+        case["ejector_curve"] = EjectorCurve(np.array([p["vacuum_mbar"] for p in ej["curve"]]),
+                                             np.array([p["suction_flow_nl_min"] for p in ej["curve"]]))
+    else:
+        case["suction_flow_l_min"] = ej["suction_flow_l_min"]
+    reason, t_on, _ = independent(case)
+    assert reason == "ok"
+    assert best["air_consumption_l"] == pytest.approx(ej["air_consumption_l_min"] / 60.0 * t_on, rel=1e-6)
     # savings are consistent with the returned numbers
     ref = result["reference"]
     assert result["savings"]["vs_reference_percent"] == pytest.approx(
