@@ -65,7 +65,7 @@ def time_by_quadrature(curve, d_mm, length_mm, volume_cm3, leak_ncm3_s, lo, hi) 
     def integrand(dp: float) -> float:
         return 1.0 / (q_eff_by_brentq(curve, d_mm, length_mm, dp) * 1000.0 / 60.0 - leak_ncm3_s)
     inner = [float(v) for v in curve.vacuum_mbar if lo < v < hi]   # the kinks sit near (not at) these
-    value, _ = quad(integrand, lo, hi, points=inner or None, epsabs=0.0, epsrel=1e-8, limit=400)
+    value, _ = quad(integrand, lo, hi, points=inner or None, epsabs=0.0, epsrel=1e-7, limit=400)
     return volume_cm3 / P_N * value
 
 
@@ -299,3 +299,21 @@ def test_table_size_is_bounded_and_rtol_refines():
         hs.effective_curve(PIAB, hoses, PA, rtol=0.0)
     with pytest.raises(InvalidInput):
         hs.effective_curve(PIAB, hoses, PA, max_points=1)
+
+
+def test_effective_curves_of_a_batch_are_those_of_one_at_a_time():
+    rng = np.random.default_rng(77)
+    cases = [random_system(rng) for _ in range(6)]
+    curves = [c["curve"] for c in cases] + [cv.constant_curve(150.0, 1.3, PA), PIAB]
+    hoses = [c["hoses"] for c in cases] + [hs.Hoses(4.0, [2500.0, 2600.0]), hs.Hoses(6.0, [0.0, 300.0])]
+    leaks = rng.uniform(0.0, 50.0, len(curves))
+    tops = [None] * 6 + [900.0, None]
+    batch = hs.effective_curves(curves, hoses, PA, leak_ncm3_s=leaks,
+                                max_target_mbar=[np.inf if x is None else x for x in tops])
+    assert batch[-1] is PIAB                                                   # the free set of hoses
+    for curve, hose, leak, top, got in zip(curves, hoses, leaks, tops, batch):
+        alone = hs.effective_curve(curve, hose, PA, leak_ncm3_s=float(leak), max_target_mbar=top)
+        assert_allclose(got.vacuum_mbar, alone.vacuum_mbar, rtol=1e-14, atol=0.0)
+        assert_allclose(got.suction_flow_nl_min, alone.suction_flow_nl_min, rtol=1e-14, atol=0.0)
+    with pytest.raises(InvalidInput):
+        hs.effective_curves(curves, hoses[:-1], PA)
