@@ -60,11 +60,24 @@ def q_eff_by_brentq(curve: cv.EjectorCurve, d_mm: np.ndarray, length_mm: np.ndar
     return float(np.interp(PA - p_e, vac, flow))
 
 
+def kinks_by_brentq(curve: cv.EjectorCurve, d_mm: np.ndarray, length_mm: np.ndarray) -> list[float]:
+    """The gripper vacuum Δp at which the distributor sits at each breakpoint Δp_j of the curve
+    (Q_eff's kinks): p from brentq on Σ_i Q_i(p, p_a − Δp_j) = Q_j."""
+    out = []
+    for dp_j, q_j in zip(curve.vacuum_mbar[1:-1], curve.suction_flow_nl_min[1:-1]):
+        p_e = PA - dp_j
+        p = brentq(lambda p: float(np.sum(hs.hose_flow_nl_min(p, p_e, d_mm, length_mm))) - q_j, p_e, 1e6,
+                   xtol=1e-13, rtol=1e-15, maxiter=500)
+        if p < PA:
+            out.append(PA - p)
+    return out
+
+
 def time_by_quadrature(curve, d_mm, length_mm, volume_cm3, leak_ncm3_s, lo, hi) -> float:
     """(V/p_n)·∫_lo^hi dΔp/(Q_eff(Δp) − q), s, by adaptive quadrature, Q_eff root-found at every point."""
     def integrand(dp: float) -> float:
         return 1.0 / (q_eff_by_brentq(curve, d_mm, length_mm, dp) * 1000.0 / 60.0 - leak_ncm3_s)
-    inner = [float(v) for v in curve.vacuum_mbar if lo < v < hi]   # the kinks sit near (not at) these
+    inner = [v for v in kinks_by_brentq(curve, d_mm, length_mm) if lo < v < hi]
     value, _ = quad(integrand, lo, hi, points=inner or None, epsabs=0.0, epsrel=1e-7, limit=400)
     return volume_cm3 / P_N * value
 
@@ -168,7 +181,8 @@ def test_hoses_from_layout_lengths_by_hand():
     assert hoses.count == 2 and not hoses.free
 
 
-@pytest.mark.parametrize("d, length, field", [([], [], "hoses"), (6.0, [1.0, -1.0], "hoses.length_mm"),
+@pytest.mark.parametrize("d, length, field", [([], [], "hoses"), ([], 5.0, "hoses"),
+                                               (6.0, [1.0, -1.0], "hoses.length_mm"),
                                                ([6.0, 0.0], 100.0, "hoses.inner_diameter_mm"),
                                                ([6.0, 4.0], [1.0, 2.0, 3.0], "hoses")])
 def test_hoses_reject_impossible_sets(d, length, field):
@@ -317,3 +331,41 @@ def test_effective_curves_of_a_batch_are_those_of_one_at_a_time():
         assert_allclose(got.suction_flow_nl_min, alone.suction_flow_nl_min, rtol=1e-14, atol=0.0)
     with pytest.raises(InvalidInput):
         hs.effective_curves(curves, hoses[:-1], PA)
+
+
+def test_grid_and_calculator_take_the_effective_curve_unchanged():
+    # §8's machinery on Q_eff: the grid's t_E and the scalar cycle's t_E, t_R against quadrature
+    from gripdb.core.pneumatics import evaluate_cycle, evaluate_grid
+
+    hoses = hs.hoses_from_layout([[250.0, 150.0], [-250.0, 150.0], [-250.0, -150.0], [250.0, -150.0]], 4.0)
+    volume, leak_rate = 150.0, 20.0                                    # cm³, mbar/s
+    leak = leak_rate * volume / P_N                                    # q = L_sys·V/p_n, Ncm³/s (§8.2)
+    eff = hs.effective_curve(PIAB, hoses, PA, leak_ncm3_s=leak)
+    grid = evaluate_grid(dead_volume_cm3=volume, system_leak_rate_mbar_s=leak_rate, suction_flow_l_min=1.0,
+                         air_consumption_l_min=100.0, target_mbar=[400.0, 600.0], minimum_mbar=[300.0],
+                         process_time_s=10.0, ejector_curves=[eff])
+    d, ell = hoses.inner_diameter_mm, hoses.length_mm
+    for ti, target in enumerate((400.0, 600.0)):
+        ref = time_by_quadrature(PIAB, d, ell, volume, leak, 0.0, target)
+        assert grid.evacuation_time_s[0, ti] == pytest.approx(ref, rel=1e-3)
+    cycle = evaluate_cycle(dead_volume_cm3=volume, system_leak_rate_mbar_s=leak_rate, air_consumption_l_min=100.0,
+                           target_mbar=600.0, minimum_mbar=300.0, process_time_s=10.0, ejector_curve=eff)
+    assert cycle.evacuation_time_s == pytest.approx(time_by_quadrature(PIAB, d, ell, volume, leak, 0.0, 600.0),
+                                                    rel=1e-3)
+    assert cycle.reevacuation_time_s == pytest.approx(time_by_quadrature(PIAB, d, ell, volume, leak, 300.0, 600.0),
+                                                      rel=1e-3)
+
+
+def test_many_hoses_across_both_regimes_lie_on_the_balance():
+    # 30 hoses of 2–8 mm and 1 cm to 10 m: at every flow some are laminar and some Blasius, so
+    # G⁻¹ crosses many of its pieces; each table point must still solve the balance (brentq)
+    rng = np.random.default_rng(30)
+    hoses = hs.Hoses(rng.choice([2.0, 4.0, 6.0, 8.0], 30), 10.0 ** rng.uniform(1.0, 4.0, 30))
+    curve = cv.EjectorCurve(np.array([0.0, 200.0, 500.0, 850.0]), np.array([900.0, 600.0, 150.0, 0.0]))
+    eff = hs.effective_curve(curve, hoses, PA)
+    for dp, q in zip(eff.vacuum_mbar[::5], eff.suction_flow_nl_min[::5]):
+        assert q == pytest.approx(q_eff_by_brentq(curve, hoses.inner_diameter_mm, hoses.length_mm, dp),
+                                  rel=1e-9, abs=1e-12)
+    point = hs.hose_operating_point(curve, hoses, PA, [0.0, 123.0, 640.0])
+    for dp, q in zip((0.0, 123.0, 640.0), point.effective_suction_flow_nl_min):
+        assert q == pytest.approx(q_eff_by_brentq(curve, hoses.inner_diameter_mm, hoses.length_mm, dp), rel=1e-9)

@@ -83,12 +83,12 @@ _FLOOR_FRACTION = 1e-3
 _ROOT_TOLERANCE = 1e-12
 _ROOT_ITERATIONS = 400
 
-#: :func:`effective_curve` refines its table until linear interpolation between its points is within
+#: :func:`effective_curves` refines its table until linear interpolation between its points is within
 #: this fraction of Q_eff − q at every interval's midpoint; 1e-4 gives evacuation times within
 #: ~1e-4 relative of adaptive quadrature (tests/core/test_hoses.py asks 1e-3).
 DEFAULT_EFFECTIVE_CURVE_RTOL = 1e-4
 #: At most this many points in an effective curve (refinement stops there; never reached in the tests,
-#: whose curves need 30–250 points).
+#: whose curves need 10–190 points at the default rtol).
 MAX_EFFECTIVE_CURVE_POINTS = 4096
 
 
@@ -187,14 +187,14 @@ class Hoses:
     def __post_init__(self) -> None:
         d = np.atleast_1d(limit("hoses.inner_diameter_mm", self.inner_diameter_mm, gt=0.0))
         length = np.atleast_1d(limit("hoses.length_mm", self.length_mm, ge=0.0))
+        if d.size == 0 or length.size == 0:
+            raise InvalidInput("a set of hoses needs at least one hose",
+                               errors=[{"field": "hoses", "value": 0, "limit": {"min_items": 1}}])
         if d.ndim != 1 or length.ndim != 1 or (d.size != length.size and 1 not in (d.size, length.size)):
             raise InvalidInput("hoses need one inner diameter and one length per cup",
                                errors=[{"field": "hoses", "value": [list(d.shape), list(length.shape)],
                                         "problem": "inner_diameter_mm and length_mm of equal length"}])
         n = max(d.size, length.size)
-        if n == 0:
-            raise InvalidInput("a set of hoses needs at least one hose",
-                               errors=[{"field": "hoses", "value": 0, "limit": {"min_items": 1}}])
         for name, value in (("inner_diameter_mm", d), ("length_mm", length)):
             arr = np.broadcast_to(value, (n,)).astype(float)
             arr.setflags(write=False)
