@@ -79,6 +79,14 @@ def validate_curve(vacuum_mbar: npt.ArrayLike, suction_flow_nl_min: npt.ArrayLik
         raise InvalidInput("an ejector curve needs at least 2 points",
                            errors=[{"field": "ejector_curve", "value": int(vac.size), "problem": "too few points",
                                     "limit": {"min_items": 2}}])
+    # A valid curve (the common case: tables, and the effective curves of the hoses, built by the
+    # hundred per job) passes two whole-array checks of the same rules; only an invalid one is
+    # walked point by point below, to name each offending point. (Strictly increasing from 0 to a
+    # finite end: all finite; non-increasing from a finite Q_0 to Q_J = 0: all finite and ≥ 0;
+    # NaN fails every comparison.)
+    if (vac[0] == 0.0 and math.isfinite(vac[-1]) and math.isfinite(flow[0]) and flow[0] > 0.0 and flow[-1] == 0.0
+            and bool(np.all(vac[1:] > vac[:-1])) and bool(np.all(flow[1:] <= flow[:-1]))):
+        return vac, flow
     errors: list[dict[str, Any]] = []
 
     def bad(j: int, name: str, value: float, problem: str, bound: dict[str, float] | None) -> None:

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -183,6 +183,7 @@ class Hoses:
 
     inner_diameter_mm: FloatArray
     length_mm: FloatArray
+    _free: bool = field(init=False, repr=False, default=False)
 
     def __post_init__(self) -> None:
         d = np.atleast_1d(limit("hoses.inner_diameter_mm", self.inner_diameter_mm, gt=0.0))
@@ -199,6 +200,7 @@ class Hoses:
             arr = np.broadcast_to(value, (n,)).astype(float)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        object.__setattr__(self, "_free", bool(np.any(self.length_mm == 0.0)))
 
     @property
     def count(self) -> int:
@@ -208,7 +210,7 @@ class Hoses:
     @property
     def free(self) -> bool:
         """True when a hose of zero length makes the system resistance-free (Q_eff = Q)."""
-        return bool(np.any(self.length_mm == 0.0))
+        return self._free
 
 
 def hoses_from_layout(cup_positions_mm: npt.ArrayLike, inner_diameter_mm: npt.ArrayLike, *,
@@ -614,7 +616,7 @@ def effective_curves(curves: Sequence[EjectorCurve], hoses: Sequence[Hoses], amb
         flow_k = np.concatenate([[q_start[r]], q[above[r]:bounds[r + 1]]])
         vac_k[-1], flow_k[-1] = dp_max[r], 0.0                             # X = 0 there: p = p_e
         # Δp(t) rises strictly with t (p_e falls, X does not rise); a point rounding onto its neighbour goes
-        strict = np.concatenate([[True], np.diff(vac_k) > 0.0])
+        strict = np.concatenate([[True], vac_k[1:] > vac_k[:-1]])
         out[i] = EjectorCurve(vac_k[strict], np.minimum.accumulate(flow_k[strict]))
     return out
 
