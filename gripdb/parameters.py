@@ -25,6 +25,7 @@ from gripdb.core import volume
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.core.placement import ga, problem, robustness
 from gripdb.core.pneumatics import DEFAULT_AMBIENT_MBAR, DEFAULT_EVACUATION_FACTOR, DEFAULT_LEAK_REFERENCE_VOLUME_CM3
+from gripdb.core.operation import DEFAULT_AIR_SPECIFIC_ENERGY_KWH_PER_M3, MAX_HOURS_PER_YEAR
 
 #: Largest value of a signed 32-bit integer column: ids beyond it are a 422, not an overflow.
 DB_INT_MAX = 2**31 - 1
@@ -102,10 +103,22 @@ MinHysteresisMbar = Annotated[float, Field(ge=0.0, lt=DEFAULT_AMBIENT_MBAR,
 MaxSwitchingHz = Annotated[float, Field(gt=0.0, le=1000.0, description="most switch-ons per second the "
                                                                       "controller allows, Hz")]
 
-# --- hoses (docs/model.md §2) --------------------------------------------------------------------
-#: ≥ 0.5 mm: the model counts a hose's volume, not its flow resistance, so a hair-thin hose would
-#: look like a saving (5e-324 mm "won" with less air than the 6 mm default).
+# --- hoses (docs/model.md §2, §9) ----------------------------------------------------------------
+#: ≥ 0.5 mm: below any vacuum tubing sold (2 mm is the thinnest); the hose's resistance (§9) makes a
+#: thin hose slow, and the floor keeps its closed-form flow far from under- and overflow.
 HoseInnerDiameterMm = Annotated[float, Field(ge=0.5, le=100.0)]
+#: A hose's length from its cup to the distributor, mm (0: no resistance, §9.1).
+HoseLengthMm = Annotated[float, Field(ge=0.0, le=1e5, description="hose length ℓ from the cup to the "
+                                                                  "distributor, mm")]
+#: Hose sizes one dimensioning may compare (each a dimension beside n, d and the ejector, §9.3).
+MAX_HOSE_SIZES = 8
+
+
+class Hose(StrictInput):
+    """One cup's hose to the distributor (docs/model.md §9.1): resistance and volume."""
+
+    inner_diameter_mm: HoseInnerDiameterMm
+    length_mm: HoseLengthMm
 HOSE_INNER_DIAMETER_DEFAULT = volume.DEFAULT_HOSE_INNER_DIAMETER_MM
 ExtraHoseLengthMm = Annotated[float, Field(ge=0.0, le=1e5)]
 EXTRA_HOSE_LENGTH_DEFAULT = volume.DEFAULT_EXTRA_HOSE_LENGTH_MM
@@ -130,6 +143,23 @@ PROCESS_TIME_DEFAULT = 2.0
 Coordinate = Annotated[float, Field(ge=-1e5, le=1e5)]
 PositionMm = Annotated[list[Coordinate], Field(min_length=2, max_length=3)]
 AirSpecificEnergy = Annotated[float, Field(ge=0.0, le=10.0, description="e_air, kWh per normal m³")]
+AIR_SPECIFIC_ENERGY_DEFAULT = DEFAULT_AIR_SPECIFIC_ENERGY_KWH_PER_M3
+
+
+class OperationSpec(StrictInput):
+    """How the gripper runs over a year (docs/model.md §10): the answer then carries ``per_year``
+    (air, energy, cost, CO₂) and ``savings_per_year``. Price and CO₂ factor have no default: they
+    are the caller's figures (cost and CO₂ null where not given)."""
+
+    cycles_per_hour: Annotated[float, Field(ge=0.0, le=36_000.0, description="handling cycles per hour and "
+                                                                            "gripper")]
+    hours_per_year: Annotated[float, Field(ge=0.0, le=MAX_HOURS_PER_YEAR, description="operating hours a year")]
+    grippers: Annotated[int, Field(ge=1, le=1_000_000, description="identical grippers in the fleet")] = 1
+    air_specific_energy_kwh_per_m3: AirSpecificEnergy = AIR_SPECIFIC_ENERGY_DEFAULT
+    price_per_kwh: Annotated[float, Field(ge=0.0, le=1000.0, description="energy price per kWh")] | None = None
+    currency: Annotated[str, Field(pattern=r"^[A-Z]{3}$", description="ISO 4217 code, e.g. EUR")] | None = None
+    co2_kg_per_kwh: Annotated[float, Field(ge=0.0, le=10.0, description="grid emission factor, kg CO₂ per "
+                                                                        "kWh")] | None = None
 
 # --- the genetic algorithm (docs/model.md §6.8) -------------------------------------------------------
 Population = Annotated[int, Field(ge=4, le=1000)]

@@ -37,6 +37,21 @@ class EjectorUsed(Output):
     max_switching_hz: float | None = Field(description="f_max (null: rule off), §8.4")
 
 
+class PerYear(Output):
+    """What a configuration takes (or saves) in a year (docs/model.md §10)."""
+
+    air_m3: float = Field(description="normal m³ of compressed air")
+    energy_kwh: float = Field(description="air · e_air")
+    cost: float | None = Field(description="energy · price_per_kwh, in currency (null without a price)")
+    currency: str | None
+    co2_kg: float | None = Field(description="energy · co2_kg_per_kwh (null without a factor)")
+
+
+class SavingsPerYear(Output):
+    vs_reference: PerYear | None = Field(description="against the reference design's best setting (null: none)")
+    vs_continuous: PerYear = Field(description="against sucking continuously for the whole holding time")
+
+
 class AirConsumptionResponse(Output):
     """Fields are null where the quantity does not exist at this point (see ``reason``)."""
 
@@ -61,6 +76,14 @@ class AirConsumptionResponse(Output):
                                                              "(null without a leak)")
     leak_throughput_ncm3_s: float = Field(description="q = L_sys·V/p_n, the leaks' air flow, §8.2")
     ejector: EjectorUsed
+    distributor_vacuum_mbar: float | None = Field(
+        description="with hoses: the vacuum at the distributor (the ejector) while the cups are at the target, §9.2")
+    hose_pressure_loss_mbar: float | None = Field(description="with hoses: distributor vacuum − target")
+    effective_suction_flow_nl_min: float | None = Field(
+        description="with hoses: the suction the hoses pass at the target, Q_eff(Δp), §9.2")
+    per_year: PerYear | None = Field(description="with operation: this configuration over a year, §10")
+    savings_per_year: SavingsPerYear | None = Field(
+        description="with operation: against continuous suction (a calculator has no reference)")
 
 
 # --------------------------------------------------------------------------------------------

@@ -23,11 +23,13 @@ from sqlalchemy.orm import Session
 
 from gripdb.calculation import loads
 from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, choose, default_distribution,
-                                      cycle_at, ejector_from_values, evaluate, finite, name_cup_fields, percent, reference_task,
+                                      cycle_at, ejector_from_values, evaluate, finite, hose_point, operation_of,
+                                      per_year, savings_per_year_of, name_cup_fields, percent, reference_task,
                                       requirement, switching)
 from gripdb.calculation.requests import (AirConsumptionRequest, CupSpec, GridConfiguration, GridPressureRange,
                                          GridRequest, HoldingForceRequest, InlineEjector)
 from gripdb.core.pneumatics.curve import EjectorCurve
+from gripdb.core.pneumatics.hoses import Hoses
 from gripdb.catalog.schemas import suction_area_mm2
 from gripdb.core import holding, pneumatics, volume
 from gripdb.core.pneumatics import CycleGrid
@@ -189,18 +191,27 @@ def air_consumption(body: AirConsumptionRequest, session: Session) -> dict[str, 
     system_leak = pneumatics.system_leak_rate_mbar_s(
         leak_rate, body.dead_volume_cm3, cup_count=body.cup_count, reference_volume_cm3=reference_volume,
         scaling=body.leak_scaling)
-    result = pneumatics.evaluate_cycle(
-        dead_volume_cm3=body.dead_volume_cm3, system_leak_rate_mbar_s=system_leak,
-        suction_flow_l_min=None if ejector.curve is not None else ejector.suction_flow_l_min,
-        ejector_curve=ejector.curve, air_consumption_l_min=ejector.air_consumption_l_min,
-        target_mbar=body.target_mbar, minimum_mbar=body.minimum_mbar, process_time_s=body.process_time_s,
-        ambient_mbar=body.ambient_mbar, evacuation_factor=body.evacuation_factor,
-        max_vacuum_mbar=math.inf if ejector.max_vacuum_mbar is None else ejector.max_vacuum_mbar,
-        air_specific_energy_kwh_per_m3=body.air_specific_energy_kwh_per_m3,
-        switching_time_s=ejector.switching_time_s, min_hysteresis_mbar=ejector.min_hysteresis_mbar,
-        max_switching_hz=ejector.max_switching_hz)
-    fields = dataclasses.asdict(result) | {"ejector": ejector.describe(),
-                                           "switching_frequency_hz": switching(result)["switching_frequency_hz"]}
+    hoses = None
+    if body.hoses is not None:
+        if len(body.hoses) != body.cup_count:
+            raise invalid("hoses", f"one hose per cup: {body.cup_count} cups, {len(body.hoses)} hoses",
+                          value=len(body.hoses), limit={"length": body.cup_count})
+        hoses = Hoses(np.array([h.inner_diameter_mm for h in body.hoses]), np.array([h.length_mm for h in body.hoses]))
+    # the cycle sees numbers only: areas and nGOI play no part in it
+    config = Configuration(areas_mm2=np.ones(body.cup_count), ngoi=np.ones(body.cup_count), positions_mm=None,
+                           dead_volume_cm3=body.dead_volume_cm3, system_leak_rate_mbar_s=system_leak, hoses=hoses)
+    result = cycle_at(config, ejector, target_mbar=body.target_mbar, minimum_mbar=body.minimum_mbar,
+                      process_time_s=body.process_time_s, ambient_mbar=body.ambient_mbar,
+                      evacuation_factor=body.evacuation_factor,
+                      air_specific_energy_kwh_per_m3=body.air_specific_energy_kwh_per_m3)
+    operation = operation_of(body.operation)
+    fields = dataclasses.asdict(result) | {
+        "ejector": ejector.describe(), "switching_frequency_hz": switching(result)["switching_frequency_hz"],
+        **hose_point(config, ejector, target_mbar=body.target_mbar, ambient_mbar=body.ambient_mbar,
+                     evacuation_factor=body.evacuation_factor),
+        "per_year": per_year(result.air_consumption_l, operation),
+        "savings_per_year": savings_per_year_of(result.air_consumption_l, operation, reference_air_per_cycle_l=None,
+                                                continuous_air_per_cycle_l=result.continuous_air_consumption_l)}
     if body.air_specific_energy_kwh_per_m3 is None:
         del fields["energy_wh"]            # only when asked
     for name, value in fields.items():

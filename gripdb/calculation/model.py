@@ -28,7 +28,10 @@ import numpy as np
 from gripdb.core import holding, pneumatics
 from gripdb.core.holding import LoadShare
 from gripdb.core.pneumatics import CycleGrid, GridChoice
+from gripdb.core.operation import AnnualFigures, Operation, annual_figures, savings_per_year
+from gripdb.core.pneumatics import hoses as hose_model
 from gripdb.core.pneumatics.curve import EjectorCurve
+from gripdb.core.pneumatics.hoses import Hoses
 from gripdb.errors import InvalidInput, invalid
 
 Mode = Literal["reference", "load"]
@@ -100,6 +103,9 @@ class Configuration:
     areas_mm2 : (n,) effective cup areas, mm²;  ngoi : (n,) nGOI per cup
     positions_mm : (n, 2) cup centres in the grip plane, mm, or None (positions unknown)
     dead_volume_cm3 : V (§2);  system_leak_rate_mbar_s : L_sys scaled to V (§3)
+    hoses : each cup's hose to the distributor (§9), whose resistance the cycle then counts, or
+    None (no resistance: the paper's model); their volume is in V either way
+    hose_inner_diameter_mm : the hoses' size when it is a dimension of the configuration (§9.3)
     """
 
     areas_mm2: np.ndarray
@@ -107,6 +113,13 @@ class Configuration:
     positions_mm: np.ndarray | None
     dead_volume_cm3: float
     system_leak_rate_mbar_s: float
+    hoses: Hoses | None = None
+    hose_inner_diameter_mm: float | None = None
+
+    @property
+    def leak_throughput_ncm3_s(self) -> float:
+        """q = L_sys·V/p_n, the leaks' air flow (docs/model.md §8.2), Ncm³/s."""
+        return float(self.system_leak_rate_mbar_s * self.dead_volume_cm3 / pneumatics.NORMAL_PRESSURE_MBAR)
 
     @property
     def cup_count(self) -> int:
@@ -218,6 +231,8 @@ def evaluate(rows: Sequence[tuple[Configuration, Ejector, Requirement]], *, targ
         return np.array(values, dtype=float)
 
     ejectors = [e for _, e, _ in rows]
+    curves = suction_curves([(c, e) for c, e, _ in rows], ambient_mbar=ambient_mbar,
+                            evacuation_factor=evacuation_factor, max_target_mbar=float(np.max(target_mbar)))
     return pneumatics.evaluate_grid(
         dead_volume_cm3=column([c.dead_volume_cm3 for c, _, _ in rows]),
         system_leak_rate_mbar_s=column([c.system_leak_rate_mbar_s for c, _, _ in rows]),
@@ -229,25 +244,75 @@ def evaluate(rows: Sequence[tuple[Configuration, Ejector, Requirement]], *, targ
         required_minimum_mbar=column([r.grid_minimum_mbar for _, _, r in rows]),
         target_mbar=target_mbar, minimum_mbar=minimum_mbar, process_time_s=process_time_s,
         ambient_mbar=ambient_mbar, evacuation_factor=evacuation_factor,
-        ejector_curves=[e.curve for e in ejectors],
+        ejector_curves=curves,
         switching_time_s=column([e.switching_time_s for e in ejectors]),
         min_hysteresis_mbar=column([e.min_hysteresis_mbar for e in ejectors]),
         max_switching_hz=column([math.inf if e.max_switching_hz is None else e.max_switching_hz for e in ejectors]))
 
 
+def suction_curves(pairs: Sequence[tuple[Configuration, Ejector]], *, ambient_mbar: float,
+                   evacuation_factor: float, max_target_mbar: float) -> list[EjectorCurve | None]:
+    """The suction each (configuration, ejector) evacuates with (docs/model.md §8, §9): the
+    ejector's curve (None: the constant model of §4, the paper's form), or, where the configuration
+    has hoses, the effective curve Q_eff(Δp) through them — of the ejector's curve, or of the
+    constant model's equivalent curve (§8.1), so the leak is in the integral there too. The hose
+    tables of all pairs are built in one batch (:func:`hoses.effective_curves`); ``max_target_mbar``
+    is the highest target the caller integrates to (it bounds the tables' refinement)."""
+    out: list[EjectorCurve | None] = [e.curve for _, e in pairs]
+    hosed = [i for i, (c, _) in enumerate(pairs) if c.hoses is not None]
+    if hosed:
+        base = [own_curve(pairs[i][1], ambient_mbar, evacuation_factor) for i in hosed]
+        tables = hose_model.effective_curves(
+            base, [pairs[i][0].hoses for i in hosed], ambient_mbar,
+            leak_ncm3_s=np.array([pairs[i][0].leak_throughput_ncm3_s for i in hosed]),
+            max_target_mbar=np.array([min(max_target_mbar, pairs[i][1].effective_max_vacuum_mbar) for i in hosed]))
+        for i, table in zip(hosed, tables):
+            out[i] = table
+    return out
+
+
+def own_curve(ejector: Ejector, ambient_mbar: float, evacuation_factor: float) -> EjectorCurve:
+    """The ejector's characteristic (§8.1): its curve, or the constant model's equivalent curve
+    Q = (S/k_ev)·(p_a − Δp)/p_n."""
+    if ejector.curve is not None:
+        return ejector.curve
+    if ejector.suction_flow_l_min is None:
+        raise invalid("suction_flow_l_min", "an ejector without a curve needs its suction flow", problem="missing")
+    return pneumatics.constant_curve(ejector.suction_flow_l_min, evacuation_factor, ambient_mbar)
+
+
+def hose_point(config: Configuration, ejector: Ejector, *, target_mbar: float, ambient_mbar: float,
+               evacuation_factor: float) -> dict[str, float | None]:
+    """The hoses at the target vacuum (docs/model.md §9.2): the distributor's vacuum, the hoses'
+    pressure loss (mbar) and the suction they pass (Nl/min); None for a configuration without hoses."""
+    if config.hoses is None:
+        return {"distributor_vacuum_mbar": None, "hose_pressure_loss_mbar": None,
+                "effective_suction_flow_nl_min": None}
+    point = hose_model.hose_operating_point(own_curve(ejector, ambient_mbar, evacuation_factor), config.hoses,
+                                            ambient_mbar, target_mbar)
+    return {"distributor_vacuum_mbar": finite("distributor_vacuum_mbar", point.distributor_vacuum_mbar),
+            "hose_pressure_loss_mbar": finite("hose_pressure_loss_mbar", point.hose_pressure_loss_mbar),
+            "effective_suction_flow_nl_min": finite("effective_suction_flow_nl_min",
+                                                    point.effective_suction_flow_nl_min)}
+
+
 def cycle_at(config: Configuration, ejector: Ejector, *, target_mbar: float, minimum_mbar: float,
              process_time_s: float, ambient_mbar: float, evacuation_factor: float,
-             required_minimum_mbar: float = 0.0) -> pneumatics.CycleResult:
+             required_minimum_mbar: float = 0.0,
+             air_specific_energy_kwh_per_m3: float | None = None) -> pneumatics.CycleResult:
     """The cycle of one (configuration, ejector) at one cell, through the same model as
-    :func:`evaluate` (the scalar of docs/model.md §4/§8): what a grid cell is made of."""
+    :func:`evaluate` (the scalar of docs/model.md §4/§8/§9): what a grid cell is made of."""
+    curve = suction_curves([(config, ejector)], ambient_mbar=ambient_mbar, evacuation_factor=evacuation_factor,
+                           max_target_mbar=target_mbar)[0]
     return pneumatics.evaluate_cycle(
         dead_volume_cm3=config.dead_volume_cm3, system_leak_rate_mbar_s=config.system_leak_rate_mbar_s,
-        suction_flow_l_min=None if ejector.curve is not None else ejector.suction_flow_l_min,
-        ejector_curve=ejector.curve, air_consumption_l_min=ejector.air_consumption_l_min,
+        suction_flow_l_min=None if curve is not None else ejector.suction_flow_l_min,
+        ejector_curve=curve, air_consumption_l_min=ejector.air_consumption_l_min,
         target_mbar=target_mbar, minimum_mbar=minimum_mbar, process_time_s=process_time_s,
         ambient_mbar=ambient_mbar, evacuation_factor=evacuation_factor,
         max_vacuum_mbar=math.inf if ejector.max_vacuum_mbar is None else ejector.max_vacuum_mbar,
-        required_minimum_mbar=required_minimum_mbar, switching_time_s=ejector.switching_time_s,
+        required_minimum_mbar=required_minimum_mbar, air_specific_energy_kwh_per_m3=air_specific_energy_kwh_per_m3,
+        switching_time_s=ejector.switching_time_s,
         min_hysteresis_mbar=ejector.min_hysteresis_mbar, max_switching_hz=ejector.max_switching_hz)
 
 
@@ -456,3 +521,37 @@ def robustness(samples: dict[str, Any] | None, capacity_mm2: float, requirement_
 def finite_or_none(value: float) -> float | None:
     """A float as JSON can carry it: None for ±inf and NaN."""
     return float(value) if math.isfinite(value) else None
+
+
+def operation_of(spec: Any) -> Operation | None:
+    """The core's :class:`Operation` of a request's ``operation`` (a pydantic model or its dict), or None."""
+    if spec is None:
+        return None
+    values = spec if isinstance(spec, dict) else spec.model_dump()
+    return Operation(**values)
+
+
+def _figures(figures: AnnualFigures | None) -> dict[str, Any] | None:
+    if figures is None:
+        return None
+    return {"air_m3": finite("air_m3", figures.air_m3), "energy_kwh": finite("energy_kwh", figures.energy_kwh),
+            "cost": finite("cost", figures.cost), "currency": figures.currency, "co2_kg": finite("co2_kg", figures.co2_kg)}
+
+
+def per_year(air_per_cycle_l: float | None, operation: Operation | None) -> dict[str, Any] | None:
+    """docs/model.md §10 for one configuration's air per cycle C (l): ``{air_m3, energy_kwh, cost,
+    currency, co2_kg}``, None without an operation or a C."""
+    if operation is None or air_per_cycle_l is None:
+        return None
+    return _figures(annual_figures(air_per_cycle_l, operation))
+
+
+def savings_per_year_of(air_per_cycle_l: float | None, operation: Operation | None, *,
+                        reference_air_per_cycle_l: float | None,
+                        continuous_air_per_cycle_l: float | None) -> dict[str, Any] | None:
+    """§10's savings ``{vs_reference, vs_continuous}`` in the shape of :func:`per_year`."""
+    if operation is None or air_per_cycle_l is None or continuous_air_per_cycle_l is None:
+        return None
+    saved = savings_per_year(air_per_cycle_l, operation, reference_air_per_cycle_l=reference_air_per_cycle_l,
+                             continuous_air_per_cycle_l=continuous_air_per_cycle_l)
+    return {"vs_reference": _figures(saved.vs_reference), "vs_continuous": _figures(saved.vs_continuous)}

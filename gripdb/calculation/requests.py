@@ -15,7 +15,7 @@ from typing import Annotated
 from pydantic import Field
 
 from gripdb.calculation.loads import CalculatorLoad
-from gripdb.parameters import (AMBIENT_DEFAULT, DISTRIBUTOR_VOLUME_DEFAULT, EVACUATION_FACTOR_DEFAULT,
+from gripdb.parameters import (AMBIENT_DEFAULT, Hose, OperationSpec, DISTRIBUTOR_VOLUME_DEFAULT, EVACUATION_FACTOR_DEFAULT,
                                EXTRA_HOSE_LENGTH_DEFAULT, FITTING_VOLUME_DEFAULT, HOSE_INNER_DIAMETER_DEFAULT,
                                LEAK_REFERENCE_VOLUME_DEFAULT, MAX_CUPS, AirSpecificEnergy, AmbientMbar, CupDiameterMm,
                                CupInternalVolumeCm3, CurvePoints, DeadVolumeCm3, Distribution, DistributorVolumeCm3,
@@ -75,6 +75,12 @@ class AirConsumptionRequest(InlineEjector):
     evacuation_factor: EvacuationFactor = EVACUATION_FACTOR_DEFAULT
     air_specific_energy_kwh_per_m3: AirSpecificEnergy | None = Field(
         None, description="e_air; when given the answer carries energy_wh = C·e_air")
+    hoses: list[Hose] | None = Field(
+        None, min_length=1, max_length=MAX_CUPS,
+        description="one hose per cup to the distributor (docs/model.md §9): their flow resistance counts; "
+                    "dead_volume_cm3 stays the system's whole volume. Omitted: no resistance")
+    operation: OperationSpec | None = Field(None, description="how the gripper runs over a year: the answer "
+                                                              "then carries per_year (docs/model.md §10)")
 
 
 class CupSpec(StrictInput):
@@ -156,3 +162,5 @@ class GridRequest(InlineEjector):
     distributor_volume_cm3: DistributorVolumeCm3 = DISTRIBUTOR_VOLUME_DEFAULT
     fitting_volume_cm3: FittingVolumeCm3 = FITTING_VOLUME_DEFAULT
     air_specific_energy_kwh_per_m3: AirSpecificEnergy | None = None
+    operation: OperationSpec | None = Field(None, description="how the gripper runs over a year: the best "
+                                                              "cells then carry per_year (docs/model.md §10)")

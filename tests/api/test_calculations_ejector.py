@@ -174,3 +174,78 @@ def test_the_default_curve_ejector_from_the_table(client):
     # with an ejector_id every inline ejector value is refused
     assert problem_fields(client.post(f"{URL}/air-consumption", json={**HAND, "ejector_id": eid})) == [
         "ejector_curve"]
+
+
+# --- hoses (issue 14, docs/model.md §9) and the year (§10) ---------------------------------------
+
+RHO_N, MU_AIR = 1.204, 1.81e-5                          # kg/m³ at p_n, Pa·s (docs/model.md §8 notation)
+
+
+def hose_flow_by_root(p_up_mbar, p_dn_mbar, d_mm, length_mm):
+    """§9.1 as written, solved for the normal flow Q (Nl/min) by brentq: independent of gripdb."""
+    from scipy.optimize import brentq
+
+    area = math.pi * (d_mm / 1000.0) ** 2 / 4.0
+    lhs = (p_up_mbar * 100.0) ** 2 - (p_dn_mbar * 100.0) ** 2
+
+    def residual(q_nl_min):
+        q = q_nl_min / 60_000.0                                              # m³/s (normal)
+        re = RHO_N * q * (d_mm / 1000.0) / (area * MU_AIR)
+        f = max(64.0 / re, 0.3164 * re ** -0.25)
+        return f * (length_mm / d_mm) * RHO_N * 101_325.0 * (q / area) ** 2 - lhs
+
+    return brentq(residual, 1e-9, 1e5, xtol=1e-12, rtol=1e-13)
+
+
+def test_hoses_at_the_target_balance_the_ejector_by_an_independent_root(client):
+    # four 2 m hoses of 4 mm on the hand curve at 600 mbar (four cups of 25 mbar/s: the hand's leak
+    # q = 100 Ncm³/s): the distributor's vacuum is where the four hoses' flow from the gripper
+    # (p = 413.25 mbar) equals the ejector's Q at the distributor
+    hoses = [{"inner_diameter_mm": 4.0, "length_mm": 2000.0}] * 4
+    out = air(client, cup_count=4, leak_rate_mbar_s=25.0, hoses=hoses).json()
+    assert out["reason"] == "ok", out
+    p_gripper, dist = 1013.25 - 600.0, out["distributor_vacuum_mbar"]
+    ejector_q = 60.0 * (1.0 - dist / 900.0)                                  # the one-segment curve, Nl/min
+    assert 4 * hose_flow_by_root(p_gripper, 1013.25 - dist, 4.0, 2000.0) == pytest.approx(ejector_q, rel=1e-6)
+    assert out["effective_suction_flow_nl_min"] == pytest.approx(ejector_q, rel=1e-6)
+    assert out["hose_pressure_loss_mbar"] == pytest.approx(dist - 600.0, rel=1e-9) and dist > 600.0
+    # the hoses throttle: slower and more air than without them, at the same volume
+    plain = air(client, cup_count=4, leak_rate_mbar_s=25.0).json()
+    assert out["evacuation_time_s"] > plain["evacuation_time_s"]
+    # very short hoses give the answer without hoses (docs/model.md §9: Q_eff → Q)
+    short = air(client, cup_count=4, leak_rate_mbar_s=25.0,
+                hoses=[{"inner_diameter_mm": 10.0, "length_mm": 1.0}] * 4).json()
+    assert short["evacuation_time_s"] == pytest.approx(plain["evacuation_time_s"], rel=1e-3)
+    assert short["hose_pressure_loss_mbar"] < 0.1
+
+
+def test_a_thinner_hose_is_slower_at_equal_volume(client):
+    answers = [air(client, hoses=[{"inner_diameter_mm": d, "length_mm": 1500.0}]).json() for d in (8.0, 6.0, 4.0, 2.0)]
+    times = [a["evacuation_time_s"] for a in answers[:3]]
+    assert times[0] < times[1] < times[2]
+    # 1.5 m of 2 mm passes so little that the leak wins before the target: never reached
+    assert answers[3]["reason"] == "leak_exceeds_suction" and answers[3]["reachable_vacuum_mbar"] < 600.0
+    assert problem_fields(air(client, hoses=[{"inner_diameter_mm": 4.0, "length_mm": 1.0}] * 2)) == ["hoses"]
+
+
+def test_operation_gives_the_year_by_hand(client):
+    # C = 4.08 l per cycle; 120 cycles/h · 4000 h · 3 grippers = 1.44 M cycles → 5875.2 m³;
+    # · 0.11 kWh/m³ = 646.272 kWh; · 0.25 EUR/kWh = 161.568 EUR; · 0.4 kg/kWh = 258.5088 kg.
+    # Continuous suction: 2 l/s · 5 s = 10 l per cycle, saving 5.92 l → 8524.8 m³, 937.728 kWh.
+    operation = {"cycles_per_hour": 120.0, "hours_per_year": 4000.0, "grippers": 3, "price_per_kwh": 0.25,
+                 "currency": "EUR", "co2_kg_per_kwh": 0.4}
+    out = air(client, operation=operation).json()
+    year = out["per_year"]
+    assert year["air_m3"] == pytest.approx(5875.2, rel=1e-9) and year["energy_kwh"] == pytest.approx(646.272, rel=1e-9)
+    assert year["cost"] == pytest.approx(161.568, rel=1e-9) and year["currency"] == "EUR"
+    assert year["co2_kg"] == pytest.approx(258.5088, rel=1e-9)
+    saved = out["savings_per_year"]
+    assert saved["vs_reference"] is None
+    assert saved["vs_continuous"]["air_m3"] == pytest.approx(8524.8, rel=1e-9)
+    assert saved["vs_continuous"]["energy_kwh"] == pytest.approx(937.728, rel=1e-9)
+    # no price, no CO₂ factor: null, not a made-up default
+    bare = air(client, operation={"cycles_per_hour": 120.0, "hours_per_year": 4000.0}).json()["per_year"]
+    assert bare["cost"] is None and bare["co2_kg"] is None and bare["air_m3"] == pytest.approx(1958.4, rel=1e-9)
+    assert problem_fields(air(client, operation={**operation, "currency": "euro"})) == ["operation.currency"]
+    assert problem_fields(air(client, operation={**operation, "hours_per_year": 9000.0})) == [
+        "operation.hours_per_year"]
