@@ -29,6 +29,7 @@ from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requi
 from gripdb.calculation.requests import (AirConsumptionRequest, CupSpec, GridConfiguration, GridPressureRange,
                                          GridRequest, HoldingForceRequest, InlineEjector)
 from gripdb.core.pneumatics.curve import EjectorCurve
+from gripdb.core.pneumatics import hoses as hose_model
 from gripdb.core.pneumatics.hoses import Hoses
 from gripdb.catalog.schemas import suction_area_mm2
 from gripdb.core import holding, pneumatics, volume
@@ -320,6 +321,14 @@ def _per_cup(value: Any, n: int, field: str) -> list[Any]:
     return values
 
 
+def _distributor(body: GridRequest) -> np.ndarray:
+    """(3,) where the hoses meet, mm: the request's centre of mass, else the positions' origin."""
+    distributor = np.zeros(3)
+    if body.center_of_mass_mm is not None:
+        distributor[: len(body.center_of_mass_mm)] = body.center_of_mass_mm
+    return distributor
+
+
 def _resolve_configuration(spec: GridConfiguration, index: int, prefix: str, body: GridRequest,
                            tables: _Tables, default_ejector: Callable[[], Ejector]) -> _Row:
     gripper = tables.gripper(spec.gripper_id, prefix + "gripper_id") if spec.gripper_id is not None else None
@@ -357,12 +366,9 @@ def _resolve_configuration(spec: GridConfiguration, index: int, prefix: str, bod
         if cup_volume is None:
             raise invalid(prefix + "cup_internal_volume_cm3", "the dead volume from positions needs the cups' "
                                                               "internal volume (or a gripper_id)", problem="missing")
-        distributor = np.zeros(3)
-        if body.center_of_mass_mm is not None:
-            distributor[: len(body.center_of_mass_mm)] = body.center_of_mass_mm
         with fields_under(prefix):
             dead_volume = volume.dead_volume_cm3(
-                positions, cup_volume, distributor_position_mm=distributor,
+                positions, cup_volume, distributor_position_mm=_distributor(body),
                 hose_inner_diameter_mm=body.hose_inner_diameter_mm, extra_hose_length_mm=body.extra_hose_length_mm,
                 distributor_volume_cm3=body.distributor_volume_cm3, fitting_volume_cm3=body.fitting_volume_cm3)
     else:
@@ -389,9 +395,19 @@ def _resolve_configuration(spec: GridConfiguration, index: int, prefix: str, bod
                                                          reference_volume_cm3=reference_volume,
                                                          scaling=body.leak_scaling)
     ejector = tables.ejector(prefix, spec.ejector_id, None) if spec.ejector_id is not None else default_ejector()
+    hoses = None
+    if body.hose_resistance:
+        if positions is None:
+            raise invalid(prefix + "positions_mm", "hose_resistance lays each cup's hose from its position: give "
+                                                   "positions_mm", problem="missing")
+        with fields_under(prefix):
+            hoses = hose_model.hoses_from_layout(positions, body.hose_inner_diameter_mm,
+                                                 distributor_position_mm=_distributor(body),
+                                                 extra_hose_length_mm=body.extra_hose_length_mm)
     config = Configuration(areas_mm2=np.full(n, area), ngoi=np.array(ngoi, float),
                            positions_mm=None if positions is None else positions[:, :2],
-                           dead_volume_cm3=float(dead_volume), system_leak_rate_mbar_s=float(system_leak))
+                           dead_volume_cm3=float(dead_volume), system_leak_rate_mbar_s=float(system_leak),
+                           hoses=hoses, hose_inner_diameter_mm=body.hose_inner_diameter_mm if hoses else None)
     return _Row(index=index, name=spec.name, config=config, ejector=ejector, positions_mm=positions)
 
 

@@ -159,6 +159,10 @@ class GridRequest(InlineEjector):
     evacuation_factor: EvacuationFactor = EVACUATION_FACTOR_DEFAULT
     hose_inner_diameter_mm: HoseInnerDiameterMm = HOSE_INNER_DIAMETER_DEFAULT
     extra_hose_length_mm: ExtraHoseLengthMm = EXTRA_HOSE_LENGTH_DEFAULT
+    hose_resistance: bool = Field(
+        False, description="count the flow resistance of each cup's hose, laid from its position to the "
+                           "distributor (center_of_mass_mm) as the dead volume lays it (docs/model.md §9), as a "
+                           "dimensioning does; needs positions_mm. Default off: the paper's model")
     distributor_volume_cm3: DistributorVolumeCm3 = DISTRIBUTOR_VOLUME_DEFAULT
     fitting_volume_cm3: FittingVolumeCm3 = FITTING_VOLUME_DEFAULT
     air_specific_energy_kwh_per_m3: AirSpecificEnergy | None = None

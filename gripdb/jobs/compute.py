@@ -11,6 +11,7 @@ Everything returned is JSON-able (floats finite or None), so it is stored as it 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -19,9 +20,11 @@ import numpy as np
 from gripdb import parameters as P
 from gripdb.calculation import loads
 from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requirement, axis_edge_warnings, choose,
-                                      cycle_at, ejector_from_values, evaluate, percent, reference_task, requirement,
-                                      robust_requirement, robustness, switching)
+                                      cycle_at, ejector_from_values, evaluate, hose_point, operation_of, per_year,
+                                      percent, reference_task, requirement, robust_requirement, robustness,
+                                      savings_per_year_of, switching)
 from gripdb.core import holding, pneumatics, volume
+from gripdb.core.pneumatics import hoses as hose_model
 from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.core.placement import place_cups, placement_robustness
@@ -112,6 +115,10 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
     result.update({
         "dead_volume_cm3": dead_volume,
         "system_leak_rate_mbar_s": leak,
+        # what the dead volume and leak rate of another hose size are computed from (§2, §3, §9.3)
+        "cup_internal_volume_cm3": float(gripper["internal_volume_cm3"]),
+        "leak_rate_mbar_s": float(gripper["leak_rate_mbar_s"]),
+        "leak_reference_volume_cm3": float(gripper["leak_reference_volume_cm3"]),
         "capacity_mm2": float(np.sum(ngoi * area)),
         "area_mm2": area,
         "robustness_samples": robustness,
@@ -160,6 +167,42 @@ def placed_configuration(config: dict[str, Any]) -> Configuration:
                          positions_mm=np.array([c["frame_xy_mm"] for c in cups], dtype=float).reshape(-1, 2),
                          dead_volume_cm3=float(config["dead_volume_cm3"]),
                          system_leak_rate_mbar_s=float(config["system_leak_rate_mbar_s"]))
+
+
+def hose_sizes(request: dict[str, Any], role: str) -> list[float]:
+    """The hose inner diameters (mm) a configuration is evaluated with (docs/model.md §9.3): the
+    request's ``hose_inner_diameters_mm`` for candidates, else (and always for the reference design,
+    which has its hose) ``hose.inner_diameter_mm``."""
+    sizes = request.get("hose_inner_diameters_mm")
+    if sizes and role == "candidate":
+        return [float(d) for d in sizes]
+    return [float(request["hose"]["inner_diameter_mm"])] if "hose" in request else [math.nan]
+
+
+def hosed_configuration(config: dict[str, Any], request: dict[str, Any], inner_diameter_mm: float) -> Configuration:
+    """A placed configuration with its hoses of one size (docs/model.md §2, §9): each cup's hose from
+    its placed position to the distributor (at the grip frame's origin, as the dead volume lays it),
+    the dead volume and the system leak rate for that size, and the hoses' resistance. A request
+    without ``hose`` (every stored job request has one) leaves the placed configuration as it is."""
+    placed = placed_configuration(config)
+    if "hose" not in request:       # a request that lays no hoses (hand-made ones): none, no resistance
+        return placed
+    hose = request["hose"]
+    assert placed.positions_mm is not None
+    if inner_diameter_mm == float(hose["inner_diameter_mm"]):
+        dead_volume, leak = placed.dead_volume_cm3, placed.system_leak_rate_mbar_s
+    else:
+        dead_volume = float(volume.dead_volume_cm3(
+            placed.positions_mm, config["cup_internal_volume_cm3"], distributor_position_mm=(0.0, 0.0),
+            hose_inner_diameter_mm=inner_diameter_mm, extra_hose_length_mm=hose["extra_length_mm"],
+            distributor_volume_cm3=hose["distributor_volume_cm3"], fitting_volume_cm3=hose["fitting_volume_cm3"]))
+        leak = float(pneumatics.system_leak_rate_mbar_s(
+            config["leak_rate_mbar_s"], dead_volume, cup_count=placed.cup_count,
+            reference_volume_cm3=config["leak_reference_volume_cm3"], scaling=request.get("leak_scaling", "inverse")))
+    hoses = hose_model.hoses_from_layout(placed.positions_mm, inner_diameter_mm, distributor_position_mm=(0.0, 0.0),
+                                         extra_hose_length_mm=hose["extra_length_mm"])
+    return dataclasses.replace(placed, dead_volume_cm3=dead_volume, system_leak_rate_mbar_s=leak, hoses=hoses,
+                               hose_inner_diameter_mm=inner_diameter_mm)
 
 
 def _no_answer(mode: str, configurations: list[dict[str, Any]], warnings: list[str],
@@ -247,9 +290,11 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
             warnings.append(f"{role} {config['cup_count']} × gripper {config['gripper_id']}: the cups cannot carry "
                             f"{need.share.unbalanced_moment_nmm:.4g} N·mm of the load's moment about the centre of "
                             "mass (cups on a line, or one cup, beside it): the part tilts, no cell is feasible")
-        for ej in ejectors:
-            rows.append((role, config, ej, need))
-            numbers.append((placed, ejector_from_values(ej), need))
+        for inner_diameter_mm in hose_sizes(request, role):          # §9.3: the hose a dimension too
+            hosed = hosed_configuration(config, request, inner_diameter_mm)
+            for ej in ejectors:
+                rows.append((role, config, ej, need))
+                numbers.append((hosed, ejector_from_values(ej), need))
     if not rows:
         return _no_answer(mode, out_configs, warnings + ["no configuration could be placed"], task.required_force_n)
     grid = evaluate(numbers, target_mbar=targets, minimum_mbar=minima, process_time_s=request["process_time_s"],
@@ -257,6 +302,8 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     choice = choose(grid, candidates=[i for i, r in enumerate(rows) if r[0] == "candidate"],
                     references=[i for i, r in enumerate(rows) if r[0] == "reference"])
     reasons = pneumatics.REASONS
+    operation = operation_of(request.get("operation"))
+    reference_air = None if choice.reference_best is None else choice.reference_best.air_consumption_l
     entries = []
     for i, (role, config, ej, need) in enumerate(rows):
         air = grid.air_consumption_l[i]
@@ -266,7 +313,9 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
             "diameter_mm": config["diameter_mm"], "ejector_id": ej["id"], "feasible": True,
             "oversizing_factor": _f(need.oversizing_factor), "required_minimum_mbar": _f(need.required_minimum_mbar),
             "unbalanced_moment_nmm": float(need.share.unbalanced_moment_nmm),
-            "dead_volume_cm3": config["dead_volume_cm3"], "system_leak_rate_mbar_s": config["system_leak_rate_mbar_s"],
+            "hose_inner_diameter_mm": numbers[i][0].hose_inner_diameter_mm,
+            "dead_volume_cm3": numbers[i][0].dead_volume_cm3,
+            "system_leak_rate_mbar_s": numbers[i][0].system_leak_rate_mbar_s,
             "placement": config["placement"],
             "ejector_model": numbers[i][1].model,
             "reachable_vacuum_mbar": _f(grid.reachable_vacuum_mbar[i]),
@@ -288,6 +337,12 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
             config.get("robustness_samples"), float(config["capacity_mm2"]), need,
             None if cell is None else cell.minimum_mbar,
             rigid_force_n=rigid_force if need.distribution == "rigid" else None, min_robustness=min_robustness)
+        if operation is not None:       # §10 at the configuration's own best cell
+            best_air = None if cell is None else cell.air_consumption_l
+            entry["per_year"] = per_year(best_air, operation)
+            entry["savings_per_year"] = savings_per_year_of(
+                best_air, operation, reference_air_per_cycle_l=reference_air,
+                continuous_air_per_cycle_l=_f(grid.continuous_air_consumption_l[i]))
         entries.append(entry)
 
     def describe(cell: pneumatics.BestCell | None) -> dict[str, Any] | None:
@@ -310,6 +365,13 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
                 "air_consumption_l": cell.air_consumption_l, "ejector_on_time_s": cell.ejector_on_time_s,
                 "continuous_air_consumption_l": cell.continuous_air_consumption_l,
                 "required_minimum_mbar": _f(need.required_minimum_mbar), "oversizing_factor": _f(need.oversizing_factor),
+                "hose_inner_diameter_mm": placed.hose_inner_diameter_mm,
+                **hose_point(placed, ejector, target_mbar=cell.target_mbar, ambient_mbar=request["ambient_mbar"],
+                             evacuation_factor=request["evacuation_factor"]),
+                "per_year": per_year(cell.air_consumption_l, operation),
+                "savings_per_year": savings_per_year_of(
+                    cell.air_consumption_l, operation, reference_air_per_cycle_l=reference_air,
+                    continuous_air_per_cycle_l=cell.continuous_air_consumption_l),
                 "robustness": entries[cell.configuration]["robustness"]}
 
     warnings += _robustness_warnings(rows, entries, min_robustness)

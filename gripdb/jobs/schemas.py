@@ -101,6 +101,13 @@ class DimensioningRequest(PlacementOptions):
     ambient_mbar: P.AmbientMbar = P.AMBIENT_DEFAULT
     evacuation_factor: P.EvacuationFactor = P.EVACUATION_FACTOR_DEFAULT
     min_robustness: P.MinRobustness = P.MIN_ROBUSTNESS_DEFAULT
+    hose_inner_diameters_mm: list[P.HoseInnerDiameterMm] | None = Field(
+        None, min_length=1, max_length=P.MAX_HOSE_SIZES,
+        description="hose sizes to compare (docs/model.md §9.3): each a dimension of the configuration beside n, "
+                    "d and the ejector; default the one hose.inner_diameter_mm (which the reference design keeps)")
+    operation: P.OperationSpec | None = Field(
+        None, description="how the gripper runs over a year: configurations then carry per_year and "
+                          "savings_per_year (docs/model.md §10)")
 
     @model_validator(mode="after")
     def _choices(self) -> DimensioningRequest:
@@ -111,7 +118,7 @@ class DimensioningRequest(PlacementOptions):
                                     "reference", "load")
         return self
 
-    @field_validator("cup_counts", "gripper_ids", "diameters_mm", "ejector_ids")
+    @field_validator("cup_counts", "gripper_ids", "diameters_mm", "ejector_ids", "hose_inner_diameters_mm")
     @classmethod
     def _distinct(cls, values):
         # one task per (n, gripper): a repeated value would only compute the same thing twice

@@ -113,14 +113,16 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
     ejectors = [e for e, _ in chosen]
     # an incomplete curve (being built point by point) is a 422 now, naming the ejector and the point
     curve_points = {e.id: repo.ejector_curve_points(session, e.id, field=field) for e, field in chosen}
-    configurations = len(request.cup_counts) * len(grippers) + (1 if request.reference else 0)
+    # candidates × hose sizes (§9.3), and the reference with its one hose
+    hose_sizes = len(request.hose_inner_diameters_mm or [request.hose.inner_diameter_mm])
+    configurations = len(request.cup_counts) * len(grippers) * hose_sizes + (1 if request.reference else 0)
     n_targets = pneumatics.pressure_axis_points(**grid.target_mbar.model_dump())
     n_minima = pneumatics.pressure_axis_points(**grid.minimum_mbar.model_dump())
     cells = configurations * len(ejectors) * n_targets * n_minima
     if cells > MAX_JOB_CELLS:
         raise InvalidInput(f"the job would compute {configurations} configurations × {len(ejectors)} ejectors × "
                            f"{n_targets} × {n_minima} pressures = {cells} cells, more than {MAX_JOB_CELLS}: "
-                           "coarsen pressure_grid or give fewer cup_counts, grippers or ejector_ids",
+                           "coarsen pressure_grid or give fewer cup_counts, grippers, hose sizes or ejector_ids",
                            errors=[{"field": "pressure_grid", "value": cells, "limit": {"max_cells": MAX_JOB_CELLS}}])
     all_grippers = {g.id: g for g in grippers + ([ref_gripper] if ref_gripper else [])}
     illustrative: dict[str, list[int]] = {"grippers": [], "holding_factors": [], "leakage_rates": [], "ejectors": [],

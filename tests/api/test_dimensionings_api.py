@@ -520,3 +520,44 @@ def test_a_stored_request_broken_by_a_newer_rule_fails_its_recalculation_in_word
     assert "no longer passes this version's rules" in failed["error"]
     assert "hose.inner_diameter_mm" in failed["error"] and "Traceback" not in failed["error"]
     assert [r["revision"] for r in client.get(f"/v1/dimensionings/{job_id}/results").json()] == [1]
+
+
+def test_hose_size_is_a_dimension_and_the_year_is_counted(client, plate_part):
+    """Issue 14: three hose sizes compared on one placement each; annual figures by hand."""
+    operation = {"cycles_per_hour": 200.0, "hours_per_year": 3000.0, "grippers": 2, "price_per_kwh": 0.2,
+                 "currency": "EUR", "co2_kg_per_kwh": 0.35}
+    body = job_body(plate_part, cup_counts=[4], diameters_mm=[40.0], hose_inner_diameters_mm=[4.0, 6.0, 8.0],
+                    operation=operation, ejector_ids=[client.get("/v1/ejectors").json()["items"][1]["id"]])
+    job = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])
+    assert job["status"] == "succeeded", job["error"]
+    result = job["result"]
+    entries = [e for e in result["configurations"] if e["feasible"]]
+    assert sorted(e["hose_inner_diameter_mm"] for e in entries) == [4.0, 6.0, 8.0]
+    # one placement serves all three sizes (the GA is not run per hose): same cups, one task
+    assert len({tuple(map(tuple, (c["frame_xy_mm"] for c in e["placement"]["cups"]))) for e in entries}) == 1
+    assert job["progress"]["total"] == 2                              # the candidate and the reference
+    # a thinner hose holds less air (§2): V grows with d², by the hoses' length · π/4 · Δ(d²)
+    by_size = {e["hose_inner_diameter_mm"]: e for e in entries}
+    assert by_size[4.0]["dead_volume_cm3"] < by_size[6.0]["dead_volume_cm3"] < by_size[8.0]["dead_volume_cm3"]
+    best = result["best"]
+    assert best["hose_inner_diameter_mm"] in (4.0, 6.0, 8.0)
+    assert best["distributor_vacuum_mbar"] >= best["target_mbar"] and best["hose_pressure_loss_mbar"] >= 0.0
+    # §10 by hand: 200 · 3000 · 2 = 1.2 M cycles a year
+    cycles = 200.0 * 3000.0 * 2
+    air_m3 = best["air_consumption_l"] * cycles / 1000.0
+    year = best["per_year"]
+    assert year["air_m3"] == pytest.approx(air_m3, rel=1e-12)
+    assert year["energy_kwh"] == pytest.approx(air_m3 * 0.11, rel=1e-12)
+    assert year["cost"] == pytest.approx(air_m3 * 0.11 * 0.2, rel=1e-12) and year["currency"] == "EUR"
+    assert year["co2_kg"] == pytest.approx(air_m3 * 0.11 * 0.35, rel=1e-12)
+    saved = best["savings_per_year"]
+    ref_air = result["reference"]["air_consumption_l"]
+    assert saved["vs_reference"]["air_m3"] == pytest.approx((ref_air - best["air_consumption_l"]) * cycles / 1000.0,
+                                                            rel=1e-9)
+    assert saved["vs_continuous"]["air_m3"] == pytest.approx(
+        (best["continuous_air_consumption_l"] - best["air_consumption_l"]) * cycles / 1000.0, rel=1e-9)
+    for e in entries:
+        assert e["per_year"]["air_m3"] == pytest.approx(e["best_cell"]["air_consumption_l"] * cycles / 1000.0,
+                                                        rel=1e-12)
+    # the reference design keeps its one hose (hose.inner_diameter_mm, default 6 mm)
+    assert [e["hose_inner_diameter_mm"] for e in result["reference_configurations"]] == [6.0]

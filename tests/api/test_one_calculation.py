@@ -66,7 +66,8 @@ def test_load_mode_job_and_grid_calculator_agree(client, plate_part):
     assert len(entries) == 2
     grid = entries[0]["grid"]
     request = {"configurations": [_explicit(e) for e in entries], "load": LOAD, "distribution": "rigid",
-               "roughness_rz_um": 2.0, "process_time_s": body["process_time_s"], **_axes(grid)}
+               "roughness_rz_um": 2.0, "process_time_s": body["process_time_s"], "hose_resistance": True,
+               **_axes(grid)}
     resp = client.post("/v1/calculations/grid", json=request, headers=WRITE)
     assert resp.status_code == 200, resp.text
     answer = resp.json()
@@ -89,7 +90,8 @@ def test_reference_mode_job_and_grid_calculator_agree(client, plate_part):
     (reference,) = job["result"]["reference_configurations"]
     request = {"configurations": [_explicit(entry)],
                "reference": {"configuration": _explicit(reference), "target_mbar": body["reference"]["target_mbar"]},
-               "roughness_rz_um": 2.0, "process_time_s": body["process_time_s"], **_axes(entry["grid"])}
+               "roughness_rz_um": 2.0, "process_time_s": body["process_time_s"], "hose_resistance": True,
+               **_axes(entry["grid"])}
     resp = client.post("/v1/calculations/grid", json=request, headers=WRITE)
     assert resp.status_code == 200, resp.text
     answer = resp.json()
