@@ -148,22 +148,67 @@ def _whole_number(row_number: int, column: str, text: str | None) -> int | None:
     return number
 
 
+def _stray_quote(record: str) -> tuple[int, int, int] | None:
+    """Where the first quote inside an unquoted field of one record (its raw text, CRLFs and all)
+    is: (field index from 0, line within the record from 0, character on that line from 1), or
+    None. RFC 4180 §2.5–2.7: a field holding a quote must be quoted and its quotes doubled; Python's
+    reader keeps ``x"y`` as it is. The record has passed the strict reader, so quoted fields are
+    well formed and only the unquoted ones need looking at."""
+    field, line, line_start, state = 0, 0, 0, "start"     # start | bare | quoted | closed
+    for i, ch in enumerate(record):
+        if ch == "\n":
+            line, line_start = line + 1, i + 1
+        if state == "quoted":
+            state = "closed" if ch == '"' else "quoted"
+        elif ch == ",":
+            field, state = field + 1, "start"
+        elif ch == '"':
+            if state == "bare":
+                return field, line, i - line_start + 1
+            state = "quoted"             # an opening quote, or the second of a doubled one
+        elif state == "start" and ch not in "\r\n":
+            state = "bare"
+    return None
+
+
 def _records(text: str) -> Iterator[tuple[int, list[str]]]:
     """The non-blank records of an RFC 4180 text with their spreadsheet row numbers (the header
     is row 1). Strict: an unterminated quote or text after a closing quote is a 422 naming the
-    row, not a field silently running to the end of the file."""
-    reader = csv.reader(io.StringIO(text), strict=True)
-    number = 0
+    row, not a field silently running to the end of the file; a quote inside an unquoted field
+    (``x"y``) is a 422 naming the row, the column and the line and character of the quote."""
+    raw: list[str] = []                    # the physical lines of the record being read
+
+    def lines() -> Iterator[str]:
+        for line in io.StringIO(text):
+            raw.append(line)
+            yield line
+
+    reader = csv.reader(lines(), strict=True)
+    number, header = 0, []
     while True:
+        raw.clear()
         try:
             cells = next(reader)
         except StopIteration:
             return
         except csv.Error as exc:  # malformed quoting, stray carriage returns
             raise _csv_error(number + 1, None, None, f"malformed CSV (line {reader.line_num}): {exc}") from None
-        if cells:                # a blank line (a trailing CRLF) is no record
-            number += 1
-            yield number, cells
+        if not cells:            # a blank line (a trailing CRLF) is no record
+            continue
+        number += 1
+        stray = _stray_quote("".join(raw))
+        if stray is not None:
+            field, line_in_record, char = stray
+            line = reader.line_num - len(raw) + 1 + line_in_record
+            column = header[field] if number > 1 and field < len(header) else None
+            error = _csv_error(number, column, cells[field],
+                               f"a quote inside an unquoted field (line {line}, character {char}, field "
+                               f"{field + 1}): RFC 4180 wants such a field quoted and its quotes doubled")
+            error.errors[0]["line"] = line
+            raise error
+        if number == 1:
+            header = [h.strip() for h in cells]
+        yield number, cells
 
 
 def _header(spec: TableSpec, cells: list[str]) -> list[str]:

@@ -177,6 +177,28 @@ def test_malformed_csv_is_a_422_naming_row_and_column_and_changes_nothing(client
     assert client.get("/v1/grippers").json() == before
 
 
+@pytest.mark.parametrize("bare, row, column, line, char", [
+    # line 1 the header, lines 2–3 the first record (a quoted note over two lines)
+    ('Q 2,20,1,5" hose', 3, "notes", 4, 11),
+    ('Q"2,20,1,hose', 3, "name", 4, 2),
+    ('Q 2,20,1, "hose"', 3, "notes", 4, 11),          # a blank before the quote makes the field unquoted
+])
+def test_a_quote_inside_an_unquoted_field_is_a_422_naming_row_column_and_line(client, bare, row, column, line,
+                                                                              char):
+    head = 'name,diameter_mm,internal_volume_cm3,notes\r\nQ 1,20,1,"two\r\nlines"\r\n'
+    before = client.get("/v1/grippers").json()
+    body = assert_problem(client.post("/v1/grippers:import", content=head + bare + "\r\n", headers=CSV), 422)
+    first = body["errors"][0]
+    assert (first["row"], first["column"], first["line"]) == (row, column, line), body
+    assert f"quote inside an unquoted field (line {line}, character {char}," in first["problem"]
+    assert first["value"] == bare.split(",")[["name", "diameter_mm", "internal_volume_cm3", "notes"].index(column)]
+    assert client.get("/v1/grippers").json() == before
+    # the same cells quoted as RFC 4180 asks import, the quote kept
+    resp = client.post("/v1/grippers:import", content=head + 'Q 2,20,1,"5"" hose"\r\n', headers=CSV)
+    assert resp.status_code == 200 and resp.json()["created"] == 2, resp.text
+    assert client.get("/v1/grippers", params={"name": "Q 2"}).json()["items"][0]["notes"] == '5" hose'
+
+
 def test_media_types_are_compared_case_insensitively(client):
     text = "name,diameter_mm,internal_volume_cm3\r\nMT 1,20,1\r\n"
     resp = client.post("/v1/grippers:import", content=text, headers=WRITE | {"Content-Type": "Text/CSV; Charset=UTF-8"})
