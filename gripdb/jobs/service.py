@@ -26,6 +26,7 @@ from gripdb.models.jobs import UNFINISHED, JobStatus, TaskStatus
 from gripdb.models import (Dimensioning, DimensioningResult, DimensioningTask, Ejector, Gripper, HoldingFactor,
                            LeakageRate, Part)
 from gripdb.models.base import utcnow
+from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 from gripdb.repositories import data as repo
 
@@ -142,6 +143,12 @@ def validate_request(session: Session, request: DimensioningRequest) -> dict[str
         if ILLUSTRATIVE in (e.source or ""):
             illustrative["ejectors"].append(e.id)
     geometry = geometry_params_for(part, request)
+    try:
+        part_geometry.check_params(session, part, geometry)   # a pitch below the floor is a 422 now
+    except InvalidInput as exc:
+        for error in exc.errors:
+            error["field"] = "geometry." + str(error.get("field", ""))
+        raise
     return {
         "part": {"id": part.id, "sha256": part.sha256, "mass_kg": part.mass_kg},
         "roughness_rz_um": roughness,

@@ -158,6 +158,18 @@ def analysed(session: Session, part: Part, params: GeometryParams) -> pipeline.P
     return geometry
 
 
+def check_params(session: Session, part: Part, params: GeometryParams) -> None:
+    """Refuse, before any analysis runs, ``params`` that :func:`analysed` would refuse only after
+    reading the mesh: an asked pitch below the part's floor (docs/model.md §6.4), by the rule the
+    geometry endpoints apply (:func:`~gripdb.core.geometry.pipeline.part_raster`). Costs loading
+    the mesh and its PCA frame (0.4–0.6 s for the example door), so it runs only for an asked
+    pitch: the default is raised to the floor, never refused."""
+    if not params.pitch_is_asked:
+        return
+    vertices, faces = parts.load_mesh(session, part)
+    pipeline.part_raster(vertices, faces, params)
+
+
 def require_graspable(grid, diameter_mm: float) -> None:
     if not grid.feasible.any():
         raise InvalidInput(

@@ -483,3 +483,32 @@ def test_a_stored_request_broken_by_a_newer_rule_fails_its_recalculation_in_word
     assert "no longer passes this version's rules" in failed["error"]
     assert "hose.inner_diameter_mm" in failed["error"] and "Traceback" not in failed["error"]
     assert [r["revision"] for r in client.get(f"/v1/dimensionings/{job_id}/results").json()] == [1]
+
+
+def test_a_pitch_below_the_parts_floor_is_422_at_submission(client, plate_part):
+    # A job asking for a pitch finer than the part allows was accepted and failed when it ran.
+    # The 400 × 300 mm plate's raster: (400/p + 6)(300/p + 6) ≤ 500 000 pixels, ±1 pixel a row and
+    # a column (pad and lattice), the search's 3-digit rounding and 1 % steps on top:
+    # p ≥ 0.496 mm, so 0.25 mm is refused and names that floor.
+    from tests.api.test_parts_api import _pitch_floor_mm
+
+    low, high = _pitch_floor_mm(400.0, 300.0, 5), _pitch_floor_mm(400.0, 300.0, 7) * 1.02
+    assert 0.49 < low < high < 0.51
+    resp = client.post("/v1/dimensionings", json=job_body(plate_part, geometry={"pitch_mm": 0.25}), headers=WRITE)
+    assert resp.status_code == 422, resp.text
+    assert resp.headers["content-type"].startswith("application/problem+json")
+    error = resp.json()["errors"][0]
+    assert error["field"] == "geometry.pitch_mm" and error["value"] == 0.25
+    assert low <= error["limit"]["ge"] <= high and error["limit"]["max_raster_pixels"] == 500_000, error
+    assert f"finest pitch for this part is {error['limit']['ge']:g} mm" in resp.json()["detail"]
+    assert client.get("/v1/dimensionings").json()["total"] == 0
+    # the geometry endpoint refuses the same pitch with the same floor: one rule
+    geometry = client.get(f"/v1/parts/{plate_part}/geometry", params={"pitch_mm": 0.25}, headers=WRITE)
+    assert geometry.status_code == 422 and geometry.json()["errors"][0]["limit"] == error["limit"]
+    # an asked pitch above the floor is accepted and runs at that pitch
+    resp = client.post("/v1/dimensionings", json=job_body(plate_part, cup_counts=[3], diameters_mm=[40.0],
+                                                          geometry={"pitch_mm": 2.5}), headers=WRITE)
+    assert resp.status_code == 202, resp.text
+    job = wait_done(client, resp.json()["id"])
+    assert job["status"] == "succeeded", job["error"]
+    assert job["result"]["provenance"]["geometry_parameters"]["pitch_mm"] == 2.5

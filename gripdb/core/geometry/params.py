@@ -198,11 +198,17 @@ class GeometryParams:
         margin + d/2 + tolerance zone (docs/model.md §6.5)."""
         return self.edge_margin_mm + 0.5 * float(diameter_mm) + self.tolerance_zone_mm
 
+    @property
+    def pitch_is_asked(self) -> bool:
+        """Whether ``pitch_mm`` is a caller's pitch, one a part's floor can refuse: any but the
+        default, which is raised to the floor instead (:meth:`pitch_below_floor`)."""
+        return self.pitch_mm != DEFAULT_PITCH_MM
+
     def pitch_below_floor(self, floor_mm: float) -> InvalidInput | None:
         """The 422 for an asked pitch finer than the part's floor ``floor_mm`` (the finest pitch
         whose raster fits ``max_raster_pixels``), or None when the pitch stands or is the
         default (which is raised to the floor instead)."""
-        if self.pitch_mm >= floor_mm or self.pitch_mm == DEFAULT_PITCH_MM:
+        if self.pitch_mm >= floor_mm or not self.pitch_is_asked:
             return None
         return InvalidInput(
             f"pitch_mm {self.pitch_mm:g} is finer than this part can be rasterised at: its raster would exceed "

@@ -30,7 +30,7 @@ from shapely.geometry import MultiPolygon
 
 from gripdb.core.geometry import classify as _classify
 from gripdb.core.geometry.frame import Frame, pca_frame_from_points, pca_frame_from_triangles
-from gripdb.core.geometry.mass import distinct_vertices, sample_surface, surface_moments
+from gripdb.core.geometry.mass import SurfaceMoments, distinct_vertices, sample_surface, surface_moments
 from gripdb.core.geometry.mesh_io import checked_face_areas, degenerate_area_limit
 from gripdb.core.geometry.outline import mask_to_polygons, polygons_to_geojson, ring_counts
 from gripdb.core.geometry.params import GeometryParams
@@ -218,14 +218,30 @@ class PartGeometry:
 
 
 # ---------------------------------------------------------------------------------- analysis
-def analyse_part(vertices: npt.ArrayLike, faces: npt.ArrayLike, params: GeometryParams | None = None) -> PartGeometry:
-    """Run docs/model.md §6.2–§6.5 on a mesh.
+@dataclass(frozen=True, eq=False)
+class _Framed:
+    """A mesh in its PCA frame with the raster it is projected on (§6.2–§6.4 up to the z-buffer).
 
-    vertices : (V, 3) float mm (original coordinates); faces : (F, 3) int indices.
-    Returns a :class:`PartGeometry`. Raises :class:`InvalidInput` for meshes
-    :func:`~gripdb.core.geometry.mesh_io.validate_mesh_arrays` rejects.
-    """
-    params = params or GeometryParams()
+    faces : (F, 3) int64 and areas : (F,) float mm² without the degenerate faces (n_degenerate);
+    tri : (F, 3, 3) float mm original corners; tri_f : the same in the PCA frame; vertex_points :
+    (V, 3) the distinct vertices under ``mass_model="vertices"``, else None."""
+
+    faces: npt.NDArray[np.int64]
+    areas: npt.NDArray[np.float64]
+    n_degenerate: int
+    tri: npt.NDArray[np.float64]
+    moments: SurfaceMoments
+    pca: Frame
+    variances: npt.NDArray[np.float64]
+    centroid_mm: npt.NDArray[np.float64]
+    vertex_points: npt.NDArray[np.float64] | None
+    tri_f: npt.NDArray[np.float64]
+    raster: RasterFrame
+
+
+def _frame_and_raster(vertices: npt.ArrayLike, faces: npt.ArrayLike, params: GeometryParams) -> _Framed:
+    """§6.2 mass moments, §6.3 PCA frame and the §6.4 raster of a mesh; an asked pitch below the
+    part's floor is refused here (:meth:`GeometryParams.pitch_below_floor`)."""
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces)
     areas, extent = checked_face_areas(vertices, faces)
@@ -239,21 +255,18 @@ def analyse_part(vertices: npt.ArrayLike, faces: npt.ArrayLike, params: Geometry
     # §6.2 mass and §6.3 frame
     moments = surface_moments(tri, areas)
     override = None if params.center_of_mass_mm is None else np.asarray(params.center_of_mass_mm, dtype=float)
+    pts3 = None
     if params.mass_model == "vertices":
         pts3 = distinct_vertices(vertices, faces)
         pca, variances = pca_frame_from_points(pts3, origin_mm=override)
         centroid = pts3.mean(axis=0)
-        mass_pts = pts3
         tri_f = pca.to_frame(tri)
     else:
         pca, variances, tri_f = pca_frame_from_triangles(tri, areas, moments.centroid_mm, moments.covariance_mm2,
                                                          origin_mm=override)
         centroid = moments.centroid_mm
-        mass_pts = sample_surface(tri, areas, params.mass_points, params.seed)
-    del tri
-    com = pca.origin_mm.copy()
 
-    # §6.4 projection: one two-sided z-buffer in the PCA frame
+    # §6.4 projection: the raster of the part's box in the PCA frame
     lo = np.array([tri_f[..., 0].min(), tri_f[..., 1].min()])
     hi = np.array([tri_f[..., 0].max(), tri_f[..., 1].max()])
     raster = choose_raster(lo, hi, params.pitch_mm, params.max_raster_pixels)
@@ -261,6 +274,36 @@ def analyse_part(vertices: npt.ArrayLike, faces: npt.ArrayLike, params: Geometry
     refused = params.pitch_below_floor(raster.pitch_mm)
     if refused is not None:
         raise refused
+    return _Framed(faces=faces, areas=areas, n_degenerate=n_degenerate, tri=tri, moments=moments, pca=pca,
+                   variances=np.asarray(variances, dtype=float), centroid_mm=np.asarray(centroid, dtype=float),
+                   vertex_points=pts3, tri_f=tri_f, raster=raster)
+
+
+def part_raster(vertices: npt.ArrayLike, faces: npt.ArrayLike, params: GeometryParams | None = None) -> RasterFrame:
+    """The raster :func:`analyse_part` would project the mesh on (docs/model.md §6.4), found
+    without the z-buffer and what follows: a check of ``params`` against the part before a job
+    runs. Raises :class:`InvalidInput` (field ``pitch_mm``, limit ``{"ge": floor,
+    "max_raster_pixels": …}``) for an asked pitch below the part's floor, as :func:`analyse_part`
+    does, and for meshes :func:`~gripdb.core.geometry.mesh_io.validate_mesh_arrays` rejects."""
+    return _frame_and_raster(vertices, faces, params or GeometryParams()).raster
+
+
+def analyse_part(vertices: npt.ArrayLike, faces: npt.ArrayLike, params: GeometryParams | None = None) -> PartGeometry:
+    """Run docs/model.md §6.2–§6.5 on a mesh.
+
+    vertices : (V, 3) float mm (original coordinates); faces : (F, 3) int indices.
+    Returns a :class:`PartGeometry`. Raises :class:`InvalidInput` for meshes
+    :func:`~gripdb.core.geometry.mesh_io.validate_mesh_arrays` rejects and for a pitch below the
+    part's floor (:func:`part_raster`).
+    """
+    params = params or GeometryParams()
+    framed = _frame_and_raster(vertices, faces, params)
+    faces, moments, pca, raster, tri_f = framed.faces, framed.moments, framed.pca, framed.raster, framed.tri_f
+    mass_pts = (framed.vertex_points if framed.vertex_points is not None
+                else sample_surface(framed.tri, framed.areas, params.mass_points, params.seed))
+    com = pca.origin_mm.copy()
+    centroid, variances, n_degenerate = framed.centroid_mm, framed.variances, framed.n_degenerate
+    del framed    # the original corners (F, 3, 3) are not needed past here
     zbuf = zbuffer(tri_f, raster)
     h, w = raster.shape
     factor = max(1, min(params.edge_supersample, int(np.sqrt(_MAX_FINE_PIXELS / (h * w)))))
@@ -288,8 +331,8 @@ def analyse_part(vertices: npt.ArrayLike, faces: npt.ArrayLike, params: Geometry
     mass_xy = frame.to_frame(mass_pts)[:, :2].astype(np.float32)
     return PartGeometry(
         params=params, frame=frame, pca_frame=pca, grip_side=side, side_graspable_area_mm2=areas_by_side,
-        surface_area_mm2=moments.area_mm2, centroid_mm=np.asarray(centroid, dtype=float), center_of_mass_mm=com,
-        principal_variances_mm2=np.asarray(variances, dtype=float), n_faces=int(len(faces)) + n_degenerate,
+        surface_area_mm2=moments.area_mm2, centroid_mm=centroid, center_of_mass_mm=com,
+        principal_variances_mm2=variances, n_faces=int(len(faces)) + n_degenerate,
         n_degenerate_faces=n_degenerate, view=view, outline=outline, mass_points_xy_mm=mass_xy,
     )
 
