@@ -22,16 +22,18 @@ from __future__ import annotations
 import os
 import re
 import secrets
-import socket
 import subprocess
 import sys
 import tempfile
-import time
-import urllib.request
 import uuid
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))     # run as a script from .ci/: the repository's bench and tests packages
+
+from bench.server import serve  # noqa: E402
+from tests.meshes import plate, stl_bytes  # noqa: E402
+
 BIN = Path(sys.executable).parent
 PG_ADMIN_URL = os.environ.get("GRIPDB_TEST_PG_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
 BACKENDS = [b.strip() for b in os.environ.get("GRIPDB_TEST_BACKENDS", "sqlite,postgresql").split(",") if b.strip()]
@@ -44,7 +46,6 @@ CONFIG = Path(__file__).resolve().parent / "schemathesis.toml"
 #: raster, 15–25 s on a loaded 2-core machine), which is synchronous by design
 MAX_RESPONSE_TIME_S = 60
 REQUEST_TIMEOUT_S = 120
-START_TIMEOUT_S = 120
 
 # Checks left out, by name, and why (docs/model.md and README state the rules they trip on):
 EXCLUDED_CHECKS = [
@@ -55,12 +56,6 @@ EXCLUDED_CHECKS = [
     # the table's rules. Each is a clear 4xx problem document, which the other checks still test.
     "positive_data_acceptance",
 ]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _pg_database():
@@ -79,34 +74,51 @@ def _pg_database():
     return PG_ADMIN_URL.rsplit("/", 1)[0] + f"/{name}", drop
 
 
-def _wait_ready(port: int, server: subprocess.Popen, log: Path) -> None:
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while True:
-        if server.poll() is not None:
-            raise RuntimeError(f"gripdb serve exited with {server.returncode}:\n{log.read_text()[-3000:]}")
-        try:
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/readyz", timeout=2) as resp:
-                if resp.status == 200:
-                    return
-        except OSError:
-            pass
-        if time.monotonic() > deadline:
-            raise RuntimeError(f"gripdb serve was not ready within {START_TIMEOUT_S} s:\n{log.read_text()[-3000:]}")
-        time.sleep(0.5)
-
-
 def _upload_plate(port: int, key: str) -> None:
     """Part 1 for the fuzzer: a flat 120 × 80 mm plate of 192 triangles."""
     import requests
-
-    sys.path.insert(0, str(ROOT))
-    from tests.meshes import plate, stl_bytes
 
     resp = requests.post(f"http://127.0.0.1:{port}/v1/parts", headers={"X-API-Key": key}, timeout=60,
                          files={"file": ("plate.stl", stl_bytes(plate(120.0, 80.0, 10.0)), "application/octet-stream")},
                          data={"name": "fuzz plate", "units": "mm", "roughness_rz_um": "2.0", "mass_kg": "0.5"})
     if resp.status_code != 201 or resp.json()["id"] != 1:
         raise RuntimeError(f"the fuzzer's part was not stored as part 1: {resp.status_code} {resp.text[:500]}")
+
+
+def _run_schemathesis(backend: str, work: Path, port: int, key: str) -> int:
+    """Schemathesis' exit status against the server on ``port`` (1 when it ran out of time or a
+    phase did not run), after storing the fuzzer's part."""
+    _upload_plate(port, key)
+    command = [str(BIN / "schemathesis"), "--no-color", "--config-file", str(CONFIG),
+               "run", f"http://127.0.0.1:{port}/openapi.json",
+               "--checks", "all", "--exclude-checks", ",".join(EXCLUDED_CHECKS),
+               "--phases", "examples,coverage,fuzzing,stateful", "--max-examples", str(EXAMPLES),
+               "--seed", SEED, "--workers", "1", "--request-timeout", str(REQUEST_TIMEOUT_S),
+               "--max-response-time", str(MAX_RESPONSE_TIME_S),
+               "--header", f"X-API-Key: {key}",
+               "--report", "junit", "--report-dir", str(work / "report")]
+    print(f"fuzz[{backend}]: {EXAMPLES} cases per operation and phase against http://127.0.0.1:{port} "
+          f"(seed {SEED})", flush=True)
+    output = work / "schemathesis.log"
+    with open(output, "w") as out:
+        run = subprocess.Popen(command, cwd=work, stdout=out, stderr=subprocess.STDOUT, text=True)
+        try:
+            returncode = run.wait(timeout=TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            run.kill()
+            run.wait()
+            returncode = None
+    report = output.read_text()
+    print(report, flush=True)
+    if returncode is None:
+        print(f"fuzz[{backend}]: schemathesis did not finish within {TIMEOUT_S} s", file=sys.stderr)
+        return 1
+    skipped = [phase for phase in ("Coverage", "Fuzzing", "Stateful")
+               if not re.search(rf"^\s*(✅|❌) {phase}$", report, re.MULTILINE)]
+    if skipped:
+        print(f"fuzz[{backend}]: phases {', '.join(skipped)} did not run", file=sys.stderr)
+        return 1
+    return returncode
 
 
 def fuzz(backend: str, work: Path) -> int:
@@ -123,52 +135,10 @@ def fuzz(backend: str, work: Path) -> int:
         env["GRIPDB_DATABASE_URL"], drop = _pg_database()
     elif backend != "sqlite":
         raise ValueError(f"unknown backend {backend}")
-    port = _free_port()
-    log = work / "server.log"
-    with open(log, "wb") as out:
-        server = subprocess.Popen([str(BIN / "gripdb"), "serve", "--host", "127.0.0.1", "--port", str(port),
-                                   "--data-dir", str(work / "data")], stdout=out, stderr=subprocess.STDOUT,
-                                  env=env, cwd=work)
     try:
-        _wait_ready(port, server, log)
-        _upload_plate(port, key)
-        command = [str(BIN / "schemathesis"), "--no-color", "--config-file", str(CONFIG),
-                   "run", f"http://127.0.0.1:{port}/openapi.json",
-                   "--checks", "all", "--exclude-checks", ",".join(EXCLUDED_CHECKS),
-                   "--phases", "examples,coverage,fuzzing,stateful", "--max-examples", str(EXAMPLES),
-                   "--seed", SEED, "--workers", "1", "--request-timeout", str(REQUEST_TIMEOUT_S),
-                   "--max-response-time", str(MAX_RESPONSE_TIME_S),
-                   "--header", f"X-API-Key: {key}",
-                   "--report", "junit", "--report-dir", str(work / "report")]
-        print(f"fuzz[{backend}]: {EXAMPLES} cases per operation and phase against http://127.0.0.1:{port} "
-              f"(seed {SEED})", flush=True)
-        output = work / "schemathesis.log"
-        with open(output, "w") as out:
-            run = subprocess.Popen(command, cwd=work, stdout=out, stderr=subprocess.STDOUT, text=True)
-            try:
-                returncode = run.wait(timeout=TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                run.kill()
-                run.wait()
-                returncode = None
-        report = output.read_text()
-        print(report, flush=True)
-        if returncode is None:
-            print(f"fuzz[{backend}]: schemathesis did not finish within {TIMEOUT_S} s", file=sys.stderr)
-            return 1
-        skipped = [phase for phase in ("Coverage", "Fuzzing", "Stateful")
-                   if not re.search(rf"^\s*(✅|❌) {phase}$", report, re.MULTILINE)]
-        if skipped:
-            print(f"fuzz[{backend}]: phases {', '.join(skipped)} did not run", file=sys.stderr)
-            return 1
-        return returncode
+        with serve(work / "data", env=env, log=work / "server.log", cwd=work) as server:
+            return _run_schemathesis(backend, work, server.port, key)
     finally:
-        server.terminate()
-        try:
-            server.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait(timeout=30)
         if drop is not None:
             drop()
 

@@ -16,14 +16,13 @@ import argparse
 import http.client
 import json
 import os
-import shutil
-import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import threading
 import time
+
+from bench.server import clean_env, serve
 
 AIR = {"cup_count": 4, "dead_volume_cm3": 600.0, "leak_rate_mbar_s": 50.0, "leak_reference_volume_cm3": 150.0,
        "suction_flow_l_min": 60.0, "air_consumption_l_min": 120.0, "target_mbar": 600.0, "minimum_mbar": 500.0,
@@ -41,12 +40,6 @@ def grid_body(configurations: int = 9) -> dict:
             "target_mbar": {"start": 300.0, "stop": 800.0, "step": 10.0},
             "minimum_mbar": {"start": 100.0, "stop": 790.0, "step": 10.0},
             "process_time_s": 10.0, "suction_flow_l_min": 60.0, "air_consumption_l_min": 90.0, "max_vacuum_mbar": 850.0}
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _post(conn: http.client.HTTPConnection, path: str, payload: bytes, key: str = "") -> tuple[int, bytes]:
@@ -97,36 +90,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
 
-    data_dir = tempfile.mkdtemp(prefix="gripdb-bench-http-")
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("GRIPDB_")}
-    env["GRIPDB_DATA_DIR"] = data_dir
-    # the per-key compute limits would measure themselves, not the grid
-    env["GRIPDB_COMPUTE_RATE_PER_MIN"], env["GRIPDB_COMPUTE_CONCURRENCY"] = "1000000", "16"
-    server = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port),
-                               "--log-level", "warning"], env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
     rows = []
-    try:
-        deadline = time.monotonic() + 120
-        while True:
-            try:
-                conn = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
-                conn.request("GET", "/readyz")
-                if conn.getresponse().status == 200:
-                    break
-            except OSError:
-                pass
-            if time.monotonic() > deadline or server.poll() is not None:
-                raise SystemExit("the server did not start")
-            time.sleep(0.2)
+    # the per-key compute limits would measure themselves, not the grid
+    env = clean_env(GRIPDB_COMPUTE_RATE_PER_MIN="1000000", GRIPDB_COMPUTE_CONCURRENCY="16")
+    # a throw-away SQLite data directory
+    with tempfile.TemporaryDirectory(prefix="gripdb-bench-http-") as data_dir, \
+            serve(data_dir, env=env, log_level="warning") as server:
+        port = server.port
         # the answer must be the hand-checked one before anything is timed
         conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
         status, raw = _post(conn, "/v1/calculations/air-consumption", json.dumps(AIR).encode())
         answer = json.loads(raw)
         assert status == 200 and abs(answer["air_consumption_l"] - 2.0) < 1e-9, raw
-        with open(os.path.join(data_dir, "api-key")) as fh:       # written by the server's first start
-            key = fh.read().strip()
+        key = server.api_key()
         status, raw = _post(conn, "/v1/calculations/grid", json.dumps(grid_body()).encode(), key)
         assert status == 200, raw
         grid_cells = 10 * 51 * 70
@@ -136,14 +112,6 @@ def main(argv: list[str] | None = None) -> int:
         for c in args.concurrency:
             rows.append(drive(port, "/v1/calculations/air-consumption", AIR, c, args.seconds))
         rows.append(drive(port, "/v1/calculations/grid", grid_body(), 2, args.seconds, key))
-    finally:
-        server.terminate()
-        try:
-            server.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait()
-        shutil.rmtree(data_dir, ignore_errors=True)       # the throw-away SQLite data directory
 
     print(f"gripdb serve, one uvicorn worker, loopback; nproc {os.cpu_count()}; client threads on the same machine")
     print(f"{'endpoint':40s} {'conc':>5s} {'requests':>9s} {'req/s':>9s} {'p50 ms':>8s} {'p99 ms':>8s} {'errors':>7s}")

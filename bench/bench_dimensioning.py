@@ -17,18 +17,12 @@ import argparse
 import json
 import os
 import platform
-import socket
-import subprocess
 import sys
 import tempfile
 import time
 import urllib.request
 
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from bench.server import clean_env, serve
 
 
 def _call(base: str, method: str, path: str, body=None, key=None, timeout=30):
@@ -55,25 +49,9 @@ def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--jobs", type=int, default=3, help="jobs for the recalculation throughput")
     args = parser.parse_args()
-    data_dir = tempfile.mkdtemp(prefix="gripdb-bench-")
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("GRIPDB_")}
-    env.update({"GRIPDB_DATA_DIR": data_dir, "GRIPDB_DASK_WORKERS": "2"})
-    server = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port),
-                               "--log-level", "warning"], env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 120
-        while True:
-            try:
-                _call(base, "GET", "/readyz")
-                break
-            except Exception:
-                if time.monotonic() > deadline or server.poll() is not None:
-                    raise SystemExit("the server did not start")
-                time.sleep(0.2)
-        key = open(os.path.join(data_dir, "api-key")).read().strip()
+    with tempfile.TemporaryDirectory(prefix="gripdb-bench-") as data_dir, \
+            serve(data_dir, env=clean_env(GRIPDB_DASK_WORKERS="2"), log_level="warning") as server:
+        base, key = server.url, server.api_key()
         part = _call(base, "GET", "/v1/parts")["items"][0]
         body = {"part_id": part["id"], "cup_counts": [3, 4, 5], "diameters_mm": [30.0, 40.0, 50.0],
                 "reference": {"cup_count": 3, "diameter_mm": 30.0, "target_mbar": 600.0},
@@ -95,9 +73,6 @@ def main() -> int:
             _wait(base, job_id)
         recalc_s = time.perf_counter() - t0
         n = len(rec["job_ids"])
-    finally:
-        server.terminate()
-        server.wait(30)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
     print(f"example part: {part['face_count']} faces; grid 51 × 70 (Δp × Δp_min) × 3 ejectors; "
           "9 configurations + reference, 8 variants")
