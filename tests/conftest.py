@@ -13,7 +13,7 @@ import os
 import uuid
 
 import pytest
-from sqlalchemy import create_engine, text
+from sqlalchemy import Table, create_engine, select, text
 
 from gripdb import migrate
 from gripdb.catalog import defaults
@@ -74,14 +74,48 @@ def wipe(engine) -> None:
             conn.execute(table.delete())
 
 
-@pytest.fixture
-def session_factory(engine):
-    """A clean database seeded with the default data set."""
+@pytest.fixture(scope="session")
+def default_rows(engine) -> list[tuple[Table, list[dict]]]:
+    """Every row the default data set's loader writes (rows, history, data-set version), table by
+    table in dependency order, as read back from a database it was loaded into once per backend.
+    ``load_defaults`` goes through the versioned write path row by row, 0.6–1.2 s on a loaded
+    2-core machine; writing its rows back in bulk takes milliseconds, for the hundreds of tests
+    that start from the default data set."""
     wipe(engine)
-    factory = make_session_factory(engine)
-    with factory() as session, session.begin():
+    with make_session_factory(engine)() as session, session.begin():
         defaults.load_defaults(session)
-    return factory
+    with engine.connect() as conn:
+        return [(table, [dict(row._mapping) for row in conn.execute(select(table))])
+                for table in Base.metadata.sorted_tables]
+
+
+def _restore(engine, tables: list[tuple[Table, list[dict]]]) -> None:
+    """Write ``tables``' rows, ids included, into an empty database. PostgreSQL's sequences do not
+    follow explicit ids: each is moved past the highest id written, so that the next row a test
+    adds gets a fresh one (a sequence never moves back, as ``wipe`` leaves it; after a migration
+    round trip it starts again at 1)."""
+    with engine.begin() as conn:
+        for table, rows in tables:
+            if rows:
+                conn.execute(table.insert(), rows)
+        if conn.dialect.name != "postgresql":
+            return
+        for table, rows in tables:
+            if rows and "id" in table.c and table.c.id.autoincrement in (True, "auto"):
+                sequence = conn.execute(text("SELECT pg_get_serial_sequence(:t, 'id')"), {"t": table.name}).scalar()
+                if sequence is not None:
+                    last, called = conn.execute(text(f"SELECT last_value, is_called FROM {sequence}")).one()
+                    highest = max(row["id"] for row in rows)
+                    if (last + 1 if called else last) <= highest:     # the id nextval would hand out
+                        conn.execute(text("SELECT setval(:s, :v)"), {"s": sequence, "v": highest})
+
+
+@pytest.fixture
+def session_factory(engine, default_rows):
+    """A clean database holding the default data set, as ``defaults.load_defaults`` writes it."""
+    wipe(engine)
+    _restore(engine, default_rows)
+    return make_session_factory(engine)
 
 
 @pytest.fixture
