@@ -19,6 +19,7 @@ import hashlib
 import io
 import multiprocessing
 import re
+import sys
 from typing import Any
 
 import numpy as np
@@ -385,6 +386,14 @@ def load_mesh_in_subprocess(data: bytes, file_type: str, units: str = "mm", max_
     if len(data) == 0:
         raise InvalidInput("the mesh file is empty", errors=[{"field": "file", "value": 0, "problem": "empty file"}])
     ctx = multiprocessing.get_context(start_method)
+    if start_method == "forkserver":
+        # The fork server imports this module (numpy) and the program's main module (which every
+        # child runs again as ``__mp_main__``, and whose imports are then already there) once,
+        # when it starts; each parse is then a fork of it (tens of ms) instead of an interpreter
+        # importing them (1.5–3 s a file on a loaded 2-core machine). The child still runs alone
+        # under its own RLIMIT_AS.
+        main_spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+        ctx.set_forkserver_preload(["__main__", *([main_spec.name] if main_spec else []), __name__])
     parent, child = ctx.Pipe(duplex=False)
     # typeshed types get_context(str) as BaseContext, which lacks Process; every concrete context it
     # returns (fork, forkserver, spawn) has it
