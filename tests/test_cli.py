@@ -1,4 +1,12 @@
-"""The ``gripdb`` command line on a fresh SQLite data directory."""
+"""The ``gripdb`` command line on a fresh SQLite data directory.
+
+The data and database commands run in this process through ``service.cli.main``, the function
+the console script calls, with the environment a fresh process gets (no ``GRIPDB_*`` but the data
+directory): a new interpreter importing the stack costs 2–4 s a command on a loaded 2-core
+machine, and these tests run thirty commands. The job commands (``dimension``, ``recalculate``),
+whose Dask workers are processes of their own, and one data command of
+:func:`test_upgrade_load_export_import` run as ``python -m service.cli`` processes.
+"""
 
 from __future__ import annotations
 
@@ -6,20 +14,51 @@ import os
 import subprocess
 import sys
 
+import pytest
 
-def run(args, data_dir, **kw):
+
+def run_process(args, data_dir):
+    """``python -m service.cli *args`` in a process of its own, with no ``GRIPDB_*`` setting of the
+    caller's but the data directory."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("GRIPDB_")} | {"GRIPDB_DATA_DIR": str(data_dir)}
     return subprocess.run([sys.executable, "-m", "service.cli", *args], env=env, capture_output=True, text=True,
-                          timeout=120, **kw)
+                          timeout=120)
 
 
-def test_upgrade_load_export_import(tmp_path):
+@pytest.fixture
+def run(monkeypatch, capsys):
+    """``run(args, data_dir)``: a data or database command run by ``service.cli.main`` in this
+    process with the environment :func:`run_process` gives, as a ``CompletedProcess`` (exit status,
+    stdout, stderr); an exception the command lets out fails the test as a traceback would."""
+    from gripdb.settings import get_settings
+    from service.cli import main
+
+    def run_in_process(args, data_dir):
+        for key in [k for k in os.environ if k.startswith("GRIPDB_")]:
+            monkeypatch.delenv(key)
+        monkeypatch.setenv("GRIPDB_DATA_DIR", str(data_dir))
+        get_settings.cache_clear()            # the settings are read once per process
+        capsys.readouterr()
+        try:
+            status = main(list(map(str, args)))
+        except SystemExit as exc:             # argparse's usage errors
+            status = exc.code
+        finally:
+            get_settings.cache_clear()
+        out = capsys.readouterr()
+        return subprocess.CompletedProcess(args, status, out.out, out.err)
+
+    yield run_in_process
+    get_settings.cache_clear()                # before monkeypatch gives the environment back
+
+
+def test_upgrade_load_export_import(tmp_path, run):
     data = tmp_path / "data"
     assert run(["db", "upgrade"], data).returncode == 0
     loaded = run(["data", "load-defaults"], data)
     assert loaded.returncode == 0, loaded.stderr
     assert run(["data", "load-defaults"], data).returncode == 1  # not on a non-empty catalogue
-    out = run(["data", "export", "ejectors"], data)
+    out = run_process(["data", "export", "ejectors"], data)       # the console entry, end to end
     assert out.returncode == 0 and out.stdout.count("\n") == 4 and "compact-1.5" in out.stdout
     csv_file = tmp_path / "ej.csv"
     csv_file.write_text("name,suction_flow_l_min,air_consumption_l_min,max_vacuum_mbar\nbig,200,300,900\n")
@@ -33,7 +72,7 @@ def test_upgrade_load_export_import(tmp_path):
     assert (data / "gripdb.sqlite3").exists()
 
 
-def test_a_cr_inside_a_text_survives_export_and_import(tmp_path):
+def test_a_cr_inside_a_text_survives_export_and_import(tmp_path, run):
     # The file was read with universal newlines: a CR quoted inside a description came back as LF.
     data = tmp_path / "data"
     assert run(["db", "upgrade"], data).returncode == 0
@@ -48,7 +87,7 @@ def test_a_cr_inside_a_text_survives_export_and_import(tmp_path):
     assert "'created': 0, 'updated': 0, 'unchanged': 1" in again.stdout, again.stdout
 
 
-def test_dimension_and_recalculate_from_the_command_line(tmp_path):
+def test_dimension_and_recalculate_from_the_command_line(tmp_path, run):
     import json
 
     from tests.meshes import plate, stl_bytes
@@ -56,24 +95,24 @@ def test_dimension_and_recalculate_from_the_command_line(tmp_path):
     data = tmp_path / "data"
     part = tmp_path / "plate.stl"
     part.write_bytes(stl_bytes(plate()))
-    out = run(["dimension", str(part), "--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:50",
+    out = run_process(["dimension", str(part), "--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:50",
                "--minimum-mbar", "100:750:50", "--process-time-s", "5", "--variants", "1", "--json",
                "--parallel", "1"], data)
     assert out.returncode == 0, out.stderr[-2000:]
     job = json.loads(out.stdout)
     assert job["status"] == "succeeded" and job["result"]["best"]["diameter_mm"] == 40.0
     assert "configurations" in out.stderr  # the progress bar
-    nothing = run(["recalculate", "--stale"], data)
+    nothing = run_process(["recalculate", "--stale"], data)
     assert nothing.returncode == 0 and "nothing to recalculate" in nothing.stdout
     # change the leakage rows of SAB 40 through a CSV import: the result becomes stale
     leak_csv = tmp_path / "leak.csv"
     leak_csv.write_text("gripper,rz_min_um,rz_max_um,leak_rate_mbar_s,reference_volume_cm3,source\n"
                         "SAB 40,0,4,13.0,85,lab\n")
     assert run(["data", "import", "leakage-rates", str(leak_csv)], data).returncode == 0
-    redone = run(["recalculate", "--stale", "--parallel", "1"], data)
+    redone = run_process(["recalculate", "--stale", "--parallel", "1"], data)
     assert redone.returncode == 0, redone.stderr[-2000:]
     assert "recalculated 1 job(s)" in redone.stdout and "1 succeeded" in redone.stdout
-    assert "nothing to recalculate" in run(["recalculate", "--stale"], data).stdout
+    assert "nothing to recalculate" in run_process(["recalculate", "--stale"], data).stdout
 
 
 def test_embedded_default_creates_and_keeps_one_api_key(tmp_path, capsys):
@@ -102,7 +141,7 @@ def test_placeholder_keys_are_refused():
         Settings(api_keys="changeme")
 
 
-def test_data_command_errors_are_one_line_and_exit_2(tmp_path):
+def test_data_command_errors_are_one_line_and_exit_2(tmp_path, run):
     # `data export foo` ended in a traceback of gripdb.errors.NotFound (exit 1); so did an
     # unknown table or a missing file in `data import`.
     data = tmp_path / "data"
@@ -121,7 +160,7 @@ def test_data_command_errors_are_one_line_and_exit_2(tmp_path):
     assert not (tmp_path / "out.csv").exists()
 
 
-def test_replace_import_with_cascade_and_a_stale_export_from_the_command_line(tmp_path):
+def test_replace_import_with_cascade_and_a_stale_export_from_the_command_line(tmp_path, run):
     data = tmp_path / "data"
     assert run(["data", "load-defaults"], data).returncode == 0
     export = run(["data", "export", "grippers"], data).stdout
@@ -192,7 +231,7 @@ def test_command_line_runs_leave_other_queued_jobs_to_their_process(tmp_path):
     part.write_bytes(stl_bytes(plate()))
     small = ["--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:100", "--minimum-mbar",
              "100:700:100", "--variants", "1", "--parallel", "1", "--json"]
-    first = run(["dimension", str(part), *small], data)
+    first = run_process(["dimension", str(part), *small], data)
     assert first.returncode == 0, first.stderr[-2000:]
     assert json.loads(first.stdout)["status"] == "succeeded"
     engine = make_engine(Settings(data_dir=data).resolved_database_url)
@@ -216,13 +255,13 @@ def test_command_line_runs_leave_other_queued_jobs_to_their_process(tmp_path):
 
     plate_b = tmp_path / "plate_b.stl"
     plate_b.write_bytes(stl_bytes(plate(width_mm=420.0)))
-    assert run(["dimension", str(plate_b), *small], data).returncode == 0
+    assert run_process(["dimension", str(plate_b), *small], data).returncode == 0
     assert status() == ("queued", 0)
-    left = run(["recalculate", "--all", "--parallel", "1"], data)
+    left = run_process(["recalculate", "--all", "--parallel", "1"], data)
     assert left.returncode == 0, left.stderr[-2000:]
     assert "recalculated 2 job(s)" in left.stdout and "left to the process running them" in left.stderr
     assert queued_id in left.stderr and status() == ("queued", 0)
-    resumed = run(["recalculate", "--stale", "--resume", "--parallel", "1"], data)
+    resumed = run_process(["recalculate", "--stale", "--resume", "--parallel", "1"], data)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert "recalculated 1 job(s)" in resumed.stdout and status()[0] == "succeeded"
     engine.dispose()
