@@ -219,16 +219,22 @@ class JobEngine:
         try:
             request, snapshot, pending = await asyncio.to_thread(self._prepare, job_id)
             if pending:
+                import dask
                 from distributed import as_completed
 
                 blob, mesh_npz = await asyncio.to_thread(self._geometry_input, snapshot["part"]["id"],
                                                          snapshot["geometry_params"])
                 client = await self.ensure_client()
-                # broadcast: a copy on every worker, so a killed worker does not lose the input
-                data = await client.scatter(blob if blob is not None else mesh_npz, broadcast=True)
-                args = (data, None) if blob is not None else (None, data)
-                geometry = client.submit(_geometry_task, *args, snapshot["geometry_params"],
-                                         key=f"geometry-{job_id}-{time.time_ns()}", retries=2)
+                # The input travels inside the geometry task, not scattered ahead: the scheduler
+                # keeps a task's arguments and runs it again when the worker holding its result
+                # dies, whereas scattered bytes lost with the one worker holding them are gone
+                # (a worker killed right after the scatter, before the broadcast had copied them,
+                # failed the job with "lost dependencies"). Sent once per job, so the warning
+                # about a large graph (the cached geometry of a big part is tens of MB) is moot.
+                with dask.config.set({"distributed.admin.large-graph-warning-threshold": "1 GiB"}):
+                    geometry = client.submit(_geometry_task, blob, None if blob is not None else mesh_npz,
+                                             snapshot["geometry_params"], key=f"geometry-{job_id}-{time.time_ns()}",
+                                             retries=2)
                 futures = {client.submit(_configuration_task, geometry, spec, retries=2,
                                          key=f"config-{job_id}-{task_id}-{time.time_ns()}"): task_id
                            for task_id, spec in pending}
