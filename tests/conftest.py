@@ -46,6 +46,27 @@ def _create_pg_database() -> tuple[str, callable]:
     return url, drop
 
 
+#: the backend of the tests marked ``one_backend``: PostgreSQL, the deployed topology's
+#: (docker-compose.yml), when it is selected
+ONE_BACKEND = "postgresql" if "postgresql" in BACKENDS else BACKENDS[0]
+
+
+def pytest_collection_modifyitems(config, items):
+    """A test marked ``one_backend`` runs against :data:`ONE_BACKEND` only; its runs against the
+    other backends are deselected (the summary counts them)."""
+    keep, drop = [], []
+    for item in items:
+        callspec = getattr(item, "callspec", None)
+        backend = callspec.params.get("database_url") if callspec else None
+        if item.get_closest_marker("one_backend") and backend not in (None, ONE_BACKEND):
+            drop.append(item)
+        else:
+            keep.append(item)
+    if drop:
+        config.hook.pytest_deselected(items=drop)
+        items[:] = keep
+
+
 @pytest.fixture(scope="session", params=BACKENDS)
 def database_url(request, tmp_path_factory):
     """A migrated, empty database of each backend, shared by the tests of this run."""

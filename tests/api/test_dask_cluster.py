@@ -106,6 +106,10 @@ def _comparable(job: dict) -> dict:
     return {k: v for k, v in job["result"].items() if k not in ("timings", "provenance")}
 
 
+# The subject is the Dask side (an external scheduler, a worker lost mid-placement); the job's
+# bookkeeping in the database is that of every job, which test_job_faults.py and
+# test_dimensionings_api.py run against both backends. PostgreSQL, as docker-compose.yml runs it.
+@pytest.mark.one_backend
 def test_a_worker_killed_mid_placement_changes_nothing_but_time(settings, engine, session_factory, cluster):
     from distributed import Client
 
