@@ -110,7 +110,7 @@ def default_rows(engine) -> list[tuple[Table, list[dict]]]:
                 for table in Base.metadata.sorted_tables]
 
 
-def _restore(engine, tables: list[tuple[Table, list[dict]]]) -> None:
+def restore_rows(engine, tables: list[tuple[Table, list[dict]]]) -> None:
     """Write ``tables``' rows, ids included, into an empty database. PostgreSQL's sequences do not
     follow explicit ids: each is moved past the highest id written, so that the next row a test
     adds gets a fresh one (a sequence never moves back, as ``wipe`` leaves it; after a migration
@@ -135,7 +135,7 @@ def _restore(engine, tables: list[tuple[Table, list[dict]]]) -> None:
 def session_factory(engine, default_rows):
     """A clean database holding the default data set, as ``defaults.load_defaults`` writes it."""
     wipe(engine)
-    _restore(engine, default_rows)
+    restore_rows(engine, default_rows)
     return make_session_factory(engine)
 
 

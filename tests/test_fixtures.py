@@ -8,7 +8,7 @@ from sqlalchemy import select
 from gripdb.catalog import defaults
 from gripdb.db import make_session_factory
 from gripdb.models import Base, Ejector
-from tests.conftest import _restore, wipe
+from tests.conftest import restore_rows, wipe
 
 
 def _contents(engine):
@@ -26,7 +26,7 @@ def test_the_default_data_set_written_back_reads_back_as_loaded(engine, session_
                                                               "ejectors", "surface_classes"}
     wipe(engine)
     assert all(not rows for _, rows in _contents(engine))
-    _restore(engine, loaded)
+    restore_rows(engine, loaded)
     assert _contents(engine) == loaded           # ids, versions, history and clock values alike
 
 
