@@ -101,6 +101,15 @@ def model_outputs() -> dict[str, Any]:
                                 "load": {"mass_kg": 4.0, "acceleration_m_s2": 10.0, "load_case": "I",
                                          "safety_factor": 2.0}},
                                EJECTORS, placed, None, mass_kg=4.0)
+    # the hoses' resistance and two hose sizes (docs/model.md §9), with the year of §10
+    with_hoses = compute.assemble({**request, "reference": None, "hose": _spec(3)["hose"],
+                                   "hose_inner_diameters_mm": [4.0, 8.0],
+                                   "operation": {"cycles_per_hour": 100.0, "hours_per_year": 2000.0, "grippers": 1,
+                                                 "air_specific_energy_kwh_per_m3": 0.11, "price_per_kwh": 0.3,
+                                                 "currency": "EUR", "co2_kg_per_kwh": None},
+                                   "load": {"mass_kg": 4.0, "acceleration_m_s2": 10.0, "load_case": "I",
+                                            "safety_factor": 2.0}},
+                                  EJECTORS, placed, None, mass_kg=4.0)
     # one explicit configuration through the calculation model, as the grid calculator computes it
     config = Configuration(areas_mm2=np.full(4, 706.858), ngoi=np.array([1.0, 0.9, 0.8, 1.0]),
                            positions_mm=np.array([[-60.0, -40.0], [55.0, -35.0], [50.0, 45.0], [-65.0, 30.0]]),
@@ -120,6 +129,7 @@ def model_outputs() -> dict[str, Any]:
                           minimum_mbar=np.arange(100.0, 826.0, 25.0), process_time_s=4.0, ambient_mbar=1013.25,
                           evacuation_factor=1.3)
     return _plain({"reference_mode": _answer(by_reference), "load_mode": _answer(by_load),
+                   "with_hoses": _answer(with_hoses) | {"per_year": with_hoses["best"]["per_year"]},
                    "explicit": {"required_minimum_mbar": need.required_minimum_mbar,
                                 "air_consumption_l": grid.air_consumption_l, "reason": grid.reason},
                    "explicit_curve": {"air_consumption_l": curve_grid.air_consumption_l, "reason": curve_grid.reason,

@@ -13,7 +13,7 @@ import os
 import uuid
 
 import pytest
-from sqlalchemy import create_engine, text
+from sqlalchemy import Table, create_engine, select, text
 
 from gripdb import migrate
 from gripdb.catalog import defaults
@@ -46,6 +46,27 @@ def _create_pg_database() -> tuple[str, callable]:
     return url, drop
 
 
+#: the backend of the tests marked ``one_backend``: PostgreSQL, the deployed topology's
+#: (docker-compose.yml), when it is selected
+ONE_BACKEND = "postgresql" if "postgresql" in BACKENDS else BACKENDS[0]
+
+
+def pytest_collection_modifyitems(config, items):
+    """A test marked ``one_backend`` runs against :data:`ONE_BACKEND` only; its runs against the
+    other backends are deselected (the summary counts them)."""
+    keep, drop = [], []
+    for item in items:
+        callspec = getattr(item, "callspec", None)
+        backend = callspec.params.get("database_url") if callspec else None
+        if item.get_closest_marker("one_backend") and backend not in (None, ONE_BACKEND):
+            drop.append(item)
+        else:
+            keep.append(item)
+    if drop:
+        config.hook.pytest_deselected(items=drop)
+        items[:] = keep
+
+
 @pytest.fixture(scope="session", params=BACKENDS)
 def database_url(request, tmp_path_factory):
     """A migrated, empty database of each backend, shared by the tests of this run."""
@@ -74,14 +95,48 @@ def wipe(engine) -> None:
             conn.execute(table.delete())
 
 
-@pytest.fixture
-def session_factory(engine):
-    """A clean database seeded with the default data set."""
+@pytest.fixture(scope="session")
+def default_rows(engine) -> list[tuple[Table, list[dict]]]:
+    """Every row the default data set's loader writes (rows, history, data-set version), table by
+    table in dependency order, as read back from a database it was loaded into once per backend.
+    ``load_defaults`` goes through the versioned write path row by row, 0.6–1.2 s on a loaded
+    2-core machine; writing its rows back in bulk takes milliseconds, for the hundreds of tests
+    that start from the default data set."""
     wipe(engine)
-    factory = make_session_factory(engine)
-    with factory() as session, session.begin():
+    with make_session_factory(engine)() as session, session.begin():
         defaults.load_defaults(session)
-    return factory
+    with engine.connect() as conn:
+        return [(table, [dict(row._mapping) for row in conn.execute(select(table))])
+                for table in Base.metadata.sorted_tables]
+
+
+def restore_rows(engine, tables: list[tuple[Table, list[dict]]]) -> None:
+    """Write ``tables``' rows, ids included, into an empty database. PostgreSQL's sequences do not
+    follow explicit ids: each is moved past the highest id written, so that the next row a test
+    adds gets a fresh one (a sequence never moves back, as ``wipe`` leaves it; after a migration
+    round trip it starts again at 1)."""
+    with engine.begin() as conn:
+        for table, rows in tables:
+            if rows:
+                conn.execute(table.insert(), rows)
+        if conn.dialect.name != "postgresql":
+            return
+        for table, rows in tables:
+            if rows and "id" in table.c and table.c.id.autoincrement in (True, "auto"):
+                sequence = conn.execute(text("SELECT pg_get_serial_sequence(:t, 'id')"), {"t": table.name}).scalar()
+                if sequence is not None:
+                    last, called = conn.execute(text(f"SELECT last_value, is_called FROM {sequence}")).one()
+                    highest = max(row["id"] for row in rows)
+                    if (last + 1 if called else last) <= highest:     # the id nextval would hand out
+                        conn.execute(text("SELECT setval(:s, :v)"), {"s": sequence, "v": highest})
+
+
+@pytest.fixture
+def session_factory(engine, default_rows):
+    """A clean database holding the default data set, as ``defaults.load_defaults`` writes it."""
+    wipe(engine)
+    restore_rows(engine, default_rows)
+    return make_session_factory(engine)
 
 
 @pytest.fixture

@@ -151,16 +151,35 @@ def _summary_line(result: dict[str, Any]) -> str:
     best = result.get("best")
     if not best:
         return "No feasible configuration: no (n, d, Δp, Δp_min) holds the part within the pressure grid."
+    hose = best.get("hose_inner_diameter_mm")
     parts = [f"best: n = {best['cup_count']} × d = {best['diameter_mm']:g} mm, "
-             f"ejector {best.get('ejector_name') or ''} (id {best['ejector_id']})",
+             f"ejector {best.get('ejector_name') or ''} (id {best['ejector_id']})"
+             + (f", hoses ⌀{hose:g} mm" if hose is not None else ""),
              f"Δp = {best['target_mbar']:g} mbar, Δp_min = {best['minimum_mbar']:g} mbar",
              f"C = {best['air_consumption_l']:.4g} l per cycle, ejector on {best['ejector_on_time_s']:.3g} s"]
+    if best.get("switching_frequency_hz") is not None:
+        parts.append(f"{best.get('pulses')} pulses at {best['switching_frequency_hz']:.2g} Hz")
     savings = result.get("savings") or {}
     for key, against in (("vs_reference_percent", "the reference"), ("vs_continuous_percent", "continuous suction")):
         pct = savings.get(key)
         if pct is not None:  # the reference is not a candidate, so the best may use more than it
             parts.append(f"{abs(pct):.0f} % {'less' if pct >= 0 else 'more'} than {against}")
-    return "; ".join(parts)
+    line = "; ".join(parts)
+    year = best.get("per_year")
+    if year:        # docs/model.md §10, the caller's operation
+        figures = [f"{year['air_m3']:.4g} m³ air", f"{year['energy_kwh']:.4g} kWh"]
+        if year.get("cost") is not None:
+            figures.append(f"{year['cost']:.4g} {year.get('currency') or ''}".rstrip())
+        if year.get("co2_kg") is not None:
+            figures.append(f"{year['co2_kg']:.4g} kg CO₂")
+        saved = (best.get("savings_per_year") or {}).get("vs_reference")
+        tail = ""
+        if saved:
+            tail = f" ({saved['energy_kwh']:.4g} kWh" + (
+                f", {saved['cost']:.4g} {saved.get('currency') or ''}".rstrip() if saved.get("cost") is not None
+                else "") + " a year less than the reference)"
+        line += "\nper year: " + ", ".join(figures) + tail
+    return line
 
 
 def _no_data(ax, text: str, *, blank: bool = False) -> None:
