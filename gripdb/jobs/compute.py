@@ -199,8 +199,11 @@ def hosed_configuration(config: dict[str, Any], request: dict[str, Any], inner_d
         leak = float(pneumatics.system_leak_rate_mbar_s(
             config["leak_rate_mbar_s"], dead_volume, cup_count=placed.cup_count,
             reference_volume_cm3=config["leak_reference_volume_cm3"], scaling=request.get("leak_scaling", "inverse")))
-    hoses = hose_model.hoses_from_layout(placed.positions_mm, inner_diameter_mm, distributor_position_mm=(0.0, 0.0),
-                                         extra_hose_length_mm=hose["extra_length_mm"])
+    hoses = None
+    if hose.get("resistance", True):        # off: the volume only, the paper's model
+        hoses = hose_model.hoses_from_layout(placed.positions_mm, inner_diameter_mm,
+                                             distributor_position_mm=(0.0, 0.0),
+                                             extra_hose_length_mm=hose["extra_length_mm"])
     return dataclasses.replace(placed, dead_volume_cm3=dead_volume, system_leak_rate_mbar_s=leak, hoses=hoses,
                                hose_inner_diameter_mm=inner_diameter_mm)
 

@@ -62,6 +62,8 @@ class HoseSpec(P.StrictInput):
     extra_length_mm: P.ExtraHoseLengthMm = P.EXTRA_HOSE_LENGTH_DEFAULT
     distributor_volume_cm3: P.DistributorVolumeCm3 = P.DISTRIBUTOR_VOLUME_DEFAULT
     fitting_volume_cm3: P.FittingVolumeCm3 = P.FITTING_VOLUME_DEFAULT
+    resistance: bool = Field(True, description="count the hoses' flow resistance (docs/model.md §9); false: "
+                                               "their volume only, the paper's model")
 
 
 class GASpec(P.StrictInput):

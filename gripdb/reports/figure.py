@@ -157,8 +157,10 @@ def _summary_line(result: dict[str, Any]) -> str:
              + (f", hoses ⌀{hose:g} mm" if hose is not None else ""),
              f"Δp = {best['target_mbar']:g} mbar, Δp_min = {best['minimum_mbar']:g} mbar",
              f"C = {best['air_consumption_l']:.4g} l per cycle, ejector on {best['ejector_on_time_s']:.3g} s"]
-    if best.get("switching_frequency_hz") is not None:
-        parts.append(f"{best.get('pulses')} pulses at {best['switching_frequency_hz']:.2g} Hz")
+    if best.get("pulses") == 0:
+        parts.append("no re-evacuation in the holding time")
+    elif best.get("switching_frequency_hz") is not None:
+        parts.append(f"{best.get('pulses')} re-evacuation pulses at {best['switching_frequency_hz']:.2g} Hz")
     savings = result.get("savings") or {}
     for key, against in (("vs_reference_percent", "the reference"), ("vs_continuous_percent", "continuous suction")):
         pct = savings.get(key)
