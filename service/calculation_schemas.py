@@ -126,6 +126,9 @@ class GridCell(Output):
     energy_wh: float | None = None
     pulses: int | None = Field(None, description="N_p at this cell, §8.4")
     switching_frequency_hz: float | None = Field(None, description="1/(t_L + t_R) at this cell (null: no leak)")
+    per_year: PerYear | None = Field(None, description="with operation: this cell over a year, §10")
+    savings_per_year: SavingsPerYear | None = Field(
+        None, description="with operation: against the reference's best cell and continuous suction, §10")
 
 
 class GridConfigurationResult(Output):

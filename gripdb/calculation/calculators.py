@@ -29,6 +29,7 @@ from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requi
 from gripdb.calculation.requests import (AirConsumptionRequest, CupSpec, GridConfiguration, GridPressureRange,
                                          GridRequest, HoldingForceRequest, InlineEjector)
 from gripdb.core.pneumatics.curve import EjectorCurve
+from gripdb.core.operation import Operation
 from gripdb.core.pneumatics import hoses as hose_model
 from gripdb.core.pneumatics.hoses import Hoses
 from gripdb.catalog.schemas import suction_area_mm2
@@ -443,6 +444,7 @@ class GridAnswer:
     process_time_s: float
     ambient_mbar: float
     evacuation_factor: float
+    operation: Operation | None = None
 
     def cell(self, best: pneumatics.BestCell | None) -> dict[str, Any] | None:
         """A best cell as the answer names it (configuration index -1 = the reference)."""
@@ -461,7 +463,13 @@ class GridAnswer:
                 "continuous_air_consumption_l": finite("continuous_air_consumption_l",
                                                        best.continuous_air_consumption_l),
                 "energy_wh": finite("energy_wh", energy), "pulses": valves["pulses"],
-                "switching_frequency_hz": valves["switching_frequency_hz"]}
+                "switching_frequency_hz": valves["switching_frequency_hz"],
+                "per_year": per_year(best.air_consumption_l, self.operation),
+                "savings_per_year": savings_per_year_of(
+                    best.air_consumption_l, self.operation,
+                    reference_air_per_cycle_l=None if self.reference_best is None or best is self.reference_best
+                    else self.reference_best.air_consumption_l,
+                    continuous_air_per_cycle_l=best.continuous_air_consumption_l)}
 
     def configuration(self, i: int) -> dict[str, Any]:
         """Row i's numbers and its [target][minimum] arrays (None where infeasible or undefined)."""
@@ -566,4 +574,4 @@ def grid(body: GridRequest, session: Session) -> GridAnswer:
                                                            percent(choice.savings_vs_continuous)),
                       air_specific_energy_kwh_per_m3=body.air_specific_energy_kwh_per_m3,
                       process_time_s=body.process_time_s, ambient_mbar=body.ambient_mbar,
-                      evacuation_factor=body.evacuation_factor)
+                      evacuation_factor=body.evacuation_factor, operation=operation_of(body.operation))

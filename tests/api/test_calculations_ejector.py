@@ -249,3 +249,22 @@ def test_operation_gives_the_year_by_hand(client):
     assert problem_fields(air(client, operation={**operation, "currency": "euro"})) == ["operation.currency"]
     assert problem_fields(air(client, operation={**operation, "hours_per_year": 9000.0})) == [
         "operation.hours_per_year"]
+
+
+def test_grid_calculator_counts_the_year_of_its_best_cell(client):
+    body = {"configurations": [{"cup_count": 1, "diameter_mm": 50.0, "leak_rate_mbar_s": 100.0,
+                                "leak_reference_volume_cm3": 1013.25, "dead_volume_cm3": 1013.25}],
+            "load": {"mass_kg": 1.0, "acceleration_m_s2": 0.0}, "process_time_s": 5.0,
+            "ejector_curve": CURVE, "air_consumption_l_min": 120.0,
+            "target_mbar": {"start": 500.0, "stop": 700.0, "step": 100.0},
+            "minimum_mbar": {"start": 400.0, "stop": 600.0, "step": 100.0},
+            "operation": {"cycles_per_hour": 60.0, "hours_per_year": 1000.0, "price_per_kwh": 0.5, "currency": "CHF"}}
+    out = client.post(f"{URL}/grid", json=body, headers=WRITE).json()
+    best = out["best"]
+    # 60 · 1000 = 60 000 cycles: C l a cycle → 60·C m³; · 0.11 kWh/m³; · 0.5 CHF/kWh
+    air_m3 = 60.0 * best["air_consumption_l"]
+    assert best["per_year"]["air_m3"] == pytest.approx(air_m3, rel=1e-12)
+    assert best["per_year"]["cost"] == pytest.approx(air_m3 * 0.11 * 0.5, rel=1e-12)
+    assert best["per_year"]["co2_kg"] is None and best["per_year"]["currency"] == "CHF"
+    assert best["savings_per_year"]["vs_continuous"]["air_m3"] == pytest.approx(
+        60.0 * (best["continuous_air_consumption_l"] - best["air_consumption_l"]), rel=1e-9)

@@ -57,16 +57,18 @@ def _same_cells(job_entry: dict, calculated: dict) -> None:
     assert calculated["required_minimum_mbar"] == pytest.approx(job_entry["required_minimum_mbar"], rel=1e-12)
 
 
-def test_load_mode_job_and_grid_calculator_agree(client, plate_part):
+@pytest.mark.parametrize("resistance", [True, False])
+def test_load_mode_job_and_grid_calculator_agree(client, plate_part, resistance):
+    # with the hoses' resistance (docs/model.md §9) and without it (the paper's model)
     body = job_body(plate_part, cup_counts=[3, 4], diameters_mm=[40.0], reference=None, load=LOAD,
-                    ejector_ids=[_first_ejector(client)], min_robustness=0.0)
+                    ejector_ids=[_first_ejector(client)], min_robustness=0.0, hose={"resistance": resistance})
     job = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])
     assert job["status"] == "succeeded", job["error"]
     entries = [e for e in job["result"]["configurations"] if e["feasible"]]
     assert len(entries) == 2
     grid = entries[0]["grid"]
     request = {"configurations": [_explicit(e) for e in entries], "load": LOAD, "distribution": "rigid",
-               "roughness_rz_um": 2.0, "process_time_s": body["process_time_s"], "hose_resistance": True,
+               "roughness_rz_um": 2.0, "process_time_s": body["process_time_s"], "hose_resistance": resistance,
                **_axes(grid)}
     resp = client.post("/v1/calculations/grid", json=request, headers=WRITE)
     assert resp.status_code == 200, resp.text
