@@ -113,12 +113,6 @@ HoseLengthMm = Annotated[float, Field(ge=0.0, le=1e5, description="hose length �
 #: Hose sizes one dimensioning may compare (each a dimension beside n, d and the ejector, §9.3).
 MAX_HOSE_SIZES = 8
 
-
-class Hose(StrictInput):
-    """One cup's hose to the distributor (docs/model.md §9.1): resistance and volume."""
-
-    inner_diameter_mm: HoseInnerDiameterMm
-    length_mm: HoseLengthMm
 HOSE_INNER_DIAMETER_DEFAULT = volume.DEFAULT_HOSE_INNER_DIAMETER_MM
 ExtraHoseLengthMm = Annotated[float, Field(ge=0.0, le=1e5)]
 EXTRA_HOSE_LENGTH_DEFAULT = volume.DEFAULT_EXTRA_HOSE_LENGTH_MM
@@ -126,6 +120,13 @@ DistributorVolumeCm3 = Annotated[float, Field(ge=0.0, le=1e5)]
 DISTRIBUTOR_VOLUME_DEFAULT = volume.DEFAULT_DISTRIBUTOR_VOLUME_CM3
 FittingVolumeCm3 = Annotated[float, Field(ge=0.0, le=1e4)]
 FITTING_VOLUME_DEFAULT = volume.DEFAULT_FITTING_VOLUME_CM3
+
+
+class Hose(StrictInput):
+    """One cup's hose to the distributor (docs/model.md §9.1): resistance and volume."""
+
+    inner_diameter_mm: HoseInnerDiameterMm
+    length_mm: HoseLengthMm
 
 # --- cups and loads ---------------------------------------------------------------------------
 CupDiameterMm = Annotated[float, Field(ge=0.1, le=2000.0)]
