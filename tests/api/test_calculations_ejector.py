@@ -268,3 +268,50 @@ def test_grid_calculator_counts_the_year_of_its_best_cell(client):
     assert best["per_year"]["co2_kg"] is None and best["per_year"]["currency"] == "CHF"
     assert best["savings_per_year"]["vs_continuous"]["air_m3"] == pytest.approx(
         60.0 * (best["continuous_air_consumption_l"] - best["air_consumption_l"]), rel=1e-9)
+
+
+def test_times_through_hoses_agree_with_quadrature_and_a_root_at_every_point(client):
+    """Issue 14's check: t_E and t_R with hoses against adaptive quadrature of §8.3 whose Q_eff comes
+    from a root of §9.2's flow balance (brentq on §9.1 as written) at every point, 1e-3 relative."""
+    import numpy as np
+    from scipy.integrate import quad
+    from scipy.optimize import brentq
+
+    rng = np.random.default_rng(14)
+    pa, checked = 1013.25, 0
+    for _ in range(6):
+        n = int(rng.integers(1, 5))
+        d = [float(rng.choice([3.0, 4.0, 6.0])) for _ in range(n)]
+        length = [float(rng.uniform(200.0, 2500.0)) for _ in range(n)]
+        volume = float(rng.uniform(100.0, 1500.0))
+        leak = float(rng.uniform(0.5, 20.0))                                     # per cup, at V_ref = 85
+        q = n * leak * 85.0 / P_N_NCM3                                           # Ncm³/s, §8.2
+
+        def q_eff(dp):
+            # the distributor vacuum t ≥ Δp where the hoses pass what the ejector sucks there
+            def balance(t):
+                supply = 60.0 * (1.0 - t / 900.0)
+                passed = sum(hose_flow_by_root(pa - dp, pa - t, di, li) if t > dp else 0.0 for di, li in zip(d, length))
+                return passed - supply
+            t = brentq(balance, dp, 900.0, xtol=1e-10) if balance(dp) < 0 else dp
+            return 60.0 * (1.0 - t / 900.0) * 1000.0 / 60.0                      # Ncm³/s
+
+        def time(lo, hi):
+            value, _ = quad(lambda dp: 1.0 / (q_eff(dp) - q), lo, hi, epsrel=1e-6, limit=200)
+            return volume / P_N_NCM3 * value
+
+        target = float(rng.uniform(300.0, 600.0))
+        minimum = target - float(rng.uniform(20.0, 150.0))
+        out = air(client, cup_count=n, dead_volume_cm3=volume, leak_rate_mbar_s=leak, leak_reference_volume_cm3=85.0,
+                  target_mbar=target, minimum_mbar=minimum, process_time_s=30.0, switching_time_s=None,
+                  hoses=[{"inner_diameter_mm": di, "length_mm": li} for di, li in zip(d, length)]).json()
+        if out["evacuation_time_s"] is None:                    # the hoses keep the target out of reach
+            assert out["reason"] == "leak_exceeds_suction"
+            continue
+        checked += 1
+        assert out["evacuation_time_s"] == pytest.approx(time(0.0, target), rel=1e-3)
+        assert out["reevacuation_time_s"] == pytest.approx(time(minimum, target), rel=1e-3)
+    assert checked >= 4
+
+
+P_N_NCM3 = 1013.25                    # mbar: V/p_n turns cm³ into Ncm³ per mbar
