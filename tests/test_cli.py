@@ -3,8 +3,8 @@
 The data and database commands run in this process through ``service.cli.main``, the function
 the console script calls, with the environment a fresh process gets (no ``GRIPDB_*`` but the data
 directory): a new interpreter importing the stack costs 2–4 s a command on a loaded 2-core
-machine, and these tests run thirty commands. The job commands (``dimension``, ``recalculate``),
-whose Dask workers are processes of their own, and one data command of
+machine, and these tests run thirty commands. The commands that run jobs (``dimension``,
+``recalculate``), whose Dask workers are processes of their own, and one data command of
 :func:`test_upgrade_load_export_import` run as ``python -m service.cli`` processes.
 """
 
@@ -102,7 +102,7 @@ def test_dimension_and_recalculate_from_the_command_line(tmp_path, run):
     job = json.loads(out.stdout)
     assert job["status"] == "succeeded" and job["result"]["best"]["diameter_mm"] == 40.0
     assert "configurations" in out.stderr  # the progress bar
-    nothing = run_process(["recalculate", "--stale"], data)
+    nothing = run(["recalculate", "--stale"], data)            # runs no job: no Dask worker
     assert nothing.returncode == 0 and "nothing to recalculate" in nothing.stdout
     # change the leakage rows of SAB 40 through a CSV import: the result becomes stale
     leak_csv = tmp_path / "leak.csv"
@@ -112,7 +112,7 @@ def test_dimension_and_recalculate_from_the_command_line(tmp_path, run):
     redone = run_process(["recalculate", "--stale", "--parallel", "1"], data)
     assert redone.returncode == 0, redone.stderr[-2000:]
     assert "recalculated 1 job(s)" in redone.stdout and "1 succeeded" in redone.stdout
-    assert "nothing to recalculate" in run_process(["recalculate", "--stale"], data).stdout
+    assert "nothing to recalculate" in run(["recalculate", "--stale"], data).stdout
 
 
 def test_embedded_default_creates_and_keeps_one_api_key(tmp_path, capsys):
