@@ -44,7 +44,10 @@ def plate_part(client):
 
 
 def test_job_end_to_end(client, plate_part):
-    resp = client.post("/v1/dimensionings", json=job_body(plate_part), headers=WRITE)
+    # the hoses' volume only (the paper's model of them): the cell below is checked by an independent
+    # implementation of §4/§8; the hoses' resistance (§9) is checked by
+    # test_hose_size_is_a_dimension_and_the_year_is_counted and tests/api/test_one_calculation.py
+    resp = client.post("/v1/dimensionings", json=job_body(plate_part, hose={"resistance": False}), headers=WRITE)
     assert resp.status_code == 202, resp.text
     assert resp.headers["Location"] == f"/v1/dimensionings/{resp.json()['id']}"
     job = wait_done(client, resp.json()["id"])
