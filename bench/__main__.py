@@ -2,7 +2,7 @@
 
 Names: ``grid``, ``curve_grid``, ``hoses``, ``calc_http``, ``geometry``, ``ga``, ``dimensioning``, ``csv_import``, ``limits``; groups:
 ``pneumatics``
-(grid + calc_http, the two of issue 3), ``all`` (everything, tens of minutes). Without a name:
+(grid + curve_grid + calc_http), ``all`` (everything, tens of minutes). Without a name:
 ``pneumatics``. Arguments after ``--`` go to each benchmark but ``dimensioning`` (e.g. ``-- --json``).
 """
 
