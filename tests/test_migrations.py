@@ -121,7 +121,7 @@ def test_0005_keeps_every_row_and_result_and_switches_the_new_rules_off(database
                 "INSERT INTO parts (id, name, sha256, file_type, units, size_bytes, face_count, vertex_count, "
                 "grip_side, summary, created_at) VALUES (7, 'door', :sha, 'stl', 'mm', 10, 1, 3, 'auto', '{}', "
                 ":now)"), {"sha": "ab" * 32, "now": "2026-12-12 10:00:00+00:00"})
-            # the jobs tables are the same at 0004 and at head, so the models' tables can write them
+            # the jobs tables at 0004 are head's but for progress_stage (0006), which these inserts leave out
             conn.execute(insert(Base.metadata.tables["dimensionings"]).values(
                 id="job-1", part_id=7, status="succeeded", request={"ejector_ids": None}, request_sha256="0" * 64,
                 revision=1, progress_done=1, progress_total=1, attempts=1))
@@ -131,7 +131,7 @@ def test_0005_keeps_every_row_and_result_and_switches_the_new_rules_off(database
     finally:
         old.dispose()
 
-    migrate.upgrade(database_url)
+    migrate.upgrade(database_url, "0005")
     new = make_engine(database_url)
     try:
         with new.connect() as conn:
@@ -170,6 +170,55 @@ def test_0005_keeps_every_row_and_result_and_switches_the_new_rules_off(database
             assert conn.execute(text("SELECT count(*) FROM row_revisions WHERE table_name = "
                                      "'ejectors'")).scalar_one() == 1     # the update's revision is kept
             assert conn.execute(Base.metadata.tables["dimensioning_results"].select()).one().result == result
+    finally:
+        old.dispose()
+    migrate.upgrade(database_url)
+    wipe(engine)
+
+
+def test_0006_adds_the_progress_stage_as_null_and_keeps_every_job(database_url, engine):
+    # A database at 0005 with a finished and a running job: the upgrade adds progress_stage as
+    # NULL (no stage was recorded) and changes nothing else; the engine then writes stages, and
+    # the downgrade drops the column and keeps the jobs.
+    from sqlalchemy import text
+
+    wipe(engine)
+    engine.dispose()
+    migrate.downgrade(database_url, "0005")
+    old = make_engine(database_url)
+    columns = "id, status, progress_done, progress_total, revision"
+    try:
+        assert "progress_stage" not in {c["name"] for c in inspect(old).get_columns("dimensionings")}
+        with old.begin() as conn:
+            conn.execute(text(
+                "INSERT INTO parts (id, name, sha256, file_type, units, size_bytes, face_count, vertex_count, "
+                "grip_side, summary, created_at) VALUES (7, 'door', :sha, 'stl', 'mm', 10, 1, 3, 'auto', '{}', "
+                ":now)"), {"sha": "ab" * 32, "now": "2026-12-12 10:00:00+00:00"})
+            for job_id, status, done in (("job-1", "succeeded", 4), ("job-2", "running", 1)):
+                conn.execute(text(
+                    "INSERT INTO dimensionings (id, part_id, status, request, request_sha256, revision, progress_done, "
+                    "progress_total, attempts, created_at) VALUES (:id, 7, :status, '{}', :sha, 1, :done, 4, 1, :now)"),
+                    {"id": job_id, "status": status, "done": done, "sha": "0" * 64, "now": "2026-12-12 10:00:00+00:00"})
+            before = _rows(conn, "dimensionings", columns)
+    finally:
+        old.dispose()
+
+    migrate.upgrade(database_url, "0006")
+    new = make_engine(database_url)
+    try:
+        with new.begin() as conn:
+            assert _rows(conn, "dimensionings", columns) == before
+            assert _rows(conn, "dimensionings", "progress_stage") == [(None,), (None,)]
+            conn.execute(text("UPDATE dimensionings SET progress_stage = 'placement' WHERE id = 'job-2'"))
+            assert conn.execute(text("SELECT version_num FROM alembic_version")).scalar_one() == "0006"
+    finally:
+        new.dispose()
+    migrate.downgrade(database_url, "0005")
+    old = make_engine(database_url)
+    try:
+        assert "progress_stage" not in {c["name"] for c in inspect(old).get_columns("dimensionings")}
+        with old.connect() as conn:
+            assert _rows(conn, "dimensionings", columns) == before
     finally:
         old.dispose()
     migrate.upgrade(database_url)

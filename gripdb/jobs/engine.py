@@ -23,7 +23,7 @@ from gripdb.errors import InvalidInput
 from gripdb.jobs import compute, service
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.base import utcnow
-from gripdb.models.jobs import JobStatus, TaskStatus
+from gripdb.models.jobs import JobStage, JobStatus, TaskStatus
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.core.geometry.pipeline import PartGeometry
 from gripdb.parts import geometry as part_geometry
@@ -156,8 +156,10 @@ class JobEngine:
                 if t.status == TaskStatus.DONE and (t.result or {}).get("code_version") != code_version():
                     t.status, t.result, t.seconds = TaskStatus.PENDING, None, None
             done = [t for t in tasks if t.status == TaskStatus.DONE]
+            # every configuration placed already (a resumed job): straight to the grid
+            stage = JobStage.GEOMETRY if len(done) < len(tasks) else JobStage.GRID
             service.mark(session, job, status=JobStatus.RUNNING, started_at=job.started_at or utcnow(),
-                         attempts=job.attempts + 1, progress_done=len(done))
+                         attempts=job.attempts + 1, progress_done=len(done), progress_stage=stage)
             pending = [(t.id, service.task_spec(job.request, snapshot, t)) for t in tasks if t.status != TaskStatus.DONE]
             return job.request, snapshot, pending
 
@@ -176,6 +178,12 @@ class JobEngine:
             part = parts.get_part(session, part_id)
             part_geometry.store_geometry_blob(session, part, GeometryParams.from_dict(geometry_params), blob)
 
+    def _mark_stage(self, job_id: str, stage: JobStage) -> None:
+        """Record the stage the job enters, in a transaction of its own so that the job resource
+        and its event stream (other sessions) see it while the stage runs."""
+        with self.session_factory() as session, session.begin():
+            service.mark(session, service.get_job(session, job_id), progress_stage=stage)
+
     def _store_task(self, task_id: int, result: dict[str, Any]) -> None:
         from gripdb.models import DimensioningTask
 
@@ -190,7 +198,9 @@ class JobEngine:
 
         from gripdb.models import DimensioningTask
 
-        with self.session_factory() as session, session.begin():
+        self._mark_stage(job_id, JobStage.GRID)
+        # read and computed without writing; nothing else writes a running job's tasks
+        with self.session_factory() as session:
             job = service.get_job(session, job_id)
             tasks = list(session.execute(select(DimensioningTask).where(
                 DimensioningTask.dimensioning_id == job.id, DimensioningTask.revision == job.revision)
@@ -205,7 +215,11 @@ class JobEngine:
                                  "assemble_s": time.perf_counter() - t0,
                                  "configuration_s": {f"{t.role}:{t.cup_count}x{t.gripper_id}": t.seconds
                                                      for t in tasks}}
-            prov = service.provenance(snapshot, job, [t.result.get("code_version") or "unknown" for t in tasks])
+            task_code_versions = [t.result.get("code_version") or "unknown" for t in tasks]
+        self._mark_stage(job_id, JobStage.REPORT)
+        with self.session_factory() as session, session.begin():
+            job = service.get_job(session, job_id)
+            prov = service.provenance(snapshot, job, task_code_versions)
             service.store_result(session, job, result, prov)
             service.mark(session, job, status=JobStatus.SUCCEEDED, finished_at=utcnow(), progress_done=job.progress_total)
 
@@ -235,7 +249,13 @@ class JobEngine:
                 # the client's own loop: without it as_completed follows the process's default
                 # client, and another client opened and closed in this process (a diagnostic, a
                 # test's observer) would leave every running job waiting for ever
-                async for future in as_completed(list(futures), loop=client.loop):
+                async for future in as_completed([geometry, *futures], loop=client.loop):
+                    if future.key == geometry.key:
+                        if future.status != "finished":
+                            await future        # raises the geometry's error (its result is not fetched)
+                        # the placements start once the geometry is there
+                        await asyncio.to_thread(self._mark_stage, job_id, JobStage.PLACEMENT)
+                        continue
                     result = await future
                     await asyncio.to_thread(self._store_task, futures[future], result)
                 if blob is None:

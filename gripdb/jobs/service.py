@@ -19,7 +19,7 @@ from gripdb.catalog.rows import dataset_version
 from gripdb.catalog.schemas import suction_area_mm2
 from gripdb.core import pneumatics
 from gripdb.core.geometry.params import GeometryParams
-from gripdb.errors import InvalidInput, NotFound
+from gripdb.errors import Conflict, InvalidInput, NotFound
 from gripdb.core.pneumatics import DEFAULT_LEAK_REFERENCE_VOLUME_CM3
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.jobs import UNFINISHED, JobStatus, TaskStatus
@@ -197,6 +197,11 @@ def create_job(session: Session, request: DimensioningRequest, idempotency_key: 
     return job, True
 
 
+#: how long a client polling an unfinished job is asked to wait between reads (``Retry-After``,
+#: seconds): one configuration's placement takes seconds, a whole job tens of seconds to minutes
+POLL_AFTER_S = 2
+
+
 def get_job(session: Session, job_id: str) -> Dimensioning:
     job = session.get(Dimensioning, job_id)
     if job is None:
@@ -207,6 +212,21 @@ def get_job(session: Session, job_id: str) -> Dimensioning:
 def current_result(session: Session, job: Dimensioning) -> DimensioningResult | None:
     return session.execute(select(DimensioningResult).where(DimensioningResult.dimensioning_id == job.id)
                            .order_by(DimensioningResult.revision.desc())).scalars().first()
+
+
+def finished_result(session: Session, job_id: str, what: str = "a report") -> tuple[Dimensioning, DimensioningResult]:
+    """(job, its current result row); :class:`NotFound` for an unknown job, :class:`Conflict`
+    while it has no result (with :data:`POLL_AFTER_S` while it may still get one). ``what`` names
+    what needs the result, in the message."""
+    job = get_job(session, job_id)
+    row = current_result(session, job)
+    if row is None:
+        detail = f"dimensioning {job_id} is not finished (status {job.status}); {what} needs its result"
+        if job.status == JobStatus.FAILED:
+            detail = f"dimensioning {job_id} failed without a result: {job.error or 'no error recorded'}"
+        raise Conflict(detail, errors=[{"field": "job_id", "value": job_id, "problem": f"status {job.status}"}],
+                       retry_after_s=POLL_AFTER_S if job.status in UNFINISHED else None)
+    return job, row
 
 
 def results(session: Session, job: Dimensioning) -> list[DimensioningResult]:
@@ -381,6 +401,7 @@ def start_revision(session: Session, job: Dimensioning) -> None:
     job.status = JobStatus.QUEUED
     job.error = None
     job.progress_done = 0
+    job.progress_stage = None
     job.finished_at = None
     session.flush()
 

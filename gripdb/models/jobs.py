@@ -27,6 +27,25 @@ UNFINISHED = (JobStatus.QUEUED, JobStatus.RUNNING)
 FINISHED = (JobStatus.SUCCEEDED, JobStatus.FAILED)
 
 
+class JobStage(StrEnum):
+    """What a running job is doing, in the order a job passes through them (stored as the string;
+    NULL before the job first starts, and on jobs finished before stages were recorded):
+
+    - ``geometry``: the part's geometry is analysed (or read from the geometry cache);
+    - ``placement``: the configurations are placed, ``progress_done`` of ``progress_total``;
+    - ``grid``: the pressure grid of every configuration × ejector is evaluated and the best cell
+      chosen (docs/model.md §4–5);
+    - ``report``: the answer the reports are drawn from (result and provenance) is written.
+
+    A finished job keeps the last stage it entered: ``report`` when it succeeded, the stage it
+    failed in otherwise."""
+
+    GEOMETRY = "geometry"
+    PLACEMENT = "placement"
+    GRID = "grid"
+    REPORT = "report"
+
+
 class TaskStatus(StrEnum):
     """A configuration task of a job: to be placed, or placed (its result stored)."""
 
@@ -46,6 +65,8 @@ class Dimensioning(Base):
     revision: Mapped[int] = mapped_column(Integer, default=1)
     progress_done: Mapped[int] = mapped_column(Integer, default=0)
     progress_total: Mapped[int] = mapped_column(Integer, default=0)
+    #: the :class:`JobStage` the current revision is in (or ended in); NULL before it starts
+    progress_stage: Mapped[str | None] = mapped_column(String(16), nullable=True)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
     #: the data the current revision computes from (row values and versions), fixed when the
     #: revision first starts so that a resumed run finishes with what its first tasks used

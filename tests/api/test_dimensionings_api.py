@@ -49,7 +49,7 @@ def test_job_end_to_end(client, plate_part):
     assert resp.headers["Location"] == f"/v1/dimensionings/{resp.json()['id']}"
     job = wait_done(client, resp.json()["id"])
     assert job["status"] == "succeeded", job["error"]
-    assert job["progress"] == {"done": 5, "total": 5}
+    assert job["progress"] == {"done": 5, "total": 5, "stage": "report"}
     result = job["result"]
     best = result["best"]
     # the best is the least air consumption over every feasible cell of every returned grid
