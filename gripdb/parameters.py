@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+from pydantic.json_schema import SkipJsonSchema
 
 from gripdb.core import volume
 from gripdb.core.geometry.params import GeometryParams
@@ -28,6 +29,13 @@ from gripdb.core.pneumatics import DEFAULT_AMBIENT_MBAR, DEFAULT_EVACUATION_FACT
 
 #: Largest value of a signed 32-bit integer column: ids beyond it are a 422, not an overflow.
 DB_INT_MAX = 2**31 - 1
+
+
+#: The ``None`` of an optional enum field whose null means "the default" (``Distribution | Omitted``):
+#: the OpenAPI document declares the enum alone, an optional field, not anyOf [enum, null], which
+#: client generators turn into a class of its own (``…Type0``) per field. Null is still accepted,
+#: and leaving the field out says the same.
+Omitted = SkipJsonSchema[None]
 
 
 class StrictInput(BaseModel):
@@ -168,7 +176,7 @@ class GeometryOptions(StrictInput):
     """Geometry parameters a request may set (docs/model.md §6.4–6.5); unset ones are the part's
     (grip side) or the pipeline's defaults."""
 
-    grip_side: GripSide | None = Field(None, description="default: the part's")
+    grip_side: GripSide | Omitted = Field(None, description="default: the part's")
     tilt_limit_deg: TiltLimitDeg | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.tilt_limit_deg:g}°")
     edge_margin_mm: MarginMm | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.edge_margin_mm:g} mm")
     tolerance_zone_mm: MarginMm | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.tolerance_zone_mm:g} mm")

@@ -10,6 +10,7 @@ import logging
 from contextlib import asynccontextmanager
 
 from fastapi import Depends, FastAPI, Request
+from pydantic import Field
 from fastapi.middleware.cors import CORSMiddleware
 from sqlalchemy import Engine, text
 
@@ -22,6 +23,7 @@ from service.http import if_match_required_openapi
 from service.limits import BodySizeLimit
 from service.policy import PolicyDep, install_policy, policy_openapi
 from service.problems import install_problem_handlers, problem, problem_openapi, problem_responses
+from service.schemas import Output
 
 log = logging.getLogger("gripdb.service")
 
@@ -33,6 +35,16 @@ ROUTER_MODULES = (
     "service.routers.dimensionings",
     "service.routers.reports",
 )
+
+class Health(Output):
+    status: str
+    version: str
+
+
+class Readiness(Output):
+    status: str
+    database: str = Field(description="the database's dialect: sqlite or postgresql")
+
 
 TAGS = [
     {"name": "grippers", "description": "Suction cups and their dimensions"},
@@ -99,12 +111,13 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
                            expose_headers=["ETag", "Location", "Gripdb-Stale", "X-Total-Count", "Retry-After",
                                            "Content-Disposition"])
 
-    @app.get("/healthz", operation_id="get_health", tags=["health"], summary="The process is up")
-    def healthz() -> dict:
-        return {"status": "ok", "version": __version__}
+    @app.get("/healthz", operation_id="get_health", tags=["health"], summary="The process is up",
+             response_model=Health)
+    def healthz():
+        return Health(status="ok", version=__version__)
 
     @app.get("/readyz", operation_id="get_readiness", tags=["health"], summary="The database is reachable",
-             responses=problem_responses(503))
+             response_model=Readiness, responses=problem_responses(503))
     def readyz(request: Request):
         try:
             with request.app.state.engine.connect() as conn:
@@ -113,7 +126,7 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
             log.warning("readiness check failed: %s", exc)
             return problem(503, "Not ready", "the database is not reachable", slug="not-ready",
                            headers={"Retry-After": "5"})
-        return {"status": "ready", "database": request.app.state.engine.dialect.name}
+        return Readiness(status="ready", database=request.app.state.engine.dialect.name)
 
     default_openapi = app.openapi
 

@@ -1,8 +1,10 @@
-"""Small HTTP helpers shared by the routers: ETags, If-Match, content negotiation."""
+"""Small HTTP helpers shared by the routers: ETags, If-Match, content negotiation, and how the
+OpenAPI document declares response headers and binary bodies."""
 
 from __future__ import annotations
 
 import re
+from typing import Any
 
 from fastapi import Request
 
@@ -24,6 +26,44 @@ def if_match_required_openapi(schema: dict) -> dict:
                     param["required"] = True
                     param["schema"] = {"type": "string", "title": "If-Match"}
     return schema
+
+
+#: every response header the service sends, as the OpenAPI document declares it (one place; the
+#: routes name the ones they send with :func:`headers_doc`)
+RESPONSE_HEADERS: dict[str, dict[str, Any]] = {
+    "ETag": {"description": 'the version read, e.g. "v3" (a strong validator: send it back in If-Match to write). '
+                            "A response with an ETag is never gzip-encoded, so the tag names one representation",
+             "schema": {"type": "string"}},
+    "Location": {"description": "the created or queued resource", "schema": {"type": "string"}},
+    "Gripdb-Stale": {"description": "true when data the result was computed from changed since (see the job's "
+                                    "stale_reasons)", "schema": {"type": "string", "enum": ["true", "false"]}},
+    "X-Total-Count": {"description": "rows in the CSV export (with text/csv)", "schema": {"type": "integer"}},
+    "Retry-After": {"description": "seconds to wait before asking again", "schema": {"type": "integer"}},
+    "Content-Disposition": {"description": 'attachment; filename="…" (the file name to save it under)',
+                            "schema": {"type": "string"}},
+}
+
+
+def headers_doc(*names: str, when: str | None = None) -> dict[str, Any]:
+    """The ``headers`` of an OpenAPI response: the named :data:`RESPONSE_HEADERS`; ``when`` says
+    in words when they are sent, if not always."""
+    out = {}
+    for name in names:
+        doc = dict(RESPONSE_HEADERS[name])
+        if when:
+            doc["description"] = f"{doc['description']} ({when})"
+        out[name] = doc
+    return {"headers": out}
+
+
+#: the schema of a body that is a file, not JSON: client generators read ``format: binary`` as
+#: bytes (and a body without a schema as nothing at all)
+BINARY = {"type": "string", "format": "binary"}
+
+
+def binary_content(*media_types: str) -> dict[str, Any]:
+    """The ``content`` of an OpenAPI response or request body that is a file of ``media_types``."""
+    return {"content": {m: {"schema": dict(BINARY)} for m in media_types}}
 
 
 def etag(version: int) -> str:

@@ -33,7 +33,7 @@ from fastapi.routing import APIRoute
 from gripdb.auth import key_matches
 from gripdb.errors import Forbidden, Unauthorized
 from service.limits import ComputeLimiter, LimitExceeded
-from service.problems import PROBLEM_SCHEMA, problem
+from service.problems import problem, problem_response
 
 API_KEY_HEADER = "X-API-Key"
 #: name of the security scheme in the OpenAPI document (the one ``service.deps`` declares)
@@ -108,6 +108,10 @@ POLICY: dict[tuple[str, str], RoutePolicy] = {
     ("GET", "/v1/dimensionings"): OPEN,
     ("GET", "/v1/dimensionings/{job_id}"): OPEN,
     ("GET", "/v1/dimensionings/{job_id}/results"): OPEN,
+    ("GET", "/v1/dimensionings/{job_id}/configurations/{index}/grid"): OPEN,
+    ("GET", "/v1/dimensionings/{job_id}/reference-configurations/{index}/grid"): OPEN,
+    # a read of the job's row twice a second while the stream lasts (a session per read, none held)
+    ("GET", "/v1/dimensionings/{job_id}/events"): OPEN,
     ("GET", "/v1/dimensionings/{job_id}/report.svg"): OPEN,
     ("GET", "/v1/dimensionings/{job_id}/report.png"): OPEN,
     ("GET", "/v1/dimensionings/{job_id}/layout.glb"): OPEN,
@@ -205,13 +209,11 @@ def policy_openapi(schema: dict[str, Any]) -> dict[str, Any]:
             else:
                 operation["security"] = [{SECURITY_SCHEME: []}]
             if policy.key != "none" or policy.compute_if_query:
-                for code in ("401", "403"):
-                    responses.setdefault(code, {"description": "Problem", **PROBLEM_SCHEMA})
+                for code in (401, 403):
+                    responses.setdefault(str(code), problem_response(code))
             if policy.limited:
-                responses.setdefault("429", {"description": "Problem: a rate or concurrency limit; see Retry-After",
-                                             "headers": {"Retry-After": {"schema": {"type": "integer"},
-                                                                         "description": "seconds"}},
-                                             **PROBLEM_SCHEMA})
+                responses.setdefault("429", problem_response(429, "Problem: a rate or concurrency limit; see "
+                                                                  "Retry-After"))
     return schema
 
 

@@ -14,6 +14,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gripdb.db import is_lock_timeout
@@ -25,23 +26,46 @@ PROBLEM_JSON = "application/problem+json"
 TYPE_BASE = "https://gripdb.dev/problems/"
 log = logging.getLogger("gripdb.service")
 
-PROBLEM_SCHEMA = {
-    "content": {
-        PROBLEM_JSON: {
-            "schema": {
-                "type": "object",
-                "properties": {
-                    "type": {"type": "string"},
-                    "title": {"type": "string"},
-                    "status": {"type": "integer"},
-                    "detail": {"type": "string"},
-                    "instance": {"type": "string"},
-                    "errors": {"type": "array", "items": {"type": "object"}},
-                },
-                "required": ["type", "title", "status"],
-            }
-        }
-    }
+
+
+class ProblemError(BaseModel):
+    """One thing wrong with a request: which field (a dotted path into the body, ``load.mass_kg``,
+    ``cup_counts.2``, or a query, path or header name), the value given, what is wrong with it in
+    words, and the limit it broke. Entries may carry more (``code``: pydantic's error type;
+    ``stored``: the stored value a 409 compares with)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    field: str
+    value: Any = Field(None, description="the value given, as sent (absent when the field is missing)")
+    problem: str | None = Field(None, description="what is wrong, in words")
+    limit: Any = Field(None, description='the bound broken: an object naming it ({"ge": 0}, {"max_bytes": …}, '
+                                         '{"allowed": […]}) or a number')
+    code: str | None = Field(None, description="the validator's error type (json_invalid, greater_than_equal, …)")
+
+
+class Problem(BaseModel):
+    """An RFC 9457 problem document: every 4xx and 5xx answer of the service."""
+
+    model_config = ConfigDict(extra="allow")
+
+    type: str = Field(description=f"URI of the problem kind, {TYPE_BASE}<slug>")
+    title: str
+    status: int
+    detail: str = Field(description="what happened, for a person")
+    instance: str | None = Field(None, description="the request path")
+    errors: list[ProblemError] = Field(default_factory=list, description="one entry per offending field")
+
+
+#: the problem document's component name, referenced by every error response of the document
+PROBLEM_REF = {"$ref": "#/components/schemas/Problem"}
+PROBLEM_SCHEMA = {"content": {PROBLEM_JSON: {"schema": PROBLEM_REF}}}
+#: headers a problem of some statuses carries (the challenge of a 401, the wait of a 429 or 503)
+PROBLEM_HEADERS = {
+    401: {"WWW-Authenticate": {"description": "ApiKey (send the key in X-API-Key)", "schema": {"type": "string"}}},
+    429: {"Retry-After": {"description": "seconds until a request of this key is accepted again",
+                          "schema": {"type": "integer"}}},
+    503: {"Retry-After": {"description": "seconds to wait before retrying", "schema": {"type": "integer"}}},
 }
 
 
@@ -98,13 +122,18 @@ def allowed_methods(app: FastAPI, scope: dict[str, Any]) -> list[str]:
 
 def problem_openapi(schema: dict[str, Any]) -> dict[str, Any]:
     """The OpenAPI document as the service behaves: every 422 is a problem document (FastAPI
-    declares its own ``HTTPValidationError`` JSON, which this service never sends)."""
+    declares its own ``HTTPValidationError`` JSON, which this service never sends), and every
+    problem response refers to the one ``Problem`` component (a client generator made a class of
+    each inlined copy: 480 of 582)."""
     for operations in schema.get("paths", {}).values():
         for operation in operations.values():
             responses = operation.get("responses", {})
             if "422" in responses and PROBLEM_JSON not in responses["422"].get("content", {}):
                 responses["422"] = {"description": "Problem: the request failed validation", **PROBLEM_SCHEMA}
-    components = schema.get("components", {}).get("schemas", {})
+    components = schema.setdefault("components", {}).setdefault("schemas", {})
+    definitions = Problem.model_json_schema(ref_template="#/components/schemas/{model}")
+    components.update(definitions.pop("$defs", {}))
+    components["Problem"] = definitions
     text = str(schema.get("paths", {}))
     for name in ("HTTPValidationError", "ValidationError"):
         if name in components and f"#/components/schemas/{name}" not in text:
@@ -112,9 +141,16 @@ def problem_openapi(schema: dict[str, Any]) -> dict[str, Any]:
     return schema
 
 
+def problem_response(code: int, description: str = "Problem") -> dict[str, Any]:
+    """The OpenAPI response of a problem with status ``code``: the ``Problem`` component and the
+    headers that status carries."""
+    headers = PROBLEM_HEADERS.get(code)
+    return {"description": description, **PROBLEM_SCHEMA, **({"headers": headers} if headers else {})}
+
+
 def problem_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     """``responses=`` entries for a route, so the OpenAPI document declares its problems."""
-    return {code: {"description": "Problem", **PROBLEM_SCHEMA} for code in codes}
+    return {code: problem_response(code) for code in codes}
 
 
 def problem(status: int, title: str, detail: str, *, slug: str, instance: str | None = None,

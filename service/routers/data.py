@@ -2,13 +2,16 @@
 six tables share one code path (list/get/create/replace/patch/delete/versions/CSV), and an
 ejector's whole curve (``/v1/ejectors/{id}/curve``)."""
 
+import datetime as dt
 import inspect
-from typing import Annotated, Any, Literal, Optional
+from enum import StrEnum
+from typing import Annotated, Any, Optional
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
-from pydantic import BaseModel, create_model
+from pydantic import BaseModel, Field, create_model
+from pydantic.json_schema import SkipJsonSchema
 
 from gripdb.catalog import csv_io, curves
 from gripdb.catalog import rows as catalog
@@ -17,21 +20,40 @@ from gripdb.parameters import DB_INT_MAX
 from gripdb.catalog.tables import EJECTORS, TABLES, TableSpec
 from gripdb.errors import InvalidInput, UnsupportedMediaType
 from service.deps import IfMatch, SessionDep, WriteKey
-from service.http import check_if_match, etag, expected_version, media_charset, media_type, wants_csv
+from service.http import (binary_content, check_if_match, etag, expected_version, headers_doc, media_charset,
+                          media_type, wants_csv)
 from service.problems import problem_responses
 from service.schemas import Offset, Output, Page, RowIdPath
 
 router = APIRouter()
 
-CSV_CONTENT = {"text/csv": {"schema": {"type": "string"}}}
+#: a CSV export or import: the file, not JSON (a client generator reads it as bytes)
+CSV_CONTENT = binary_content("text/csv")["content"]
+class ExportFormat(StrEnum):
+    """A listing as JSON (one page) or CSV (every row matching the filters)."""
+
+    JSON = "json"
+    CSV = "csv"
+
+
+class ImportMode(StrEnum):
+    """``upsert``: rows matched by their natural key are updated, the others created; ``replace``:
+    also deletes the rows the file does not have."""
+
+    UPSERT = "upsert"
+    REPLACE = "replace"
+
+
+#: a single row's answer: its ETag, the version an If-Match of a write names
+_ROW = {200: headers_doc("ETag")}
 
 
 class Revision(Output):
     version: int
     operation: str
-    content: dict[str, Any]
+    content: dict[str, Any] = Field(description="the row's fields as they were after this operation")
     dataset_version: int
-    changed_at: Any
+    changed_at: dt.datetime
 
 
 class ImportSummary(Output):
@@ -44,10 +66,15 @@ class ImportSummary(Output):
     dataset_version: int
 
 
+class TableVersions(Output):
+    rows: int
+    row_versions: dict[str, int] = Field(description="row id → row version")
+
+
 class DatasetInfo(Output):
     version: int
     content_sha256: str
-    tables: dict[str, Any]
+    tables: dict[str, TableVersions]
 
 
 def _filter_dependency(spec: TableSpec):
@@ -85,12 +112,16 @@ def _add_table_routes(spec: TableSpec) -> None:
         return catalog.output(session, spec, row)
 
     @router.get(base, operation_id=f"list_{plural}", tags=[tag], response_model=ListOut,
-                summary=f"List {spec.name}", responses={200: {"content": CSV_CONTENT}, **problem_responses(422)},
+                summary=f"List {spec.name}",
+                responses={200: {"content": CSV_CONTENT, **headers_doc("X-Total-Count", "Content-Disposition",
+                                                                       when="with text/csv")},
+                           **problem_responses(422)},
                 description="JSON: one page (`limit`, `offset`). CSV (`format=csv` or `Accept: text/csv`): every "
                             "row matching the filters, streamed; `limit` and `offset` are refused with it.")
     def list_rows(request: Request, session: SessionDep, filters: Annotated[dict, Depends(filter_dep)],
                   limit: Annotated[int, Query(ge=1, le=1000)] = 100, offset: Offset = 0,
-                  format: Annotated[Optional[Literal["json", "csv"]], Query()] = None):
+                  format: Annotated[ExportFormat | SkipJsonSchema[None],
+                                    Query(description="default: by Accept (text/csv), else json")] = None):
         if wants_csv(request, format):
             return _csv_export(request, filters)
         rows, total = catalog.list_rows(session, spec, filters, limit, offset)
@@ -129,26 +160,28 @@ def _add_table_routes(spec: TableSpec) -> None:
                                           "Content-Disposition": f'attachment; filename="{spec.name}.csv"'})
 
     @router.post(base, operation_id=f"create_{spec.singular}", tags=[tag], response_model=Out, status_code=201,
-                 dependencies=[WriteKey], responses=problem_responses(401, 403, 409, 422))
+                 dependencies=[WriteKey],
+                 responses={201: headers_doc("ETag", "Location"), **problem_responses(401, 403, 409, 422)})
     def create_row(body: Fields, session: SessionDep, response: Response):
         row = catalog.create_row(session, spec, body.model_dump())
         response.headers["Location"] = f"{base}/{row.id}"
         return _one(session, row, response)
 
     @router.get(base + "/{row_id}", operation_id=f"get_{spec.singular}", tags=[tag], response_model=Out,
-                responses=problem_responses(404))
+                responses={**_ROW, **problem_responses(404)})
     def get_row(row_id: RowIdPath, session: SessionDep, response: Response):
         return _one(session, catalog.get_row(session, spec, row_id), response)
 
     @router.put(base + "/{row_id}", operation_id=f"replace_{spec.singular}", tags=[tag], response_model=Out,
-                dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
+                dependencies=[WriteKey], responses={**_ROW, **problem_responses(401, 403, 404, 409, 412, 422, 428)})
     def replace_row(row_id: RowIdPath, body: Fields, session: SessionDep, response: Response, if_match: IfMatch = None):
         row = catalog.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
         return _one(session, catalog.update_row(session, spec, row, body.model_dump(), version), response)
 
     @router.patch(base + "/{row_id}", operation_id=f"update_{spec.singular}", tags=[tag], response_model=Out,
-                  dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 409, 412, 422, 428))
+                  dependencies=[WriteKey],
+                  responses={**_ROW, **problem_responses(401, 403, 404, 409, 412, 422, 428)})
     def patch_row(row_id: RowIdPath, body: Patch, session: SessionDep, response: Response, if_match: IfMatch = None):
         row = catalog.get_row(session, spec, row_id)
         version = expected_version(if_match, row.version)
@@ -174,7 +207,7 @@ def _add_table_routes(spec: TableSpec) -> None:
                  openapi_extra={"requestBody": {"required": True, "content": CSV_CONTENT}},
                  summary=f"Import {spec.name} from CSV (atomic: one bad row and nothing changes)")
     async def import_rows(request: Request, session: SessionDep,
-                          mode: Annotated[Literal["upsert", "replace"], Query()] = "upsert",
+                          mode: Annotated[ImportMode, Query()] = ImportMode.UPSERT,
                           cascade: Annotated[bool, Query(description="replace: also delete the rows that "
                                                          "reference the rows it deletes")] = False):
         ctype = request.headers.get("content-type", "")
@@ -189,7 +222,7 @@ def _add_table_routes(spec: TableSpec) -> None:
             raise InvalidInput(f"the CSV is not UTF-8 (byte {exc.start})",
                                errors=[{"field": "body", "problem": "not UTF-8"}]) from None
         # the import is synchronous database work: keep it off the event loop
-        summary = await run_in_threadpool(csv_io.import_csv, session, spec, text, mode, cascade=cascade)
+        summary = await run_in_threadpool(csv_io.import_csv, session, spec, text, mode.value, cascade=cascade)
         return ImportSummary(table=spec.name, dataset_version=catalog.dataset_version(session), **summary)
 
 
@@ -204,7 +237,7 @@ def _curve_out(ejector_id: int, points, curve_etag: str, response: Response) -> 
 
 
 @router.get("/v1/ejectors/{row_id}/curve", operation_id="get_ejector_curve", tags=["ejectors"],
-            response_model=CurveOut, responses=problem_responses(404),
+            response_model=CurveOut, responses={**_ROW, **problem_responses(404)},
             summary="The ejector's characteristic curve (its rows of ejector-curve-points) and the curve's ETag",
             description="`curve` ordered by vacuum (null: none); `curve_complete` whether a calculation can use "
                         "it; `problems` what keeps it from that, naming each point's row. The ETag changes with any "
@@ -216,7 +249,8 @@ def get_ejector_curve(row_id: RowIdPath, session: SessionDep, response: Response
 
 
 @router.put("/v1/ejectors/{row_id}/curve", operation_id="replace_ejector_curve", tags=["ejectors"],
-            response_model=CurveOut, dependencies=[WriteKey], responses=problem_responses(401, 403, 404, 412, 422, 428),
+            response_model=CurveOut, dependencies=[WriteKey],
+            responses={**_ROW, **problem_responses(401, 403, 404, 412, 422, 428)},
             summary="Replace the ejector's whole curve atomically ([] removes it)",
             description="The points in vacuum order, checked whole (starts at 0 mbar, vacuum strictly increasing, "
                         "flow never increasing, last flow 0; a 422 names the point, `curve.3.suction_flow_nl_min`, "

@@ -1,10 +1,11 @@
 """Parts: mesh upload, geometry, preview, segmentation and single (n, d) placements."""
 
-from typing import Annotated, Any, Literal, Optional
+from typing import Annotated, Literal, Optional
 
 from fastapi import APIRouter, Depends, File, Form, Query, Response, UploadFile
 from fastapi.concurrency import run_in_threadpool
 from pydantic import Field, model_validator
+from pydantic.json_schema import SkipJsonSchema
 
 from gripdb import parameters as P
 from gripdb.errors import Conflict, InvalidInput, PayloadTooLarge
@@ -14,36 +15,18 @@ from gripdb.parts import service as parts
 from gripdb.repositories import data as repo
 from gripdb.validation import cross_field_error
 from service.deps import SessionDep, SettingsDep, WriteKey
+from service.http import binary_content, headers_doc
 from service.limits import MAX_SYNC_GA_EVALUATIONS
+from service.part_schemas import PartGeometry, PartOut, PartPage, PlacementOut, Segmentation
 from service.problems import problem_responses
-from service.schemas import Offset, Output, Page, RowIdPath, StrictInput
+from service.schemas import Offset, RowIdPath, StrictInput
 
 router = APIRouter(tags=["parts"])
 
 Finite = dict(allow_inf_nan=False)
 
 
-class PartOut(Output):
-    id: int
-    name: str
-    sha256: str
-    file_type: str
-    units: str
-    size_bytes: int
-    face_count: int
-    vertex_count: int
-    roughness_rz_um: Optional[float]
-    mass_kg: Optional[float]
-    center_of_mass_mm: Optional[list[float]]
-    grip_side: str
-    created_at: Any = None
-
-
-class PartPage(Page[PartOut]):
-    """A page of stored parts."""
-
-
-def geometry_query(grip_side: Annotated[Optional[P.GripSide], Query()] = None,
+def geometry_query(grip_side: Annotated[P.GripSide | SkipJsonSchema[None], Query()] = None,
                    tilt_limit_deg: Annotated[Optional[P.TiltLimitDeg], Query(**Finite)] = None,
                    edge_margin_mm: Annotated[Optional[P.MarginMm], Query(**Finite)] = None,
                    tolerance_zone_mm: Annotated[Optional[P.MarginMm], Query(**Finite)] = None,
@@ -72,21 +55,24 @@ def _parse_com(value: Optional[str]) -> Optional[list[float]]:
 
 
 @router.post("/v1/parts", operation_id="create_part", status_code=201, response_model=PartOut,
-             dependencies=[WriteKey], responses={200: {"description": "the same bytes were stored before",
-                                                       "model": PartOut},
+             dependencies=[WriteKey], responses={201: headers_doc("Location"),
+                                                 200: {"description": "the same bytes were stored before",
+                                                       "model": PartOut, **headers_doc("Location")},
                                                  **problem_responses(401, 403, 409, 413, 415, 422)})
 async def create_part(
     response: Response, session: SessionDep, settings: SettingsDep,
     file: Annotated[UploadFile, File(description="STL (binary/ASCII), PLY, OBJ or STEP")],
     name: Annotated[Optional[str], Form(max_length=200)] = None,
-    units: Annotated[Optional[Literal["mm", "m", "in"]], Form(description="default mm")] = None,
+    # SkipJsonSchema: documented as an optional enum, not anyOf [enum, null] (which a client
+    # generator turns into a …Type0 class); leaving it out is what null would mean
+    units: Annotated[Literal["mm", "m", "in"] | SkipJsonSchema[None], Form(description="default mm")] = None,
     file_type: Annotated[Optional[str], Form(max_length=8, description="default: the file name's extension")] = None,
     roughness_rz_um: Annotated[Optional[float], Form(ge=0, le=1000, **Finite)] = None,
     mass_kg: Annotated[Optional[float], Form(ge=1e-6, le=10000, **Finite,
                                              description="kg, 1e-6 (1 mg) to 10 000")] = None,
     center_of_mass_mm: Annotated[Optional[str], Form(description="x,y,z in mm, in the file's coordinate "
                                                      "system, whatever the file's units")] = None,
-    grip_side: Annotated[Optional[Literal["auto", "+z", "-z"]], Form(description="default auto")] = None,
+    grip_side: Annotated[P.GripSide | SkipJsonSchema[None], Form(description="default auto")] = None,
 ):
     """Upload a mesh. The bytes are stored with their sha256; the same bytes again return the
     stored part (200), unless a field given with them differs from the stored part's (409: the
@@ -154,17 +140,22 @@ def _geometry(session, part_id: RowIdPath, overrides: dict):
     return part, part_geometry.analysed(session, part, params)
 
 
-@router.get("/v1/parts/{part_id}/geometry", operation_id="get_part_geometry", responses=problem_responses(404, 422))
+@router.get("/v1/parts/{part_id}/geometry", operation_id="get_part_geometry", response_model=PartGeometry,
+            responses=problem_responses(404, 422))
 def get_geometry(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
-                 diameter_mm: Annotated[Optional[P.CupDiameterMm], Query(**Finite)] = None) -> dict:
+                 diameter_mm: Annotated[Optional[P.CupDiameterMm], Query(**Finite)] = None):
     """Frame, area, centre of mass, outline and graspable area (GeoJSON, frame coordinates, mm)
     and, for a diameter, the area of each surface class where a cup centre may go."""
     _, geom = _geometry(session, part_id, geometry)
     return part_geometry.geometry_document(geom, diameter_mm)
 
 
-@router.get("/v1/parts/{part_id}/preview.svg", operation_id="get_part_preview_svg",
-            responses={200: {"content": {"image/svg+xml": {}}}, **problem_responses(404, 422)})
+def _picture(media_type: str) -> dict:
+    return {200: {"description": "The picture", **binary_content(media_type)}, **problem_responses(404, 422)}
+
+
+@router.get("/v1/parts/{part_id}/preview.svg", operation_id="get_part_preview_svg", response_class=Response,
+            responses=_picture("image/svg+xml"))
 def preview_svg(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
                 diameter_mm: Annotated[Optional[P.CupDiameterMm], Query(**Finite)] = None):
     from gripdb.reports import preview
@@ -173,8 +164,8 @@ def preview_svg(part_id: RowIdPath, session: SessionDep, geometry: GeometryParam
     return Response(preview.render_preview_svg(geom, diameter_mm=diameter_mm), media_type="image/svg+xml")
 
 
-@router.get("/v1/parts/{part_id}/preview.png", operation_id="get_part_preview_png",
-            responses={200: {"content": {"image/png": {}}}, **problem_responses(404, 422)})
+@router.get("/v1/parts/{part_id}/preview.png", operation_id="get_part_preview_png", response_class=Response,
+            responses=_picture("image/png"))
 def preview_png(part_id: RowIdPath, session: SessionDep, geometry: GeometryParamsDep,
                 diameter_mm: Annotated[Optional[P.CupDiameterMm], Query(**Finite)] = None):
     from gripdb.reports import preview
@@ -193,8 +184,9 @@ class SegmentationIn(StrictInput):
     geometry: P.GeometryOptions = P.GeometryOptions()
 
 
-@router.post("/v1/parts/{part_id}/segmentation", operation_id="segment_part", responses=problem_responses(404, 422))
-def segment(part_id: RowIdPath, body: SegmentationIn, session: SessionDep) -> dict:
+@router.post("/v1/parts/{part_id}/segmentation", operation_id="segment_part", response_model=Segmentation,
+             responses=problem_responses(404, 422))
+def segment(part_id: RowIdPath, body: SegmentationIn, session: SessionDep):
     """Segments and initial grasp points P_I (docs/model.md §6.7), one entry per variant."""
     from gripdb.core.geometry import pipeline
 
@@ -250,8 +242,9 @@ def _check_ga_budget(body: PlacementIn) -> None:
                     for name in ("population", "generations", "variants")])
 
 
-@router.post("/v1/parts/{part_id}/placements", operation_id="place_cups", responses=problem_responses(404, 422))
-def place(part_id: RowIdPath, body: PlacementIn, session: SessionDep) -> dict:
+@router.post("/v1/parts/{part_id}/placements", operation_id="place_cups", response_model=PlacementOut,
+             responses=problem_responses(404, 422))
+def place(part_id: RowIdPath, body: PlacementIn, session: SessionDep):
     """Place n cups of one gripper by the constrained GA (docs/model.md §6.8), synchronously; at most
     ``service.limits.MAX_SYNC_GA_EVALUATIONS`` fitness evaluations, population × (generations + 1) × variants."""
     from gripdb.jobs import compute

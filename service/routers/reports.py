@@ -12,26 +12,20 @@ from fastapi import APIRouter, Response
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.errors import Conflict
 from gripdb.jobs import service as jobs
-from gripdb.models.jobs import JobStatus
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
 from gripdb.reports import figure, layout
 from service.deps import SessionDep
-from service.problems import problem_responses
+from service.http import binary_content, headers_doc
+from service.problems import problem_response
 
 router = APIRouter(tags=["dimensionings"])
 
 
 def _finished(session, job_id: str):
     """(job, current result row, stale reasons: [] when up to date); 404 for an unknown job, 409
-    while it has no result."""
-    job = jobs.get_job(session, job_id)
-    row = jobs.current_result(session, job)
-    if row is None:
-        detail = f"dimensioning {job_id} is not finished (status {job.status}); a report needs its result"
-        if job.status == JobStatus.FAILED:
-            detail = f"dimensioning {job_id} failed without a result: {job.error or 'no error recorded'}"
-        raise Conflict(detail, errors=[{"field": "job_id", "value": job_id, "problem": f"status {job.status}"}])
+    while it has no result (with Retry-After while it may still get one)."""
+    job, row = jobs.finished_result(session, job_id)
     return job, row, jobs.job_staleness(session, [job])[job.id] or []
 
 
@@ -74,8 +68,17 @@ def _mesh_inputs(session, job_id: str):
     return job, vertices, faces, cups, diameter, stale
 
 
-def _image(content_type: str) -> dict:
-    return {200: {"content": {content_type: {}}, "description": "The file"}, **problem_responses(404, 409)}
+#: the 409 of a report of a job without a result, with the wait while it may still get one
+_UNFINISHED = {**problem_response(409, "Problem: the job has no result (yet), or no feasible configuration"),
+               **headers_doc("Retry-After", when="while the job is queued or running")}
+
+
+def _image(content_type: str, *headers: str) -> dict:
+    """The responses of a report route: the file (``content_type``, not JSON) with its headers,
+    404 for an unknown job and 409 while it has no result."""
+    return {200: {"description": "The file", **binary_content(content_type),
+                  **headers_doc("Gripdb-Stale", *headers)},
+            404: problem_response(404), 409: _UNFINISHED}
 
 
 @router.get("/v1/dimensionings/{job_id}/report.svg", operation_id="get_dimensioning_report_svg",
@@ -100,7 +103,7 @@ def get_report_png(job_id: str, session: SessionDep):
 
 
 @router.get("/v1/dimensionings/{job_id}/layout.glb", operation_id="get_dimensioning_layout_glb",
-            response_class=Response, responses=_image("model/gltf-binary"))
+            response_class=Response, responses=_image("model/gltf-binary", "Content-Disposition"))
 def get_layout_glb(job_id: str, session: SessionDep):
     """The part with one cylinder per cup of the best configuration (binary glTF; nodes ``part``
     and ``cup-<i>``; vertex data in the part's original mm, node scale 0.001 to glTF metres).
@@ -112,7 +115,7 @@ def get_layout_glb(job_id: str, session: SessionDep):
 
 
 @router.get("/v1/dimensionings/{job_id}/layout.stl", operation_id="get_dimensioning_layout_stl",
-            response_class=Response, responses=_image("model/stl"))
+            response_class=Response, responses=_image("model/stl", "Content-Disposition"))
 def get_layout_stl(job_id: str, session: SessionDep):
     """The same layout as one binary STL in the part's original coordinates (mm): the part's faces
     first, then the cups' cylinders. 409 as for ``layout.glb``."""
