@@ -18,6 +18,7 @@ from gripdb import __version__
 from gripdb.auth import ensure_api_keys
 from gripdb.db import make_engine, make_session_factory
 from gripdb.settings import CACHE_LIMIT_INFO, Settings, get_settings
+from service.compression import GZip
 from service.deps import reject_unknown_query_parameters, reject_unstorable_text
 from service.http import if_match_required_openapi
 from service.limits import BodySizeLimit
@@ -110,6 +111,8 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
                            # a result's staleness, a list's total, a busy writer's wait, a CSV's name
                            expose_headers=["ETag", "Location", "Gripdb-Stale", "X-Total-Count", "Retry-After",
                                            "Content-Disposition"])
+    # outermost: compresses every answer, problems included (service.compression says what it leaves out)
+    app.add_middleware(GZip)
 
     @app.get("/healthz", operation_id="get_health", tags=["health"], summary="The process is up",
              response_model=Health)
