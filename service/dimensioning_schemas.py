@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import datetime as dt
 from enum import StrEnum
-from typing import Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import AfterValidator, Field
 
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.jobs import JobStage, JobStatus
@@ -23,8 +23,20 @@ from service.calculation_schemas import Reason
 from service.part_schemas import GeometryParameters, Placement
 from service.schemas import Document, Page, documented_as
 
-#: the request as the job stored it when it was accepted (not validated again on reading)
-RequestEcho = documented_as(DimensioningRequest)
+def _without_nulls(value: Any) -> Any:
+    """The JSON value without its null fields, at any depth."""
+    if isinstance(value, dict):
+        return {k: _without_nulls(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list):
+        return [_without_nulls(v) for v in value]
+    return value
+
+
+#: The request as the job stored it when it was accepted (not validated again on reading), without
+#: its null fields: a null there is "the default", which leaving the field out says too, and some
+#: of them (``geometry.grip_side``, ``load.distribution``) are documented as optional enums, which a
+#: generated client cannot read a null into.
+RequestEcho = Annotated[documented_as(DimensioningRequest), AfterValidator(_without_nulls)]
 
 
 class EjectorModel(StrEnum):
