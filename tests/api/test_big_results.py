@@ -94,7 +94,8 @@ def test_a_configuration_that_was_not_placed_has_no_grid(client):
     # diagonal is 51 mm, and three points pairwise 50 mm apart need a 50 mm side). The three are
     # listed, not placed.
     part_id = upload(client, stl_bytes(plate(100.0, 100.0)), roughness_rz_um=2.0, mass_kg=0.5).json()["id"]
-    body = job_body(part_id, cup_counts=[1, 3], diameters_mm=[50.0], ejector_ids=[1],
+    ejector_id = client.get("/v1/ejectors").json()["items"][0]["id"]
+    body = job_body(part_id, cup_counts=[1, 3], diameters_mm=[50.0], ejector_ids=[ejector_id],
                     reference={"cup_count": 1, "diameter_mm": 50.0, "target_mbar": 600.0})
     job = wait_done(client, client.post("/v1/dimensionings", json=body, headers=WRITE).json()["id"])
     assert job["status"] == "succeeded", job["error"]
