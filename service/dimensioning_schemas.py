@@ -89,23 +89,33 @@ class GridBestCell(Document):
     ejector_on_time_s: float
 
 
+class HoldingRule(StrEnum):
+    """How a perturbed layout is judged (docs/model.md §6.9): ``rigid``, by its own rigid-body
+    Δp_req; ``capacity``, by its Σ nGOI·A against the nominal layout's."""
+
+    RIGID = "rigid"
+    CAPACITY = "capacity"
+
+
 class Robustness(Document):
     """How the placement holds when every cup lands off its planned position by σ =
-    ``tolerance_mm`` (docs/model.md §6.9), judged over ``samples`` perturbed layouts."""
+    ``tolerance_mm`` (docs/model.md §6.9), judged over ``samples`` perturbed layouts. The fields
+    after ``tolerance_mm`` are null in results computed before the robust requirement existed."""
 
     share: float | None = Field(description="share of the perturbed layouts that hold at the chosen Δp_min "
                                             "(null: no feasible cell)")
     feasible_share: float = Field(description="share with every cup on a feasible centre")
-    share_at_any_vacuum: float = Field(description="share that holds at some vacuum: the most any Δp_min achieves")
     samples: int
     tolerance_mm: float
-    holding_rule: Literal["rigid", "capacity"] = Field(
-        description="rigid: each layout's own rigid-body Δp_req; capacity: its Σ nGOI·A against the nominal one's")
-    min_robustness: float = Field(description="the share asked (the request's min_robustness; 0: nominal only)")
-    required_minimum_mbar_nominal: float | None = Field(description="Δp_req of the planned layout")
+    share_at_any_vacuum: float | None = Field(
+        None, description="share that holds at some vacuum: the most any Δp_min achieves")
+    holding_rule: HoldingRule | None = None
+    min_robustness: float | None = Field(None, description="the share asked (the request's min_robustness; 0: "
+                                                           "nominal only)")
+    required_minimum_mbar_nominal: float | None = Field(None, description="Δp_req of the planned layout")
     required_minimum_mbar_robust: float | None = Field(
-        description="Δp_req holding in min_robustness of the layouts (null when min_robustness is 0, or when too "
-                    "few hold at any vacuum, which note says)")
+        None, description="Δp_req holding in min_robustness of the layouts (null when min_robustness is 0, or when "
+                          "too few hold at any vacuum, which note says)")
     note: str | None = Field(None, description="what the robust requirement could not do, in words")
 
 

@@ -76,20 +76,21 @@ class PartPage(Page[PartOut]):
 
 
 def _as_json(annotation: Any) -> Any:
-    """A dataclass field's type as JSON carries it: a tuple is an array."""
+    """A dataclass field's type as JSON carries it, without its None: a tuple is an array."""
     if typing.get_origin(annotation) is tuple:
         return list[float]
     if any(typing.get_origin(a) is tuple for a in typing.get_args(annotation)):
-        return list[float] | None
+        return list[float]
     return annotation
 
 
 def _geometry_parameters_model() -> type[Document]:
     """The response model of :class:`GeometryParams` (every parameter of the geometry pipeline,
     as ``GeometryParams.to_dict`` gives them), built from the dataclass so that a parameter added
-    there is declared here too."""
+    there is declared here too. Each may be null: a result's provenance computed before a
+    parameter existed does not name it."""
     hints = typing.get_type_hints(GeometryParams)
-    fields: dict[str, Any] = {f.name: (_as_json(hints[f.name]), ...) for f in dataclasses.fields(GeometryParams)}
+    fields: dict[str, Any] = {f.name: (_as_json(hints[f.name]) | None, None) for f in dataclasses.fields(GeometryParams)}
     return create_model("GeometryParameters", __base__=Document,
                         __doc__="The geometry pipeline's parameters (docs/model.md §6.2–6.6) a geometry was computed "
                                 "with: the request's, else the part's, else the defaults.", **fields)

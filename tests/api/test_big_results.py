@@ -149,3 +149,39 @@ def test_a_small_answer_and_a_png_are_sent_as_they_are(client):
 def test_accept_encoding_is_read_by_its_q_values(header, accepted):
     # RFC 9110 §12.5.3: q=0 is "not acceptable"; "*" matches any coding not listed
     assert accepts_gzip(header) is accepted
+
+
+def test_a_result_stored_by_an_earlier_version_is_served_with_nulls_and_its_extra_fields(client):
+    # The typed models must read every result ever stored: one of the first version had a
+    # four-field robustness block, no valve numbers and fewer geometry parameters. Fields it
+    # lacks read as null; a field the models do not declare (one the computation gained before
+    # its model did) passes through.
+    from gripdb.models import DimensioningResult
+
+    part_id = upload(client, stl_bytes(plate()), roughness_rz_um=2.0, mass_kg=3.0).json()["id"]
+    job = wait_done(client, client.post("/v1/dimensionings", json=job_body(part_id, cup_counts=[3], diameters_mm=[40.0]),
+                                        headers=WRITE).json()["id"])
+    assert job["status"] == "succeeded"
+    with client.app.state.session_factory() as session, session.begin():
+        row = session.query(DimensioningResult).filter_by(dimensioning_id=job["id"]).one()
+        result, provenance = json.loads(json.dumps(row.result)), json.loads(json.dumps(row.provenance))
+        for entry in [result["best"], result["reference"]] + result["configurations"]:
+            for key in ("ejector_model", "reachable_vacuum_mbar", "hysteresis_mbar", "pulses", "switching_frequency_hz",
+                        "reevacuation_time_s", "evacuation_time_s", "unbalanced_moment_nmm"):
+                entry.pop(key, None)
+            entry["robustness"] = {k: entry["robustness"][k] for k in ("share", "feasible_share", "samples",
+                                                                        "tolerance_mm")}
+        result["configurations"][0]["hose_inner_diameter_mm"] = 4.0       # not declared (yet)
+        result["per_year"] = {"air_consumption_m3": 12.5}
+        del provenance["geometry_parameters"]["min_ring_area_mm2"]
+        row.result, row.provenance = result, provenance
+    for view in ("full", "summary"):
+        resp = client.get(f"/v1/dimensionings/{job['id']}", params={"view": view})
+        assert resp.status_code == 200, resp.text
+        served = resp.json()["result"]
+        assert served["best"]["ejector_model"] is None and served["best"]["robustness"]["holding_rule"] is None
+        assert served["best"]["robustness"]["share"] == result["best"]["robustness"]["share"]
+        assert served["configurations"][0]["hose_inner_diameter_mm"] == 4.0
+        assert served["per_year"] == {"air_consumption_m3": 12.5}
+        assert served["provenance"]["geometry_parameters"]["min_ring_area_mm2"] is None
+        assert served["provenance"]["geometry_parameters"]["pitch_mm"] == provenance["geometry_parameters"]["pitch_mm"]
