@@ -19,7 +19,7 @@ from pydantic import AfterValidator, Field
 
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.jobs import JobStage, JobStatus
-from service.calculation_schemas import Reason
+from service.calculation_schemas import PerYear, Reason, SavingsPerYear
 from service.part_schemas import GeometryParameters, Placement
 from service.schemas import Document, Page, documented_as
 
@@ -138,11 +138,15 @@ class ConfigurationResult(Document):
     required_minimum_mbar: float | None = Field(None, description="Δp_req of the nominal layout")
     unbalanced_moment_nmm: float | None = Field(
         None, description="moment of the load the cups cannot react, N·mm (> 0: the part tilts, no cell is feasible)")
+    hose_inner_diameter_mm: float | None = Field(
+        None, description="the hoses' size of this configuration (docs/model.md §9.3; null: no hoses laid)")
     dead_volume_cm3: float | None = None
     system_leak_rate_mbar_s: float | None = None
     ejector_model: EjectorModel | None = None
     reachable_vacuum_mbar: float | None = Field(
         None, description="the highest vacuum the ejector reaches against this leak, min(Δp_reach, maximum), §8.3")
+    per_year: PerYear | None = Field(None, description="with operation: its best cell over a year, §10")
+    savings_per_year: SavingsPerYear | None = Field(None, description="with operation: its best cell's savings, §10")
     continuous_air_consumption_l: float | None = Field(None, description="the ejector on for all of t_P")
     grid: ConfigurationGrid | None = None
     best_cell: GridBestCell | None = Field(None, description="null: no feasible cell")
@@ -172,6 +176,14 @@ class ChosenConfiguration(Document):
     continuous_air_consumption_l: float
     required_minimum_mbar: float | None = None
     oversizing_factor: float | None = None
+    hose_inner_diameter_mm: float | None = Field(None, description="the hoses' size (null: no hoses laid)")
+    distributor_vacuum_mbar: float | None = Field(
+        None, description="the vacuum at the distributor while the cups are at Δp (null: no hose resistance), §9.2")
+    hose_pressure_loss_mbar: float | None = Field(None, description="distributor vacuum − Δp")
+    effective_suction_flow_nl_min: float | None = Field(None, description="Q_eff(Δp) through the hoses, §9.2")
+    per_year: PerYear | None = Field(None, description="with operation: over a year, §10")
+    savings_per_year: SavingsPerYear | None = Field(None, description="with operation: against the reference "
+                                                                      "and continuous suction, §10")
     robustness: Robustness | None = None
 
 
