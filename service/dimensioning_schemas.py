@@ -246,6 +246,9 @@ class JobProgress(Document):
 
 
 class JobOut(Document):
+    """A dimensioning job: its status and progress, the request it was queued with and, once
+    finished, its current result (``GET …/results`` keeps the earlier revisions)."""
+
     id: str
     part_id: int
     status: JobStatus
@@ -267,6 +270,8 @@ class JobPage(Page[JobOut]):
 
 
 class ResultRevision(Document):
+    """One computed revision of a job's result (a recalculation adds one)."""
+
     revision: int
     created_at: dt.datetime
     result: JobResult
@@ -286,6 +291,8 @@ class JobEvent(Document):
 
 
 class RecalculationOut(Document):
+    """A recalculation run: the jobs it queued and how many of them have finished."""
+
     id: str
     scope: Literal["stale", "all"]
     status: JobStatus
