@@ -84,13 +84,10 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
     if not placement.feasible:
         return result
     hose = spec["hose"]
-    dead_volume = float(volume.dead_volume_cm3(
-        cups_xy, gripper["internal_volume_cm3"], distributor_position_mm=(0.0, 0.0),
-        hose_inner_diameter_mm=hose["inner_diameter_mm"], extra_hose_length_mm=hose["extra_length_mm"],
-        distributor_volume_cm3=hose["distributor_volume_cm3"], fitting_volume_cm3=hose["fitting_volume_cm3"]))
-    leak = float(pneumatics.system_leak_rate_mbar_s(
-        float(gripper["leak_rate_mbar_s"]), dead_volume, cup_count=n,
-        reference_volume_cm3=gripper["leak_reference_volume_cm3"], scaling=spec["leak_scaling"]))
+    dead_volume, leak = laid_volume_and_leak(
+        cups_xy, hose, float(hose["inner_diameter_mm"]), cup_internal_volume_cm3=gripper["internal_volume_cm3"],
+        leak_rate_mbar_s=float(gripper["leak_rate_mbar_s"]),
+        leak_reference_volume_cm3=gripper["leak_reference_volume_cm3"], leak_scaling=spec["leak_scaling"])
     ngoi = np.asarray(placement.ngoi, dtype=float)
     robustness = None
     if footprint is not None:
@@ -169,6 +166,28 @@ def placed_configuration(config: dict[str, Any]) -> Configuration:
                          system_leak_rate_mbar_s=float(config["system_leak_rate_mbar_s"]))
 
 
+#: Where a job's hoses meet, in the grip frame (mm): its origin, for the dead volume (§2) and the
+#: hoses' resistance (§9) alike.
+DISTRIBUTOR_XY_MM = (0.0, 0.0)
+
+
+def laid_volume_and_leak(cups_xy_mm: np.ndarray, hose: dict[str, Any], inner_diameter_mm: float, *,
+                         cup_internal_volume_cm3: float, leak_rate_mbar_s: float, leak_reference_volume_cm3: float,
+                         leak_scaling: str) -> tuple[float, float]:
+    """(V, L_sys) of placed cups (n, 2) mm whose hoses of ``inner_diameter_mm`` run to
+    :data:`DISTRIBUTOR_XY_MM` (docs/model.md §2, §3): the dead volume in cm³ and the system leak
+    rate in mbar/s of n cups of ``leak_rate_mbar_s`` each, measured at ``leak_reference_volume_cm3``.
+    ``hose``: the request's hose spec (extra length, distributor and fitting volumes)."""
+    dead_volume = float(volume.dead_volume_cm3(
+        cups_xy_mm, cup_internal_volume_cm3, distributor_position_mm=DISTRIBUTOR_XY_MM,
+        hose_inner_diameter_mm=inner_diameter_mm, extra_hose_length_mm=hose["extra_length_mm"],
+        distributor_volume_cm3=hose["distributor_volume_cm3"], fitting_volume_cm3=hose["fitting_volume_cm3"]))
+    leak = float(pneumatics.system_leak_rate_mbar_s(
+        float(leak_rate_mbar_s), dead_volume, cup_count=len(cups_xy_mm),
+        reference_volume_cm3=leak_reference_volume_cm3, scaling=leak_scaling))
+    return dead_volume, leak
+
+
 def hose_sizes(request: dict[str, Any], role: str) -> list[float]:
     """The hose inner diameters (mm) a configuration is evaluated with (docs/model.md §9.3): the
     request's ``hose_inner_diameters_mm`` for candidates, else (and always for the reference design,
@@ -189,20 +208,17 @@ def hosed_configuration(config: dict[str, Any], request: dict[str, Any], inner_d
         return placed
     hose = request["hose"]
     assert placed.positions_mm is not None
-    if inner_diameter_mm == float(hose["inner_diameter_mm"]):
+    if inner_diameter_mm == float(hose["inner_diameter_mm"]):     # the size the placement task laid
         dead_volume, leak = placed.dead_volume_cm3, placed.system_leak_rate_mbar_s
     else:
-        dead_volume = float(volume.dead_volume_cm3(
-            placed.positions_mm, config["cup_internal_volume_cm3"], distributor_position_mm=(0.0, 0.0),
-            hose_inner_diameter_mm=inner_diameter_mm, extra_hose_length_mm=hose["extra_length_mm"],
-            distributor_volume_cm3=hose["distributor_volume_cm3"], fitting_volume_cm3=hose["fitting_volume_cm3"]))
-        leak = float(pneumatics.system_leak_rate_mbar_s(
-            config["leak_rate_mbar_s"], dead_volume, cup_count=placed.cup_count,
-            reference_volume_cm3=config["leak_reference_volume_cm3"], scaling=request.get("leak_scaling", "inverse")))
+        dead_volume, leak = laid_volume_and_leak(
+            placed.positions_mm, hose, inner_diameter_mm, cup_internal_volume_cm3=config["cup_internal_volume_cm3"],
+            leak_rate_mbar_s=config["leak_rate_mbar_s"], leak_reference_volume_cm3=config["leak_reference_volume_cm3"],
+            leak_scaling=request.get("leak_scaling", "inverse"))
     hoses = None
     if hose.get("resistance", True):        # off: the volume only, the paper's model
         hoses = hose_model.hoses_from_layout(placed.positions_mm, inner_diameter_mm,
-                                             distributor_position_mm=(0.0, 0.0),
+                                             distributor_position_mm=DISTRIBUTOR_XY_MM,
                                              extra_hose_length_mm=hose["extra_length_mm"])
     return dataclasses.replace(placed, dead_volume_cm3=dead_volume, system_leak_rate_mbar_s=leak, hoses=hoses,
                                hose_inner_diameter_mm=inner_diameter_mm)
