@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from gripdb import __version__
-from gripdb.commands import open_database, print_error, settings_for
+from gripdb.commands import OneLineParser, open_database, print_error, require_current_schema, settings_for
 from gripdb.jobs import cli as jobs_cli
 
 
@@ -47,6 +47,7 @@ def cmd_export(args) -> int:
 
     settings = settings_for(args)
     spec = rows.spec_for(args.table)     # an unknown table: main() prints the one-line error
+    require_current_schema(settings)
     engine, factory = open_database(settings)
     try:
         with factory() as session:
@@ -80,6 +81,11 @@ def cmd_import(args) -> int:
     except (OSError, UnicodeDecodeError) as exc:   # no such file, not UTF-8
         print_error(f"import failed, nothing changed: cannot read {args.file}: {exc}")
         return 2
+    try:
+        require_current_schema(settings)
+    except GripdbError as exc:
+        print_error(f"import failed, nothing changed: {exc.detail}")
+        return 2
     engine, factory = open_database(settings)
     try:
         spec = rows.spec_for(args.table)
@@ -99,7 +105,7 @@ def build_parser(extra_commands: Sequence[Callable[[Any], None]] = ()) -> argpar
     """The parser of every command: the data and database commands here, the job commands of
     :mod:`gripdb.jobs.cli`, and ``extra_commands`` (``register(subparsers)`` functions of the
     front ends above the domain, such as the service's ``serve``)."""
-    parser = argparse.ArgumentParser(prog="gripdb", description="Dimension energy-efficient vacuum grippers")
+    parser = OneLineParser(prog="gripdb", description="Dimension energy-efficient vacuum grippers")
     parser.add_argument("--version", action="version", version=f"gripdb {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -139,9 +145,17 @@ def build_parser(extra_commands: Sequence[Callable[[Any], None]] = ()) -> argpar
     return parser
 
 
+#: the exit status of a fault of the program or its environment (not of the input): one line,
+#: the traceback with GRIPDB_DEBUG=1
+EXIT_FAULT = 3
+
+
 def main(argv: list[str] | None = None, extra_commands: Sequence[Callable[[Any], None]] = ()) -> int:
     """Run one command; a domain error (``gripdb.errors``) a command does not report itself is
-    printed as one line and exits 2, like a usage error: it is the input's fault, not a crash."""
+    printed as one line and exits 2, like a usage error: it is the input's fault, not a crash.
+    Anything else is a fault: one line and exit 3 (``GRIPDB_DEBUG=1``: the traceback)."""
+    import os
+
     from gripdb.errors import GripdbError
 
     args = build_parser(extra_commands).parse_args(argv)
@@ -150,3 +164,12 @@ def main(argv: list[str] | None = None, extra_commands: Sequence[Callable[[Any],
     except GripdbError as exc:
         print_error(exc.detail)
         return 2
+    except KeyboardInterrupt:
+        print_error("interrupted")
+        return 130
+    except Exception as exc:
+        if os.environ.get("GRIPDB_DEBUG"):
+            raise
+        first = (str(exc).strip().splitlines() or [""])[0]
+        print_error(f"failed: {type(exc).__name__}: {first} (GRIPDB_DEBUG=1 shows the traceback)")
+        return EXIT_FAULT

@@ -3,6 +3,7 @@ what went wrong."""
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 from pathlib import Path
@@ -60,3 +61,29 @@ def prepare_database(settings: Settings, *, seed: bool = True, quiet: bool = Fal
 def print_error(message: str) -> None:
     """Print ``gripdb: message`` to stderr on one line (a CSV value quoted in it may hold a line end)."""
     print("gripdb: " + message.replace("\r", "\\r").replace("\n", "\\n"), file=sys.stderr)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr, exit 2, naming the command and
+    where its options are listed (argparse's own prints the whole usage first, for ``dimension``
+    forty lines)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        print_error(f"{self.prog.removeprefix('gripdb ')}: {message} (see {self.prog} --help)")
+        raise SystemExit(2)
+
+
+def require_current_schema(settings: Settings) -> None:
+    """:class:`GripdbError` when the database is not migrated to this version's head (an empty data
+    directory, or one of an older version): a command reading the tables would end in a traceback
+    of a missing table."""
+    from gripdb import migrate
+    from gripdb.errors import GripdbError
+
+    current, head = migrate.revisions(settings.resolved_database_url)
+    if current is None:
+        raise GripdbError(f"the database {settings.resolved_database_url} has no gripdb tables yet: run "
+                          "`gripdb db upgrade` (and `gripdb data load-defaults` for the default data set) first")
+    if current != head:
+        raise GripdbError(f"the database {settings.resolved_database_url} is at migration {current}, this version "
+                          f"needs {head}: run `gripdb db upgrade` first")

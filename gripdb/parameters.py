@@ -26,6 +26,7 @@ from gripdb.core import volume
 from gripdb.core.geometry.params import GeometryParams
 from gripdb.core.placement import ga, problem, robustness
 from gripdb.core.pneumatics import DEFAULT_AMBIENT_MBAR, DEFAULT_EVACUATION_FACTOR, DEFAULT_LEAK_REFERENCE_VOLUME_CM3
+from gripdb.validation import worded_pattern
 from gripdb.core.operation import DEFAULT_AIR_SPECIFIC_ENERGY_KWH_PER_M3, MAX_HOURS_PER_YEAR
 
 #: Largest value of a signed 32-bit integer column: ids beyond it are a 422, not an overflow.
@@ -166,7 +167,9 @@ class OperationSpec(StrictInput):
     grippers: Annotated[int, Field(ge=1, le=1_000_000, description="identical grippers in the fleet")] = 1
     air_specific_energy_kwh_per_m3: AirSpecificEnergy = AIR_SPECIFIC_ENERGY_DEFAULT
     price_per_kwh: Annotated[float, Field(ge=0.0, le=1000.0, description="energy price per kWh")] | None = None
-    currency: Annotated[str, Field(pattern=r"^[A-Z]{3}$", description="ISO 4217 code, e.g. EUR")] | None = None
+    currency: Annotated[str, Field(pattern=worded_pattern(r"^[A-Z]{3}$", "three capital letters (an ISO 4217 code "
+                                                                            "such as EUR)"),
+                                    description="ISO 4217 code, e.g. EUR")] | None = None
     co2_kg_per_kwh: Annotated[float, Field(ge=0.0, le=10.0, description="grid emission factor, kg CO₂ per "
                                                                         "kWh")] | None = None
 

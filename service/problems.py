@@ -20,7 +20,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from gripdb.db import is_lock_timeout
 from gripdb.errors import (Busy, Conflict, Forbidden, GripdbError, InvalidInput, NotFound, PayloadTooLarge,
                            PreconditionFailed, PreconditionRequired, Unauthorized, UnsupportedMediaType)
-from gripdb.validation import BOUND_KEYS, error_fields, error_limit
+from gripdb.validation import BOUND_KEYS, error_fields, error_limit, problem_in_words
 
 PROBLEM_JSON = "application/problem+json"
 TYPE_BASE = "https://gripdb.dev/problems/"
@@ -223,7 +223,7 @@ def validation_errors(exc_errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
             continue
         entry: dict[str, Any] = {
             "field": _field_path(loc),
-            "problem": err.get("msg", "invalid"),
+            "problem": problem_in_words(err),
             "code": err.get("type", "invalid"),
         }
         if "input" in err and err.get("type") != "missing":
@@ -238,6 +238,12 @@ def validation_errors(exc_errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [e for e in out if e["field"] == "body" or not (e["field"] in seen or seen.add(e["field"]))]
 
 
+def errors_in_words(errors: list[dict[str, Any]]) -> str:
+    """The detail of a validation problem: each field with what is allowed, in words
+    (``load.safety_factor must be at least 1; cup_counts.0 must be at least 1``)."""
+    return "; ".join(f"{e['field']} {e.get('problem') or 'is invalid'}" for e in errors) or "body is invalid"
+
+
 def install_problem_handlers(app: FastAPI) -> None:
     @app.exception_handler(GripdbError)
     async def _domain(request: Request, exc: GripdbError) -> JSONResponse:
@@ -248,8 +254,7 @@ def install_problem_handlers(app: FastAPI) -> None:
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
         errors = validation_errors(list(exc.errors()))
-        fields = ", ".join(sorted({e["field"] for e in errors}))
-        return problem(422, "Request failed validation", f"Invalid request: {fields}",
+        return problem(422, "Request failed validation", "Invalid request: " + errors_in_words(errors),
                        slug="validation", instance=str(request.url.path), errors=errors)
 
     @app.exception_handler(StarletteHTTPException)

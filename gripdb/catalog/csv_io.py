@@ -32,7 +32,7 @@ from gripdb.catalog.tables import Parent, TableSpec
 from gripdb.errors import Conflict, GripdbError, InvalidInput, PreconditionFailed
 from gripdb.catalog.curves import FinalRow, import_problem
 from gripdb.models import EjectorCurvePoint, LeakageRate, SurfaceClass
-from gripdb.validation import error_fields, error_limit
+from gripdb.validation import error_fields, error_limit, problem_in_words
 
 MAX_CSV_ROWS = 100_000
 #: rows per chunk of a streamed export (one database round trip and one write each)
@@ -297,7 +297,7 @@ def parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
             # a cross-field rule names its fields (gripdb.validation): the first is the cell to fix
             fields = error_fields(err)
             column = ".".join(str(p) for p in err.get("loc", ())) or (fields[0] if fields else "(row)")
-            raise _csv_error(n, column, data.get(column, None), err["msg"], limit=error_limit(err)) from None
+            raise _csv_error(n, column, data.get(column, None), problem_in_words(err), limit=error_limit(err)) from None
         parsed.append(CsvRow(n, model.model_dump(), row_id, version))
     return parsed
 

@@ -30,6 +30,7 @@ from gripdb.errors import (
 )
 from gripdb.models import DatasetState, EjectorCurvePoint, LeakageRate, RowRevision, SurfaceClass
 from gripdb.models.base import utcnow
+from gripdb.validation import problem_in_words
 
 
 def spec_for(table: str) -> TableSpec:
@@ -303,7 +304,7 @@ def update_row(session: Session, spec: TableSpec, row: Any, changes: dict[str, A
         errors = []
         for err in exc.errors():
             field = ".".join(str(p) for p in err.get("loc", ())) or ", ".join(sorted(changes)) or "body"
-            entry = {"field": field, "problem": err.get("msg", "invalid")}
+            entry = {"field": field, "problem": problem_in_words(err)}
             if field in merged:
                 entry["value"] = merged[field]
             errors.append(entry)

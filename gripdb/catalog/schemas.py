@@ -17,14 +17,18 @@ from gripdb.parameters import (LEAK_REFERENCE_VOLUME_DEFAULT, MAX_CURVE_POINTS, 
                                MaxSwitchingHz, MaxVacuumMbar, MinHysteresisMbar, Ngoi, RowId, StrictInput,
                                SwitchingTimeS)
 from gripdb.text import check_storable
-from gripdb.validation import cross_field_error
+from gripdb.validation import cross_field_error, worded_pattern
 
 # a name starts and ends with a letter, digit or mark, so no name is changed by trimming it
-Name = Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9]([A-Za-z0-9 _.\-/+]*[A-Za-z0-9_.\-/+])?$")]
+Name = Annotated[str, Field(min_length=1, max_length=128, pattern=worded_pattern(
+    r"^[A-Za-z0-9]([A-Za-z0-9 _.\-/+]*[A-Za-z0-9_.\-/+])?$",
+    "letters A–Z, a–z, digits and the signs space _ . - / +, starting with a letter or digit and not ending in a "
+    "space"))]
 # free texts: whatever a lab writes, but nothing the database cannot store (gripdb.text)
 Text = Annotated[str, Field(max_length=4000), AfterValidator(check_storable)]
 ShortText = Annotated[str, Field(max_length=64), AfterValidator(check_storable)]
-SurfaceClassName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[a-z][a-z0-9_]*$")]
+SurfaceClassName = Annotated[str, Field(min_length=1, max_length=64, pattern=worded_pattern(
+    r"^[a-z][a-z0-9_]*$", "lower-case letters a–z, digits and _, starting with a letter"))]
 # Physical floors, not just "> 0", from gripdb.parameters (one definition for the tables and the
 # requests): a row of 5e-324 would make every calculation using it underflow. The floors lie far
 # below any real suction cup or ejector, so no measurement is refused.

@@ -12,6 +12,36 @@ from pathlib import Path
 from gripdb.models.jobs import FINISHED, JobStatus
 
 
+#: exit statuses of ``gripdb dimension`` (README § The command line; ``--help`` says them too)
+EXIT_FEASIBLE = 0      # the job ran and found a feasible configuration
+EXIT_NONE_FEASIBLE = 1  # the job ran; no configuration holds the part within the grid
+EXIT_BAD_INPUT = 2     # the options, the file or the data refuse the request; nothing was computed
+EXIT_FAILED = 3        # the computation failed (the job's error is printed): not the input's fault
+
+EXIT_STATUSES = f"""exit status:
+  {EXIT_FEASIBLE}  a feasible answer (the best configuration is printed)
+  {EXIT_NONE_FEASIBLE}  the job ran and no configuration is feasible (the warnings say why)
+  {EXIT_BAD_INPUT}  bad input: an option, the part file, a conflict with a stored part, or the data;
+     one line on stderr, nothing computed
+  {EXIT_FAILED}  the computation failed (a fault, not the input): the job's error is printed"""
+
+#: the options the part takes on upload (``POST /v1/parts``'s form fields): with a file they are
+#: stored with the part (the same file again with other values is refused, as the API's 409);
+#: with ``--part-id`` roughness and mass are the request's for this job, the others are refused
+PART_FIELDS = {"units": "--units", "roughness_rz_um": "--roughness-rz-um", "mass_kg": "--mass-kg",
+               "center_of_mass_mm": "--center-of-mass-mm", "grip_side": "--grip-side"}
+#: the request paths given by hand (gripdb.jobs.options.BY_HAND) and the options that give them
+HAND_FLAGS = {"part_id": "--part-id", "reference": "--reference", "pressure_grid.target_mbar": "--target-mbar",
+              "pressure_grid.minimum_mbar": "--minimum-mbar", "pressure_grid": "--target-mbar/--minimum-mbar",
+              "roughness_rz_um": "--roughness-rz-um", "load.mass_kg": "--mass-kg", "load": "--load",
+              "mass_kg": "--mass-kg", "units": "--units", "center_of_mass_mm": "--center-of-mass-mm",
+              "grip_side": "--grip-side"}
+DEFAULT_DIAMETERS_MM = [30.0, 40.0, 50.0]
+DEFAULT_CUP_COUNTS = [3, 4, 5]
+REPORT_SUFFIXES = (".png", ".svg")
+LAYOUT_SUFFIXES = (".glb", ".stl")
+
+
 def _range(text: str) -> dict:
     try:
         start, stop, step = (float(v) for v in text.split(":"))
@@ -20,37 +50,92 @@ def _range(text: str) -> dict:
     return {"start": start, "stop": stop, "step": step}
 
 
-def _ints(text: str) -> list[int]:
-    return [int(v) for v in text.split(",") if v.strip()]
+def _point(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected x,y,z in mm, got {text!r}")
+    return values
 
 
-def _floats(text: str) -> list[float]:
-    return [float(v) for v in text.split(",") if v.strip()]
+def _reference(text: str) -> dict | None:
+    """``COUNTxDIAMETER@TARGET_MBAR`` (3x30@600), ``COUNTx#GRIPPER_ID@TARGET_MBAR`` (3x#2@600) or
+    ``none``."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        count, rest = text.lower().split("x", 1)
+        gripper, target = rest.split("@")
+        spec: dict = {"cup_count": int(count), "target_mbar": float(target)}
+        if gripper.startswith("#"):
+            spec["gripper_id"] = int(gripper[1:])
+        else:
+            spec["diameter_mm"] = float(gripper)
+        return spec
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected COUNTxDIAMETER@TARGET_MBAR (3x30@600), COUNTx#GRIPPER_ID@"
+                                         f"TARGET_MBAR (3x#2@600) or none, got {text!r}") from None
+
+
+def _file_with(suffixes: tuple[str, ...]):
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{text!r} must end in {' or '.join(suffixes)} (the format is "
+                                             "taken from it)")
+        return path
+    return parse
 
 
 def register(sub) -> None:
-    p = sub.add_parser("dimension", help="dimension a gripper for a part file, without a server")
-    p.add_argument("part_file", type=Path)
-    p.add_argument("--units", choices=["mm", "m", "in"], default="mm")
-    p.add_argument("--roughness-rz-um", type=float, default=2.0)
-    p.add_argument("--mass-kg", type=float, default=None)
-    p.add_argument("--cup-counts", type=_ints, default=[3, 4, 5])
-    p.add_argument("--diameters-mm", type=_floats, default=[30.0, 40.0, 50.0])
-    p.add_argument("--reference", default="3x30@600",
-                   help="reference design as COUNTxDIAMETER@TARGET_MBAR (default 3x30@600)")
-    p.add_argument("--load-case", choices=["I", "II", "III"], default=None,
-                   help="decide what must be held from mass and load case instead of the reference")
-    p.add_argument("--target-mbar", type=_range, default=_range("300:800:10"))
-    p.add_argument("--minimum-mbar", type=_range, default=_range("100:790:10"))
-    p.add_argument("--process-time-s", type=float, default=2.0)
-    p.add_argument("--variants", type=int, default=4)
-    p.add_argument("--min-robustness", type=float, default=None,
-                   help="share of the perturbed placements in which Δp_min must hold (default 0.95; "
-                        "0 = the nominal layout only)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--parallel", type=int, default=None, help="Dask workers (default: cores)")
-    p.add_argument("--json", action="store_true", help="print the whole job as JSON")
-    p.add_argument("--data-dir", type=Path, default=None)
+    from gripdb.jobs import options as request_options
+
+    p = sub.add_parser(
+        "dimension", help="dimension a gripper for a part file, without a server",
+        description="Dimension a gripper for a part, as POST /v1/dimensionings does, and print the answer. "
+                    "Every option of the request is here, with the API's bounds and defaults; options not "
+                    "given keep the request's default.",
+        epilog=EXIT_STATUSES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    part = p.add_argument_group("the part (an uploaded file's fields follow POST /v1/parts: the same file "
+                                "again with other values is refused, exit 2)")
+    part.add_argument("part_file", type=Path, nargs="?", help="STL, PLY, OBJ or STEP file (or give --part-id)")
+    part.add_argument("--part-id", type=int, default=None, help="use the stored part of this id instead of a file")
+    part.add_argument("--units", choices=["mm", "m", "in"], default=None, help="the file's units (default mm)")
+    part.add_argument("--roughness-rz-um", type=float, default=None,
+                      help="the part's roughness Rz, µm (keys the leakage table; stored with a new file, "
+                           "for this job only with --part-id); default: the stored part's")
+    part.add_argument("--mass-kg", type=float, default=None,
+                      help="the part's mass, kg (load mode needs it; stored with a new file, for this job "
+                           "only with --part-id); default: the stored part's")
+    part.add_argument("--center-of-mass-mm", type=_point, default=None, metavar="X,Y,Z",
+                      help="the part's centre of mass in the file's frame, mm (default: the mesh's)")
+    cands = p.add_argument_group("candidates")
+    cands.add_argument("--reference", type=_reference, default=_reference("3x30@600"),
+                       help="reference design COUNTxDIAMETER@TARGET_MBAR or COUNTx#GRIPPER_ID@TARGET_MBAR, or "
+                            "none in load mode (default 3x30@600)")
+    load = p.add_argument_group(request_options.NESTED["load"][1])
+    load.add_argument("--load", action="store_true",
+                      help="decide what must be held from the part's mass and the load (the options below) "
+                           "instead of the reference")
+    grid = p.add_argument_group("pressure grid")
+    grid.add_argument("--target-mbar", type=_range, default=None, metavar="START:STOP:STEP",
+                      help="the Δp axis, mbar (default 300:800:10)")
+    grid.add_argument("--minimum-mbar", type=_range, default=None, metavar="START:STOP:STEP",
+                      help="the Δp_min axis, mbar (default 100:790:10)")
+    groups = {"candidates": cands, request_options.NESTED["load"][1]: load}
+    request_options.add_request_options(p, request_options.request_options(), groups, extra_help={
+        "cup_counts": "default " + ",".join(map(str, DEFAULT_CUP_COUNTS)),
+        "diameters_mm": "default " + ",".join(f"{d:g}" for d in DEFAULT_DIAMETERS_MM) + " unless --gripper-ids"})
+    out = p.add_argument_group("running and output")
+    out.add_argument("--parallel", type=int, default=None, help="Dask workers (default: cores)")
+    out.add_argument("--json", action="store_true", help="print the whole job as JSON")
+    out.add_argument("--report", type=_file_with(REPORT_SUFFIXES), default=None, metavar="FILE.png|svg",
+                     help="write the report figure to FILE")
+    out.add_argument("--layout", type=_file_with(LAYOUT_SUFFIXES), default=None, metavar="FILE.glb|stl",
+                     help="write the best layout on the part (3D, for CAD) to FILE")
+    out.add_argument("--data-dir", type=Path, default=None)
     p.set_defaults(func=cmd_dimension)
 
     p = sub.add_parser("recalculate", help="recompute stale (or all) dimensioning results; earlier ones stay")
@@ -64,15 +149,6 @@ def register(sub) -> None:
                         "only when no server uses this database, which would be running them itself")
     p.add_argument("--data-dir", type=Path, default=None)
     p.set_defaults(func=cmd_recalculate)
-
-
-def _parse_reference(text: str) -> dict:
-    try:
-        count, rest = text.lower().split("x")
-        diameter, target = rest.split("@")
-        return {"cup_count": int(count), "diameter_mm": float(diameter), "target_mbar": float(target)}
-    except ValueError:
-        raise SystemExit(f"gripdb: --reference must look like 3x30@600, not {text!r}") from None
 
 
 async def _run_jobs(settings, factory, job_ids: list[str], parallel: int | None, *, label: str) -> None:
@@ -105,82 +181,368 @@ async def _run_jobs(settings, factory, job_ids: list[str], parallel: int | None,
         await engine.stop()
 
 
-def cmd_dimension(args) -> int:
-    from gripdb.commands import open_database, prepare_database, settings_for
-    from gripdb.errors import GripdbError
-    from gripdb.jobs import service
-    from gripdb.jobs.schemas import DimensioningRequest
+# --- what went wrong, in the command line's words ------------------------------------------------------
+
+def _flag_map() -> dict[str, str]:
+    from gripdb.jobs import options as request_options
+
+    return HAND_FLAGS | {o.dotted: o.flag for o in request_options.request_options()}
+
+
+def flag_for(field: str, flags: dict[str, str] | None = None) -> str | None:
+    """The option that sets a request field (``load.safety_factor``, ``diameters_mm[0]``,
+    ``pressure_grid.minimum_mbar.start``): the longest path of the map that is a prefix of it."""
+    import re
+
+    flags = _flag_map() if flags is None else flags
+    parts = [p for p in re.split(r"[.\[\]]", field) if p and not p.isdigit()]
+    for end in range(len(parts), 0, -1):
+        found = flags.get(".".join(parts[:end]))
+        if found:
+            return found
+    return None
+
+
+def _validation_words(exc) -> str:
+    """A pydantic ``ValidationError`` of the request as one line naming the options."""
+    from gripdb.validation import error_fields, problem_in_words
+
+    flags = _flag_map()
+    said = []
+    for err in exc.errors():
+        loc = [str(p) for p in err.get("loc", ()) if isinstance(p, int) or str(p).isidentifier()]
+        fields = error_fields(err)
+        path = ".".join(p for p in loc if not p.isdigit())
+        item = next((int(p) for p in loc if p.isdigit()), None)
+        if fields:                                    # a cross-field rule: the first field is the one to change
+            flag = flag_for(f"{path}.{fields[0]}" if path else fields[0], flags)
+        else:
+            flag = flag_for(path, flags)
+        where = flag or path or "the request"
+        value = "" if fields or err.get("type") == "missing" or isinstance(err.get("input"), dict) else \
+            f" {err.get('input')!r}"
+        if item is not None:
+            value += f" (value {item + 1})"
+        said.append(f"{where}{value}: {problem_in_words(err)}")
+    return "; ".join(dict.fromkeys(said))
+
+
+def _domain_words(exc) -> str:
+    """A domain error (422/404/409 in the API) as one line, naming the options of its fields."""
+    flags = _flag_map()
+    named = [flag_for(str(e.get("field", "")), flags) for e in exc.errors if e.get("field")]
+    named = list(dict.fromkeys(f for f in named if f))
+    return exc.detail + (f" ({', '.join(named)})" if named else "")
+
+
+def _conflict_words(exc, part_file: Path) -> str:
+    """The API's 409 for the same bytes with other part values, as the command line says it."""
+    part_id = next((e["part_id"] for e in exc.errors if "part_id" in e), "?")
+    differ = ", ".join(f"{PART_FIELDS.get(e['field'], e['field'])} {e.get('value')!r} (stored: {e.get('stored')!r})"
+                       for e in exc.errors)
+    return (f"{part_file.name} is stored as part {part_id} with other values: {differ}; the stored part is kept "
+            f"unchanged. Leave those options out to use it as stored, or give --part-id {part_id} (then "
+            "--roughness-rz-um and --mass-kg apply to this job only)")
+
+
+def _fail(message: str) -> int:
+    from gripdb.commands import print_error
+
+    print_error(message)
+    return EXIT_BAD_INPUT
+
+
+# --- the request ------------------------------------------------------------------------------------------
+
+def _request_body(args, options, part_id: int, *, for_stored_part: bool) -> dict:
+    """The request as POST /v1/dimensionings would get it, from the options given."""
+    from gripdb.jobs import options as request_options
+
+    given = request_options.given(args, options)
+    body: dict = {"part_id": part_id, "reference": args.reference}
+    if args.target_mbar or args.minimum_mbar:
+        body["pressure_grid"] = {k: v for k, v in (("target_mbar", args.target_mbar),
+                                                   ("minimum_mbar", args.minimum_mbar)) if v is not None}
+    for path, value in given.items():
+        request_options.set_path(body, path, value)
+    if ("gripper_ids",) not in given and ("diameters_mm",) not in given:
+        body["diameters_mm"] = DEFAULT_DIAMETERS_MM
+    body.setdefault("cup_counts", DEFAULT_CUP_COUNTS)
+    if args.load or "load" in body:
+        load = body.setdefault("load", {})
+        if for_stored_part and args.mass_kg is not None:
+            load["mass_kg"] = args.mass_kg
+    if for_stored_part and args.roughness_rz_um is not None:
+        body["roughness_rz_um"] = args.roughness_rz_um
+    if body["reference"] is None:
+        del body["reference"]
+    return body
+
+
+def _store_part(session, args, settings):
+    """(part id, the upload's note): the file stored by the API's rule (gripdb.parts.service.upload_part)."""
     from gripdb.parts import service as parts
 
+    data = args.part_file.read_bytes()
+    part, created = parts.upload_part(
+        session, data=data, file_type=args.part_file.suffix.lstrip("."), name=args.part_file.name, units=args.units,
+        roughness_rz_um=args.roughness_rz_um, mass_kg=args.mass_kg, center_of_mass_mm=args.center_of_mass_mm,
+        max_faces=settings.max_mesh_faces)
+    note = f"part {part.id}: {'stored' if created else 'the same file as stored before, used as stored'}"
+    return part.id, note
+
+
+def cmd_dimension(args) -> int:
+    from pydantic import ValidationError
+
+    from gripdb.commands import open_database, prepare_database, settings_for
+    from gripdb.errors import Conflict, GripdbError
+    from gripdb.jobs import options as request_options
+    from gripdb.jobs import service
+    from gripdb.jobs.schemas import DimensioningRequest
+
+    if (args.part_file is None) == (args.part_id is None):
+        return _fail("give a part file or --part-id (one of them)")
+    if args.part_id is not None:
+        refused = [flag for flag, value in (("--units", args.units), ("--center-of-mass-mm", args.center_of_mass_mm))
+                   if value is not None]
+        if refused:
+            return _fail(f"{' and '.join(refused)} describe{'s' if len(refused) == 1 else ''} a file being stored; "
+                         "with --part-id the stored part's are used (gripdb dimension FILE stores a file)")
+    elif not args.part_file.is_file():
+        return _fail(f"no such file: {args.part_file}")
+    options = request_options.request_options()
     settings = settings_for(args)
     prepare_database(settings, quiet=True)
     engine, factory = open_database(settings)
-    body = {"cup_counts": args.cup_counts, "diameters_mm": args.diameters_mm,
-            "reference": _parse_reference(args.reference),
-            "pressure_grid": {"target_mbar": args.target_mbar, "minimum_mbar": args.minimum_mbar},
-            "process_time_s": args.process_time_s, "segmentation_variants": args.variants, "seed": args.seed}
-    if args.min_robustness is not None:
-        body["min_robustness"] = args.min_robustness
-    if args.load_case:
-        body["load"] = {"load_case": args.load_case, "mass_kg": args.mass_kg}
+    upload_note = None
     try:
         with factory() as session, session.begin():
-            part, _ = parts.create_part(session, data=args.part_file.read_bytes(),
-                                        file_type=args.part_file.suffix.lstrip("."), name=args.part_file.name,
-                                        units=args.units, roughness_rz_um=args.roughness_rz_um,
-                                        mass_kg=args.mass_kg, max_faces=settings.max_mesh_faces)
-            request = DimensioningRequest.model_validate(body | {"part_id": part.id})
+            if args.part_id is not None:
+                part_id = args.part_id
+            else:
+                part_id, upload_note = _store_part(session, args, settings)
+            body = _request_body(args, options, part_id, for_stored_part=args.part_id is not None)
+            request = DimensioningRequest.model_validate(body)
             job, _ = service.create_job(session, request, None)
             job_id = job.id
+    except ValidationError as exc:
+        engine.dispose()
+        return _fail("invalid options: " + _validation_words(exc))
+    except Conflict as exc:
+        engine.dispose()
+        return _fail(_conflict_words(exc, args.part_file) if args.part_file is not None else _domain_words(exc))
     except GripdbError as exc:
-        print(f"gripdb: {exc.detail}", file=sys.stderr)
-        for err in exc.errors:
-            print(f"  {err}", file=sys.stderr)
-        return 2
-    except Exception as exc:  # pydantic ValidationError and friends: the options were wrong
-        print(f"gripdb: invalid options: {exc}", file=sys.stderr)
-        return 2
+        engine.dispose()
+        return _fail(_domain_words(exc))
+    except OSError as exc:
+        engine.dispose()
+        return _fail(f"cannot read {args.part_file}: {exc.strerror or exc}")
+    if upload_note:
+        print(f"gripdb: {upload_note}", file=sys.stderr)
     started = time.perf_counter()
     asyncio.run(_run_jobs(settings, factory, [job_id], args.parallel, label="configurations"))
-    with factory() as session:
-        job = service.get_job(session, job_id)
-        res = service.current_result(session, job)
-        out = {"id": job.id, "status": job.status, "error": job.error,
-               "result": res.result if res else None, "provenance": res.provenance if res else None}
-    engine.dispose()
+    seconds = time.perf_counter() - started
+    try:
+        with factory() as session:
+            job = service.get_job(session, job_id)
+            res = service.current_result(session, job)
+            out = {"id": job.id, "status": job.status, "error": job.error, "request": job.request,
+                   "result": res.result if res else None, "provenance": res.provenance if res else None}
+            names = _gripper_names(session)
+            part_mass = _part_mass(session, job.part_id)
+            written = _write_files(session, args, job_id, out)
+    finally:
+        engine.dispose()
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps({k: v for k, v in out.items() if k != "request"}, indent=2))
     else:
-        _print_summary(out, time.perf_counter() - started)
-    return 0 if out["status"] == JobStatus.SUCCEEDED else 1
+        given_paths = {".".join(p) for p in request_options.given(args, options)}
+        if args.mass_kg is not None:
+            given_paths.add("load.mass_kg")
+        print("\n".join(summary_lines(out, seconds, names=names, given=given_paths, part_mass_kg=part_mass,
+                                      settings=settings, written=written)))
+    if out["status"] != JobStatus.SUCCEEDED:
+        return EXIT_FAILED
+    if written.get("error"):
+        return EXIT_BAD_INPUT
+    return EXIT_FEASIBLE if out["result"]["best"] is not None else EXIT_NONE_FEASIBLE
 
 
-def _print_summary(job: dict, seconds: float) -> None:
-    print(f"job {job['id']}: {job['status']} in {seconds:.1f} s")
+def _gripper_names(session) -> dict[int, str]:
+    from sqlalchemy import select
+
+    from gripdb.models import Gripper
+
+    return dict(session.execute(select(Gripper.id, Gripper.name)).all())
+
+
+def _part_mass(session, part_id: int) -> float | None:
+    from gripdb.parts import service as parts
+
+    return parts.get_part(session, part_id).mass_kg
+
+
+def _write_files(session, args, job_id: str, job: dict) -> dict:
+    """Write --report and --layout: {"report": path, "layout": path, "error": text, "skipped": text}."""
+    from gripdb.errors import GripdbError
+    from gripdb.jobs import files
+
+    written: dict = {}
     if job["status"] != JobStatus.SUCCEEDED:
-        print(f"  error: {job['error']}")
-        return
-    best, ref, sav = job["result"]["best"], job["result"]["reference"], job["result"]["savings"]
+        return written
+    for key, path, make in (("report", args.report, files.report_file), ("layout", args.layout, files.layout_file)):
+        if path is None:
+            continue
+        try:
+            drawn = make(session, job_id, path.suffix.lower().lstrip("."),
+                         **({"recompute_hint": "gripdb recalculate recomputes it"} if key == "report" else {}))
+        except GripdbError as exc:      # a layout of a job with nothing feasible
+            written["skipped"] = f"--{key} not written: {exc.detail}"
+            continue
+        try:
+            path.write_bytes(drawn.content)
+        except OSError as exc:
+            written["error"] = f"cannot write --{key} {path}: {exc.strerror or exc}"
+            continue
+        written[key] = path
+    return written
+
+
+# --- the summary --------------------------------------------------------------------------------------------
+
+_LOAD_CASE_WORDS = {"I": ("cup horizontal, load vertical", "m·(g + a)·S"),
+                    "II": ("cup horizontal, load horizontal", "m·(g + a/μ)·S"),
+                    "III": ("cup vertical, load vertical", "(m/μ)·(g + a)·S")}
+
+
+def holding_lines(request: dict, result: dict, *, names: dict[int, str], given: set[str],
+                  part_mass_kg: float | None) -> list[str]:
+    """What must be held and the assumptions behind it: the required force F_req, the model that
+    gave it and each value it used, marked ``(default)`` where the command line did not set it."""
+    from gripdb.core import holding
+
+    force = result.get("required_force_n")
+    head = f"  required force: F_req = {force:.4g} N" if force is not None else "  required force: not computed"
+    if result.get("mode") == "load":
+        load = request.get("load") or {}
+
+        def value(name: str, default: float | None, text: str) -> str:
+            shown = load.get(name) if load.get(name) is not None else default
+            return f"{text} {shown:g}" + ("" if f"load.{name}" in given else " (default)")
+
+        mass = load.get("mass_kg") if load.get("mass_kg") is not None else part_mass_kg
+        items = [f"m = {mass:g} kg" + ("" if "load.mass_kg" in given else " (the stored part's)"),
+                 value("acceleration_m_s2", holding.DEFAULT_ACCELERATION_M_S2, "a =") + " m/s² along gravity"
+                 + ("; 25 m/s² is an emergency stop" if "load.acceleration_m_s2" not in given else ""),
+                 value("gravity_m_s2", holding.STANDARD_GRAVITY_M_S2, "g =") + " m/s²"]
+        case = load.get("load_case")
+        if case:
+            words, formula = _LOAD_CASE_WORDS[case]
+            model = f"load case {case} ({words}): F_req = {formula}"
+            items.append(value("safety_factor", holding.DEFAULT_SAFETY_FACTOR, "S ="))
+            if case in ("II", "III"):
+                items.append(value("friction_coefficient", holding.DEFAULT_FRICTION_COEFFICIENT, "μ ="))
+        else:
+            model = "seed 000 Eq. 1: F_req = m·|g + a|·(S1·cos β + S2·sin β / μ)"
+            items += [value("safety_falling_off", holding.DEFAULT_SAFETY_FALLING_OFF, "S1 ="),
+                      value("safety_sliding", holding.DEFAULT_SAFETY_SLIDING, "S2 ="),
+                      value("load_angle_deg", 0.0, "β =") + "°",
+                      value("friction_coefficient", holding.DEFAULT_FRICTION_COEFFICIENT, "μ =")]
+        distribution = load.get("distribution") or "rigid"
+        share = ("shared among the cups as by a rigid gripper body (each cup holds its own share)"
+                 if distribution == "rigid" else "summed over the cups (every cup at the same vacuum)")
+        return [f"{head}, {model}", "    assuming " + ", ".join(items), f"    {share}"
+                + ("" if "load.distribution" in given else " (default)")]
+    ref = request.get("reference") or {}
+    placed = result.get("reference") is not None or any(
+        c.get("feasible") for c in result.get("reference_configurations") or [])
+    gripper = _reference_gripper_words(ref, result, names)
+    lines = [f"{head}, what the reference design {ref.get('cup_count')} × {gripper} holds at Δp_ref = "
+             f"{ref.get('target_mbar'):g} mbar (F_req = Δp_ref · Σ nGOI·A0, docs/model.md §1)"]
+    if not placed:
+        lines.append("    the reference could not be placed on this part: F_req is what its cups hold on a plane "
+                     "surface; savings are against continuous suction only")
+    return lines
+
+
+def _reference_gripper_words(ref: dict, result: dict, names: dict[int, str]) -> str:
+    gripper_id = ref.get("gripper_id")
+    for entry in result.get("reference_configurations") or []:
+        gripper_id = entry.get("gripper_id", gripper_id)
+        diameter = entry.get("diameter_mm")
+        if gripper_id in names:
+            return f"{names[gripper_id]} (d {diameter:g} mm)"
+    if ref.get("diameter_mm") is not None:
+        return f"d {ref['diameter_mm']:g} mm"
+    return names.get(gripper_id, f"gripper {gripper_id}")
+
+
+def summary_lines(job: dict, seconds: float, *, names: dict[int, str], given: set[str],
+                  part_mass_kg: float | None, settings=None, written: dict | None = None) -> list[str]:
+    """The human summary of a finished job (what ``gripdb dimension`` prints)."""
+    written = written or {}
+    lines = [f"job {job['id']}: {job['status']} in {seconds:.1f} s"]
+    if job["status"] != JobStatus.SUCCEEDED:
+        lines.append(f"  error: {job['error']}")
+        return lines
+    result = job["result"]
+    best, ref, sav = result["best"], result["reference"], result["savings"]
+    lines += holding_lines(job["request"], result, names=names, given=given, part_mass_kg=part_mass_kg)
     if best is None:
-        print("  no feasible configuration:", "; ".join(job["result"]["warnings"]))
-        return
-    print(f"  best: {best['cup_count']} × d {best['diameter_mm']:g} mm, ejector {best['ejector_name']}, "
-          f"Δp {best['target_mbar']:g} mbar, Δp_min {best['minimum_mbar']:g} mbar")
-    print(f"        air {best['air_consumption_l']:.3f} l, ejector on {best['ejector_on_time_s']:.3f} s")
-    robustness = best.get("robustness")
-    if robustness and robustness.get("share") is not None:
-        print(f"        holds in {100 * robustness['share']:.1f} % of {robustness['samples']} placements perturbed by "
-              f"σ = {robustness['tolerance_mm']:g} mm (asked: {100 * robustness.get('min_robustness', 0.0):g} %)")
+        lines.append("  no feasible configuration: no (n, d, Δp, Δp_min) holds the part within the pressure grid")
+    else:
+        gripper = names.get(best["gripper_id"], f"gripper {best['gripper_id']}")
+        hose = best.get("hose_inner_diameter_mm")
+        lines.append(f"  best: {best['cup_count']} × {gripper} (d {best['diameter_mm']:g} mm, gripper id "
+                     f"{best['gripper_id']}), ejector {best['ejector_name']}"
+                     + (f", hoses ⌀{hose:g} mm" if hose is not None else "")
+                     + f", Δp {best['target_mbar']:g} mbar, Δp_min {best['minimum_mbar']:g} mbar")
+        lines.append(f"        air {best['air_consumption_l']:.3f} l per cycle, ejector on "
+                     f"{best['ejector_on_time_s']:.3f} s")
+        robustness = best.get("robustness")
+        if robustness and robustness.get("share") is not None:
+            lines.append(f"        robustness: holds in {100 * robustness['share']:.1f} % of {robustness['samples']} "
+                         f"placements perturbed by σ = {robustness['tolerance_mm']:g} mm (asked: "
+                         f"{100 * (robustness.get('min_robustness') or 0.0):g} %, --min-robustness)")
+        elif robustness is None:
+            lines.append("        robustness: not sampled (--robustness-samples 0): judged by the planned layout "
+                         "alone")
+        year = best.get("per_year")
+        if year:
+            figures = [f"{year['air_m3']:.4g} m³ air", f"{year['energy_kwh']:.4g} kWh"]
+            if year.get("cost") is not None:
+                figures.append(f"{year['cost']:.4g} {year.get('currency') or ''}".rstrip())
+            if year.get("co2_kg") is not None:
+                figures.append(f"{year['co2_kg']:.4g} kg CO₂")
+            lines.append("        per year: " + ", ".join(figures))
     if ref:
-        print(f"  reference: {ref['cup_count']} × d {ref['diameter_mm']:g} mm: air {ref['air_consumption_l']:.3f} l, "
-              f"on {ref['ejector_on_time_s']:.3f} s")
-    if sav["vs_reference_percent"] is not None:
-        print(f"  savings: {sav['vs_reference_percent']:.1f} % vs reference, "
-              f"{sav['vs_continuous_percent']:.1f} % vs continuous suction")
-    for warning in job["result"]["warnings"]:
-        print(f"  warning: {warning}")
-    if job["provenance"].get("illustrative_data"):
-        print("  note: computed from the ILLUSTRATIVE default data set, not measurements")
+        ref_name = names.get(ref["gripper_id"], f"gripper {ref['gripper_id']}")
+        lines.append(f"  reference: {ref['cup_count']} × {ref_name} (d {ref['diameter_mm']:g} mm): air "
+                     f"{ref['air_consumption_l']:.3f} l, on {ref['ejector_on_time_s']:.3f} s")
+    if best is not None:
+        against = []
+        if sav.get("vs_reference_percent") is not None:
+            against.append(f"{sav['vs_reference_percent']:.1f} % vs reference")
+        if sav.get("vs_continuous_percent") is not None:
+            against.append(f"{sav['vs_continuous_percent']:.1f} % vs continuous suction")
+        if against:
+            lines.append("  savings: " + ", ".join(against))
+    for warning in result["warnings"]:
+        lines.append(f"  warning: {warning}")
+    if (job.get("provenance") or {}).get("illustrative_data"):
+        lines.append("  note: computed from the ILLUSTRATIVE default data set, not measurements")
+    for key in ("report", "layout"):
+        if written.get(key):
+            lines.append(f"  {key} written to {written[key]}")
+    for key in ("skipped", "error"):
+        if written.get(key):
+            lines.append(f"  {written[key]}")
+    where = f"GRIPDB_DATA_DIR={settings.data_dir} " if settings is not None else ""
+    files = "report.png|svg" + (", layout.glb|stl" if best is not None else "")
+    lines.append(f"  files: {files} at /v1/dimensionings/{job['id']}/… while `{where}gripdb serve` runs on this "
+                 "database; --report FILE and --layout FILE write them now")
+    return lines
 
 
 def cmd_recalculate(args) -> int:

@@ -63,10 +63,13 @@ def _stored_request(body: dict[str, Any]) -> DimensioningRequest:
     try:
         return DimensioningRequest.model_validate(body)
     except ValidationError as exc:
-        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'request'}: {e['msg']}" for e in exc.errors())
+        from gripdb.validation import problem_in_words
+
+        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'request'} {problem_in_words(e)}"
+                             for e in exc.errors())
         raise InvalidInput(f"the stored request no longer passes this version's rules ({problems}); "
                            "earlier results are kept: submit a corrected request as a new job",
-                           errors=[{"field": ".".join(str(p) for p in e["loc"]), "problem": e["msg"]}
+                           errors=[{"field": ".".join(str(p) for p in e["loc"]), "problem": problem_in_words(e)}
                                    for e in exc.errors()]) from None
 
 

@@ -58,20 +58,26 @@ class LoadSpec(HandlingLoad):
 
 
 class HoseSpec(P.StrictInput):
-    inner_diameter_mm: P.HoseInnerDiameterMm = P.HOSE_INNER_DIAMETER_DEFAULT
-    extra_length_mm: P.ExtraHoseLengthMm = P.EXTRA_HOSE_LENGTH_DEFAULT
-    distributor_volume_cm3: P.DistributorVolumeCm3 = P.DISTRIBUTOR_VOLUME_DEFAULT
-    fitting_volume_cm3: P.FittingVolumeCm3 = P.FITTING_VOLUME_DEFAULT
+    inner_diameter_mm: P.HoseInnerDiameterMm = Field(P.HOSE_INNER_DIAMETER_DEFAULT,
+                                                      description="the hoses' inner diameter ID, mm")
+    extra_length_mm: P.ExtraHoseLengthMm = Field(P.EXTRA_HOSE_LENGTH_DEFAULT,
+                                                 description="L_extra, hose length added to each cup's, mm")
+    distributor_volume_cm3: P.DistributorVolumeCm3 = Field(P.DISTRIBUTOR_VOLUME_DEFAULT,
+                                                           description="V_dist, the distributor's volume, cm³")
+    fitting_volume_cm3: P.FittingVolumeCm3 = Field(P.FITTING_VOLUME_DEFAULT,
+                                                   description="V_fitting, each cup's fitting volume, cm³")
     resistance: bool = Field(True, description="count the hoses' flow resistance (docs/model.md §9); false: "
                                                "their volume only, the paper's model")
 
 
 class GASpec(P.StrictInput):
-    population: P.Population = P.POPULATION_DEFAULT
-    generations: P.Generations = P.GENERATIONS_DEFAULT
-    stall_generations: P.Generations = P.STALL_GENERATIONS_DEFAULT
-    weights: P.Weights = P.WEIGHTS_DEFAULT
-    clearance_mm: P.ClearanceMm = P.CLEARANCE_DEFAULT
+    population: P.Population = Field(P.POPULATION_DEFAULT, description="individuals per generation")
+    generations: P.Generations = Field(P.GENERATIONS_DEFAULT, description="most generations")
+    stall_generations: P.Generations = Field(P.STALL_GENERATIONS_DEFAULT,
+                                             description="generations without improvement that end the run")
+    weights: P.Weights = Field(P.WEIGHTS_DEFAULT, description="weights of f1 (springs), f2 (centre), f3 (holding "
+                                                              "force) in the fitness")
+    clearance_mm: P.ClearanceMm = Field(P.CLEARANCE_DEFAULT, description="least gap between two cups' rims, mm")
     r_max_mm: P.RMaxMm | None = Field(
         default=None, description="confinement radius; default half the radius of a disc of the segment's area")
 
@@ -82,19 +88,27 @@ class PlacementOptions(P.StrictInput):
     hose: HoseSpec = HoseSpec()
     ga: GASpec = GASpec()
     geometry: P.GeometryOptions = P.GeometryOptions()
-    seed: P.Seed = 0
-    segmentation_variants: P.Variants = P.VARIANTS_DEFAULT
-    leak_scaling: P.LeakScaling = "inverse"
-    robustness_samples: P.RobustnessSamples = P.ROBUSTNESS_SAMPLES_DEFAULT
-    placement_tolerance_mm: P.PlacementToleranceMm = P.PLACEMENT_TOLERANCE_DEFAULT
+    seed: P.Seed = Field(0, description="seed of the GA and the robustness samples: the same seed, the same answer")
+    segmentation_variants: P.Variants = Field(P.VARIANTS_DEFAULT, description="segmentation variants the GA "
+                                                                              "starts from, the best kept (§6.7)")
+    leak_scaling: P.LeakScaling = Field("inverse", description="the system leak rate over the dead volume V: "
+                                                               "inverse (a fixed throughput, ∝ 1/V) or linear (§3)")
+    robustness_samples: P.RobustnessSamples = Field(P.ROBUSTNESS_SAMPLES_DEFAULT, description=(
+        "perturbed placements judged per configuration (§6.9; 0: none)"))
+    placement_tolerance_mm: P.PlacementToleranceMm = Field(P.PLACEMENT_TOLERANCE_DEFAULT, description=(
+        "σ of each cup's placement error in the robustness samples, mm"))
 
 
 class DimensioningRequest(PlacementOptions):
     part_id: P.RowId
-    cup_counts: list[P.PlacedCupCount] = Field(min_length=1, max_length=P.MAX_PLACED_CUPS)
-    gripper_ids: list[P.RowId] | None = Field(None, min_length=1, max_length=32)
-    diameters_mm: list[P.CupDiameterMm] | None = Field(None, min_length=1, max_length=32)
-    ejector_ids: list[P.RowId] | None = Field(None, min_length=1, max_length=32)
+    cup_counts: list[P.PlacedCupCount] = Field(min_length=1, max_length=P.MAX_PLACED_CUPS,
+                                               description="the cup counts n to try")
+    gripper_ids: list[P.RowId] | None = Field(None, min_length=1, max_length=32, description=(
+        "the grippers to try, by table id (or diameters_mm)"))
+    diameters_mm: list[P.CupDiameterMm] | None = Field(None, min_length=1, max_length=32, description=(
+        "the cup diameters d to try, mm: the table's gripper of each (or gripper_ids)"))
+    ejector_ids: list[P.RowId] | None = Field(None, min_length=1, max_length=32, description=(
+        "the ejectors to try, by table id; default every ejector of the table"))
     reference: ReferenceSpec | None = None
     load: LoadSpec | None = None
     pressure_grid: PressureGrid = PressureGrid()

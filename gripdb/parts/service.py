@@ -75,6 +75,41 @@ def create_part(session: Session, *, data: bytes, file_type: str, name: str, uni
     return part, True
 
 
+def upload_part(session: Session, *, data: bytes, file_type: str, name: str, units: str | None = None,
+                roughness_rz_um: float | None = None, mass_kg: float | None = None,
+                center_of_mass_mm: list[float] | None = None, grip_side: str | None = None,
+                max_faces: int = 4_000_000, in_subprocess: bool = True) -> tuple[Part, bool]:
+    """An upload (``POST /v1/parts``, ``gripdb dimension PART_FILE``): (part, created). The
+    optional fields are None where the caller did not give them (then the defaults: mm, auto).
+    The same bytes again return the stored part, unless a field given with them differs from the
+    stored part's: :class:`Conflict` (:func:`same_as_stored`)."""
+    part, created = create_part(session, data=data, file_type=file_type, name=name, units=units or "mm",
+                                roughness_rz_um=roughness_rz_um, mass_kg=mass_kg, center_of_mass_mm=center_of_mass_mm,
+                                grip_side=grip_side or "auto", max_faces=max_faces, in_subprocess=in_subprocess)
+    if not created:
+        # a STEP file declares its own unit, which wins over ``units``: not a difference
+        given_units = None if part.file_type == "step" else units
+        same_as_stored(part, {"units": given_units, "roughness_rz_um": roughness_rz_um, "mass_kg": mass_kg,
+                              "center_of_mass_mm": center_of_mass_mm, "grip_side": grip_side})
+    return part, created
+
+
+def same_as_stored(part: Part, given: dict[str, Any]) -> None:
+    """:class:`Conflict` when the same bytes come with other values than the stored part has
+    (``given``: field → value, None where not given): they were dropped without a word (the same
+    file in m instead of mm is a part 1000 times larger). The name is not compared: a file is
+    often uploaded again under another name. Each error entry names the field, the value given,
+    the ``stored`` one and the stored part's ``part_id``."""
+    differ = [{"field": field, "value": value, "problem": f"part {part.id} (the same bytes) has {getattr(part, field)!r}",
+               "stored": getattr(part, field), "part_id": part.id}
+              for field, value in given.items() if value is not None and value != getattr(part, field)]
+    if differ:
+        fields = ", ".join(d["field"] for d in differ)
+        raise Conflict(f"these bytes are stored as part {part.id} with other {fields}; the stored part is kept "
+                       "unchanged. Upload without those fields to use it as stored, or delete it first",
+                       errors=differ)
+
+
 def _check_center_of_mass(center_of_mass_mm: list[float], vertices: np.ndarray) -> None:
     """The centre of mass of a body lies in the convex hull of its material, so near the bounding
     box of its surface mesh; one far outside (1e308, or 1 000 km off a 60 mm part, both accepted

@@ -8,7 +8,7 @@ from pydantic import Field, model_validator
 from pydantic.json_schema import SkipJsonSchema
 
 from gripdb import parameters as P
-from gripdb.errors import Conflict, InvalidInput, PayloadTooLarge
+from gripdb.errors import InvalidInput, PayloadTooLarge
 from gripdb.jobs.schemas import GASpec, PlacementOptions
 from gripdb.parts import geometry as part_geometry
 from gripdb.parts import service as parts
@@ -88,31 +88,13 @@ async def create_part(
     # in mm, the mesh is converted to mm on loading
     com = _parse_com(center_of_mass_mm)
     part, created = await run_in_threadpool(
-        parts.create_part, session, data=data, file_type=ft, name=name or filename or "part", units=units or "mm",
-        roughness_rz_um=roughness_rz_um, mass_kg=mass_kg, center_of_mass_mm=com, grip_side=grip_side or "auto",
+        parts.upload_part, session, data=data, file_type=ft, name=name or filename or "part", units=units,
+        roughness_rz_um=roughness_rz_um, mass_kg=mass_kg, center_of_mass_mm=com, grip_side=grip_side,
         max_faces=settings.max_mesh_faces)
     if not created:
-        # a STEP file declares its own unit, which wins over ``units``: not a difference
-        given_units = None if part.file_type == "step" else units
-        _same_as_stored(part, {"units": given_units, "roughness_rz_um": roughness_rz_um, "mass_kg": mass_kg,
-                               "center_of_mass_mm": com, "grip_side": grip_side})
         response.status_code = 200
     response.headers["Location"] = f"/v1/parts/{part.id}"
     return PartOut.model_validate(part)
-
-
-def _same_as_stored(part, given: dict) -> None:
-    """409 when the same bytes come with other values than the stored part has: they were
-    dropped without a word (the same file in m instead of mm is a part 1000 times larger). The
-    name is not compared: a file is often uploaded again under another name."""
-    differ = [{"field": field, "value": value, "problem": f"part {part.id} (the same bytes) has {getattr(part, field)!r}",
-               "stored": getattr(part, field)}
-              for field, value in given.items() if value is not None and value != getattr(part, field)]
-    if differ:
-        fields = ", ".join(d["field"] for d in differ)
-        raise Conflict(f"these bytes are stored as part {part.id} with other {fields}; the stored part is kept "
-                       "unchanged. Upload without those fields to use it as stored, or delete it first",
-                       errors=differ)
 
 
 @router.get("/v1/parts", operation_id="list_parts", response_model=PartPage)
