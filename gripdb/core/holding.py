@@ -52,6 +52,11 @@ _PUSHED_RTOL = 1e-9
 # An unbalanced moment up to this fraction of F·(1 + ℓ) (ℓ the largest |coordinate|, mm) is
 # rounding, not tilt: exactly collinear cups with the load on their line leave ~1e-13 of it.
 _UNBALANCED_RTOL = 1e-9
+#: A moment up to F·(this length), mm, is balanced, not tilt: the load point that far off the
+#: cups' line (1 µm) is below the accuracy of any centre of mass and placement (the raster pitch is
+#: ≥ 0.25 mm, the placement tolerance σ 2 mm) and of a cup's lip, which carries it; a GA layout of
+#: two cups symmetric about the centre of mass was refused as tilting on 2·10⁻⁵ N·mm.
+UNBALANCED_OFFSET_TOLERANCE_MM = 1e-3
 
 
 # --------------------------------------------------------------------------------------------
@@ -303,8 +308,9 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2: npt.ArrayLike, 
     component the layout can carry is balanced, and the component about an axis the cups cannot
     react (the load point off the line of collinear cups, or off a single cup) is returned as
     ``unbalanced_moment_nmm`` instead of being silently spread. A non-zero value means the part
-    would tilt on the cups' lips: no vacuum holds it (``LoadShare.tilts``). A rounding-level
-    residue (≤ 10⁻⁹ F·(1 + ℓ)) is returned as exactly 0.
+    would tilt on the cups' lips: no vacuum holds it (``LoadShare.tilts``). A residue up to
+    ``F·(1 µm + 10⁻⁹ (1 + ℓ))`` — the load point within 1 µm of the cups' line
+    (:data:`UNBALANCED_OFFSET_TOLERANCE_MM`), or rounding — is balanced: returned as exactly 0.
 
     required_force_n : float, N
     area_mm2 : (n,) mm² (or scalar, broadcast)
@@ -335,8 +341,8 @@ def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np
     """:func:`rigid_load_distribution_n` for S layouts of the same cups at once (no validation).
 
     force : N; area : (n,) mm²; xy : (S, n, 2) mm; load_point : (2,) mm.
-    Returns ``(forces (S, n) N, unbalanced (S,) N·mm)``; an unbalanced moment at rounding level
-    (≤ 10⁻⁹ F·(1 + ℓ)) is returned as 0, so "> 0" means the part tilts.
+    Returns ``(forces (S, n) N, unbalanced (S,) N·mm)``; an unbalanced moment within the tolerance
+    (≤ F·(10⁻³ mm + 10⁻⁹ (1 + ℓ))) is returned as 0, so "> 0" means the part tilts.
     """
     total_area = float(area.sum())
     centroid = np.einsum("n,snk->sk", area, xy) / total_area          # (S, 2)
@@ -354,8 +360,8 @@ def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np
     # Moment about the axes the layout cannot react: its size in N·mm (hypot: no overflow).
     off_axis = np.where(carried, 0.0, load_w)
     unbalanced = np.hypot(off_axis[:, 0], off_axis[:, 1])
-    scale = force * (1.0 + np.sqrt(length_sq))
-    unbalanced = np.where(unbalanced > _UNBALANCED_RTOL * scale, unbalanced, 0.0)
+    tolerance = force * (UNBALANCED_OFFSET_TOLERANCE_MM + _UNBALANCED_RTOL * (1.0 + np.sqrt(length_sq)))
+    unbalanced = np.where(unbalanced > tolerance, unbalanced, 0.0)
 
     # Solve [Σf = F, Σ f·w = F·(c − p̄)] (force, and moments about the centroid) for the
     # coefficients (α, b) of f_i = A_i (α + w_i·b), b only on the carried axes: a column of an

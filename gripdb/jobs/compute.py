@@ -80,6 +80,8 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
         "cup_count": n, "gripper_id": gripper["id"], "diameter_mm": d,
         "feasible": bool(placement.feasible), "reason": placement.reason,
         "placement": placement_summary(geometry, placement),
+        # what an unplaceable reference design still holds (nominal_reference): A0 and its nGOI on a plane
+        "area_mm2": area, "plane_ngoi": gripper["ngoi_by_class"].get("plane"),
     }
     if not placement.feasible:
         return result
@@ -154,6 +156,26 @@ def required_force_n(load: dict[str, Any], mass_kg: float) -> float:
     from gripdb.jobs.schemas import LoadSpec
 
     return loads.required_force_n(LoadSpec.model_validate(load), mass_kg)[0]
+
+
+#: nGOI of a reference cup whose surface is unknown (its design could not be placed) when its
+#: gripper has no ``plane`` row: nGOI is the force on a geometry over the rated force, which vendors
+#: measure on a plane
+NOMINAL_NGOI = 1.0
+
+
+def nominal_reference(reference: dict[str, Any]) -> Configuration | None:
+    """The reference design that could not be placed on the part, as what it holds nominally: its
+    n0 cups of area A0 on a plane surface (the gripper's ``plane`` nGOI, else :data:`NOMINAL_NGOI`),
+    positions unknown (docs/model.md §1, reference mode). None for a task result stored before
+    the area was kept with an unplaceable placement."""
+    if reference.get("area_mm2") is None:
+        return None
+    n = int(reference["cup_count"])
+    ngoi = reference.get("plane_ngoi")
+    return Configuration(areas_mm2=np.full(n, float(reference["area_mm2"])),
+                         ngoi=np.full(n, NOMINAL_NGOI if ngoi is None else float(ngoi)), positions_mm=None,
+                         dead_volume_cm3=math.nan, system_leak_rate_mbar_s=math.nan)
 
 
 def placed_configuration(config: dict[str, Any]) -> Configuration:
@@ -271,9 +293,29 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     ref_spec = request.get("reference")
     mode = "load" if load else "reference"
     placed_reference = placed_configuration(reference) if reference and reference.get("feasible") else None
-    if mode == "reference" and placed_reference is None:
-        reason = (reference or {}).get("reason") or "reference not placeable"
-        return _no_answer(mode, [], [f"the reference configuration could not be placed: {reason}"], None)
+    warnings = []
+    unplaced_reference = []      # the reference design as an entry that could not be placed
+    if reference is not None and not reference.get("feasible"):
+        unplaced_reference = [{"role": "reference", "cup_count": reference["cup_count"],
+                               "gripper_id": reference["gripper_id"], "diameter_mm": reference["diameter_mm"],
+                               "ejector_id": None, "feasible": False, "reason": reference.get("reason"),
+                               "placement": reference["placement"]}]
+        name = f"the reference design {reference['cup_count']} × {reference['diameter_mm']:g} mm"
+        reason = reference.get("reason") or "not placeable"
+        if mode == "reference":
+            # it still says what must be held: its cups' nominal force (docs/model.md §1); the
+            # candidates are ranked by air, and saved against continuous suction only
+            placed_reference = nominal_reference(reference)
+            if placed_reference is None:
+                return _no_answer(mode, [], [f"{name} could not be placed: {reason}"], None)
+            force = holding.reference_required_force_n(ref_spec["target_mbar"], placed_reference.ngoi,
+                                                       placed_reference.areas_mm2)
+            warnings.append(f"{name} could not be placed on this part ({reason}): F_req = {force:.4g} N is what its "
+                            f"{reference['cup_count']} cups hold on a plane surface (nGOI "
+                            f"{float(placed_reference.ngoi[0]):g}) at Δp_ref = {ref_spec['target_mbar']:g} mbar; "
+                            "savings are against continuous suction only")
+        else:
+            warnings.append(f"{name} could not be placed on this part ({reason}): no savings against it")
     if load:
         if mass_kg is None:
             raise invalid("load.mass_kg", "load mode needs load.mass_kg or the part's mass_kg", problem="missing")
@@ -292,7 +334,6 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     rows: list[tuple[str, dict[str, Any], dict[str, Any], Requirement]] = []
     numbers: list[tuple[Configuration, Ejector, Requirement]] = []
     out_configs = []
-    warnings = []
     for role, config in all_configs:
         if not config.get("feasible"):
             if role == "candidate":
@@ -315,7 +356,8 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
                 rows.append((role, config, ej, need))
                 numbers.append((hosed, ejector_from_values(ej), need))
     if not rows:
-        return _no_answer(mode, out_configs, warnings + ["no configuration could be placed"], task.required_force_n)
+        answer = _no_answer(mode, out_configs, warnings + ["no configuration could be placed"], task.required_force_n)
+        return answer | {"reference_configurations": unplaced_reference}
     grid = evaluate(numbers, target_mbar=targets, minimum_mbar=minima, process_time_s=request["process_time_s"],
                     ambient_mbar=request["ambient_mbar"], evacuation_factor=request["evacuation_factor"])
     choice = choose(grid, candidates=[i for i, r in enumerate(rows) if r[0] == "candidate"],
@@ -408,7 +450,7 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
         "mode": mode, "required_force_n": _f(task.required_force_n),
         "best": describe(choice.best), "reference": describe(choice.reference_best),
         "configurations": [e for e in entries if e["role"] == "candidate"] + out_configs,
-        "reference_configurations": [e for e in entries if e["role"] == "reference"],
+        "reference_configurations": [e for e in entries if e["role"] == "reference"] + unplaced_reference,
         "savings": {"vs_reference_percent": percent(choice.savings_vs_reference),
                     "vs_continuous_percent": percent(choice.savings_vs_continuous)},
         "warnings": warnings,
