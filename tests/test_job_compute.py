@@ -356,3 +356,85 @@ def test_cups_on_the_border_of_their_centres_stay_on_the_part_within_the_toleran
     # every layout that stays feasible keeps its full nGOI under each cup (the plate is plane)
     kept = np.array(samples["sample_feasible"])
     assert np.allclose(np.array(samples["sample_capacity_mm2"])[kept], 3 * math.pi * 400.0)
+
+
+# --- the moment tolerance and an unplaceable reference (issue 16, item 5) -------------------------------
+
+def test_a_moment_below_the_load_tolerance_is_balanced():
+    # Two cups at (±100, 2e-7 mm): the centre of mass lies 2e-7 mm off their line, an unbalanced
+    # moment of 66.645 N · 2e-7 mm = 1.3e-5 N·mm (the GA's two-cup layouts left such residues and
+    # were refused as tilting). Below F·1 µm it is balanced: the layout holds as if on the line,
+    # Δp_req = 66.645 N / (2 · 1000 mm²) · 1e4 = 333.225 mbar.
+    result = compute.assemble(request(500.0), [EJECTOR], [config([(-100.0, 2e-7), (100.0, 2e-7)])], None,
+                              mass_kg=3.0)
+    (entry,) = result["configurations"]
+    assert entry["unbalanced_moment_nmm"] == 0.0
+    assert entry["required_minimum_mbar"] == pytest.approx(333.225, rel=1e-6)
+    assert result["best"] is not None and result["warnings"] == []
+
+
+def test_a_moment_above_the_load_tolerance_still_tilts():
+    # 0.01 mm off the line: 66.645 N · 0.01 mm = 0.66645 N·mm, ten times the tolerance F·1 µm
+    result = compute.assemble(request(500.0), [EJECTOR], [config([(-100.0, 0.01), (100.0, 0.01)])], None,
+                              mass_kg=3.0)
+    (entry,) = result["configurations"]
+    assert entry["unbalanced_moment_nmm"] == pytest.approx(FORCE_N * 0.01, rel=1e-6)
+    assert result["best"] is None
+
+
+def reference_request(minimum_mbar: float) -> dict:
+    """Reference mode: 3 cups at Δp_ref = 600 mbar, the sum rule (the mode's default)."""
+    body = request(minimum_mbar)
+    body["load"] = None
+    body["reference"] = {"cup_count": 3, "diameter_mm": 20.0, "target_mbar": 600.0}
+    return body
+
+
+def unplaced_reference(plane_ngoi=0.9) -> dict:
+    # an area of 300 mm² per cup; its GA found no feasible layout on the part
+    return {"cup_count": 3, "gripper_id": 9, "diameter_mm": 20.0, "feasible": False,
+            "reason": "no feasible layout", "placement": {"cups": []}, "area_mm2": 300.0, "plane_ngoi": plane_ngoi}
+
+
+def test_an_unplaceable_reference_still_says_what_must_be_held_and_the_candidates_are_ranked():
+    # F_req = Δp_ref · n0 · nGOI_plane · A0 = 600 mbar · 3 · 0.9 · 300 mm² · 1e-4 N/(mbar·mm²) = 48.6 N.
+    # The candidate (two cups of 1000 mm², nGOI 1, sum rule) then needs
+    # Δp_req = 48.6 N / (2 · 1000 mm²) · 1e4 = 243 mbar: held at Δp_min = 250, not at 200.
+    result = compute.assemble(reference_request(250.0), [EJECTOR], [config([(-100.0, 0.0), (100.0, 0.0)])],
+                              unplaced_reference(), mass_kg=None)
+    assert result["mode"] == "reference"
+    assert result["required_force_n"] == pytest.approx(48.6, rel=1e-12)
+    (entry,) = result["configurations"]
+    assert entry["required_minimum_mbar"] == pytest.approx(243.0, rel=1e-12)
+    # k = Σ nGOI·A / Σ_ref nGOI·A0 = 2000 / 810
+    assert entry["oversizing_factor"] == pytest.approx(2000.0 / 810.0, rel=1e-12)
+    assert result["best"] is not None and result["best"]["minimum_mbar"] == 250.0
+    assert result["reference"] is None
+    assert result["savings"]["vs_reference_percent"] is None
+    best = result["best"]
+    continuous = 100.0 * (1.0 - best["air_consumption_l"] / best["continuous_air_consumption_l"])
+    assert result["savings"]["vs_continuous_percent"] == pytest.approx(continuous, rel=1e-9)
+    (ref,) = result["reference_configurations"]
+    assert ref["role"] == "reference" and ref["feasible"] is False and ref["reason"] == "no feasible layout"
+    (warning,) = [w for w in result["warnings"] if "reference design" in w]
+    assert "could not be placed" in warning and "48.6 N" in warning and "continuous suction only" in warning
+    held_nowhere = compute.assemble(reference_request(200.0), [EJECTOR], [config([(-100.0, 0.0), (100.0, 0.0)])],
+                                    unplaced_reference(), mass_kg=None)
+    assert held_nowhere["best"] is None
+
+
+def test_an_unplaceable_reference_without_a_plane_row_counts_nominal_ngoi_1():
+    # 600 · 3 · 1.0 · 300 · 1e-4 = 54 N
+    result = compute.assemble(reference_request(300.0), [EJECTOR], [config([(-100.0, 0.0), (100.0, 0.0)])],
+                              unplaced_reference(plane_ngoi=None), mass_kg=None)
+    assert result["required_force_n"] == pytest.approx(54.0, rel=1e-12)
+    assert result["best"] is not None
+
+
+def test_an_unplaceable_reference_in_load_mode_is_listed_and_warned_about():
+    result = compute.assemble(request(500.0), [EJECTOR], [config([(-100.0, 0.0), (100.0, 0.0)])],
+                              unplaced_reference(), mass_kg=3.0)
+    assert result["required_force_n"] == pytest.approx(FORCE_N)        # the load's, not the reference's
+    assert result["best"] is not None and result["savings"]["vs_reference_percent"] is None
+    assert [r["feasible"] for r in result["reference_configurations"]] == [False]
+    assert any("could not be placed" in w for w in result["warnings"])

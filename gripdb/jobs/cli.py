@@ -423,7 +423,7 @@ def holding_lines(request: dict, result: dict, *, names: dict[int, str], given: 
     from gripdb.core import holding
 
     force = result.get("required_force_n")
-    head = f"  required force: F_req = {force:.4g} N" if force is not None else "  required force: not computed"
+    head = f"  required force: F_req = {force:.1f} N" if force is not None else "  required force: not computed"
     if result.get("mode") == "load":
         load = request.get("load") or {}
 

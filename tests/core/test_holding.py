@@ -292,8 +292,29 @@ def test_rigid_rounding_level_moment_is_exactly_zero():
         share = holding.load_share(200.0, A40, 1.0, positions_mm=[[100.0, 0.0], [-100.0, 0.0], [10.0, 0.0]],
                                    load_point_mm=(load_x, 0.0))
         assert share.unbalanced_moment_nmm == 0.0 and not share.tilts
-    share = holding.load_share(200.0, A40, 1.0, positions_mm=[[100.0, 0.0], [-100.0, 0.0]], load_point_mm=(0.0, 1e-3))
-    assert share.tilts and share.unbalanced_moment_nmm == pytest.approx(0.2, rel=1e-9)
+    # the load point 2 µm off the line of two cups: 200 N · 2e-3 mm = 0.4 N·mm, twice the tolerance
+    # F · 1 µm (holding.UNBALANCED_OFFSET_TOLERANCE_MM): the part tilts
+    share = holding.load_share(200.0, A40, 1.0, positions_mm=[[100.0, 0.0], [-100.0, 0.0]], load_point_mm=(0.0, 2e-3))
+    assert share.tilts and share.unbalanced_moment_nmm == pytest.approx(0.4, rel=1e-9)
+
+
+def test_a_moment_below_the_load_tolerance_is_balanced():
+    # 0.5 µm and 1e-7 mm off the line (200 N · 5e-4 mm = 0.1 N·mm, 2e-5 N·mm: the residue a GA
+    # layout of two cups symmetric about the centre of mass left): below F · 1 µm, balanced; the
+    # cups share the load equally, Δp_req = 100 N / (nGOI · A40) · 1e4 as on the line
+    for offset_mm in (5e-4, 1e-7):
+        share = holding.load_share(200.0, A40, 1.0, positions_mm=[[100.0, 0.0], [-100.0, 0.0]],
+                                   load_point_mm=(0.0, offset_mm))
+        assert share.unbalanced_moment_nmm == 0.0 and not share.tilts
+        assert_allclose(share.cup_forces_n, [100.0, 100.0], rtol=1e-9)
+        assert share.required_vacuum_mbar == pytest.approx(100.0 / A40 * 1e4, rel=1e-9)
+    # the tolerance scales with the load: the same 0.5 µm offset under 2000 N is 1 N·mm, still balanced
+    share = holding.load_share(2000.0, A40, 1.0, positions_mm=[[100.0, 0.0], [-100.0, 0.0]], load_point_mm=(0.0, 5e-4))
+    assert not share.tilts
+    # the batch form used for the perturbed layouts: finite below the tolerance, inf above
+    pairs = np.array([[[-100.0, 5e-4], [100.0, 5e-4]], [[-100.0, 2e-3], [100.0, 2e-3]]])
+    got = holding.rigid_required_vacuum_mbar(200.0, A40, 1.0, pairs)
+    assert got[0] == pytest.approx(100.0 / A40 * 1e4, rel=1e-9) and got[1] == math.inf
 
 
 @pytest.mark.parametrize("force, area, field", [
