@@ -100,7 +100,7 @@ def test_dimension_and_recalculate_from_the_command_line(tmp_path, run):
     part.write_bytes(stl_bytes(plate()))
     out = run_process(["dimension", str(part), "--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:50",
                "--minimum-mbar", "100:750:50", "--process-time-s", "5", "--variants", "1", "--json",
-               "--parallel", "1", "--min-robustness", "0.9"], data)
+               "--parallel", "1", "--min-robustness", "0.9", "--roughness-rz-um", "2"], data)
     assert out.returncode == 0, out.stderr[-2000:]
     job = json.loads(out.stdout)
     assert job["status"] == "succeeded" and job["result"]["best"]["diameter_mm"] == 40.0
@@ -236,7 +236,7 @@ def test_command_line_runs_leave_other_queued_jobs_to_their_process(tmp_path):
     part = tmp_path / "plate.stl"
     part.write_bytes(stl_bytes(plate()))
     small = ["--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:100", "--minimum-mbar",
-             "100:700:100", "--variants", "1", "--parallel", "1", "--json"]
+             "100:700:100", "--variants", "1", "--parallel", "1", "--json", "--roughness-rz-um", "2"]
     first = run_process(["dimension", str(part), *small], data)
     assert first.returncode == 0, first.stderr[-2000:]
     assert json.loads(first.stdout)["status"] == "succeeded"
@@ -271,3 +271,303 @@ def test_command_line_runs_leave_other_queued_jobs_to_their_process(tmp_path):
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert "recalculated 1 job(s)" in resumed.stdout and status()[0] == "succeeded"
     engine.dispose()
+
+
+# --- gripdb dimension: the request's options, exit statuses, errors, the summary (issue 16, item 4) ------
+
+def _parts_and_jobs(data):
+    """(number of parts, number of jobs) stored in the data directory's database."""
+    from sqlalchemy import create_engine, func, select
+
+    from gripdb.models import Dimensioning, Part
+    from gripdb.settings import Settings
+
+    engine = create_engine(Settings(data_dir=data).resolved_database_url)
+    try:
+        with engine.connect() as conn:
+            return (conn.execute(select(func.count()).select_from(Part)).scalar_one(),
+                    conn.execute(select(func.count()).select_from(Dimensioning)).scalar_one())
+    finally:
+        engine.dispose()
+
+
+def _request_leaves():
+    """Every field path of the dimensioning request's JSON schema, nested objects' fields as
+    ``load.safety_factor``."""
+    from gripdb.jobs.options import NESTED, _resolve
+    from gripdb.jobs.schemas import DimensioningRequest
+
+    schema = DimensioningRequest.model_json_schema()
+    defs = schema["$defs"]
+    leaves = []
+    for name, prop in schema["properties"].items():
+        prop = _resolve(prop, defs)
+        if name in NESTED:
+            leaves += [f"{name}.{sub}" for sub in prop["properties"]]
+        else:
+            leaves.append(name)
+    return leaves
+
+
+def test_every_field_of_the_request_is_an_option_of_dimension():
+    # the CLI could not set the acceleration or the safety factor (a 2 kg part silently got
+    # a = 25 m/s²): the options are now generated from the request's own schema
+    from gripdb.jobs import options
+
+    generated = {o.dotted for o in options.request_options()}
+    for leaf in _request_leaves():
+        assert leaf in generated or leaf in options.BY_HAND or leaf.split(".")[0] in options.BY_HAND, leaf
+    assert options.unsupported_fields() == []
+    flags = {o.dotted: o.flag for o in options.request_options()}
+    assert flags["load.acceleration_m_s2"] == "--acceleration-m-s2" and flags["load.safety_factor"] == "--safety-factor"
+    assert flags["load.friction_coefficient"] == "--friction" and flags["load.load_case"] == "--load-case"
+    assert flags["hose_inner_diameters_mm"] == "--hose-inner-diameters-mm"
+    assert flags["operation.cycles_per_hour"] == "--cycles-per-hour" and flags["geometry.pitch_mm"] == "--pitch-mm"
+
+
+def _body(argv, part_id=1, stored=False):
+    """The request ``gripdb dimension *argv`` would send, and its validation by the API's model."""
+    from gripdb.cli import build_parser
+    from gripdb.jobs import cli as jobs_cli
+    from gripdb.jobs import options
+
+    args = build_parser().parse_args(["dimension", *argv])
+    return jobs_cli._request_body(args, options.request_options(), part_id, for_stored_part=stored)
+
+
+def test_each_generated_option_has_the_api_bounds():
+    # one value beyond each numeric bound of the schema is refused by the same model, in words,
+    # naming the option: the command line cannot drift from the API
+    from pydantic import ValidationError
+
+    from gripdb.jobs import cli as jobs_cli
+    from gripdb.jobs import options
+    from gripdb.jobs.options import _resolve
+    from gripdb.jobs.schemas import DimensioningRequest
+
+    schema = DimensioningRequest.model_json_schema()
+    defs = schema["$defs"]
+    checked = 0
+    for o in options.request_options():
+        prop = _resolve(schema["properties"][o.path[0]], defs)
+        if len(o.path) == 2:
+            prop = _resolve(prop["properties"][o.path[1]], defs)
+        bounds = prop.get("items", prop) if o.kind in ("numbers", "integers") else prop
+        for key, beyond, words in (("minimum", -1, "must be at least"), ("exclusiveMinimum", 0, "must be greater than"),
+                                   ("maximum", 1, "must be at most")):
+            if key not in bounds or o.kind not in ("number", "integer", "numbers", "integers"):
+                continue
+            value = bounds[key] + beyond
+            text = str(int(value)) if o.kind in ("integer", "integers") else repr(float(value))
+            if o.length:
+                text = ",".join([text] * o.length)
+            argv = [f"{o.flag}={text}"] + (["--load-case", "I"] if o.dotted == "load.safety_factor" else [])
+            body = _body(["part.stl", *argv])
+            with pytest.raises(ValidationError) as caught:
+                DimensioningRequest.model_validate(body)
+            said = jobs_cli._validation_words(caught.value)
+            mine = [part for part in said.split("; ") if part.startswith(o.flag + " ")]
+            assert mine and words in mine[0], (o.flag, said)
+            checked += 1
+    assert checked > 40
+
+
+def test_with_part_id_roughness_and_mass_are_the_jobs():
+    body = _body(["--part-id", "1", "--roughness-rz-um", "5", "--mass-kg", "3", "--load", "--acceleration-m-s2", "2"],
+                 stored=True)
+    assert body["part_id"] == 1 and body["roughness_rz_um"] == 5.0
+    assert body["load"] == {"mass_kg": 3.0, "acceleration_m_s2": 2.0}
+    # with a file they are the part's (stored with it), not the request's
+    body = _body(["part.stl", "--roughness-rz-um", "5", "--mass-kg", "3", "--load"])
+    assert "roughness_rz_um" not in body and body["load"] == {}
+    assert body["diameters_mm"] == [30.0, 40.0, 50.0] and body["cup_counts"] == [3, 4, 5]
+    assert body["reference"] == {"cup_count": 3, "diameter_mm": 30.0, "target_mbar": 600.0}
+    assert _body(["part.stl", "--gripper-ids", "2", "--reference", "4x#2@550"])["reference"] == \
+        {"cup_count": 4, "gripper_id": 2, "target_mbar": 550.0}
+    assert "diameters_mm" not in _body(["part.stl", "--gripper-ids", "2"])
+    assert "reference" not in _body(["part.stl", "--load", "--reference", "none"])
+
+
+def test_dimension_bad_input_is_one_line_exit_2_and_stores_nothing(tmp_path, run):
+    # raw pydantic text, exit 1 on a malformed --reference, a traceback on a missing file
+    from tests.meshes import plate, stl_bytes
+
+    data = tmp_path / "data"
+    part = tmp_path / "plate.stl"
+    part.write_bytes(stl_bytes(plate()))
+    assert run(["db", "upgrade"], data).returncode == 0
+    p = str(part)
+    cases = [
+        ([p, "--load", "--load-case", "I", "--safety-factor", "0.5"], "--safety-factor 0.5: must be at least 1"),
+        ([p, "--load", "--friction", "0"], "--friction 0.0: must be at least 0.01"),
+        ([p, "--safety-factor", "abc"], "argument --safety-factor: expected a number, got 'abc'"),
+        ([p, "--reference", "3y30"], "argument --reference: expected COUNTxDIAMETER@TARGET_MBAR"),
+        ([p, "--cup-counts", "3,0"], "--cup-counts 0 (value 2): must be at least 1"),
+        ([p, "--cup-counts", "3,3"], "--cup-counts"),
+        ([p, "--hose-inner-diameters-mm", "0.2,6"], "--hose-inner-diameters-mm 0.2 (value 1): must be at least 0.5"),
+        ([p, "--cycles-per-hour", "10", "--hours-per-year", "100", "--currency", "eur"],
+         "--currency 'eur': must be three capital letters (an ISO 4217 code such as EUR)"),
+        ([p, "--hours-per-year", "100"], "--cycles-per-hour: is required"),
+        ([p, "--target-mbar", "300:200:10"], "--target-mbar: stop (200.0) must not be below start (300.0)"),
+        ([p, "--diameters-mm", "35", "--roughness-rz-um", "2"], "no gripper of diameter 35.0 mm; the table has [30.0, 40.0, 50.0, 60.0] "
+                                      "(--diameters-mm)"),
+        ([p, "--load", "--roughness-rz-um", "2"], "load mode needs load.mass_kg or the part's mass_kg (--mass-kg)"),
+        ([p], "the part has no roughness_rz_um and the request gives none; the leakage table is keyed by roughness "
+              "(--roughness-rz-um)"),
+        ([p, "--load", "--reference", "none", "--mass-kg", "2", "--acceleration-m-s2", "-9.81", "--roughness-rz-um",
+          "2"], "the acceleration cancels gravity"),
+        ([p, "--report", str(tmp_path / "r.pdf")], "must end in .png or .svg"),
+        ([p, "--part-id", "1"], "give a part file or --part-id (one of them)"),
+        ([], "give a part file or --part-id"),
+        (["--part-id", "1", "--units", "m"], "--units describes a file being stored"),
+        (["--part-id", "99"], "part 99 does not exist (--part-id)"),
+        ([str(tmp_path / "missing.stl")], "no such file"),
+    ]
+    for args, says in cases:
+        out = run(["dimension", *args], data)
+        assert out.returncode == 2, (args, out.stdout, out.stderr)
+        assert out.stderr.startswith("gripdb: ") and out.stderr.count("\n") == 1, (args, out.stderr)
+        assert says in out.stderr, (args, out.stderr)
+        for raw in ("Traceback", "Input should", "validation error", "pydantic", "type="):
+            assert raw not in out.stderr, (args, out.stderr)
+    assert _parts_and_jobs(data) == (1, 0)      # the seeded example part; nothing stored by a refused run
+
+
+def test_a_reuploaded_part_follows_the_api_conflict_rule(tmp_path, run):
+    # `gripdb dimension` reused a stored part when the same file came again and ignored the new
+    # --units, --roughness-rz-um and --mass-kg (the run used the wrong leakage row); POST /v1/parts
+    # answers 409. Both now go through gripdb.parts.service.upload_part.
+    from gripdb.db import make_engine, make_session_factory
+    from gripdb.parts import service as parts
+    from gripdb.settings import Settings
+    from tests.meshes import plate, stl_bytes
+
+    data = tmp_path / "data"
+    assert run(["db", "upgrade"], data).returncode == 0
+    part = tmp_path / "plate.stl"
+    part.write_bytes(stl_bytes(plate()))
+    engine = make_engine(Settings(data_dir=data).resolved_database_url)
+    with make_session_factory(engine)() as session, session.begin():
+        stored, created = parts.upload_part(session, data=part.read_bytes(), file_type="stl", name="plate.stl",
+                                            units="mm", roughness_rz_um=2.0, mass_kg=3.0, in_subprocess=False)
+        assert created
+        stored_id = stored.id
+    engine.dispose()
+    for args, said in ((["--units", "m"], "--units 'm' (stored: 'mm')"),
+                       (["--roughness-rz-um", "5"], "--roughness-rz-um 5.0 (stored: 2.0)"),
+                       (["--mass-kg", "4", "--units", "in"], "--units 'in' (stored: 'mm'), --mass-kg 4.0 (stored: 3.0)")):
+        out = run(["dimension", str(part), *args], data)
+        assert out.returncode == 2, out.stderr
+        assert out.stderr.count("\n") == 1 and f"plate.stl is stored as part {stored_id} with other values" in out.stderr
+        assert said in out.stderr and f"--part-id {stored_id}" in out.stderr, out.stderr
+    assert _parts_and_jobs(data) == (1, 0)
+    # the values as stored are no conflict (the run is refused later, for another reason: exit 2 too)
+    same = run(["dimension", str(part), "--units", "mm", "--roughness-rz-um", "2", "--diameters-mm", "35"], data)
+    assert same.returncode == 2 and "no gripper of diameter 35.0 mm" in same.stderr, same.stderr
+
+
+def test_data_commands_on_an_unmigrated_directory_say_so_in_one_line(tmp_path, run):
+    # `gripdb data export ejectors` on an empty data directory printed a traceback (no such table)
+    data = tmp_path / "empty"
+    csv_file = tmp_path / "ej.csv"
+    csv_file.write_text("name,suction_flow_l_min,air_consumption_l_min,max_vacuum_mbar\nbig,200,300,900\n")
+    for args in (["data", "export", "ejectors"], ["data", "import", "ejectors", str(csv_file)]):
+        out = run(args, data)
+        assert out.returncode == 2, (args, out.stderr)
+        assert out.stderr.count("\n") == 1 and "has no gripdb tables yet: run `gripdb db upgrade`" in out.stderr
+        assert "Traceback" not in out.stderr and out.stdout == ""
+
+
+def test_an_unexpected_error_is_one_line_exit_3(capsys, monkeypatch):
+    from gripdb.cli import main
+
+    def register(sub):
+        def boom(args):
+            raise RuntimeError("disk on fire\nsecond line")
+        sub.add_parser("boom").set_defaults(func=boom)
+
+    monkeypatch.delenv("GRIPDB_DEBUG", raising=False)
+    assert main(["boom"], extra_commands=[register]) == 3
+    err = capsys.readouterr().err
+    assert err == "gripdb: failed: RuntimeError: disk on fire (GRIPDB_DEBUG=1 shows the traceback)\n"
+    monkeypatch.setenv("GRIPDB_DEBUG", "1")
+    with pytest.raises(RuntimeError):
+        main(["boom"], extra_commands=[register])
+
+
+def test_dimension_help_lists_the_load_options_and_the_exit_statuses(run, tmp_path):
+    out = run(["dimension", "--help"], tmp_path / "data")
+    assert out.returncode == 0
+    text = " ".join(out.stdout.split())
+    for flag in ("--acceleration-m-s2", "--safety-factor", "--friction", "--load-case", "--safety-falling-off",
+                 "--hose-inner-diameters-mm", "--cycles-per-hour", "--price-per-kwh", "--part-id", "--report",
+                 "--layout"):
+        assert flag in text, flag
+    assert "along gravity; 25 m/s² = emergency stop (Seegräber); ≥ -1000, ≤ 1000; default 25" in text
+    for status in ("0 a feasible answer", "1 the job ran and no configuration is feasible", "2 bad input",
+                   "3 the computation failed"):
+        assert status in text, status
+
+
+def test_dimension_summary_exit_0_and_exit_1(tmp_path):
+    # exit 0 when feasible, 1 when the job ran and nothing is feasible (it was 0); the summary
+    # states F_req and what it assumed, the gripper's name, the robustness and the files
+    import json
+
+    from sqlalchemy import create_engine, select
+
+    from gripdb.models import Dimensioning
+    from gripdb.settings import Settings
+    from tests.meshes import plate, stl_bytes
+
+    data = tmp_path / "data"
+    part = tmp_path / "plate.stl"
+    part.write_bytes(stl_bytes(plate()))
+    quick = ["--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:50", "--minimum-mbar",
+             "100:750:50", "--variants", "1", "--parallel", "1", "--reference", "none", "--load"]
+    report, layout = tmp_path / "report.png", tmp_path / "layout.stl"
+    ok = run_process(["dimension", str(part), *quick, "--roughness-rz-um", "2", "--mass-kg", "2", "--load-case", "II",
+                      "--acceleration-m-s2", "5", "--safety-factor", "2", "--friction", "0.4",
+                      "--hose-inner-diameters-mm", "4,6", "--cycles-per-hour", "600", "--hours-per-year", "4000",
+                      "--report", str(report), "--layout", str(layout)], data)
+    assert ok.returncode == 0, ok.stderr[-2000:]
+    # load case II: F = m·(g + a/μ)·S = 2 kg · (9.81 + 5/0.4) m/s² · 2 = 89.24 N
+    text = ok.stdout
+    assert "required force: F_req = 89.2 N, load case II (cup horizontal, load horizontal)" in text, text
+    assert ("assuming m = 2 kg, a = 5 m/s² along gravity, g = 9.81 m/s² (default), S = 2, μ = 0.4" in text), text
+    assert "shared among the cups as by a rigid gripper body" in text and "(default)" in text
+    assert "best: 3 × SAB 40 (d 40 mm, gripper id 2)" in text, text
+    assert "robustness: holds in" in text and "placements perturbed by σ = 2 mm (asked: 95 %" in text
+    assert "per year:" in text
+    assert f"report written to {report}" in text and f"layout written to {layout}" in text
+    assert "gripdb serve` runs on this database" in text
+    assert report.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    stl = layout.read_bytes()
+    assert len(stl) > 84 and (len(stl) - 84) % 50 == 0
+    assert int.from_bytes(stl[80:84], "little") == (len(stl) - 84) // 50
+    # what was asked reached the job as the API's request
+    engine = create_engine(Settings(data_dir=data).resolved_database_url)
+    with engine.connect() as conn:
+        (request,) = conn.execute(select(Dimensioning.request)).scalars().all()
+    engine.dispose()
+    assert request["load"]["load_case"] == "II" and request["load"]["safety_factor"] == 2.0
+    assert request["load"]["friction_coefficient"] == 0.4 and request["load"]["acceleration_m_s2"] == 5.0
+    assert request["hose_inner_diameters_mm"] == [4.0, 6.0] and request["operation"]["cycles_per_hour"] == 600.0
+    assert request.get("reference") is None
+
+    # 1000 kg on three 40 mm cups: F = 1000 · (9.81 + 25) · 1.5 = 52215 N (load case I, defaults a and
+    # S) would need about 1.4e5 mbar: nothing feasible, exit 1
+    heavy = tmp_path / "heavy.stl"
+    heavy.write_bytes(stl_bytes(plate(width_mm=410.0)))
+    none = run_process(["dimension", str(heavy), *quick, "--roughness-rz-um", "2", "--mass-kg", "1000", "--load-case",
+                        "I", "--report", str(tmp_path / "none.svg"), "--layout", str(tmp_path / "none.glb")], data)
+    assert none.returncode == 1, none.stderr[-2000:]
+    assert "F_req = 52215.0 N, load case I" in none.stdout, none.stdout
+    assert "a = 25 m/s² along gravity (default: an emergency stop), g = 9.81 m/s² (default)" in none.stdout
+    assert "S = 1.5 (default)" in none.stdout
+    assert "no feasible configuration" in none.stdout
+    assert "--layout not written" in none.stdout and "no feasible configuration" in none.stdout
+    assert (tmp_path / "none.svg").read_text().lstrip().startswith("<?xml")
+    assert not (tmp_path / "none.glb").exists()
+    as_json = run_process(["dimension", str(heavy), *quick, "--mass-kg", "1000", "--load-case", "I", "--json"], data)
+    assert as_json.returncode == 1 and json.loads(as_json.stdout)["result"]["best"] is None

@@ -280,7 +280,8 @@ def _request_body(args, options, part_id: int, *, for_stored_part: bool) -> dict
 
 
 def _store_part(session, args, settings):
-    """(part id, the upload's note): the file stored by the API's rule (gripdb.parts.service.upload_part)."""
+    """(part id, the upload's note, whether it was stored now): the file stored by the API's rule
+    (gripdb.parts.service.upload_part)."""
     from gripdb.parts import service as parts
 
     data = args.part_file.read_bytes()
@@ -289,7 +290,21 @@ def _store_part(session, args, settings):
         roughness_rz_um=args.roughness_rz_um, mass_kg=args.mass_kg, center_of_mass_mm=args.center_of_mass_mm,
         max_faces=settings.max_mesh_faces)
     note = f"part {part.id}: {'stored' if created else 'the same file as stored before, used as stored'}"
-    return part.id, note
+    return part.id, note, created
+
+
+def _take_back(factory, part_ids: list[int]) -> None:
+    """Delete the parts a refused run stored: bad input changes nothing. The transaction that
+    stored them was rolled back, but on SQLite the upload's savepoint (pysqlite starts no
+    transaction before it) commits the part on its own."""
+    from gripdb.models import Part
+    from gripdb.parts import service as parts
+
+    for part_id in part_ids:
+        with factory() as session, session.begin():
+            part = session.get(Part, part_id)
+            if part is not None:
+                parts.delete_part(session, part)
 
 
 def cmd_dimension(args) -> int:
@@ -316,27 +331,27 @@ def cmd_dimension(args) -> int:
     prepare_database(settings, quiet=True)
     engine, factory = open_database(settings)
     upload_note = None
+    stored: list[int] = []          # the part this run stored, to take back if the request is refused
     try:
         with factory() as session, session.begin():
             if args.part_id is not None:
                 part_id = args.part_id
             else:
-                part_id, upload_note = _store_part(session, args, settings)
+                part_id, upload_note, created = _store_part(session, args, settings)
+                stored += [part_id] if created else []
             body = _request_body(args, options, part_id, for_stored_part=args.part_id is not None)
             request = DimensioningRequest.model_validate(body)
             job, _ = service.create_job(session, request, None)
             job_id = job.id
-    except ValidationError as exc:
+    except (ValidationError, GripdbError, OSError) as exc:
+        _take_back(factory, stored)
         engine.dispose()
-        return _fail("invalid options: " + _validation_words(exc))
-    except Conflict as exc:
-        engine.dispose()
-        return _fail(_conflict_words(exc, args.part_file) if args.part_file is not None else _domain_words(exc))
-    except GripdbError as exc:
-        engine.dispose()
-        return _fail(_domain_words(exc))
-    except OSError as exc:
-        engine.dispose()
+        if isinstance(exc, ValidationError):
+            return _fail("invalid options: " + _validation_words(exc))
+        if isinstance(exc, Conflict) and args.part_file is not None:
+            return _fail(_conflict_words(exc, args.part_file))
+        if isinstance(exc, GripdbError):
+            return _fail(_domain_words(exc))
         return _fail(f"cannot read {args.part_file}: {exc.strerror or exc}")
     if upload_note:
         print(f"gripdb: {upload_note}", file=sys.stderr)
@@ -427,28 +442,28 @@ def holding_lines(request: dict, result: dict, *, names: dict[int, str], given: 
     if result.get("mode") == "load":
         load = request.get("load") or {}
 
-        def value(name: str, default: float | None, text: str) -> str:
+        def value(name: str, default: float, symbol: str, unit: str = "", default_words: str = "default") -> str:
             shown = load.get(name) if load.get(name) is not None else default
-            return f"{text} {shown:g}" + ("" if f"load.{name}" in given else " (default)")
+            return f"{symbol} = {shown:g}{unit}" + ("" if f"load.{name}" in given else f" ({default_words})")
 
         mass = load.get("mass_kg") if load.get("mass_kg") is not None else part_mass_kg
         items = [f"m = {mass:g} kg" + ("" if "load.mass_kg" in given else " (the stored part's)"),
-                 value("acceleration_m_s2", holding.DEFAULT_ACCELERATION_M_S2, "a =") + " m/s² along gravity"
-                 + ("; 25 m/s² is an emergency stop" if "load.acceleration_m_s2" not in given else ""),
-                 value("gravity_m_s2", holding.STANDARD_GRAVITY_M_S2, "g =") + " m/s²"]
+                 value("acceleration_m_s2", holding.DEFAULT_ACCELERATION_M_S2, "a", " m/s² along gravity",
+                       "default: an emergency stop"),
+                 value("gravity_m_s2", holding.STANDARD_GRAVITY_M_S2, "g", " m/s²")]
         case = load.get("load_case")
         if case:
             words, formula = _LOAD_CASE_WORDS[case]
             model = f"load case {case} ({words}): F_req = {formula}"
-            items.append(value("safety_factor", holding.DEFAULT_SAFETY_FACTOR, "S ="))
+            items.append(value("safety_factor", holding.DEFAULT_SAFETY_FACTOR, "S"))
             if case in ("II", "III"):
-                items.append(value("friction_coefficient", holding.DEFAULT_FRICTION_COEFFICIENT, "μ ="))
+                items.append(value("friction_coefficient", holding.DEFAULT_FRICTION_COEFFICIENT, "μ"))
         else:
             model = "seed 000 Eq. 1: F_req = m·|g + a|·(S1·cos β + S2·sin β / μ)"
-            items += [value("safety_falling_off", holding.DEFAULT_SAFETY_FALLING_OFF, "S1 ="),
-                      value("safety_sliding", holding.DEFAULT_SAFETY_SLIDING, "S2 ="),
-                      value("load_angle_deg", 0.0, "β =") + "°",
-                      value("friction_coefficient", holding.DEFAULT_FRICTION_COEFFICIENT, "μ =")]
+            items += [value("safety_falling_off", holding.DEFAULT_SAFETY_FALLING_OFF, "S1"),
+                      value("safety_sliding", holding.DEFAULT_SAFETY_SLIDING, "S2"),
+                      value("load_angle_deg", 0.0, "β", "°"),
+                      value("friction_coefficient", holding.DEFAULT_FRICTION_COEFFICIENT, "μ")]
         distribution = load.get("distribution") or "rigid"
         share = ("shared among the cups as by a rigid gripper body (each cup holds its own share)"
                  if distribution == "rigid" else "summed over the cups (every cup at the same vacuum)")
