@@ -513,6 +513,7 @@ def test_dimension_summary_exit_0_and_exit_1(tmp_path):
     # exit 0 when feasible, 1 when the job ran and nothing is feasible (it was 0); the summary
     # states F_req and what it assumed, the gripper's name, the robustness and the files
     import json
+    import math
 
     from sqlalchemy import create_engine, select
 
@@ -526,7 +527,10 @@ def test_dimension_summary_exit_0_and_exit_1(tmp_path):
     quick = ["--cup-counts", "3", "--diameters-mm", "40", "--target-mbar", "300:800:50", "--minimum-mbar",
              "100:750:50", "--variants", "1", "--parallel", "1", "--reference", "none", "--load"]
     report, layout = tmp_path / "report.png", tmp_path / "layout.stl"
-    ok = run_process(["dimension", str(part), *quick, "--roughness-rz-um", "2", "--mass-kg", "2", "--load-case", "II",
+    # min_robustness 0: three cups on one line (the plate's layout) perturbed into thin triangles
+    # need thousands of mbar in 95 % of the samples (docs/model.md §6.9)
+    ok = run_process(["dimension", str(part), *quick, "--min-robustness", "0", "--roughness-rz-um", "2", "--mass-kg", "2",
+                      "--load-case", "II",
                       "--acceleration-m-s2", "5", "--safety-factor", "2", "--friction", "0.4",
                       "--hose-inner-diameters-mm", "4,6", "--cycles-per-hour", "600", "--hours-per-year", "4000",
                       "--report", str(report), "--layout", str(layout)], data)
@@ -537,7 +541,7 @@ def test_dimension_summary_exit_0_and_exit_1(tmp_path):
     assert ("assuming m = 2 kg, a = 5 m/s² along gravity, g = 9.81 m/s² (default), S = 2, μ = 0.4" in text), text
     assert "shared among the cups as by a rigid gripper body" in text and "(default)" in text
     assert "best: 3 × SAB 40 (d 40 mm, gripper id 2)" in text, text
-    assert "robustness: holds in" in text and "placements perturbed by σ = 2 mm (asked: 95 %" in text
+    assert "robustness: holds in" in text and "placements perturbed by σ = 2 mm (asked: 0 %" in text
     assert "per year:" in text
     assert f"report written to {report}" in text and f"layout written to {layout}" in text
     assert "gripdb serve` runs on this database" in text
@@ -566,6 +570,14 @@ def test_dimension_summary_exit_0_and_exit_1(tmp_path):
     assert "a = 25 m/s² along gravity (default: an emergency stop), g = 9.81 m/s² (default)" in none.stdout
     assert "S = 1.5 (default)" in none.stdout
     assert "no feasible configuration" in none.stdout
+    # Δp_req = 52215 N / (3 · nGOI 1 · π·20² mm²) · 1e4 = 138 500 mbar (sum of a centred layout)
+    # (the GA's layout is centred to within a few mm, which shifts the rigid shares by under 1 %)
+    import re
+
+    need = re.search(r"3 × SAB 40: needs Δp_min ≥ ([0-9.e+]+) mbar \(planned layout\)", none.stdout)
+    assert need and float(need.group(1)) == pytest.approx(52215.0 / (3 * math.pi * 20.0 ** 2) * 1e4, rel=0.01), \
+        none.stdout
+    assert "the grid's Δp_min goes up to 750 mbar (--minimum-mbar)" in none.stdout
     assert "--layout not written" in none.stdout and "no feasible configuration" in none.stdout
     assert (tmp_path / "none.svg").read_text().lstrip().startswith("<?xml")
     assert not (tmp_path / "none.glb").exists()

@@ -493,6 +493,34 @@ def _reference_gripper_words(ref: dict, result: dict, names: dict[int, str]) -> 
     return names.get(gripper_id, f"gripper {gripper_id}")
 
 
+def _needs_lines(job: dict, names: dict[int, str]) -> list[str]:
+    """Why nothing is feasible, per placed (n, gripper): the least Δp_min it needs (the planned
+    layout's, and the robust one when asked), against the grid's largest Δp_min."""
+    result = job["result"]
+    minimum_axis = (job["request"].get("pressure_grid") or {}).get("minimum_mbar") or {}
+    seen, lines = set(), []
+    for c in result.get("configurations") or []:
+        key = (c["cup_count"], c["gripper_id"])
+        if not c.get("feasible") or key in seen:
+            continue
+        seen.add(key)
+        name = f"{c['cup_count']} × {names.get(c['gripper_id'], 'gripper ' + str(c['gripper_id']))}"
+        if c.get("unbalanced_moment_nmm"):
+            lines.append(f"    {name}: tilts (cannot carry {c['unbalanced_moment_nmm']:.4g} N·mm of the load's moment)")
+            continue
+        nominal = c.get("required_minimum_mbar")
+        robust = (c.get("robustness") or {}).get("required_minimum_mbar_robust")
+        need = f"    {name}: needs Δp_min ≥ {nominal:.4g} mbar (planned layout)" if nominal is not None else \
+            f"    {name}: no requirement computed"
+        if robust is not None and nominal is not None and robust > nominal:
+            share = 100 * ((c.get("robustness") or {}).get("min_robustness") or 0.0)
+            need += f", ≥ {robust:.4g} mbar to hold in {share:g} % of the perturbed placements (--min-robustness)"
+        lines.append(need)
+    if lines and minimum_axis.get("stop") is not None:
+        lines.append(f"    the grid's Δp_min goes up to {minimum_axis['stop']:g} mbar (--minimum-mbar)")
+    return lines
+
+
 def summary_lines(job: dict, seconds: float, *, names: dict[int, str], given: set[str],
                   part_mass_kg: float | None, settings=None, written: dict | None = None) -> list[str]:
     """The human summary of a finished job (what ``gripdb dimension`` prints)."""
@@ -506,6 +534,7 @@ def summary_lines(job: dict, seconds: float, *, names: dict[int, str], given: se
     lines += holding_lines(job["request"], result, names=names, given=given, part_mass_kg=part_mass_kg)
     if best is None:
         lines.append("  no feasible configuration: no (n, d, Δp, Δp_min) holds the part within the pressure grid")
+        lines += _needs_lines(job, names)
     else:
         gripper = names.get(best["gripper_id"], f"gripper {best['gripper_id']}")
         hose = best.get("hose_inner_diameter_mm")

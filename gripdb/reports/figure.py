@@ -166,7 +166,7 @@ def _summary_line(result: dict[str, Any]) -> str:
         pct = savings.get(key)
         if pct is not None:  # the reference is not a candidate, so the best may use more than it
             parts.append(f"{abs(pct):.0f} % {'less' if pct >= 0 else 'more'} than {against}")
-    line = "; ".join(parts)
+    line = _wrap(parts)
     year = best.get("per_year")
     if year:        # docs/model.md §10, the caller's operation
         figures = [f"{year['air_m3']:.4g} m³ air", f"{year['energy_kwh']:.4g} kWh"]
@@ -182,6 +182,22 @@ def _summary_line(result: dict[str, Any]) -> str:
                 else "") + " a year less than the reference)"
         line += "\nper year: " + ", ".join(figures) + tail
     return line
+
+
+#: characters of one line of the title's summary: 11 pt DejaVu Sans averages ≈ 6.5 pt a character,
+#: so the 19 in (1368 pt) wide figure holds about 200; a longer line was cut off at both edges
+_SUMMARY_LINE_CHARS = 150
+
+
+def _wrap(parts: list[str], width: int = _SUMMARY_LINE_CHARS) -> str:
+    """``parts`` joined by "; ", a line break instead wherever the line would exceed ``width``."""
+    lines: list[str] = []
+    for part in parts:
+        if lines and len(lines[-1]) + 2 + len(part) <= width:
+            lines[-1] += "; " + part
+        else:
+            lines.append(part)
+    return "\n".join(lines)
 
 
 def _no_data(ax, text: str, *, blank: bool = False) -> None:

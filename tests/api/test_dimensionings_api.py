@@ -593,3 +593,40 @@ def test_a_pitch_below_the_parts_floor_is_422_at_submission(client, plate_part):
     job = wait_done(client, resp.json()["id"])
     assert job["status"] == "succeeded", job["error"]
     assert job["result"]["provenance"]["geometry_parameters"]["pitch_mm"] == 2.5
+
+
+def test_validation_problems_say_what_is_allowed_in_words(client, plate_part):
+    # the problem documents echoed pydantic ("Input should be greater than or equal to 1") in the
+    # errors and only the field names in the detail; a name rule was explained by its regular expression
+    body = job_body(plate_part, cup_counts=[0, 3], load={"load_case": "I", "safety_factor": 0.5},
+                    operation={"cycles_per_hour": 10, "hours_per_year": 100, "currency": "eur"}, seed=True)
+    resp = client.post("/v1/dimensionings", json=body, headers=WRITE)
+    assert resp.status_code == 422, resp.text
+    problem = resp.json()
+    by_field = {e["field"]: e for e in problem["errors"]}
+    assert by_field["cup_counts.0"]["problem"] == "must be at least 1" and by_field["cup_counts.0"]["limit"] == {"ge": 1}
+    assert by_field["load.safety_factor"]["problem"] == "must be at least 1"
+    assert by_field["operation.currency"]["problem"] == "must be three capital letters (an ISO 4217 code such as EUR)"
+    assert by_field["seed"]["problem"] == "must be a whole number (not text, not true/false)"
+    for words in ("cup_counts.0 must be at least 1", "load.safety_factor must be at least 1",
+                  "operation.currency must be three capital letters"):
+        assert words in problem["detail"], problem["detail"]
+    missing = client.post("/v1/dimensionings", json={"part_id": plate_part, "diameters_mm": [30.0],
+                                                     "reference": {"cup_count": 3, "diameter_mm": 30.0,
+                                                                   "target_mbar": 600.0}, "bogus": 1}, headers=WRITE)
+    by_field = {e["field"]: e["problem"] for e in missing.json()["errors"]}
+    assert by_field == {"cup_counts": "is required", "bogus": "is not a field here (misspelt, or belongs elsewhere)"}
+    for text in (problem["detail"], missing.json()["detail"], str(problem["errors"])):
+        assert "Input should" not in text and "^[" not in text
+    bad_name = client.post("/v1/surface-classes", json={"name": "Flat Top"}, headers=WRITE)
+    assert bad_name.status_code == 422, bad_name.text
+    (error,) = bad_name.json()["errors"]
+    assert error["problem"] == "must be lower-case letters a–z, digits and _, starting with a letter"
+    from tests.api.test_data_api import NEW_GRIPPER
+
+    bad_gripper = client.post("/v1/grippers", json=NEW_GRIPPER | {"name": "SAB 30 "}, headers=WRITE)
+    assert bad_gripper.status_code == 422, bad_gripper.text
+    (error,) = bad_gripper.json()["errors"]
+    assert error["field"] == "name" and error["problem"] == (
+        "must be letters A–Z, a–z, digits and the signs space _ . - / +, starting with a letter or digit and not "
+        "ending in a space")

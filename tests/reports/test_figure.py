@@ -224,3 +224,20 @@ def test_chosen_bar_and_cup_colours_come_from_the_table():
 
     assert fill(f"bar-{best['cup_count']}x{best['diameter_mm']:g}") == hex_colour(CHOSEN_RGB)
     assert fill("cup-1") == hex_colour(SURFACE_CLASS_RGB["plane"])
+
+
+def test_a_long_summary_line_is_wrapped_onto_the_page():
+    # the title's summary of a real job (hoses, pulses, both savings) was one line of 215 characters,
+    # cut off at both edges of the PNG
+    result, _ = synthetic_result(12)
+    result["best"] |= {"ejector_name": "compact-1.0-with-a-longer-name", "hose_inner_diameter_mm": 6.0, "pulses": 3,
+                       "switching_frequency_hz": 1.25}
+    fig, renderer = drawn(result)
+    page = fig.bbox
+    title = fig._suptitle
+    assert title.get_text().count("\n") >= 2          # the job's title, then the summary on two lines
+    box = title.get_window_extent(renderer)
+    assert page.x0 <= box.x0 and box.x1 <= page.x1 and page.y0 <= box.y0 and box.y1 <= page.y1
+    for line in title.get_text().splitlines():
+        assert len(line) <= figure._SUMMARY_LINE_CHARS
+    assert "less than continuous suction" in title.get_text()
