@@ -583,3 +583,46 @@ def test_dimension_summary_exit_0_and_exit_1(tmp_path):
     assert not (tmp_path / "none.glb").exists()
     as_json = run_process(["dimension", str(heavy), *quick, "--mass-kg", "1000", "--load-case", "I", "--json"], data)
     assert as_json.returncode == 1 and json.loads(as_json.stdout)["result"]["best"] is None
+
+
+def test_summary_of_a_reference_mode_answer_whose_reference_could_not_be_placed():
+    # the answer computed from configurations built by hand (tests/test_job_compute.py):
+    # F_req = 600 mbar · 3 · 0.9 · 300 mm² · 1e-4 = 48.6 N
+    from gripdb.jobs import compute
+    from gripdb.jobs.cli import summary_lines
+    from tests.test_job_compute import EJECTOR, config, reference_request, unplaced_reference
+
+    request = reference_request(250.0)
+    result = compute.assemble(request, [EJECTOR], [config([(-100.0, 0.0), (100.0, 0.0)])], unplaced_reference(),
+                              mass_kg=None)
+    job = {"id": "j1", "status": "succeeded", "error": None, "request": request, "result": result,
+           "provenance": {}}
+    text = "\n".join(summary_lines(job, 1.0, names={7: "SAB 35", 9: "SAB 20"}, given=set(), part_mass_kg=None))
+    assert ("required force: F_req = 48.6 N, what the reference design 3 × SAB 20 (d 20 mm) holds at Δp_ref = 600 mbar"
+            in text), text
+    assert "the reference could not be placed on this part" in text and "continuous suction only" in text
+    assert "best: 2 × SAB 35 (d 35.7 mm, gripper id 7), ejector E" in text
+    assert "vs reference" not in text and "less air than the reference" not in text
+    assert "% less air than continuous suction" in text
+    assert "robustness: not sampled (--robustness-samples 0)" in text
+    assert "layout.glb|stl at /v1/dimensionings/j1/" in text
+
+
+def test_summary_says_more_air_when_the_reference_uses_less_and_names_options_in_warnings():
+    from gripdb.jobs.cli import in_option_words, summary_lines
+
+    best = {"cup_count": 4, "gripper_id": 2, "diameter_mm": 40.0, "ejector_name": "E", "target_mbar": 800.0,
+            "minimum_mbar": 750.0, "air_consumption_l": 0.292, "ejector_on_time_s": 0.389, "robustness": None}
+    result = {"mode": "reference", "required_force_n": 353.4, "best": best,
+              "reference": {"cup_count": 3, "gripper_id": 3, "diameter_mm": 50.0, "air_consumption_l": 0.168,
+                            "ejector_on_time_s": 0.224},
+              "reference_configurations": [{"gripper_id": 3, "diameter_mm": 50.0, "feasible": True}],
+              "configurations": [], "savings": {"vs_reference_percent": -73.6, "vs_continuous_percent": 80.5},
+              "warnings": ["raise pressure_grid.target_mbar.stop to see; min_robustness = 0.95 is not applied"]}
+    job = {"id": "j2", "status": "succeeded", "error": None, "result": result, "provenance": {},
+           "request": {"reference": {"cup_count": 3, "diameter_mm": 50.0, "target_mbar": 600.0}}}
+    text = "\n".join(summary_lines(job, 1.0, names={2: "SAB 40", 3: "SAB 50"}, given=set(), part_mass_kg=None))
+    assert "savings: 73.6 % more air than the reference, 80.5 % less air than continuous suction" in text, text
+    assert "3 × SAB 50 (d 50 mm) holds at Δp_ref = 600 mbar" in text
+    assert "warning: raise --target-mbar to see; --min-robustness = 0.95 is not applied" in text
+    assert in_option_words("pressure_grid.minimum_mbar.start") == "--minimum-mbar"

@@ -493,6 +493,21 @@ def _reference_gripper_words(ref: dict, result: dict, names: dict[int, str]) -> 
     return names.get(gripper_id, f"gripper {gripper_id}")
 
 
+#: request fields the answer's warnings name, as the options that set them (longest first)
+_WARNING_FIELDS = ((r"pressure_grid\.target_mbar(?:\.(?:stop|start|step))?", "--target-mbar"),
+                   (r"pressure_grid\.minimum_mbar(?:\.(?:stop|start|step))?", "--minimum-mbar"),
+                   (r"\brobustness_samples\b", "--robustness-samples"), (r"\bmin_robustness\b", "--min-robustness"))
+
+
+def in_option_words(text: str) -> str:
+    """A warning of the answer with the request fields it names as the command line's options."""
+    import re
+
+    for pattern, flag in _WARNING_FIELDS:
+        text = re.sub(pattern, flag, text)
+    return text
+
+
 def _needs_lines(job: dict, names: dict[int, str]) -> list[str]:
     """Why nothing is feasible, per placed (n, gripper): the least Δp_min it needs (the planned
     layout's, and the robust one when asked), against the grid's largest Δp_min."""
@@ -566,14 +581,14 @@ def summary_lines(job: dict, seconds: float, *, names: dict[int, str], given: se
                      f"{ref['air_consumption_l']:.3f} l, on {ref['ejector_on_time_s']:.3f} s")
     if best is not None:
         against = []
-        if sav.get("vs_reference_percent") is not None:
-            against.append(f"{sav['vs_reference_percent']:.1f} % vs reference")
-        if sav.get("vs_continuous_percent") is not None:
-            against.append(f"{sav['vs_continuous_percent']:.1f} % vs continuous suction")
+        for key, what in (("vs_reference_percent", "the reference"), ("vs_continuous_percent", "continuous suction")):
+            pct = sav.get(key)
+            if pct is not None:     # the reference is no candidate: the best may use more air than it
+                against.append(f"{abs(pct):.1f} % {'less' if pct >= 0 else 'more'} air than {what}")
         if against:
             lines.append("  savings: " + ", ".join(against))
     for warning in result["warnings"]:
-        lines.append(f"  warning: {warning}")
+        lines.append(f"  warning: {in_option_words(warning)}")
     if (job.get("provenance") or {}).get("illustrative_data"):
         lines.append("  note: computed from the ILLUSTRATIVE default data set, not measurements")
     for key in ("report", "layout"):

@@ -177,9 +177,10 @@ def _summary_line(result: dict[str, Any]) -> str:
         saved = (best.get("savings_per_year") or {}).get("vs_reference")
         tail = ""
         if saved:
-            tail = f" ({saved['energy_kwh']:.4g} kWh" + (
-                f", {saved['cost']:.4g} {saved.get('currency') or ''}".rstrip() if saved.get("cost") is not None
-                else "") + " a year less than the reference)"
+            # a negative saving is more, said as such ("-32.66 kWh a year less" read as a typo)
+            tail = f" ({abs(saved['energy_kwh']):.4g} kWh" + (
+                f", {abs(saved['cost']):.4g} {saved.get('currency') or ''}".rstrip() if saved.get("cost") is not None
+                else "") + f" a year {'less' if saved['energy_kwh'] >= 0 else 'more'} than the reference)"
         line += "\nper year: " + ", ".join(figures) + tail
     return line
 
