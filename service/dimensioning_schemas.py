@@ -231,13 +231,15 @@ class JobResult(Document):
     cell, every configuration × ejector, the savings and what to be warned about."""
 
     mode: JobMode
-    required_force_n: float | None = Field(description="F_req (load mode; null in reference mode)")
+    required_force_n: float | None = Field(description="F_req, N: the load's (load mode) or what the reference design "
+                                                        "holds at Δp_ref (reference mode); null when not computed")
     best: ChosenConfiguration | None = Field(description="null: no feasible cell (warnings say why)")
     reference: ChosenConfiguration | None
     configurations: list[ConfigurationResult] = Field(
         description="the candidates, each placed configuration once per ejector, then those not placed")
     reference_configurations: list[ConfigurationResult] = Field(
-        default_factory=list, description="the reference design once per ejector")
+        default_factory=list, description="the reference design once per ejector, or once with feasible false "
+                                          "when it could not be placed")
     savings: Savings
     warnings: list[str]
     timings: Timings | None = None
