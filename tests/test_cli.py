@@ -421,6 +421,7 @@ def test_dimension_bad_input_is_one_line_exit_2_and_stores_nothing(tmp_path, run
         ([], "give a part file or --part-id"),
         (["--part-id", "1", "--units", "m"], "--units describes a file being stored"),
         (["--part-id", "99"], "part 99 does not exist (--part-id)"),
+        (["--part-id", "1", "--mass-kg", "3"], "--mass-kg with --part-id is the load's mass: it needs load mode"),
         ([str(tmp_path / "missing.stl")], "no such file"),
     ]
     for args, says in cases:

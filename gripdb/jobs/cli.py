@@ -318,15 +318,19 @@ def cmd_dimension(args) -> int:
 
     if (args.part_file is None) == (args.part_id is None):
         return _fail("give a part file or --part-id (one of them)")
+    options = request_options.request_options()
     if args.part_id is not None:
         refused = [flag for flag, value in (("--units", args.units), ("--center-of-mass-mm", args.center_of_mass_mm))
                    if value is not None]
         if refused:
             return _fail(f"{' and '.join(refused)} describe{'s' if len(refused) == 1 else ''} a file being stored; "
                          "with --part-id the stored part's are used (gripdb dimension FILE stores a file)")
+        if args.mass_kg is not None and not (args.load or any(
+                o.path[0] == "load" for o in options if getattr(args, o.dest) is not None)):
+            return _fail("--mass-kg with --part-id is the load's mass: it needs load mode (--load or a load "
+                         "option); the reference mode does not use it")
     elif not args.part_file.is_file():
         return _fail(f"no such file: {args.part_file}")
-    options = request_options.request_options()
     settings = settings_for(args)
     prepare_database(settings, quiet=True)
     engine, factory = open_database(settings)
