@@ -9,7 +9,7 @@ from fastapi import APIRouter, Response
 from gripdb.calculation import calculators
 from gripdb.calculation.requests import AirConsumptionRequest, GridRequest, HoldingForceRequest
 from service.calculation_schemas import (AirConsumptionResponse, GridCell, GridConfigurationResult, GridResponse,
-                                         HoldingForceResponse)
+                                         HoldingForceResponse, PerYear, SavingsPerYear)
 from service.deps import SessionDep
 from service.problems import problem_responses
 
@@ -35,17 +35,26 @@ def calculate_holding_force(body: HoldingForceRequest, session: SessionDep) -> H
 def calculate_grid(body: GridRequest, session: SessionDep) -> Response:
     answer = calculators.grid(body, session)
 
+    def year_models(fields: dict) -> dict:
+        # The year's figures are nested models: built from their dicts (one per configuration
+        # and best cell, validated), so the serializer meets the types the schema declares.
+        if fields.get("per_year") is not None:
+            fields["per_year"] = PerYear.model_validate(fields["per_year"])
+        if fields.get("savings_per_year") is not None:
+            fields["savings_per_year"] = SavingsPerYear.model_validate(fields["savings_per_year"])
+        return fields
+
     def cell(best) -> GridCell | None:
         fields = answer.cell(best)
-        return None if fields is None else GridCell.model_construct(**fields)
+        return None if fields is None else GridCell.model_construct(**year_models(fields))
 
     def configuration(i: int) -> GridConfigurationResult:
         fields = answer.configuration(i)
-        fields["best"] = None if fields["best"] is None else GridCell.model_construct(**fields["best"])
+        fields["best"] = None if fields["best"] is None else GridCell.model_construct(**year_models(fields["best"]))
         # Built without re-validation (model_construct): every number was checked finite by the
         # calculation and the arrays are Python floats/bools/strings; validating ~10⁵ cells twice
         # (here and as response_model) cost more than the whole computation.
-        return GridConfigurationResult.model_construct(**fields)
+        return GridConfigurationResult.model_construct(**year_models(fields))
 
     response = GridResponse.model_construct(
         target_mbar=answer.grid.target_mbar.tolist(), minimum_mbar=answer.grid.minimum_mbar.tolist(),

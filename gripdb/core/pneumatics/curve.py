@@ -257,11 +257,24 @@ class _Prepared:
     reach: FloatArray
 
     def segment(self, u: FloatArray) -> IntArray:
-        """(K, A) index j of the segment [Δp_j, Δp_{j+1}) holding u (K, A) (last segment beyond)."""
-        j = np.zeros(u.shape, dtype=np.intp)
-        for p in range(1, self.vac.shape[1] - 1):      # a loop over breakpoints, not over cells
-            j += u >= self.vac[:, p, None]
-        return j
+        """(K, A) index j of the segment [Δp_j, Δp_{j+1}) holding u (K, A) (last segment beyond).
+
+        j = #{p ∈ 1…P−2 : Δp_p ≤ u}, per row. One binary search over all rows at once: the inner
+        breakpoints of row k become the complex keys k + i·Δp_p, which numpy orders
+        lexicographically (real part, then imaginary), so the rows' keys lie in one sorted array
+        (each row's Δp non-decreasing) and a query k + i·u lands after exactly the breakpoints of
+        rows < k and those of row k at or below u. The comparisons are those of the floats
+        themselves (no offset added, nothing rounded), so j is the same as P comparisons per cell
+        at a cost of log P (bench/bench_hoses.py: the effective curves have 10–190 points).
+        """
+        k, p = self.vac.shape
+        inner = p - 2
+        if inner <= 0:
+            return np.zeros(u.shape, dtype=np.intp)
+        rows = np.arange(k, dtype=float)
+        keys = (rows[:, None] + 1j * self.vac[:, 1:p - 1]).ravel()
+        query = rows[:, None] + 1j * u
+        return np.searchsorted(keys, query.ravel(), side="right").reshape(u.shape) - (np.arange(k) * inner)[:, None]
 
     def g_at(self, j: IntArray, u: FloatArray) -> FloatArray:
         """(K, A) g(u) = Q(u) − q in segment j, Ncm³/s.
@@ -303,8 +316,9 @@ def _prepare(curves: EjectorCurve | Sequence[EjectorCurve] | CurveStack, dead_vo
     g = _ncm3_s(flow) - leak[:, None]
     reach = _reach(vac, _ncm3_s(flow), leak)
     cum = np.zeros(vac.shape)
-    for j in range(vac.shape[1] - 1):                  # the curve's segments, each a (K,) vector
-        cum[:, j + 1] = cum[:, j] + _piece(vac[:, j + 1] - vac[:, j], g[:, j], g[:, j + 1])
+    # All segments' pieces at once, (K, P−1), then summed left to right along each row:
+    # np.cumsum (add.accumulate) adds in order, the same sums as a loop over the segments.
+    np.cumsum(_piece(np.diff(vac, axis=1), g[:, :-1], g[:, 1:]), axis=1, out=cum[:, 1:])
     cum[vac >= reach[:, None]] = np.inf
     return _Prepared(vac=np.ascontiguousarray(vac), g=g, cum=cum, scale=volume / NORMAL_PRESSURE_MBAR,
                      reach=reach)
@@ -398,9 +412,9 @@ def cumulative_time_s(curves: EjectorCurve | Sequence[EjectorCurve] | CurveStack
     axis_mbar : (A,) Δp ≥ 0, mbar, any order.
     +inf at and beyond Δp_reach. On the grid, t_E = F(Δp) (K, T) and t_R = F(Δp) − F(Δp_min).
 
-    How: the integral up to each breakpoint is accumulated once per configuration ((K, P), a loop
-    over the P−1 segments on (K,) vectors); an axis point's segment is found by P comparisons on
-    (K, A), and one closed-form piece from the segment's start is added: one logarithm per cell.
+    How: the integral up to each breakpoint is accumulated once per configuration ((K, P), the
+    P−1 segments' closed forms on (K, P−1) at once, summed in order); an axis point's segment is found by one binary search
+    over all configurations' breakpoints (:meth:`_Prepared.segment`), and one closed-form piece from the segment's start is added: one logarithm per cell.
 
     Accuracy: F itself to a few ulps per segment. The difference F(Δp) − F(Δp_min) loses what the
     two share: its absolute error is a few ε·F(Δp) (ε = 2.2e-16; tests/core/test_curve.py bounds
