@@ -274,7 +274,9 @@ class _Prepared:
         rows = np.arange(k, dtype=float)
         keys = (rows[:, None] + 1j * self.vac[:, 1:p - 1]).ravel()
         query = rows[:, None] + 1j * u
-        return np.searchsorted(keys, query.ravel(), side="right").reshape(u.shape) - (np.arange(k) * inner)[:, None]
+        found: IntArray = np.searchsorted(keys, query.ravel(), side="right").reshape(u.shape)
+        found -= (np.arange(k, dtype=np.intp) * inner)[:, None]         # the rows before k's own
+        return found
 
     def g_at(self, j: IntArray, u: FloatArray) -> FloatArray:
         """(K, A) g(u) = Q(u) − q in segment j, Ncm³/s.
