@@ -467,6 +467,10 @@ def _panel_bars(ax, result: dict[str, Any]) -> None:
         ax.axvline(ref_air, ls="--", color=hex_colour(REFERENCE_RGB), lw=1.1, gid="reference")
         handles.append(Line2D([], [], ls="--", color=hex_colour(REFERENCE_RGB),
                               label=f"reference {ref['cup_count']} × {ref['diameter_mm']:g} mm: {ref_air:.3g} l"))
+    unplaced = [r for r in result.get("reference_configurations") or [] if not r.get("feasible")]
+    if unplaced and not ref:    # the reference design could not be placed: no line, said in the legend
+        handles.append(Line2D([], [], ls="none", label=f"reference {unplaced[0]['cup_count']} × "
+                                                       f"{unplaced[0]['diameter_mm']:g} mm: not placeable"))
     ax.set_xlim(0, 1.18 * top)                                              # room for the value labels
     # inverted, the least on top; at least _MIN_BAR_SLOTS slots, so a few bars are not drawn as blocks
     ax.set_ylim(max(len(shown), _MIN_BAR_SLOTS) - 0.4, -0.6)

@@ -241,3 +241,15 @@ def test_a_long_summary_line_is_wrapped_onto_the_page():
     for line in title.get_text().splitlines():
         assert len(line) <= figure._SUMMARY_LINE_CHARS
     assert "less than continuous suction" in title.get_text()
+
+
+def test_an_unplaceable_reference_is_named_in_the_bar_legend():
+    result, _ = synthetic_result(4)
+    result["reference"] = None
+    result["savings"]["vs_reference_percent"] = None
+    result["reference_configurations"] = [{"role": "reference", "cup_count": 8, "diameter_mm": 50.0,
+                                           "feasible": False, "reason": "too many cups"}]
+    fig, _ = drawn(result)
+    assert "reference 8 × 50 mm: not placeable" in legend_texts(fig.axes[2])
+    assert "the reference" not in fig._suptitle.get_text() and "less than continuous suction" in fig._suptitle.get_text()
+    assert not [line for line in fig.axes[2].get_lines() if line.get_gid() == "reference"]
