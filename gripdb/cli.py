@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from gripdb import __version__
-from gripdb.commands import OneLineParser, open_database, print_error, require_current_schema, settings_for
+from gripdb.commands import (EXIT_BAD_INPUT, EXIT_FAULT, OneLineParser, open_database, print_error,
+                             require_current_schema, settings_for)
 from gripdb.jobs import cli as jobs_cli
 
 
@@ -145,11 +146,6 @@ def build_parser(extra_commands: Sequence[Callable[[Any], None]] = ()) -> argpar
     return parser
 
 
-#: the exit status of a fault of the program or its environment (not of the input): one line,
-#: the traceback with GRIPDB_DEBUG=1
-EXIT_FAULT = 3
-
-
 def main(argv: list[str] | None = None, extra_commands: Sequence[Callable[[Any], None]] = ()) -> int:
     """Run one command; a domain error (``gripdb.errors``) a command does not report itself is
     printed as one line and exits 2, like a usage error: it is the input's fault, not a crash.
@@ -163,7 +159,7 @@ def main(argv: list[str] | None = None, extra_commands: Sequence[Callable[[Any],
         return args.func(args) or 0
     except GripdbError as exc:
         print_error(exc.detail)
-        return 2
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print_error("interrupted")
         return 130

@@ -14,6 +14,11 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from gripdb.settings import Settings
 
+#: exit status of bad input, every command's (argparse's own for a usage error): nothing changed
+EXIT_BAD_INPUT = 2
+#: exit status of a fault of the program or its environment, not of the input
+EXIT_FAULT = 3
+
 
 def settings_for(args: Any) -> Settings:
     """The settings, with ``--data-dir`` applied (imported lazily to keep ``--help`` fast)."""
@@ -70,7 +75,7 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str):  # type: ignore[override]
         print_error(f"{self.prog.removeprefix('gripdb ')}: {message} (see {self.prog} --help)")
-        raise SystemExit(2)
+        raise SystemExit(EXIT_BAD_INPUT)
 
 
 def require_current_schema(settings: Settings) -> None:

@@ -1,4 +1,10 @@
-"""``gripdb dimension`` and ``gripdb recalculate``: the job engine without a server."""
+"""``gripdb dimension`` and ``gripdb recalculate``: the job engine without a server.
+
+``dimension`` is ``POST /v1/parts`` and ``POST /v1/dimensionings`` on the data directory's
+database: the file stored by the API's upload rule (:func:`gripdb.parts.service.upload_part`), the
+request's options generated from its model (:mod:`gripdb.jobs.options`) and validated by it, errors
+as one line naming the options, and a summary of what was assumed and found; the exit status says
+which (:data:`EXIT_STATUSES`)."""
 
 from __future__ import annotations
 
@@ -9,21 +15,22 @@ import sys
 import time
 from pathlib import Path
 
+from gripdb.commands import EXIT_BAD_INPUT, EXIT_FAULT
 from gripdb.models.jobs import FINISHED, JobStatus
 
 
 #: exit statuses of ``gripdb dimension`` (README § The command line; ``--help`` says them too)
-EXIT_FEASIBLE = 0      # the job ran and found a feasible configuration
+EXIT_FEASIBLE = 0       # the job ran and found a feasible configuration
 EXIT_NONE_FEASIBLE = 1  # the job ran; no configuration holds the part within the grid
-EXIT_BAD_INPUT = 2     # the options, the file or the data refuse the request; nothing was computed
-EXIT_FAILED = 3        # the computation failed (the job's error is printed): not the input's fault
+# EXIT_BAD_INPUT (2): the options, the file or the data refuse the request, nothing stored;
+# EXIT_FAULT (3): the computation failed (the job's error is printed), not the input's fault
 
 EXIT_STATUSES = f"""exit status:
   {EXIT_FEASIBLE}  a feasible answer (the best configuration is printed)
   {EXIT_NONE_FEASIBLE}  the job ran and no configuration is feasible (the warnings say why)
   {EXIT_BAD_INPUT}  bad input: an option, the part file, a conflict with a stored part, or the data;
      one line on stderr, nothing computed
-  {EXIT_FAILED}  the computation failed (a fault, not the input): the job's error is printed"""
+  {EXIT_FAULT}  the computation failed (a fault, not the input): the job's error is printed"""
 
 #: the options the part takes on upload (``POST /v1/parts``'s form fields): with a file they are
 #: stored with the part (the same file again with other values is refused, as the API's 409);
@@ -382,7 +389,7 @@ def cmd_dimension(args) -> int:
         print("\n".join(summary_lines(out, seconds, names=names, given=given_paths, part_mass_kg=part_mass,
                                       settings=settings, written=written)))
     if out["status"] != JobStatus.SUCCEEDED:
-        return EXIT_FAILED
+        return EXIT_FAULT
     if written.get("error"):
         return EXIT_BAD_INPUT
     return EXIT_FEASIBLE if out["result"]["best"] is not None else EXIT_NONE_FEASIBLE
