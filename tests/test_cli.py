@@ -71,6 +71,7 @@ def test_upgrade_load_export_import(tmp_path, run):
     csv_file.write_text("name,suction_flow_l_min,air_consumption_l_min,max_vacuum_mbar\nbad,-1,300,900\n")
     failed = run(["data", "import", "ejectors", str(csv_file)], data)
     assert failed.returncode == 2 and "row 2" in failed.stderr
+    assert "must be at least 0.001" in failed.stderr and "Input should" not in failed.stderr, failed.stderr
     assert "bad" not in run(["data", "export", "ejectors"], data).stdout
     assert (data / "gripdb.sqlite3").exists()
 
