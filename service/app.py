@@ -35,6 +35,7 @@ ROUTER_MODULES = (
     "service.routers.parts",
     "service.routers.dimensionings",
     "service.routers.reports",
+    "service.routers.page",
 )
 
 class Health(Output):

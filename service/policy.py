@@ -87,6 +87,10 @@ def _data_table_policy() -> dict[tuple[str, str], RoutePolicy]:
 POLICY: dict[tuple[str, str], RoutePolicy] = {
     ("GET", "/healthz"): OPEN,
     ("GET", "/readyz"): OPEN,
+    # the configurator page and its files (service.routers.page; not API operations, so not in the
+    # OpenAPI document): static package data
+    ("GET", "/"): OPEN,
+    ("GET", "/static/{file_path}"): OPEN,
     **_data_table_policy(),
     ("GET", "/v1/ejectors/{row_id}/curve"): OPEN,
     ("PUT", "/v1/ejectors/{row_id}/curve"): WRITE,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import threading
 
 import pytest
+from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
 
 from gripdb.settings import Settings
@@ -39,8 +40,12 @@ def test_every_operation_has_a_policy_entry(client):
     missing = sorted((m.upper(), p) for m, p, _ in ops if (m.upper(), p) not in POLICY)
     assert missing == [], f"operations without an entry in service.policy.POLICY: {missing}"
     assert unlisted_routes(client.app) == []        # routes left out of the document, too
-    # and the table names no operation that does not exist (a renamed path would keep a stale entry)
-    assert sorted(set(POLICY) - {(m.upper(), p) for m, p, _ in ops}) == []
+    # and the table names no operation that does not exist (a renamed path would keep a stale entry);
+    # the configurator page's routes are routed but not in the document (they are not API operations)
+    hidden = {(m, r.path_format) for r in client.app.routes if isinstance(r, APIRoute) and not r.include_in_schema
+              for m in r.methods if m != "HEAD"}
+    assert hidden == {("GET", "/"), ("GET", "/static/{file_path}")}
+    assert sorted(set(POLICY) - {(m.upper(), p) for m, p, _ in ops} - hidden) == []
 
 
 def test_the_openapi_document_declares_the_key_on_every_write_and_compute_operation(client):

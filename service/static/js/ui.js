@@ -1,0 +1,185 @@
+// DOM helpers, number formatting and the display of problem documents next to their fields.
+
+export const $ = (selector, root = document) => root.querySelector(selector);
+export const $$ = (selector, root = document) => Array.from(root.querySelectorAll(selector));
+
+/** el('td', {class: 'num'}, 'text', child, …): attributes starting with "on" are listeners. */
+export function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [name, value] of Object.entries(attrs || {})) {
+    if (value === undefined || value === null || value === false) continue;
+    if (name.startsWith('on')) node.addEventListener(name.slice(2), value);
+    else if (name === 'dataset') Object.assign(node.dataset, value);
+    else node.setAttribute(name, value === true ? '' : value);
+  }
+  for (const child of children.flat()) {
+    if (child === undefined || child === null || child === false) continue;
+    node.append(child instanceof Node ? child : String(child));
+  }
+  return node;
+}
+
+/** A number in plain notation with `digits` decimals, or an en dash for none. */
+export function fmt(value, digits = 0) {
+  if (value === null || value === undefined || Number.isNaN(value)) return '–';
+  return Number(value).toLocaleString('en-GB', { minimumFractionDigits: digits, maximumFractionDigits: digits });
+}
+
+/** A number with 3 significant digits (air, times), for values spanning decades. */
+export function sig(value, digits = 3) {
+  if (value === null || value === undefined) return '–';
+  if (value === 0) return '0';
+  return Number(Number(value).toPrecision(digits)).toLocaleString('en-GB', { maximumSignificantDigits: digits });
+}
+
+// ---- problems, in plain words ----
+
+const FIELD_WORDS = {
+  file: 'the file', name: 'the name', units: 'the units', mass_kg: 'the mass', roughness_rz_um: 'the roughness',
+  center_of_mass_mm: 'the centre of mass', grip_side: 'the grip side', cup_counts: 'the cup counts',
+  diameters_mm: 'the diameters', ejector_ids: 'the ejectors', process_time_s: 'the process time',
+  robustness_samples: 'the robustness samples', 'X-API-Key': 'the API key', 'If-Match': 'the row\'s version',
+};
+
+function limitWords(limit) {
+  if (limit === null || limit === undefined) return '';
+  if (typeof limit !== 'object') return `limit ${limit}`;
+  const words = { ge: 'at least', gt: 'more than', le: 'at most', lt: 'less than', max_length: 'at most', min_length: 'at least' };
+  return Object.entries(limit).map(([k, v]) => `${words[k] || k.replace(/_/g, ' ')} ${typeof v === 'object' ? JSON.stringify(v) : v}`).join(', ');
+}
+
+/** One error entry of a problem ({field|row,column, value, problem, limit, code}) in a sentence. */
+export function errorWords(error) {
+  const code = error.code || '';
+  const limit = error.limit && typeof error.limit === 'object' ? error.limit : {};
+  let text;
+  if (code === 'greater_than_equal') text = `must be at least ${limit.ge}`;
+  else if (code === 'greater_than') text = `must be more than ${limit.gt}`;
+  else if (code === 'less_than_equal') text = `must be at most ${limit.le}`;
+  else if (code === 'less_than') text = `must be less than ${limit.lt}`;
+  else if (code === 'missing') text = 'is required';
+  else if (code === 'float_parsing' || code === 'int_parsing' || code === 'float_type' || code === 'int_type') text = 'must be a number';
+  else if (code === 'int_from_float') text = 'must be a whole number';
+  else {
+    text = error.problem || error.detail || 'is not accepted';
+    const l = limitWords(error.limit);
+    if (l && !text.includes(String(Object.values(limit)[0] ?? '§'))) text += ` (${l})`;
+  }
+  if (error.value !== undefined && error.value !== null && typeof error.value !== 'object' && !text.includes(String(error.value))) {
+    text += ` — you gave ${error.value}`;
+  }
+  return text;
+}
+
+/** The name of a field as a person reads it ("reference.target_mbar" → "reference target mbar"). */
+export function fieldWords(field) {
+  if (!field) return '';
+  return FIELD_WORDS[field] || field.replace(/^(body|form|query|path)\./, '').replace(/[._]/g, ' ');
+}
+
+export function clearProblems(root) {
+  for (const p of $$('.field-problem, .form-problem', root)) { p.hidden = true; p.textContent = ''; }
+  for (const i of $$('[aria-invalid]', root)) { i.removeAttribute('aria-invalid'); i.removeAttribute('aria-describedby'); }
+}
+
+let problemIds = 0;
+
+/** Shows an ApiError (or any Error) inside `root`: each error entry next to the field it names
+ *  (the element [data-field] whose name is the longest prefix of the entry's field), the rest and
+ *  the detail in the root's .form-problem (or `fallback`). Returns the first element shown. */
+export function showProblem(root, err, fallback) {
+  clearProblems(root);
+  const problem = err && err.problem ? err.problem : { detail: (err && err.message) || 'Something went wrong.', errors: [] };
+  const leftover = [];
+  let first = null;
+  for (const entry of problem.errors || []) {
+    const field = (entry.field || '').replace(/^(body|form|query)\./, '');
+    const slot = bestSlot(root, field);
+    const sentence = entry.row !== undefined
+      ? `Row ${entry.row}${entry.column ? `, column ${entry.column}` : ''}: ${errorWords(entry)}`
+      : `${capital(fieldWords(field) || 'this')} ${errorWords(entry)}.`;
+    if (slot) {
+      slot.hidden = false;
+      slot.textContent = slot.textContent ? `${slot.textContent} ${sentence}` : sentence;
+      slot.id ||= `problem-${++problemIds}`;
+      const input = slot.parentElement.querySelector('input, select, textarea');
+      if (input) { input.setAttribute('aria-invalid', 'true'); input.setAttribute('aria-describedby', slot.id); }
+      first ||= input || slot;
+    } else {
+      leftover.push(sentence);
+    }
+  }
+  const box = $('.form-problem', root) || fallback;
+  if (box) {
+    box.hidden = false;
+    box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', problem.detail && !(problem.errors || []).length ? problem.detail : '');
+    if (leftover.length) box.append(el('ul', {}, leftover.map((s) => el('li', {}, s))));
+    else if ((problem.errors || []).length) box.append(' See the marked fields.');
+    first ||= box;
+  }
+  return first;
+}
+
+function bestSlot(root, field) {
+  let best = null;
+  let bestLength = -1;
+  for (const slot of $$('.field-problem[data-field]', root)) {
+    const name = slot.dataset.field;
+    if ((field === name || field.startsWith(name + '.')) && name.length > bestLength) { best = slot; bestLength = name.length; }
+  }
+  return best;
+}
+
+function capital(s) {
+  return s ? s[0].toUpperCase() + s.slice(1) : s;
+}
+
+/** The problem's title in plain words. */
+export function plainTitle(problem) {
+  const status = problem.status;
+  if (status === 422) return 'Please check the input.';
+  if (status === 401) return 'The API key is needed.';
+  if (status === 403) return 'The API key was refused.';
+  if (status === 409) return problem.title ? `${problem.title}.` : 'Conflict.';
+  if (status === 412) return 'Someone changed this row meanwhile.';
+  if (status === 413) return 'Too large.';
+  if (status === 429) return 'Too many requests at once; wait a moment and try again.';
+  if (status >= 500) return 'The service had a problem.';
+  return problem.title ? `${problem.title}.` : 'That did not work.';
+}
+
+/** A problem in a plain box (no form): title, detail and the entries. */
+export function showBoxProblem(box, err) {
+  const problem = err && err.problem ? err.problem : { detail: (err && err.message) || 'Something went wrong.', errors: [] };
+  box.hidden = false;
+  box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', problem.detail || '');
+  const entries = (problem.errors || []).map((e) => el('li', {}, e.row !== undefined
+    ? `Row ${e.row}${e.column ? `, column ${e.column}` : ''}: ${errorWords(e)}`
+    : `${capital(fieldWords(e.field))} ${errorWords(e)}.`));
+  if (entries.length) box.append(el('ul', {}, entries));
+}
+
+export function hideBox(box) {
+  box.hidden = true;
+  box.textContent = '';
+}
+
+/** Shows an image answer (SVG or PNG) of `url` in `box` as an <img>, or the problem. */
+export async function showPicture(box, url, alt, api) {
+  box.setAttribute('aria-busy', 'true');
+  try {
+    const response = await api(url, { raw: true, headers: { Accept: 'image/svg+xml, image/png, application/problem+json' } });
+    const blob = await response.blob();
+    const img = el('img', { src: URL.createObjectURL(blob), alt });
+    await new Promise((resolve) => { img.onload = resolve; img.onerror = resolve; });
+    box.replaceChildren(img);
+    return { img, stale: response.headers.get('Gripdb-Stale') };
+  } catch (err) {
+    const p = el('p', { class: 'problem', role: 'alert' });
+    showBoxProblem(p, err);
+    box.replaceChildren(p);
+    return null;
+  } finally {
+    box.removeAttribute('aria-busy');
+  }
+}
