@@ -4,7 +4,8 @@ Shows, in the grip frame seen from the gripper (x right, y up): the outline and 
 graspable area coloured by the surface class a cup of the preview diameter would see there
 (full colour = feasible cup centres of that diameter, pale = graspable but too close to a
 boundary for that cup), the exclusions (tilted, steps, sharp creases), gable crease lines, the
-centre of mass and the frame axes, optional cups, a scale bar and a legend.
+centre of mass and the frame axes, optional cups, axes with ticks in frame mm (origin at the
+centre of mass, as every frame coordinate of the API), a scale bar and a legend.
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ DEFAULT_PREVIEW_DIAMETER_MM = 40.0
 _LEGEND_W = 230
 _MARGIN = 24
 _TITLE_H = 34
+_AXIS_W = 46        # left of the picture: the y axis' mm labels
+_AXIS_H = 22        # under it: the x axis' mm labels
+_TICK_PX = 5
 
 
 def _scene(geometry: Any, diameter_mm: float | None, cups: Sequence[Sequence[float]] | None,
@@ -76,13 +80,19 @@ def _scene(geometry: Any, diameter_mm: float | None, cups: Sequence[Sequence[flo
     rgb = rgb[::-1]                                     # row 0 = highest y (image convention)
 
     span_x, span_y = w * p, h * p
-    scale = (width_px - _LEGEND_W - 2 * _MARGIN) / span_x  # canvas px per mm
-    height_px = int(math.ceil(span_y * scale)) + 2 * _MARGIN + _TITLE_H
+    scale = (width_px - _LEGEND_W - 2 * _MARGIN - _AXIS_W) / span_x  # canvas px per mm
+    height_px = int(math.ceil(span_y * scale)) + 2 * _MARGIN + _TITLE_H + _AXIS_H
     x0_mm = raster.origin_mm[0] - p / 2
     y1_mm = raster.origin_mm[1] + (h - 0.5) * p
+    left_px = _MARGIN + _AXIS_W
 
     def to_px(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return _MARGIN + (np.asarray(x) - x0_mm) * scale, _MARGIN + _TITLE_H + (y1_mm - np.asarray(y)) * scale
+        return left_px + (np.asarray(x) - x0_mm) * scale, _MARGIN + _TITLE_H + (y1_mm - np.asarray(y)) * scale
+
+    # mm ticks on both axes, one step (1, 2 or 5 × 10^k) for both
+    tick_mm = _nice(max(span_x, span_y) / 6)
+    x_ticks = [(float(t), float(to_px(t, 0.0)[0])) for t in _multiples(x0_mm, x0_mm + span_x, tick_mm)]
+    y_ticks = [(float(t), float(to_px(0.0, t)[1])) for t in _multiples(y1_mm - span_y, y1_mm, tick_mm)]
 
     rings = []
     for poly in getattr(geometry.outline, "geoms", []):
@@ -98,7 +108,8 @@ def _scene(geometry: Any, diameter_mm: float | None, cups: Sequence[Sequence[flo
     bar = _nice(0.2 * span_x)
     return {
         "width": width_px, "height": height_px, "rgb": rgb, "scale": scale, "to_px": to_px,
-        "image_box": (_MARGIN, _MARGIN + _TITLE_H, span_x * scale, span_y * scale),
+        "image_box": (left_px, _MARGIN + _TITLE_H, span_x * scale, span_y * scale),
+        "x_ticks": x_ticks, "y_ticks": y_ticks,
         "rings": rings, "cups": cup_list, "cup_r_px": 0.5 * d_show * scale, "d_show": d_show,
         "diameter_given": diameter_mm is not None, "shown": shown, "axis_len": axis_len, "bar": bar,
         "com": to_px(0.0, 0.0), "x_tip": to_px(axis_len, 0.0), "y_tip": to_px(0.0, axis_len),
@@ -117,6 +128,16 @@ def _nice(x: float) -> float:
         if m * e <= x:
             return float(m * e)
     return float(e)
+
+
+def _multiples(lo: float, hi: float, step: float) -> list[float]:
+    """The multiples of step in [lo, hi], mm."""
+    first = math.ceil(lo / step - 1e-9)
+    return [k * step for k in range(first, math.floor(hi / step + 1e-9) + 1)]
+
+
+def _tick_label(value_mm: float) -> str:
+    return f"{value_mm:g}".replace("-", "\u2212")
 
 
 def _legend_items(sc: dict[str, Any]) -> list[tuple[str, tuple[int, int, int]]]:
@@ -161,6 +182,17 @@ def render_preview_svg(geometry: Any, diameter_mm: float | None = None,
     for ring in sc["rings"]:
         pts = " ".join(f"{x:.1f},{y:.1f}" for x, y in ring)
         out.append(f'<polygon points="{pts}" fill="none" stroke="black" stroke-width="1.2"/>')
+    # the axes in mm: a frame round the picture, ticks and labels left and below
+    bottom = iy + ih
+    out.append(f'<rect x="{ix:.1f}" y="{iy:.1f}" width="{iw:.1f}" height="{ih:.1f}" fill="none" stroke="#555"/>')
+    for value, x in sc["x_ticks"]:
+        out.append(f'<path d="M{x:.1f},{bottom:.1f}v{_TICK_PX}" stroke="#555"/><text x="{x:.1f}" y="{bottom + 18:.1f}" '
+                   f'text-anchor="middle" font-size="11">{_tick_label(value)}</text>')
+    for value, y in sc["y_ticks"]:
+        out.append(f'<path d="M{ix:.1f},{y:.1f}h{-_TICK_PX}" stroke="#555"/><text x="{ix - 8:.1f}" y="{y + 4:.1f}" '
+                   f'text-anchor="end" font-size="11">{_tick_label(value)}</text>')
+    out.append(f'<text x="{ix + iw + 8:.1f}" y="{bottom + 18:.1f}" font-size="11">x / mm</text>'
+               f'<text x="{ix - 8:.1f}" y="{iy - 6:.1f}" text-anchor="end" font-size="11">y / mm</text>')
     cup, x_axis, y_axis = hex_colour(CHOSEN_RGB), hex_colour(FRAME_X_RGB), hex_colour(FRAME_Y_RGB)
     for k, (x, y) in enumerate(sc["cups"]):
         out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="{sc["cup_r_px"]:.1f}" fill="none" stroke="{cup}" '
@@ -216,6 +248,17 @@ def render_preview_png(geometry: Any, diameter_mm: float | None = None,
     draw.text((_MARGIN, 22), sc["title"], fill="black", font=_png_font(14), anchor="ls")
     for ring in sc["rings"]:
         draw.line([tuple(pt) for pt in ring] + [tuple(ring[0])], fill="black", width=1)
+    # the axes in mm, as in the SVG
+    bottom = iy + ih
+    draw.rectangle([ix, iy, ix + iw, bottom], outline=(85, 85, 85))
+    for value, x in sc["x_ticks"]:
+        draw.line([(x, bottom), (x, bottom + _TICK_PX)], fill=(85, 85, 85))
+        draw.text((x, bottom + 18), _tick_label(value), fill="black", font=small, anchor="ms")
+    for value, y in sc["y_ticks"]:
+        draw.line([(ix, y), (ix - _TICK_PX, y)], fill=(85, 85, 85))
+        draw.text((ix - 8, y + 4), _tick_label(value), fill="black", font=small, anchor="rs")
+    draw.text((ix + iw + 8, bottom + 18), "x / mm", fill="black", font=small, anchor="ls")
+    draw.text((ix - 8, iy - 6), "y / mm", fill="black", font=small, anchor="rs")
     r = sc["cup_r_px"]
     for k, (x, y) in enumerate(sc["cups"]):
         draw.ellipse([x - r, y - r, x + r, y + r], outline=CHOSEN_RGB, width=2)

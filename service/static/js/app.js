@@ -12,7 +12,11 @@ function reportUnexpected(message) {
   box.hidden = false;
   box.textContent = `Something went wrong in the page: ${message}. Reload the page to start again; your stored parts and jobs are kept by the service.`;
 }
-window.addEventListener('error', (e) => reportUnexpected(e.message || 'an error'));
+window.addEventListener('error', (e) => {
+  // the browser's note that a resize observer's layout changed again in the same frame: harmless
+  if (/ResizeObserver loop/.test(e.message || '')) return;
+  reportUnexpected(e.message || 'an error');
+});
 window.addEventListener('unhandledrejection', (e) => reportUnexpected((e.reason && e.reason.message) || String(e.reason)));
 
 function askKey() {

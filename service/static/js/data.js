@@ -145,8 +145,8 @@ async function save(overwrite) {
     const response = await api(`/v1/${editing.table}/${editing.id}`, { method: 'PATCH', json: body, key: true, ifMatch: editing.etag, raw: true });
     const row = await response.json();
     $('#edit-dialog').close();
-    $('#data-message').textContent = `Saved row ${row.id}: now version ${row.version}.${overwrite ? ' Your values replaced the other change.' : ''}`;
     await loadTable();
+    $('#data-message').textContent = `Saved row ${row.id}: now version ${row.version}.${overwrite ? ' Your values replaced the other change.' : ''}`;
   } catch (err) {
     if (err.status === 412) { await conflict(body); return; }
     showProblem(form, err)?.focus?.();
@@ -207,8 +207,8 @@ async function importCsv() {
   const mode = $('#data-import-mode').value;
   try {
     const result = await api(`/v1/${table()}:import?mode=${mode}`, { method: 'POST', body: file, key: true, headers: { 'Content-Type': 'text/csv' } });
-    $('#data-message').textContent = `Imported ${file.name}: ${summary(result)}`;
     await loadTable();
+    $('#data-message').textContent = `Imported ${file.name}: ${summary(result)}`;
   } catch (err) {
     showBoxProblem(box, err);
     box.prepend(`${file.name} was not imported (nothing changed). `);

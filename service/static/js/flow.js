@@ -419,8 +419,19 @@ const COLUMNS = [
   ['Air per cycle, l', (c) => c.best_cell?.air_consumption_l ?? null, (v) => sig(v)],
   ['On-time, s', (c) => c.best_cell?.ejector_on_time_s ?? null, (v) => sig(v)],
   ['Robust share', (c) => c.robustness?.share ?? null, (v) => (v === null ? '–' : `${fmt(v * 100)} %`)],
-  ['Note', (c) => (!c.feasible ? c.reason || 'not placed' : c.best_cell ? '' : c.robustness?.note || 'no feasible cell'), (v) => v],
+  ['Note', (c) => configNote(c), (v) => v],
 ];
+/** Why a configuration has no best cell, in a few words (the full note is in the JSON). */
+function configNote(c) {
+  if (!c.feasible) return c.reason || 'could not be placed';
+  if (c.best_cell) return '';
+  const r = c.robustness;
+  if (r && r.share_at_any_vacuum !== null && r.min_robustness !== null && r.share_at_any_vacuum < r.min_robustness) {
+    return `not robust: ${fmt(r.share_at_any_vacuum * 100)} % of the perturbed layouts hold, ${fmt(r.min_robustness * 100)} % asked`;
+  }
+  return 'no feasible cell (see its map)';
+}
+
 let sortBy = { column: 6, ascending: true };
 
 function renderTable(result) {

@@ -48,33 +48,49 @@ function limitWords(limit) {
   return Object.entries(limit).map(([k, v]) => `${words[k] || k.replace(/_/g, ' ')} ${typeof v === 'object' ? JSON.stringify(v) : v}`).join(', ');
 }
 
-/** One error entry of a problem ({field|row,column, value, problem, limit, code}) in a sentence. */
-export function errorWords(error) {
-  const code = error.code || '';
+const CODED = {
+  greater_than_equal: (l) => `must be at least ${l.ge}`, greater_than: (l) => `must be more than ${l.gt}`,
+  less_than_equal: (l) => `must be at most ${l.le}`, less_than: (l) => `must be less than ${l.lt}`,
+  missing: () => 'is required', float_parsing: () => 'must be a number', int_parsing: () => 'must be a whole number',
+  float_type: () => 'must be a number', int_type: () => 'must be a whole number', int_from_float: () => 'must be a whole number',
+  too_short: (l) => `needs at least ${l.min_length ?? 1} value(s)`, too_long: (l) => `takes at most ${l.max_length} value(s)`,
+  extra_forbidden: () => 'is not a field this form takes',
+};
+
+/** One error entry of a problem ({field|row,column, value, problem, limit, code}) in words:
+ *  {verb: "must be at least 1"} for the validation codes, which read after the field's name,
+ *  or {statement: the service's own sentence}. */
+function entryWords(error) {
   const limit = error.limit && typeof error.limit === 'object' ? error.limit : {};
-  let text;
-  if (code === 'greater_than_equal') text = `must be at least ${limit.ge}`;
-  else if (code === 'greater_than') text = `must be more than ${limit.gt}`;
-  else if (code === 'less_than_equal') text = `must be at most ${limit.le}`;
-  else if (code === 'less_than') text = `must be less than ${limit.lt}`;
-  else if (code === 'missing') text = 'is required';
-  else if (code === 'float_parsing' || code === 'int_parsing' || code === 'float_type' || code === 'int_type') text = 'must be a number';
-  else if (code === 'int_from_float') text = 'must be a whole number';
-  else {
-    text = error.problem || error.detail || 'is not accepted';
-    const l = limitWords(error.limit);
-    if (l && !text.includes(String(Object.values(limit)[0] ?? '§'))) text += ` (${l})`;
+  const coded = CODED[error.code];
+  const given = error.value !== undefined && error.value !== null && typeof error.value !== 'object' ? String(error.value) : null;
+  if (coded) return { verb: coded(limit) + (given !== null ? ` (you gave ${given})` : '') };
+  let text = error.problem || error.detail || 'is not accepted';
+  const l = limitWords(error.limit);
+  if (l && !Object.values(limit).some((v) => text.includes(String(v)))) text += ` (${l})`;
+  if (given !== null && !text.includes(given)) text += ` (you gave ${given})`;
+  return { statement: text };
+}
+
+/** The entry as one sentence, with the field's name when it is not shown next to the field. */
+export function errorWords(error, withField = true) {
+  const words = entryWords(error);
+  if (error.row !== undefined) {
+    return `Row ${error.row}${error.column ? `, column ${error.column}` : ''}: ${words.verb || words.statement}.`;
   }
-  if (error.value !== undefined && error.value !== null && typeof error.value !== 'object' && !text.includes(String(error.value))) {
-    text += ` — you gave ${error.value}`;
-  }
-  return text;
+  const name = capital(fieldWords((error.field || '').replace(/^(body|form|query)\./, '')) || 'this');
+  if (words.verb) return `${withField ? name : 'This'} ${words.verb}.`;
+  return withField && error.field ? `${name}: ${words.statement}.` : `${capital(words.statement)}.`;
 }
 
 /** The name of a field as a person reads it ("reference.target_mbar" → "reference target mbar"). */
 export function fieldWords(field) {
   if (!field) return '';
-  return FIELD_WORDS[field] || field.replace(/^(body|form|query|path)\./, '').replace(/[._]/g, ' ');
+  const bare = field.replace(/^(body|form|query|path)\./, '');
+  if (FIELD_WORDS[bare]) return FIELD_WORDS[bare];
+  const indexed = bare.match(/^(.*)\.(\d+)$/);      // cup_counts.0: the first of the cup counts
+  if (indexed) return `${fieldWords(indexed[1])} #${Number(indexed[2]) + 1}`;
+  return bare.replace(/[._]/g, ' ');
 }
 
 export function clearProblems(root) {
@@ -95,9 +111,9 @@ export function showProblem(root, err, fallback) {
   for (const entry of problem.errors || []) {
     const field = (entry.field || '').replace(/^(body|form|query)\./, '');
     const slot = bestSlot(root, field);
-    const sentence = entry.row !== undefined
-      ? `Row ${entry.row}${entry.column ? `, column ${entry.column}` : ''}: ${errorWords(entry)}`
-      : `${capital(fieldWords(field) || 'this')} ${errorWords(entry)}.`;
+    // the name is left out next to the field itself only when the entry names exactly that field
+    const named = slot && slot.dataset.field !== field;
+    const sentence = errorWords(entry, !slot || named);
     if (slot) {
       slot.hidden = false;
       slot.textContent = slot.textContent ? `${slot.textContent} ${sentence}` : sentence;
@@ -112,9 +128,11 @@ export function showProblem(root, err, fallback) {
   const box = $('.form-problem', root) || fallback;
   if (box) {
     box.hidden = false;
-    box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', problem.detail && !(problem.errors || []).length ? problem.detail : '');
+    // a validation problem's detail only lists the raw field names: the entries say it better
+    const detail = problem.status === 422 && (problem.errors || []).length ? '' : problem.detail || '';
+    box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', detail);
     if (leftover.length) box.append(el('ul', {}, leftover.map((s) => el('li', {}, s))));
-    else if ((problem.errors || []).length) box.append(' See the marked fields.');
+    else if ((problem.errors || []).length) box.append(' See the marked field(s).');
     first ||= box;
   }
   return first;
@@ -153,9 +171,7 @@ export function showBoxProblem(box, err) {
   const problem = err && err.problem ? err.problem : { detail: (err && err.message) || 'Something went wrong.', errors: [] };
   box.hidden = false;
   box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', problem.detail || '');
-  const entries = (problem.errors || []).map((e) => el('li', {}, e.row !== undefined
-    ? `Row ${e.row}${e.column ? `, column ${e.column}` : ''}: ${errorWords(e)}`
-    : `${capital(fieldWords(e.field))} ${errorWords(e)}.`));
+  const entries = (problem.errors || []).map((e) => el('li', {}, errorWords(e)));
   if (entries.length) box.append(el('ul', {}, entries));
 }
 

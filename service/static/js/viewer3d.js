@@ -50,7 +50,7 @@ export async function showLayout(container, url) {
   const size = box.getSize(new THREE.Vector3()).length();
   const centre = box.getCenter(new THREE.Vector3());
   controls.target.copy(centre);
-  camera.position.copy(centre).add(new THREE.Vector3(0.35, -0.9, 0.75).normalize().multiplyScalar(size * 1.1));
+  camera.position.copy(centre).add(new THREE.Vector3(0.35, -0.9, 0.75).normalize().multiplyScalar(size * 1.35));
   camera.near = size / 1000;
   camera.far = size * 20;
   camera.updateProjectionMatrix();
