@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> None:
                     ready.append(mark / 1000)
                 page.get_by_label("Choose a file…").set_input_files(str(door))
                 page.get_by_label("Mass, kg", exact=True).fill("6")
-                page.get_by_label("Roughness Rz, µm").fill("2")
+                page.get_by_label("Roughness Rz, µm", exact=True).fill("2")
                 page.get_by_role("button", name="Upload the part").click()
                 page.wait_for_selector("#preview-image", timeout=300_000)
                 previews.append(page.evaluate("""() => performance.measure('p', 'gripdb-upload-start',

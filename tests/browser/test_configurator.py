@@ -17,6 +17,7 @@ import re
 import urllib.request
 
 import pytest
+from playwright.sync_api import expect
 
 from gripdb.core.geometry.example_part import example_part_stl_bytes
 from tests.browser.conftest import AXE, VIEWPORTS, Shots
@@ -213,7 +214,7 @@ def _check_412(page, server, shots, table_label: str, table: str, row_id: int, f
     page.locator(f"#edit-{field}").fill(mine)
     page.get_by_role("button", name="Save", exact=True).click()
     page.wait_for_function("() => !document.querySelector('#edit-dialog').open")
-    assert f"now version {changed['version'] + 1}" in page.locator("#data-message").inner_text()
+    expect(page.locator("#data-message")).to_contain_text(f"now version {changed['version'] + 1}")
     assert _get(server, f"/v1/{table}/{row_id}")[0][field] == mine
 
 
@@ -229,7 +230,7 @@ def test_the_configurator_at_1280x800(chromium, page_server):
     door.write_bytes(example_part_stl_bytes())
     page.get_by_label("Choose a file…").set_input_files(str(door))
     page.get_by_label("Mass, kg", exact=True).fill("7")
-    page.get_by_label("Roughness Rz, µm").fill("2")
+    page.get_by_label("Roughness Rz, µm", exact=True).fill("2")
     page.get_by_role("button", name="Upload the part").click()
     _give_key_when_asked(page, server)
     mass_problem = page.locator('.field-problem[data-field="mass_kg"]')
@@ -322,8 +323,16 @@ def test_the_configurator_at_390x844(chromium, page_server):
     shots("preview", full_page=True)
     _no_horizontal_scroll(page)
 
+    # the plate has no roughness: the service's 422 is shown next to the task's roughness field
     page.locator("#ref-d").fill("30")
     _run_task(page, cup_counts="3", diameters=[30], ejectors=[1])
+    roughness_problem = page.locator('#task-form .field-problem[data-field="roughness_rz_um"]')
+    roughness_problem.wait_for(state="visible")
+    assert roughness_problem.inner_text() == "This is required."
+    assert "the leakage table is keyed by roughness" in page.locator("#task-form .form-problem").inner_text()
+    shots("task-422-roughness", locator=page.locator("#step-task"))
+    page.get_by_label("Roughness Rz, µm (empty: the part's)").fill("2")
+    page.get_by_role("button", name="Run the dimensioning").click()
     job_id = _wait_for_progress_then_result(page, shots)
     shots("result", full_page=True)
     _no_horizontal_scroll(page)

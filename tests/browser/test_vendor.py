@@ -55,3 +55,16 @@ def test_the_vendored_three_js_names_the_pinned_revision():
     assert f"const REVISION = '{version.split('.')[1]}'" in core
     axe = (ROOT / "tests/browser/vendor/axe-core/axe.min.js").read_text()[:400]
     assert f"axe v{_manifest()['tests/browser/vendor/axe-core/axe.min.js']['version']}" in axe
+
+
+def test_the_package_data_globs_ship_every_file_of_the_page():
+    """pyproject.toml's package data for ``service`` names every file under service/static, so a
+    wheel (and the Docker image, which installs one) serves the same page as a checkout. (A wheel
+    built on 2026-12-17 held all 17 files.)"""
+    import tomllib
+
+    patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["service"]
+    service = ROOT / "service"
+    shipped = {p for pattern in patterns for p in service.glob(pattern) if p.is_file()}
+    present = {p for p in (service / "static").rglob("*") if p.is_file()}
+    assert present and present == shipped, sorted(str(p.relative_to(service)) for p in present ^ shipped)

@@ -28,7 +28,7 @@ export async function loadTable() {
     schema ||= await api('/openapi.json');
     const page = await api(`/v1/${table()}?limit=1000`);
     rows = page.items;
-    $('#data-message').textContent = `${page.total} row(s)${page.total > rows.length ? `, the first ${rows.length} shown (export the CSV for all)` : ''}.`;
+    $('#data-count').textContent = `${page.total} row(s)${page.total > rows.length ? `, the first ${rows.length} shown (export the CSV for all)` : ''}.`;
   } catch (err) {
     showBoxProblem(box, err);
     rows = [];

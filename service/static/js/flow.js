@@ -124,7 +124,8 @@ export async function usePart(part) {
     shown.img.id = 'preview-image';
     performance.mark('gripdb-preview-shown');
   }
-  if (!$('#load-mass').value && part.mass_kg) $('#load-mass').placeholder = `the part's ${sig(part.mass_kg)} kg`;
+  $('#load-mass').placeholder = part.mass_kg ? `the part's ${sig(part.mass_kg)} kg` : 'needed: the part has none';
+  $('#task-roughness').placeholder = part.roughness_rz_um !== null ? `the part's ${sig(part.roughness_rz_um)} µm` : 'needed: the part has none';
 }
 
 // ---------- 3. the task ----------
@@ -186,6 +187,8 @@ function taskRequest(form) {
       minimum_mbar: { start: number('pressure_grid.minimum_mbar.start'), stop: number('pressure_grid.minimum_mbar.stop'), step: number('pressure_grid.minimum_mbar.step') },
     },
   };
+  const roughness = number('roughness_rz_um', { optional: true });
+  if (roughness !== undefined) body.roughness_rz_um = roughness;
   // every ejector ticked: name none, so a result also goes stale when an ejector is added
   if (ejectors.length < ejectorBoxes.length) body.ejector_ids = ejectors;
   if ($('input[name="mode"]:checked').value === 'reference') {

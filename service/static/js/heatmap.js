@@ -112,13 +112,16 @@ export class HeatMap {
     g.fillStyle = '#222';
     g.font = '12px system-ui, sans-serif';
     g.textAlign = 'center';
-    const tickEvery = (values, px) => Math.max(1, Math.ceil(values.length / Math.max(2, Math.floor(px / 60))));
-    const sx = tickEvery(xs, w);
-    for (let i = 0; i < xs.length; i += sx) g.fillText(fmt(xs[i]), MARGIN.left + (i + 0.5) * cw, MARGIN.top + h + 15);
+    // ticks at round pressures (multiples of 10, 20, 50, 100 … mbar), about one per 60 px
+    const ticks = (values, px) => {
+      const range = values[values.length - 1] - values[0] || 1;
+      const step = [10, 20, 25, 50, 100, 200, 250, 500, 1000].find((t) => range / t <= Math.max(2, px / 60)) || 1000;
+      return values.map((v, k) => [v, k]).filter(([v]) => Math.abs(v / step - Math.round(v / step)) < 1e-6);
+    };
+    for (const [v, i] of ticks(xs, w)) g.fillText(fmt(v), MARGIN.left + (i + 0.5) * cw, MARGIN.top + h + 15);
     g.fillText('Δp, target vacuum (mbar)', MARGIN.left + w / 2, height - 8);
     g.textAlign = 'right';
-    const sy = tickEvery(ys, h);
-    for (let j = 0; j < ys.length; j += sy) g.fillText(fmt(ys[j]), MARGIN.left - 6, MARGIN.top + h - (j + 0.5) * ch + 4);
+    for (const [v, j] of ticks(ys, h)) g.fillText(fmt(v), MARGIN.left - 6, MARGIN.top + h - (j + 0.5) * ch + 4);
     g.save();
     g.translate(14, MARGIN.top + h / 2);
     g.rotate(-Math.PI / 2);

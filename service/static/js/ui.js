@@ -62,7 +62,7 @@ const CODED = {
  *  or {statement: the service's own sentence}. */
 function entryWords(error) {
   const limit = error.limit && typeof error.limit === 'object' ? error.limit : {};
-  const coded = CODED[error.code];
+  const coded = CODED[error.code] || (error.problem === 'missing' ? CODED.missing : null);
   const given = error.value !== undefined && error.value !== null && typeof error.value !== 'object' ? String(error.value) : null;
   if (coded) return { verb: coded(limit) + (given !== null ? ` (you gave ${given})` : '') };
   let text = error.problem || error.detail || 'is not accepted';
@@ -129,7 +129,7 @@ export function showProblem(root, err, fallback) {
   if (box) {
     box.hidden = false;
     // a validation problem's detail only lists the raw field names: the entries say it better
-    const detail = problem.status === 422 && (problem.errors || []).length ? '' : problem.detail || '';
+    const detail = /^Invalid request: /.test(problem.detail || '') ? '' : problem.detail || '';
     box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', detail);
     if (leftover.length) box.append(el('ul', {}, leftover.map((s) => el('li', {}, s))));
     else if ((problem.errors || []).length) box.append(' See the marked field(s).');
