@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import tempfile
 import time
@@ -58,6 +59,7 @@ def main(argv: list[str] | None = None) -> None:
     with tempfile.TemporaryDirectory(prefix="gripdb-bench-page-") as tmp:
         door = Path(tmp) / "example-door.stl"
         door.write_bytes(example_part_stl_bytes())
+        door_mb = door.stat().st_size / 1e6
         with serve(Path(tmp) / "data", env=clean_env(GRIPDB_DASK_WORKERS="1")) as server, sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True)
             key = server.api_key()
@@ -84,6 +86,7 @@ def main(argv: list[str] | None = None) -> None:
             browser.close()
             baseline = [_http_upload_and_preview(server, door) for _ in range(args.runs)]
 
+    load = os.getloadavg()[0]
     cold, warm = previews[0], previews[1:]
     rows = [
         ("first contentful paint", paint, GOAL_READY_S),
@@ -92,7 +95,7 @@ def main(argv: list[str] | None = None) -> None:
         ("upload → preview shown, cached geometry", warm, GOAL_PREVIEW_S),
         ("baseline: the same upload + preview.svg over HTTP", baseline, None),
     ]
-    print(f"configurator page, example door ({door.stat().st_size / 1e6:.1f} MB STL), {args.runs} runs, headless chromium")
+    print(f"configurator page, example door ({door_mb:.1f} MB STL), {args.runs} runs, headless chromium, load average {load:.1f} on {os.cpu_count()} cores")
     print(f"{'measure':52s} {'median s':>9s} {'min s':>7s} {'max s':>7s} {'goal s':>7s}  met")
     for name, values, goal in rows:
         med = statistics.median(values)

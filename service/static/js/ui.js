@@ -130,7 +130,8 @@ export function showProblem(root, err, fallback) {
     box.hidden = false;
     // a validation problem's detail only lists the raw field names: the entries say it better
     const detail = /^Invalid request: /.test(problem.detail || '') ? '' : problem.detail || '';
-    box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', detail);
+    const sentence = detail && !/[.!?]$/.test(detail) ? `${detail}.` : detail;
+    box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', sentence);
     if (leftover.length) box.append(el('ul', {}, leftover.map((s) => el('li', {}, s))));
     else if ((problem.errors || []).length) box.append(' See the marked field(s).');
     first ||= box;
