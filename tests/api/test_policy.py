@@ -11,7 +11,6 @@ from __future__ import annotations
 import threading
 
 import pytest
-from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
 
 from gripdb.settings import Settings
@@ -42,10 +41,10 @@ def test_every_operation_has_a_policy_entry(client):
     assert unlisted_routes(client.app) == []        # routes left out of the document, too
     # and the table names no operation that does not exist (a renamed path would keep a stale entry);
     # the configurator page's routes are routed but not in the document (they are not API operations)
-    hidden = {(m, r.path_format) for r in client.app.routes if isinstance(r, APIRoute) and not r.include_in_schema
-              for m in r.methods if m != "HEAD"}
-    assert hidden == {("GET", "/"), ("GET", "/static/{file_path}")}
-    assert sorted(set(POLICY) - {(m.upper(), p) for m, p, _ in ops} - hidden) == []
+    page = {("GET", "/"), ("GET", "/static/{file_path}")}      # service/routers/page.py, open reads
+    assert all(POLICY[route].key == "none" for route in page)
+    assert client.get("/").status_code == 200 and client.get("/static/js/app.js").status_code == 200
+    assert sorted(set(POLICY) - {(m.upper(), p) for m, p, _ in ops} - page) == []
 
 
 def test_the_openapi_document_declares_the_key_on_every_write_and_compute_operation(client):

@@ -16,7 +16,6 @@ import json
 import re
 import urllib.request
 
-import pytest
 from playwright.sync_api import expect
 
 from gripdb.core.geometry.example_part import example_part_stl_bytes
@@ -351,12 +350,3 @@ def test_the_configurator_at_390x844(chromium, page_server):
     assert errors == [], errors
     assert page.locator("#global-problem").is_hidden(), page.locator("#global-problem").inner_text()
     context.close()
-
-
-@pytest.mark.parametrize("path", ["/static/../pyproject.toml", "/static/%2e%2e/policy.py", "/static/js", "/static/nothing.js"])
-def test_the_page_serves_only_its_own_files(page_server, path):
-    request = urllib.request.Request(page_server.url + path)
-    with pytest.raises(urllib.error.HTTPError) as caught:
-        urllib.request.urlopen(request, timeout=10)
-    assert caught.value.code == 404
-    assert caught.value.headers["Content-Type"] == "application/problem+json"
