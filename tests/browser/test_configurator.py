@@ -292,9 +292,40 @@ def test_the_configurator_at_1280x800(chromium, page_server):
     page.wait_for_selector("#step-result:not([hidden])")
     assert page.locator("#result-stale").is_hidden()
 
+    _check_csv(page, server, shots)
     assert errors == [], errors
     assert page.locator("#global-problem").is_hidden(), page.locator("#global-problem").inner_text()
     context.close()
+
+
+def _check_csv(page, server, shots):
+    """Export the grippers as CSV, change one cell, import it back; a bad file is explained by row
+    and column and changes nothing."""
+    page.get_by_role("link", name="Data tables").click()
+    page.get_by_label("Table", exact=True).select_option(label="Grippers (suction cups)")
+    page.wait_for_selector("#data-grid tr[data-id='2']")
+    export = page.get_by_role("link", name="Export CSV")
+    assert export.get_attribute("href") == "/v1/grippers?format=csv"
+    response = page.request.get(export.get_attribute("href"))
+    assert response.status == 200 and response.headers["content-type"].startswith("text/csv")
+    text = response.text()
+    assert int(response.headers["x-total-count"]) == len(text.strip().splitlines()) - 1 == 4
+    assert ",SAB 40,SAB,circular,40.0,,4.4,NBR," in text
+    changed = server.data_dir.parent / "grippers.csv"
+    changed.write_text(text.replace(",SAB 40,SAB,circular,40.0,,4.4,NBR,", ",SAB 40,SAB,circular,40.0,,4.4,FKM,"))
+    page.locator("#data-import-file").set_input_files(str(changed))
+    expect(page.locator("#data-message")).to_contain_text("Imported grippers.csv: 4 rows, 0 created, 1 updated, 3 unchanged")
+    assert _get(server, "/v1/grippers/2")[0]["material"] == "FKM"
+    assert "FKM" in page.locator("#data-grid tr[data-id='2']").inner_text()
+    bad = server.data_dir.parent / "bad.csv"
+    bad.write_text("name,diameter_mm\nSAB 30,abc\n")
+    page.locator("#data-import-file").set_input_files(str(bad))
+    problem = page.locator("#data-problem")
+    problem.wait_for(state="visible")
+    assert problem.inner_text().startswith("bad.csv was not imported (nothing changed). Please check the input.")
+    assert "Row 2, column diameter_mm: " in problem.inner_text() and "(you gave abc)" in problem.inner_text()
+    assert _get(server, "/v1/grippers/1")[0]["diameter_mm"] == 30.0
+    shots("csv-import-problem")
 
 
 def test_the_configurator_at_390x844(chromium, page_server):

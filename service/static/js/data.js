@@ -219,6 +219,6 @@ async function importCsv() {
 
 function summary(result) {
   if (!result || typeof result !== 'object') return 'done.';
-  const parts = Object.entries(result).filter(([, v]) => typeof v === 'number').map(([k, v]) => `${v} ${k.replace(/_/g, ' ')}`);
+  const parts = Object.entries(result).filter(([k, v]) => typeof v === 'number' && k !== 'dataset_version').map(([k, v]) => `${v} ${k.replace(/_/g, ' ')}`);
   return parts.length ? `${parts.join(', ')}.` : 'done.';
 }
