@@ -80,13 +80,13 @@ def _no_horizontal_scroll(page):
     assert width <= page.viewport_size["width"], f"the page is {width} px wide in a {page.viewport_size['width']} px viewport"
 
 
-def _run_task(page, *, cup_counts: str, diameters: list[int], ejectors: list[int]):
+def _run_task(page, *, cup_counts: str, diameters: list[int], ejectors: list[int], samples: int = 20):
     page.get_by_label("Cup counts").fill(cup_counts)
     for box in page.locator('input[name="diameters_mm"]').all():
         box.set_checked(int(float(box.get_attribute("value"))) in diameters)
     for box in page.locator('input[name="ejector_ids"]').all():
         box.set_checked(int(box.get_attribute("value")) in ejectors)
-    page.get_by_label("Robustness samples").fill("20")
+    page.get_by_label("Robustness samples").fill(str(samples))
     page.get_by_role("button", name="Run the dimensioning").click()
 
 
@@ -323,7 +323,8 @@ def _check_csv(page, server, shots):
     problem = page.locator("#data-problem")
     problem.wait_for(state="visible")
     assert problem.inner_text().startswith("bad.csv was not imported (nothing changed). Please check the input.")
-    assert "Row 2, column diameter_mm: " in problem.inner_text() and "(you gave abc)" in problem.inner_text()
+    assert "Row 2, column diameter_mm: must be a number (you gave abc)." in problem.inner_text()
+    assert page.locator("#data-message").inner_text() == ""
     assert _get(server, "/v1/grippers/1")[0]["diameter_mm"] == 30.0
     shots("csv-import-problem")
 
@@ -353,9 +354,13 @@ def test_the_configurator_at_390x844(chromium, page_server):
     shots("preview", full_page=True)
     _no_horizontal_scroll(page)
 
-    # the plate has no roughness: the service's 422 is shown next to the task's roughness field
-    page.locator("#ref-d").fill("30")
-    _run_task(page, cup_counts="3", diameters=[30], ejectors=[1])
+    # load mode (case I, the part's 1.5 kg); the plate has no roughness: the service's 422 is shown
+    # next to the task's roughness field
+    page.get_by_label("A load case").check()
+    assert page.locator("#mode-reference").is_hidden() and page.get_by_label("Load case", exact=True).is_visible()
+    # the nominal layout only (0 samples, the paper's rule): the robust requirement of a rigid load on
+    # this plate's perturbed 3-cup layouts is above any vacuum
+    _run_task(page, cup_counts="3", diameters=[30], ejectors=[1], samples=0)
     roughness_problem = page.locator('#task-form .field-problem[data-field="roughness_rz_um"]')
     roughness_problem.wait_for(state="visible")
     assert roughness_problem.inner_text() == "This is required."
@@ -367,7 +372,9 @@ def test_the_configurator_at_390x844(chromium, page_server):
     shots("result", full_page=True)
     _no_horizontal_scroll(page)
     job = _check_best_against_the_api(page, server, job_id)
-    assert job["part_id"] == part_id
+    assert job["part_id"] == part_id and job["result"]["mode"] == "load" and job["request"]["load"]["load_case"] == "I"
+    assert job["result"]["savings"]["vs_reference_percent"] is None
+    assert "Savings vs the reference\n–" in page.locator("#best").inner_text()
     _check_heat_map(page, job)
     shots("heat-map", locator=page.locator("#h-heat").locator(".."))
     _check_3d(page, shots, job)

@@ -205,11 +205,13 @@ async function importCsv() {
   const box = $('#data-problem');
   hideBox(box);
   const mode = $('#data-import-mode').value;
+  $('#data-message').textContent = `Importing ${file.name}…`;
   try {
     const result = await api(`/v1/${table()}:import?mode=${mode}`, { method: 'POST', body: file, key: true, headers: { 'Content-Type': 'text/csv' } });
     await loadTable();
     $('#data-message').textContent = `Imported ${file.name}: ${summary(result)}`;
   } catch (err) {
+    $('#data-message').textContent = '';
     showBoxProblem(box, err);
     box.prepend(`${file.name} was not imported (nothing changed). `);
   } finally {

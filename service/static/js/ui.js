@@ -57,6 +57,16 @@ const CODED = {
   extra_forbidden: () => 'is not a field this form takes',
 };
 
+const PYDANTIC_WORDS = [
+  [/^Input should be a valid integer/, () => 'must be a whole number'],
+  [/^Input should be a valid number/, () => 'must be a number'],
+  [/^Input should be greater than or equal to (\S+)$/, (v) => `must be at least ${v}`],
+  [/^Input should be less than or equal to (\S+)$/, (v) => `must be at most ${v}`],
+  [/^Input should be greater than (\S+)$/, (v) => `must be more than ${v}`],
+  [/^Input should be less than (\S+)$/, (v) => `must be less than ${v}`],
+  [/^Field required$/, () => 'is required'],
+];
+
 /** One error entry of a problem ({field|row,column, value, problem, limit, code}) in words:
  *  {verb: "must be at least 1"} for the validation codes, which read after the field's name,
  *  or {statement: the service's own sentence}. */
@@ -65,6 +75,12 @@ function entryWords(error) {
   const coded = CODED[error.code] || (error.problem === 'missing' ? CODED.missing : null);
   const given = error.value !== undefined && error.value !== null && typeof error.value !== 'object' ? String(error.value) : null;
   if (coded) return { verb: coded(limit) + (given !== null ? ` (you gave ${given})` : '') };
+  // pydantic's sentences where the entry has no code (CSV cells): the same plain words
+  const said = String(error.problem || '');
+  for (const [pattern, words] of PYDANTIC_WORDS) {
+    const m = said.match(pattern);
+    if (m) return { verb: words(m[1]) + (given !== null ? ` (you gave ${given})` : '') };
+  }
   let text = error.problem || error.detail || 'is not accepted';
   const l = limitWords(error.limit);
   if (l && !Object.values(limit).some((v) => text.includes(String(v)))) text += ` (${l})`;
@@ -171,7 +187,9 @@ export function plainTitle(problem) {
 export function showBoxProblem(box, err) {
   const problem = err && err.problem ? err.problem : { detail: (err && err.message) || 'Something went wrong.', errors: [] };
   box.hidden = false;
-  box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', problem.detail || '');
+  // a detail that only repeats the entries (the validation's field list, a CSV's first error) is left out
+  const repeats = (problem.errors || []).length && /^(Invalid request: |CSV row )/.test(problem.detail || '');
+  box.replaceChildren(el('strong', {}, plainTitle(problem)), ' ', repeats ? '' : problem.detail || '');
   const entries = (problem.errors || []).map((e) => el('li', {}, errorWords(e)));
   if (entries.length) box.append(el('ul', {}, entries));
 }
