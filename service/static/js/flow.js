@@ -92,8 +92,8 @@ async function upload() {
   performance.mark('gripdb-upload-start');
   try {
     const part = await api('/v1/parts', { method: 'POST', body: data, key: true });
-    await loadParts(part.id);
-    await usePart(part);
+    // the preview first; the list of stored parts (now with this one) meanwhile
+    await Promise.all([usePart(part), loadParts(part.id)]);
   } catch (err) {
     showProblem(form, err)?.focus?.();
   } finally {
