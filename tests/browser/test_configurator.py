@@ -40,7 +40,8 @@ def _patch(server, path: str, body: dict) -> dict:
 
 
 def _open(chromium, server, viewport: str):
-    context = chromium.new_context(viewport=VIEWPORTS[viewport], device_scale_factor=1, base_url=server.url)
+    context = chromium.new_context(viewport=VIEWPORTS[viewport], device_scale_factor=1, base_url=server.url,
+                                  reduced_motion="reduce")
     page = context.new_page()
     page.set_default_timeout(60_000)
     errors: list[str] = []

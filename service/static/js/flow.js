@@ -1,7 +1,7 @@
 // Dimension a part: upload (or choose) → preview → task → job with live progress → result.
 
 import { api, ApiError } from './api.js';
-import { $, $$, el, fmt, sig, clearProblems, showProblem, showBoxProblem, hideBox, showPicture } from './ui.js';
+import { $, $$, el, fmt, sig, clearProblems, showProblem, showBoxProblem, hideBox, showPicture, reveal } from './ui.js';
 import { HeatMap } from './heatmap.js';
 
 const state = { part: null, grippers: [], ejectors: [], job: null, result: null, grids: new Map(), viewer: null, events: null };
@@ -117,7 +117,7 @@ export async function usePart(part) {
   ].join(' · ');
   const box = $('#preview-box');
   box.replaceChildren(el('p', { class: 'muted' }, 'Drawing the part (the first time takes a few seconds)…'));
-  $('#step-preview').scrollIntoView({ behavior: 'smooth', block: 'start' });
+  reveal($('#step-preview'));
   const shown = await showPicture(box, `/v1/parts/${part.id}/preview.svg`,
     `Preview of ${part.name || 'the part'}: outline, holes, graspable area, surface classes and centre of mass, axes in mm`, api);
   if (shown) {
@@ -249,7 +249,7 @@ export function followJob(job) {
   const message = $('#job-message');
   bar.value = 0;
   label.textContent = job.status === 'queued' ? 'Queued, waiting for a worker…' : 'Running…';
-  $('#step-job').scrollIntoView({ behavior: 'smooth', block: 'start' });
+  reveal($('#step-job'));
   if (job.status === 'succeeded' || job.status === 'failed') { finished(job.status, job.error); return; }
   const source = new EventSource(`/v1/dimensionings/${job.id}/events`);
   state.events = source;
@@ -337,7 +337,7 @@ export async function showResult(id) {
   await showGrid(best);
   renderDownloads(job);
   layoutTab('2d');
-  section.scrollIntoView({ behavior: 'smooth', block: 'start' });
+  reveal(section);
   $('#h-result').setAttribute('tabindex', '-1');
   document.body.dataset.result = 'shown';
 }
@@ -455,7 +455,7 @@ function renderTable(result) {
       el('button', { type: 'button', class: 'sort', onclick: () => { sortBy = { column: i, ascending: sortBy.column === i ? !sortBy.ascending : true }; renderTable(result); } },
         name, el('span', { 'aria-hidden': 'true' }, i === sortBy.column ? (sortBy.ascending ? ' ▲' : ' ▼') : '')))));
   const body = rows.map(({ c, k }) => el('tr', { class: k === best ? 'best-row' : null, dataset: { index: k } },
-    el('td', {}, el('button', { type: 'button', class: 'link', 'aria-label': `Show the heat map of ${configLabel(c)}`, onclick: () => { $('#heat-config').value = String(k); showGrid(k); $('#h-heat').scrollIntoView({ behavior: 'smooth' }); } }, k === best ? '★ map' : 'map')),
+    el('td', {}, el('button', { type: 'button', class: 'link', 'aria-label': `Show the heat map of ${configLabel(c)}`, onclick: () => { $('#heat-config').value = String(k); showGrid(k); reveal($('#h-heat')); } }, k === best ? '★ map' : 'map')),
     COLUMNS.map(([, key, show]) => el('td', {}, show(key(c))))));
   table.replaceChildren(el('caption', { class: 'visually-hidden' }, 'All configurations, each at its best cell'), el('thead', {}, head), el('tbody', {}, body));
 }
@@ -485,11 +485,13 @@ async function showGrid(index) {
 function renderDownloads(job) {
   const base = `/v1/dimensionings/${job.id}`;
   const link = (href, text, file) => el('li', {}, el('a', { href, download: file }, text));
+  const layouts = job.result.best ? [  // no feasible configuration: no layout (the service answers 409)
+    link(`${base}/layout.glb`, 'Layout for CAD (GLB)', `gripdb-${job.id}-layout.glb`),
+    link(`${base}/layout.stl`, 'Layout for CAD (STL)', `gripdb-${job.id}-layout.stl`)] : [];
   $('#downloads').replaceChildren(
     link(`${base}/report.svg`, 'Report (SVG)', `gripdb-${job.id}-report.svg`),
     link(`${base}/report.png`, 'Report (PNG)', `gripdb-${job.id}-report.png`),
-    link(`${base}/layout.glb`, 'Layout for CAD (GLB)', `gripdb-${job.id}-layout.glb`),
-    link(`${base}/layout.stl`, 'Layout for CAD (STL)', `gripdb-${job.id}-layout.stl`),
+    ...layouts,
     link(base, 'Result with all grids (JSON)', `gripdb-${job.id}.json`));
 }
 
@@ -512,6 +514,13 @@ async function layoutTab(which) {
   }
   const viewer = $('#viewer');
   if (viewer.dataset.job === id) return;
+  if (!state.result.best) {
+    if (state.viewer) { state.viewer.dispose(); state.viewer = null; }
+    viewer.replaceChildren();
+    viewer.dataset.state = 'none';
+    $('#viewer-status').textContent = 'No configuration is feasible, so there is no cup layout to show.';
+    return;
+  }
   viewer.dataset.job = id;
   viewer.dataset.state = 'loading';
   const status = $('#viewer-status');

@@ -218,3 +218,9 @@ export async function showPicture(box, url, alt, api) {
     box.removeAttribute('aria-busy');
   }
 }
+
+/** Scrolls `node` into view: smoothly, unless the user asked for reduced motion. */
+export function reveal(node, block = 'start') {
+  const reduce = window.matchMedia('(prefers-reduced-motion: reduce)').matches;
+  node.scrollIntoView({ behavior: reduce ? 'auto' : 'smooth', block });
+}

@@ -25,13 +25,16 @@ export async function showLayout(container, url) {
   scene.add(sun);
   const camera = new THREE.PerspectiveCamera(40, width / height, 1, 1e6);
   const controls = new OrbitControls(camera, renderer.domElement);
-  controls.enableDamping = true;
+  // drawn on demand (a change of the view, a resize), not 60 times a second: software WebGL on a
+  // small machine would spend a core on a picture that does not move
   controls.listenToKeyEvents(container);
 
   const response = await fetch(url);
   if (!response.ok) {
     renderer.dispose();
-    throw new Error(response.status === 409 ? 'The layout is not ready yet.' : `The layout could not be loaded (status ${response.status}).`);
+    let detail = `the service answered ${response.status}`;
+    try { detail = (await response.json()).detail || detail; } catch (e) { /* not a problem document */ }
+    throw new Error(detail);
   }
   const gltf = await new GLTFLoader().parseAsync(await response.arrayBuffer(), '');
   scene.add(gltf.scene);
@@ -57,14 +60,9 @@ export async function showLayout(container, url) {
   sun.position.copy(camera.position);
   controls.update();
 
-  let running = true;
-  const frame = () => {
-    if (!running) return;
-    controls.update();
-    renderer.render(scene, camera);
-    requestAnimationFrame(frame);
-  };
-  frame();
+  const draw = () => renderer.render(scene, camera);
+  controls.addEventListener('change', draw);
+  draw();
   const resize = new ResizeObserver(() => {
     const w = container.clientWidth;
     if (!w) return;
@@ -72,10 +70,11 @@ export async function showLayout(container, url) {
     renderer.setSize(w, h);
     camera.aspect = w / h;
     camera.updateProjectionMatrix();
+    draw();
   });
   resize.observe(container);
   return {
     meshes, triangles,
-    dispose() { running = false; resize.disconnect(); controls.dispose(); renderer.dispose(); },
+    dispose() { resize.disconnect(); controls.removeEventListener('change', draw); controls.dispose(); renderer.dispose(); },
   };
 }
