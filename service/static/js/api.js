@@ -62,7 +62,8 @@ async function problemOf(response) {
 
 /**
  * One request. options: method, json (a body sent as JSON), body (sent as is, e.g. FormData or
- * a File), headers, key (true: a write needs the key; asked for once and kept for the session),
+ * a File), headers, key (true: a write needs the key; asked for once and kept for the session;
+ * 'if-given': sent when the session has one, never asked for),
  * ifMatch (an ETag), raw (true: return the Response, not its parsed JSON).
  * Throws ApiError with the problem document for any answer that is not 2xx or 304.
  */
@@ -71,7 +72,11 @@ export async function api(path, { method = 'GET', json, body, headers = {}, key 
     const h = { Accept: 'application/json', ...headers };
     if (json !== undefined) h['Content-Type'] = 'application/json';
     if (ifMatch) h['If-Match'] = ifMatch;
-    if (key) {
+    if (key === 'if-given') {
+      // an open read that the service rate-limits per key: our own limit when we have a key,
+      // else the keyless callers' shared one (service/policy.py)
+      if (storedKey()) h['X-API-Key'] = storedKey();
+    } else if (key) {
       let k = storedKey();
       if (!k) {
         k = await keyPrompt();
@@ -90,7 +95,7 @@ export async function api(path, { method = 'GET', json, body, headers = {}, key 
       throw new ApiError(0, { status: 0, title: 'No connection', errors: [],
                               detail: 'The service could not be reached. Is gripdb serve still running?' }, null);
     }
-    if (key && (response.status === 401 || response.status === 403) && attempt < 2) {
+    if (key === true && (response.status === 401 || response.status === 403) && attempt < 2) {
       const problem = await problemOf(response);
       if ((problem.errors || []).some((e) => e.field === 'X-API-Key')) {
         forgetKey();       // a wrong or weak key: ask again

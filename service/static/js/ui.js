@@ -203,7 +203,7 @@ export function hideBox(box) {
 export async function showPicture(box, url, alt, api) {
   box.setAttribute('aria-busy', 'true');
   try {
-    const response = await api(url, { raw: true, headers: { Accept: 'image/svg+xml, image/png, application/problem+json' } });
+    const response = await api(url, { raw: true, key: 'if-given', headers: { Accept: 'image/svg+xml, image/png, application/problem+json' } });
     const blob = await response.blob();
     const img = el('img', { src: URL.createObjectURL(blob), alt });
     await new Promise((resolve) => { img.onload = resolve; img.onerror = resolve; });
