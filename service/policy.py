@@ -221,10 +221,28 @@ def policy_openapi(schema: dict[str, Any]) -> dict[str, Any]:
     return schema
 
 
+def _api_routes(routes, prefix: str = ""):
+    """(path prefix, APIRoute) of every operation, through included routers: FastAPI 0.168 keeps an
+    included router as one entry of ``app.routes`` (its ``original_router`` holds the routes), so
+    reading ``app.routes`` alone found none of the routers' operations."""
+    for route in routes:
+        if isinstance(route, APIRoute):
+            yield prefix, route
+        elif hasattr(route, "original_router"):
+            context = getattr(route, "include_context", None)
+            yield from _api_routes(route.original_router.routes, prefix + (getattr(context, "prefix", "") or ""))
+
+
 def unlisted_routes(app: FastAPI) -> list[tuple[str, str]]:
     """Every (method, path) the app routes that ``POLICY`` does not list."""
-    return sorted((method, route.path_format) for route in app.routes if isinstance(route, APIRoute)
-                  for method in route.methods if method != "HEAD" and (method, route.path_format) not in POLICY)
+    return sorted((method, prefix + route.path_format) for prefix, route in _api_routes(app.routes)
+                  for method in route.methods if method != "HEAD" and (method, prefix + route.path_format) not in POLICY)
+
+
+def routed_operations(app: FastAPI) -> set[tuple[str, str]]:
+    """Every (method, path) the app routes, those left out of the OpenAPI document included."""
+    return {(method, prefix + route.path_format) for prefix, route in _api_routes(app.routes)
+            for method in route.methods if method != "HEAD"}
 
 
 def install_policy(app: FastAPI) -> None:

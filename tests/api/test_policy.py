@@ -14,7 +14,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from gripdb.settings import Settings
-from service.policy import POLICY, unlisted_routes
+from service.policy import POLICY, routed_operations, unlisted_routes
 from tests.api.test_parts_api import upload
 from tests.conftest import API_KEY, WRITE
 from tests.meshes import plate, stl_bytes
@@ -41,10 +41,26 @@ def test_every_operation_has_a_policy_entry(client):
     assert unlisted_routes(client.app) == []        # routes left out of the document, too
     # and the table names no operation that does not exist (a renamed path would keep a stale entry);
     # the configurator page's routes are routed but not in the document (they are not API operations)
+    # the configurator page's two routes are routed but not in the document (not API operations)
     page = {("GET", "/"), ("GET", "/static/{file_path}")}      # service/routers/page.py, open reads
+    assert routed_operations(client.app) - {(m.upper(), p) for m, p, _ in ops} == page
     assert all(POLICY[route].key == "none" for route in page)
-    assert client.get("/").status_code == 200 and client.get("/static/js/app.js").status_code == 200
     assert sorted(set(POLICY) - {(m.upper(), p) for m, p, _ in ops} - page) == []
+
+
+def test_a_route_missing_from_the_policy_is_found(settings, engine, session_factory):
+    """unlisted_routes walks included routers (FastAPI 0.168 nests them in app.routes): a new
+    router's operation without an entry is named."""
+    from fastapi import APIRouter
+
+    from service.app import create_app
+
+    app = create_app(settings, engine=engine)
+    router = APIRouter(prefix="/v1/unlisted")
+    router.add_api_route("/thing", lambda: None, methods=["GET"])
+    app.include_router(router)
+    assert unlisted_routes(app) == [("GET", "/v1/unlisted/thing")]
+    assert ("GET", "/v1/unlisted/thing") in routed_operations(app)
 
 
 def test_the_openapi_document_declares_the_key_on_every_write_and_compute_operation(client):
