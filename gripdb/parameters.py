@@ -137,6 +137,12 @@ class Hose(StrictInput):
     inner_diameter_mm: HoseInnerDiameterMm
     length_mm: HoseLengthMm
 
+# --- jobs ---------------------------------------------------------------------------------------
+#: Jobs one recalculation may name (``job_ids``); more is "all" or "stale" without a list.
+MAX_RECALCULATION_JOBS = 1000
+JobId = Annotated[str, Field(min_length=1, max_length=64, description="a dimensioning's id")]
+
+
 # --- cups and loads ---------------------------------------------------------------------------
 CupDiameterMm = Annotated[float, Field(ge=0.1, le=2000.0)]
 Ngoi = Annotated[float, Field(ge=0.001, le=1.5, description="force on this geometry / manufacturer's force")]

@@ -10,13 +10,14 @@ from typing import Annotated, Any, Literal, Optional
 from fastapi import APIRouter, FastAPI, Header, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
+from pydantic import Field
 
 from gripdb.errors import NotFound
 from gripdb.jobs import service as jobs
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models import Dimensioning, Recalculation
 from gripdb.models.jobs import FINISHED, UNFINISHED, JobStage, JobStatus
-from gripdb.parameters import DB_INT_MAX
+from gripdb.parameters import DB_INT_MAX, MAX_RECALCULATION_JOBS, JobId
 from service.deps import SessionDep, WriteKey
 from service.dimensioning_schemas import (ConfigurationGrid, JobEvent, JobOut, JobPage, RecalculationOut,
                                           ResultRevision)
@@ -42,6 +43,10 @@ _RETRY_WHILE_RUNNING = headers_doc("Retry-After", when="while the job is queued 
 
 class RecalculationIn(StrictInput):
     scope: Literal["stale", "all"] = "stale"
+    job_ids: list[JobId] | None = Field(
+        None, min_length=1, max_length=MAX_RECALCULATION_JOBS,
+        description="only these jobs (each must exist), of those in scope: with scope stale a current one is "
+                    "left as it is; omitted = every job in scope")
 
 
 def _engine(request: Request):
@@ -274,12 +279,13 @@ def _recalc_out(session, rec: Recalculation) -> RecalculationOut:
              response_model=RecalculationOut, dependencies=[WriteKey],
              responses={202: headers_doc("Location"), **problem_responses(401, 403, 422)})
 async def create_recalculation(body: RecalculationIn, request: Request, response: Response, session: SessionDep):
-    """Recompute stale (or all) finished results on the cluster; earlier results stay retrievable.
+    """Recompute stale (or all) finished results on the cluster, or only those of ``job_ids``; earlier
+    results stay retrievable.
     Idempotent: jobs already being recomputed are not queued twice, and up-to-date results are
     not recomputed by ``scope=stale``."""
     from gripdb.jobs.recalc import start_recalculation
 
-    rec = await run_in_threadpool(start_recalculation, session, body.scope)
+    rec = await run_in_threadpool(start_recalculation, session, body.scope, body.job_ids)
     await run_in_threadpool(session.commit)
     for job_id in rec.job_ids:
         _engine(request).submit(job_id)

@@ -208,6 +208,33 @@ def test_stale_after_leakage_change_and_recalculation_keeps_old(client, plate_pa
     assert client.get(f"/v1/dimensionings/{job_id}").json()["revision"] == 2
 
 
+def test_recalculation_of_named_jobs_only(client, plate_part):
+    # two jobs on the same data; both go stale with one leakage rate; naming one recalculates that
+    # one only (the other stays stale at revision 1); an unknown id is a 422 naming its index and
+    # queues nothing; a current job named with scope stale is left as it is
+    ids = [client.post("/v1/dimensionings", json=job_body(plate_part, cup_counts=[n], diameters_mm=[40.0]),
+                       headers=WRITE).json()["id"] for n in (3, 4)]
+    for job_id in ids:
+        assert wait_done(client, job_id)["status"] == "succeeded"
+    sab40 = client.get("/v1/grippers", params={"name": "SAB 40"}).json()["items"][0]["id"]
+    leak = client.get("/v1/leakage-rates", params={"gripper_id": sab40}).json()["items"][0]
+    assert client.patch(f"/v1/leakage-rates/{leak['id']}", json={"leak_rate_mbar_s": 28.0},
+                        headers=WRITE | {"If-Match": f'"v{leak["version"]}"'}).status_code == 200
+    unknown = client.post("/v1/recalculations", json={"job_ids": [ids[0], "no-such-job"]}, headers=WRITE)
+    assert unknown.status_code == 422
+    assert [(e["field"], e["value"]) for e in unknown.json()["errors"]] == [("job_ids[1]", "no-such-job")]
+    assert all(client.get(f"/v1/dimensionings/{j}").json()["revision"] == 1 for j in ids)
+    assert client.post("/v1/recalculations", json={"job_ids": []}, headers=WRITE).status_code == 422
+    rec = client.post("/v1/recalculations", json={"scope": "stale", "job_ids": [ids[1]]}, headers=WRITE)
+    assert rec.status_code == 202 and rec.json()["job_ids"] == [ids[1]]
+    assert wait_done(client, ids[1])["revision"] == 2
+    first, second = (client.get(f"/v1/dimensionings/{j}").json() for j in ids)
+    assert (first["revision"], first["stale"]) == (1, True)
+    assert (second["revision"], second["stale"]) == (2, False)
+    again = client.post("/v1/recalculations", json={"scope": "stale", "job_ids": [ids[1]]}, headers=WRITE).json()
+    assert again["job_ids"] == [] and again["status"] == "succeeded"
+
+
 def rigid_required_mbar(cups, area_mm2, force_n):
     """docs/model.md §1 rigid distribution, solved here independently: F_i = A(α + βx·x_i + βy·y_i)
     with ΣF_i = F and Σ F_i x_i = Σ F_i y_i = 0 (load at the centre of mass, the frame origin)."""

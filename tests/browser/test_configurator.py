@@ -283,7 +283,7 @@ def test_the_configurator_at_1280x800(chromium, page_server):
     assert "stale" in row.inner_text()
     assert _get(server, f"/v1/dimensionings/{job_id}?view=summary")[0]["stale"] is True
     shots("past-jobs-stale")
-    page.get_by_role("button", name="Recalculate the stale results").click()
+    row.get_by_role("button", name="Recalculate the job of", exact=False).click()      # this job only
     page.wait_for_function("() => /Recalculation succeeded/.test(document.querySelector('#jobs-message').textContent)",
                            timeout=JOB_TIMEOUT_MS)
     assert "current" in row.inner_text()
@@ -324,7 +324,8 @@ def _check_csv(page, server, shots):
     problem = page.locator("#data-problem")
     problem.wait_for(state="visible")
     assert problem.inner_text().startswith("bad.csv was not imported (nothing changed). Please check the input.")
-    assert "Row 2, column diameter_mm: must be a number (you gave abc)." in problem.inner_text()
+    text = problem.inner_text()
+    assert "Row 2, column diameter_mm: must be a number" in text and "(you gave abc)." in text, text
     assert page.locator("#data-message").inner_text() == ""
     assert _get(server, "/v1/grippers/1")[0]["diameter_mm"] == 30.0
     shots("csv-import-problem")

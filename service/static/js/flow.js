@@ -344,9 +344,9 @@ export async function showResult(id) {
 
 async function recalculate() {
   try {
-    const rec = await api('/v1/recalculations', { method: 'POST', json: { scope: 'stale' }, key: true });
-    $('#result-stale').replaceChildren(`Recalculating ${rec.job_ids.length} stale result(s)…`);
     const id = state.job.id;
+    const rec = await api('/v1/recalculations', { method: 'POST', json: { scope: 'stale', job_ids: [id] }, key: true });
+    $('#result-stale').replaceChildren(rec.job_ids.length ? 'Recalculating this result…' : 'This result is current: nothing to recalculate.');
     const wait = async () => {
       const r = await api(`/v1/recalculations/${rec.id}`);
       if (r.status === 'succeeded' || r.status === 'failed') await showResult(id);

@@ -9,7 +9,7 @@ export function initJobs(open) {
   openJob = open;
   $('#jobs-refresh').addEventListener('click', loadJobs);
   $('#jobs-filter').addEventListener('change', loadJobs);
-  $('#jobs-recalc').addEventListener('click', recalculate);
+  $('#jobs-recalc').addEventListener('click', () => recalculate(null));
 }
 
 export async function loadJobs() {
@@ -35,18 +35,22 @@ export async function loadJobs() {
       el('td', {}, String(job.part_id)), el('td', {}, task),
       el('td', {}, job.status + (job.status === 'running' ? ` (${job.progress.done}/${job.progress.total})` : '')),
       el('td', {}, staleness),
-      el('td', {}, el('button', { type: 'button', onclick: () => openJob(job), 'aria-label': `Open the job of ${new Date(job.created_at).toLocaleString('en-GB')}` }, 'Open')));
+      el('td', {}, el('button', { type: 'button', onclick: () => openJob(job), 'aria-label': `Open the job of ${new Date(job.created_at).toLocaleString('en-GB')}` }, 'Open'),
+        job.stale ? el('button', { type: 'button', class: 'recalc-one', onclick: () => recalculate([job.id]),
+          'aria-label': `Recalculate the job of ${new Date(job.created_at).toLocaleString('en-GB')}` }, 'Recalculate') : ''));
   });
   $('#jobs-table').replaceChildren(el('caption', { class: 'visually-hidden' }, 'Past dimensioning jobs, newest first'),
     el('thead', {}, head), el('tbody', {}, rows.length ? rows : el('tr', {}, el('td', { colspan: 6 }, 'No jobs yet.'))));
 }
 
-async function recalculate() {
+// jobIds: the one job of a row's button, or null for every stale result
+async function recalculate(jobIds) {
   const box = $('#jobs-problem');
   hideBox(box);
   const message = $('#jobs-message');
   try {
-    const rec = await api('/v1/recalculations', { method: 'POST', json: { scope: 'stale' }, key: true });
+    const json = jobIds ? { scope: 'stale', job_ids: jobIds } : { scope: 'stale' };
+    const rec = await api('/v1/recalculations', { method: 'POST', json, key: true });
     if (!rec.job_ids.length) { message.textContent = 'No result is stale: nothing to recalculate.'; return; }
     message.textContent = `Recalculating ${rec.job_ids.length} stale result(s)…`;
     const wait = async () => {
