@@ -116,11 +116,18 @@ def export_csv(session: Session, spec: TableSpec) -> str:
 
 # --- parsing -----------------------------------------------------------------------------------------
 
+def _field(column: str | None) -> str:
+    """A CSV error's ``field``: the column, or ``body`` when the error is not one column's (no
+    header, a row of the wrong width, malformed CSV)."""
+    return column or "body"
+
+
 def _csv_error(row_number: int | None, column: str | None, value: Any, problem: str,
                error: type[GripdbError] = InvalidInput, limit: dict[str, Any] | None = None) -> GripdbError:
     """The error of one CSV cell: row, column, value, problem and, where a bound was broken, the
-    ``limit`` (``{"ge": 0}``, ``{"max_rows": 100000}``), as the JSON API's 422s give it."""
-    entry = {"row": row_number, "column": column, "value": value, "problem": problem}
+    ``limit`` (``{"ge": 0}``, ``{"max_rows": 100000}``), as the JSON API's 422s give it; its
+    ``field`` (which every problem entry has) is :func:`_field`."""
+    entry = {"field": _field(column), "row": row_number, "column": column, "value": value, "problem": problem}
     if limit:
         entry["limit"] = limit
     where = f"CSV row {row_number}" + (f", column {column!r}" if column else "")
@@ -219,10 +226,10 @@ def _header(spec: TableSpec, cells: list[str]) -> list[str]:
     422 naming every one of them."""
     header = [h.strip() for h in cells]
     allowed = csv_columns(spec)
-    errors = [{"row": 1, "column": col, "value": col, "problem": "unknown column",
+    errors = [{"field": _field(col), "row": 1, "column": col, "value": col, "problem": "unknown column",
                "limit": {"allowed": allowed}} for col in dict.fromkeys(header) if col not in allowed]
     seen: set[str] = set()
-    errors += [{"row": 1, "column": col, "value": col, "problem": "column given twice"}
+    errors += [{"field": _field(col), "row": 1, "column": col, "value": col, "problem": "column given twice"}
                for col in header if col in seen or seen.add(col)]
     if errors:
         named = ", ".join(f"{e['column']!r} ({e['problem']})" for e in errors)
@@ -260,7 +267,7 @@ def parse_csv(session: Session, spec: TableSpec, text: str) -> list[CsvRow]:
     first = next(records, None)
     if first is None:
         raise InvalidInput("the CSV is empty: a header row is required",
-                           errors=[{"row": 1, "column": None, "problem": "no header"}])
+                           errors=[{"field": _field(None), "row": 1, "column": None, "problem": "no header"}])
     header = _header(spec, first[1])
     width = len(header)
     parent = spec.parent

@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from service.problems import Problem
 from tests.conftest import API_KEY, WRITE
 
 PROBLEM = "application/problem+json"
@@ -15,10 +16,13 @@ NEW_GRIPPER = {"name": "FSG 80", "family": "FSG", "diameter_mm": 80.0, "internal
 
 
 def assert_problem(resp, status: int):
+    """The body of a problem answer with ``status``, checked against the schema the OpenAPI
+    document declares for it (every error entry names its ``field``)."""
     assert resp.status_code == status, resp.text
     assert resp.headers["content-type"].startswith(PROBLEM)
     body = resp.json()
     assert body["status"] == status and body["title"] and body["type"].startswith("https://")
+    Problem.model_validate(body)
     return body
 
 
@@ -354,7 +358,7 @@ def test_importing_an_old_export_over_a_newer_row_is_a_412_and_changes_nothing(c
 
     edited = edit_csv(old_export, bigger_first)
     body = assert_problem(client.post("/v1/ejectors:import", content=edited, headers=CSV), 412)
-    assert body["errors"] == [{"row": 4, "column": "version", "value": 1, "problem": body["errors"][0]["problem"]}]
+    assert body["errors"] == [{"field": "version", "row": 4, "column": "version", "value": 1, "problem": body["errors"][0]["problem"]}]
     assert "version 2, not 1" in body["errors"][0]["problem"]
     assert "row 4" in body["detail"] and "'version'" in body["detail"]
     assert client.get("/v1/ejectors").json() == before          # compact-1.0 kept its 45 l/min

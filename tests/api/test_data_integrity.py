@@ -160,6 +160,7 @@ def test_formula_cells_are_neutralised_and_the_export_imports_back_unchanged(cli
 
 
 @pytest.mark.parametrize("text, row, column, words", [
+    ("", 1, None, "no header"),
     ('name,diameter_mm,internal_volume_cm3\r\nQ 1,20,1\r\n"Q 2,20,1\r\n', 3, None, "unexpected end of data"),
     ('name,diameter_mm,internal_volume_cm3\r\n"Q 1"x,20,1\r\n', 2, None, "expected after"),
     ("name,diameter_mm,name,internal_volume_cm3\r\nQ 1,20,Q 1,1\r\n", 1, "name", "column given twice"),
@@ -171,6 +172,7 @@ def test_malformed_csv_is_a_422_naming_row_and_column_and_changes_nothing(client
     body = assert_problem(client.post("/v1/grippers:import", content=text, headers=CSV), 422)
     first = body["errors"][0]
     assert (first["row"], first["column"]) == (row, column), body
+    assert first["field"] == (column or "body")         # the column, or the file as a whole
     assert words in first["problem"]
     if "colour" in text:
         assert [e["column"] for e in body["errors"]] == ["colour", "shade"]      # every unknown one named

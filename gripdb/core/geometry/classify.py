@@ -95,11 +95,18 @@ def fit_quadric(height_mm: npt.NDArray[np.floating[Any]], valid: npt.NDArray[np.
     shape = valid.shape
     r_px = max(float(radius_mm) / float(pitch_mm), 1.0)
     rk = int(np.floor(r_px))
-    di, dj = np.mgrid[-rk:rk + 1, -rk:rk + 1].astype(np.float64)
+    # n_disc: the whole footprint's pixel count (coverage is the share of it on the surface),
+    # counted row by row: the disc itself may be far larger than the raster
+    rows = np.arange(-rk, rk + 1, dtype=np.float64)
+    n_disc = float((2 * np.floor(np.sqrt(np.maximum(r_px * r_px + 1e-9 - rows * rows, 0.0))) + 1).sum())
+    # The kernels are cropped to the offsets that can reach a raster pixel from one (|Δi| < H,
+    # |Δj| < W): the correlations are unchanged, and a footprint far larger than the part (a
+    # 2 m cup on a 0.25 mm raster: a 16 000² kernel) no longer allocates gigabytes per kernel.
+    rk_i, rk_j = min(rk, shape[0] - 1), min(rk, shape[1] - 1)
+    di, dj = np.mgrid[-rk_i:rk_i + 1, -rk_j:rk_j + 1].astype(np.float64)
     disc = (di * di + dj * dj) <= r_px * r_px + 1e-9
     s = dj / r_px                                       # x offset / r
     t = di / r_px                                       # y offset / r
-    n_disc = float(disc.sum())
 
     if where is None:
         where = valid
@@ -108,22 +115,26 @@ def fit_quadric(height_mm: npt.NDArray[np.floating[Any]], valid: npt.NDArray[np.
     if not where.any():
         return QuadricFit(coverage=coverage, **out)
 
-    kernels = {m: np.where(disc, s ** m[0] * t ** m[1], 0.0) for m in _MONO4}
-    fft_shape = [sfft.next_fast_len(shape[0] + 2 * rk, real=True), sfft.next_fast_len(shape[1] + 2 * rk, real=True)]
+    def kernel(m: tuple[int, int]) -> npt.NDArray[np.float64]:
+        """The disc kernel of monomial s^m0 t^m1, built when used (one at a time in memory)."""
+        return np.where(disc, s ** m[0] * t ** m[1], 0.0)
+
+    fft_shape = [sfft.next_fast_len(shape[0] + 2 * rk_i, real=True),
+                 sfft.next_fast_len(shape[1] + 2 * rk_j, real=True)]
 
     def spectrum(img: npt.NDArray[np.float64]) -> npt.NDArray[np.complex128]:
         spec: npt.NDArray[np.complex128] = sfft.rfft2(img, s=fft_shape)
         return spec
 
-    def correlate(img_spec: npt.NDArray[np.complex128], kern: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        full: npt.NDArray[np.float64] = sfft.irfft2(img_spec * spectrum(kern[::-1, ::-1]), s=fft_shape)
-        return full[rk:rk + shape[0], rk:rk + shape[1]][where]
+    def correlate(img_spec: npt.NDArray[np.complex128], m: tuple[int, int]) -> npt.NDArray[np.float64]:
+        full: npt.NDArray[np.float64] = sfft.irfft2(img_spec * spectrum(kernel(m)[::-1, ::-1]), s=fft_shape)
+        return full[rk_i:rk_i + shape[0], rk_j:rk_j + shape[1]][where]
 
     W_spec = spectrum(wmask)
     H_spec = spectrum(wmask * h_img)
-    moments = {m: correlate(W_spec, kernels[m]) for m in _MONO4}
-    rhs = np.stack([correlate(H_spec, kernels[b]) for b in _BASIS], axis=-1)
-    hh = correlate(spectrum(wmask * h_img * h_img), kernels[(0, 0)])
+    moments = {m: correlate(W_spec, m) for m in _MONO4}
+    rhs = np.stack([correlate(H_spec, b) for b in _BASIS], axis=-1)
+    hh = correlate(spectrum(wmask * h_img * h_img), (0, 0))
 
     n = len(hh)
     count = moments[(0, 0)]

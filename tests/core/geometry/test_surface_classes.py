@@ -87,6 +87,52 @@ def test_fit_matches_a_direct_least_squares():
         assert fit.coverage[i, j] == pytest.approx(sel.sum() / ((u**2 + v**2 <= radius**2 + 1e-9).sum()))
 
 
+def _direct_fit(x, y, h, valid, i, j, radius):
+    """hxx, hxy, hyy, hx, rms and the surface pixels of the least squares over the disc at (i, j)."""
+    u, v = x - x[i, j], y - y[i, j]
+    sel = valid & (u**2 + v**2 <= radius**2 + 1e-9)
+    A = np.column_stack([u[sel] ** 2, u[sel] * v[sel], v[sel] ** 2, u[sel], v[sel], np.ones(sel.sum())])
+    coef, *_ = np.linalg.lstsq(A, h[sel], rcond=None)
+    res = h[sel] - A @ coef
+    return 2 * coef[0], coef[1], 2 * coef[2], coef[3], np.sqrt(np.mean(res**2)), sel.sum()
+
+
+@pytest.mark.parametrize("radius", [100.0, 1000.0])
+def test_a_footprint_larger_than_the_raster_fits_as_directly_and_in_little_memory(radius):
+    """Cups wider than the part (found by fuzzing: ``preview.png?diameter_mm=1999&pitch_mm=0.25``
+    on a 120 × 80 mm plate grew the server by 100 MB/s to 20 GB: 15 disc kernels of 8 000²
+    pixels): the fit is the direct least squares over the surface pixels in the disc, the coverage
+    their share of the whole disc, and the kernels are no larger than the raster allows."""
+    import tracemalloc
+
+    rng = np.random.default_rng(1)
+    x, y = _raster(2.0, 40.0)                           # 41 × 41 pixels
+    h = 0.002 * x**2 - 0.001 * x * y + 0.003 * y**2 + 0.1 * x + 3 + rng.normal(0, 0.1, x.shape)
+    valid = rng.random(x.shape) > 0.1
+    tracemalloc.start()
+    fit = fit_quadric(h, valid, 2.0, radius, where=np.ones_like(valid))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    # r = 1000 mm is 500 px: 15 uncropped kernels of 1001² float64 are 120 MB, cropped to 81² 0.8 MB
+    assert peak < 16e6, peak
+    r_px = int(radius / 2.0)
+    di, dj = np.mgrid[-r_px:r_px + 1, -r_px:r_px + 1]
+    whole_disc = int((di**2 + dj**2 <= r_px**2 + 1e-9).sum())
+    # at 1000 mm the solver's ridge term (1e-9 · count, the same as uncropped) weighs on s⁴
+    # moments of (40/500)⁴: the curvatures are 0.4 % off and the residual is not compared (such a
+    # footprint covers 0.2 % of its disc and is ungraspable by coverage anyway)
+    rel = 1e-5 if radius == 100.0 else 1e-2
+    for (i, j) in [(20, 20), (0, 0), (40, 3)]:
+        hxx, hxy, hyy, hx, rms, on_surface = _direct_fit(x, y, h, valid, i, j, radius)
+        assert fit.hxx[i, j] == pytest.approx(hxx, rel=rel)
+        assert fit.hyy[i, j] == pytest.approx(hyy, rel=rel)
+        if radius == 100.0:
+            assert fit.hxy[i, j] == pytest.approx(hxy, rel=rel)
+            assert fit.hx[i, j] == pytest.approx(hx, rel=rel)
+            assert fit.rms_mm[i, j] == pytest.approx(rms, rel=1e-3)
+        assert fit.coverage[i, j] == pytest.approx(on_surface / whole_disc, rel=1e-12)
+
+
 # ------------------------------------------------------------------------- parts: fixtures
 def _analyse(builder, side, move):
     v, f = builder()
