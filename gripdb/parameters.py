@@ -17,10 +17,9 @@ nothing valid overflows a float64:
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal, Optional, get_args
 
-from pydantic import BaseModel, ConfigDict, Field
-from pydantic.json_schema import SkipJsonSchema
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema
 
 from gripdb.core import volume
 from gripdb.core.geometry.params import GeometryParams
@@ -32,11 +31,13 @@ from gripdb.core.operation import DEFAULT_AIR_SPECIFIC_ENERGY_KWH_PER_M3, MAX_HO
 DB_INT_MAX = 2**31 - 1
 
 
-#: The ``None`` of an optional enum field whose null means "the default" (``Distribution | Omitted``):
-#: the OpenAPI document declares the enum alone, an optional field, not anyOf [enum, null], which
-#: client generators turn into a class of its own (``…Type0``) per field. Null is still accepted,
-#: and leaving the field out says the same.
-Omitted = SkipJsonSchema[None]
+def nullable_enum(literal: Any) -> Any:
+    """``literal | None`` for an optional enum field of a JSON body whose null means "the
+    default" (leaving it out says the same), declared as ``{"enum": [..., null]}``: a client
+    generator makes that ``Enum | None``, while pydantic's own anyOf [enum, null] becomes a class
+    of its own (``…Type0``) per field, and the enum alone (null not declared, but accepted) is a
+    request the schema calls invalid and the service takes (schemathesis' ST201)."""
+    return Annotated[Optional[literal], WithJsonSchema({"enum": [*get_args(literal), None]})]
 
 
 class StrictInput(BaseModel):
@@ -207,7 +208,7 @@ class GeometryOptions(StrictInput):
     """Geometry parameters a request may set (docs/model.md §6.4–6.5); unset ones are the part's
     (grip side) or the pipeline's defaults."""
 
-    grip_side: GripSide | Omitted = Field(None, description="default: the part's")
+    grip_side: nullable_enum(GripSide) = Field(None, description="default: the part's")
     tilt_limit_deg: TiltLimitDeg | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.tilt_limit_deg:g}°")
     edge_margin_mm: MarginMm | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.edge_margin_mm:g} mm")
     tolerance_zone_mm: MarginMm | None = Field(None, description=f"default {GEOMETRY_DEFAULTS.tolerance_zone_mm:g} mm")

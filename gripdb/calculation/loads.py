@@ -9,7 +9,7 @@ from gripdb.core import holding
 from gripdb.core.holding import (DEFAULT_ACCELERATION_M_S2, DEFAULT_FRICTION_COEFFICIENT, DEFAULT_SAFETY_FACTOR,
                                  DEFAULT_SAFETY_FALLING_OFF, DEFAULT_SAFETY_SLIDING, STANDARD_GRAVITY_M_S2, LoadCase)
 from gripdb.errors import invalid
-from gripdb.parameters import MassKg, Omitted, StrictInput
+from gripdb.parameters import MassKg, StrictInput, nullable_enum
 
 
 class HandlingLoad(StrictInput):
@@ -23,7 +23,7 @@ class HandlingLoad(StrictInput):
     acceleration_m_s2: float = Field(DEFAULT_ACCELERATION_M_S2, ge=-1000.0, le=1000.0,
                                      description="along gravity; 25 m/s² = emergency stop (Seegräber)")
     gravity_m_s2: float = Field(STANDARD_GRAVITY_M_S2, gt=0.0, le=100.0)
-    load_case: LoadCase | Omitted = None
+    load_case: nullable_enum(LoadCase) = None
     safety_factor: float | None = Field(None, ge=1.0, le=100.0, description=f"S of the load cases (default {DEFAULT_SAFETY_FACTOR})")
     # μ ≥ 0.01: below any real cup-on-part friction (lubricated steel ≈ 0.05), and what keeps
     # F = m·g·S/μ and its moments far from overflowing; a safety factor below 1 is none.

@@ -21,7 +21,7 @@ from gripdb.parameters import (AMBIENT_DEFAULT, Hose, OperationSpec, DISTRIBUTOR
                                CupInternalVolumeCm3, CurvePoints, DeadVolumeCm3, Distribution, DistributorVolumeCm3,
                                EvacuationFactor, ExtraHoseLengthMm, FittingVolumeCm3, FlowLMin, HoseInnerDiameterMm,
                                LeakRateMbarS, LeakReferenceVolumeCm3, LeakScaling, MaxSwitchingHz,
-                               MaxVacuumMbar, MinHysteresisMbar, Ngoi, Omitted, PositionMm,
+                               MaxVacuumMbar, MinHysteresisMbar, Ngoi, nullable_enum, PositionMm,
                                PressureStepMbar, ProcessTimeS, RoughnessRzUm, RowId, StrictInput,
                                SurfaceClassName, SwitchingTimeS, TargetMbar, VacuumMbar)
 
@@ -99,7 +99,7 @@ class HoldingForceRequest(CalculatorLoad):
     cups: list[CupSpec] = Field(min_length=1, max_length=MAX_CUPS)
     center_of_mass_mm: PositionMm | None = Field(
         None, description="load point (projected into the grip plane); default the origin of the positions")
-    distribution: Distribution | Omitted = Field(
+    distribution: nullable_enum(Distribution) = Field(
         None, description="rigid (needs every position) or sum; default rigid when all positions are given")
     ambient_mbar: AmbientMbar = AMBIENT_DEFAULT
 
@@ -147,7 +147,7 @@ class GridRequest(InlineEjector):
     reference: GridReference | None = Field(None, description="reference mode (exactly one of reference, load)")
     load: CalculatorLoad | None = Field(None, description="load mode")
     reference_index: int | None = Field(None, ge=0, description="load mode: the configuration to save against")
-    distribution: Distribution | Omitted = Field(
+    distribution: nullable_enum(Distribution) = Field(
         None, description="default: sum in reference mode; in load mode rigid where positions are given")
     center_of_mass_mm: PositionMm | None = Field(None, description="load point and distributor position")
     roughness_rz_um: RoughnessRzUm | None = None

@@ -53,7 +53,7 @@ class LoadSpec(HandlingLoad):
     Eq. 1, read exactly as the calculators read it (:func:`gripdb.calculation.loads.required_force_n`)."""
 
     mass_kg: P.MassKg | None = Field(default=None, description="default: the part's mass_kg")
-    distribution: P.Distribution | P.Omitted = Field(
+    distribution: P.nullable_enum(P.Distribution) = Field(
         default=None, description="default rigid (the placed cups' positions are known)")
 
 
