@@ -80,11 +80,14 @@ def _wait_ready(server: Server, log: Path | None, timeout_s: float) -> None:
 @contextmanager
 def serve(data_dir: Path | str, *, env: dict[str, str] | None = None, log: Path | None = None,
           log_level: str = "info", cwd: Path | None = None,
-          start_timeout_s: float = START_TIMEOUT_S) -> Iterator[Server]:
+          start_timeout_s: float = START_TIMEOUT_S,
+          max_address_space_bytes: int | None = None) -> Iterator[Server]:
     """Run ``gripdb serve --data-dir data_dir`` on a free loopback port until the block ends.
 
     ``env``: the server's environment (default this process's); ``log``: a file for its output
-    (default discarded), whose tail a failed start quotes."""
+    (default discarded), whose tail a failed start quotes; ``max_address_space_bytes``: the
+    server's RLIMIT_AS (Linux), set as it starts and inherited by the processes it starts (its
+    Dask workers): an allocation beyond it fails with MemoryError (the fuzzer's memory bound)."""
     data_dir = Path(data_dir)
     port = free_port()
     command = [sys.executable, "-m", "service.cli", "serve", "--host", "127.0.0.1", "--port", str(port),
@@ -98,6 +101,12 @@ def serve(data_dir: Path | str, *, env: dict[str, str] | None = None, log: Path 
             out.close()   # the child holds its own descriptor
     server = Server(url=f"http://127.0.0.1:{port}", port=port, data_dir=data_dir, process=process)
     try:
+        if max_address_space_bytes is not None:
+            # from the parent, not a preexec_fn (unsafe when the caller runs threads): the child is
+            # still importing, long before the first request or worker process
+            import resource
+
+            resource.prlimit(process.pid, resource.RLIMIT_AS, (max_address_space_bytes, max_address_space_bytes))
         _wait_ready(server, log, start_timeout_s)
         yield server
     finally:

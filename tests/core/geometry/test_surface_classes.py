@@ -100,8 +100,8 @@ def _direct_fit(x, y, h, valid, i, j, radius):
 @pytest.mark.parametrize("radius", [100.0, 1000.0])
 def test_a_footprint_larger_than_the_raster_fits_as_directly_and_in_little_memory(radius):
     """Cups wider than the part (found by fuzzing: ``preview.png?diameter_mm=1999&pitch_mm=0.25``
-    on a 120 × 80 mm plate grew the server by 100 MB/s to 20 GB: 15 disc kernels of 8 000²
-    pixels): the fit is the direct least squares over the surface pixels in the disc, the coverage
+    on a 120 × 80 mm plate grew the server by ≈ 100 MB/s, to 20 GB in one run: 15 disc kernels of
+    8 000² pixels): the fit is the direct least squares over the surface pixels in the disc, the coverage
     their share of the whole disc, and the kernels are no larger than the raster allows."""
     import tracemalloc
 
