@@ -241,7 +241,11 @@ def _flush(session: Session, spec: TableSpec) -> None:
     try:
         session.flush()
     except StaleDataError:
-        raise PreconditionFailed(f"the {spec.singular} was changed by another writer; re-read it and retry") from None
+        # the version the write was based on (its If-Match) was current when read, and another
+        # writer's commit came between: the same answer as a stale If-Match
+        raise PreconditionFailed(f"the {spec.singular} was changed by another writer; re-read it and retry",
+                                 errors=[{"field": "If-Match", "problem": "the row was changed by another writer "
+                                          "after it was read"}]) from None
     except IntegrityError as exc:
         raise Conflict(f"the change to {spec.table} violates a database constraint: {exc.orig}") from None
 
@@ -516,7 +520,9 @@ def _write_bulk(session: Session, spec: TableSpec, creates: list[dict[str, Any]]
                                                      for row, values in updates], stamp)
         if count != len(updates):
             raise PreconditionFailed(f"{len(updates) - count} {spec.table} rows were changed by another writer "
-                                     "during the import; export again and retry")
+                                     "during the import; export again and retry",
+                                     errors=[{"field": "version", "problem": "rows changed by another writer during "
+                                              "the import"}])
         revisions += [revision(spec, row.id, row.version + 1, values, "update") for row, values in updates]
     if creates:
         first_id = _unused_id(session, spec)
@@ -532,7 +538,8 @@ def _write_bulk(session: Session, spec: TableSpec, creates: list[dict[str, Any]]
 
 def _delete(driver: _Driver, spec: TableSpec, ids: list[int]) -> None:
     if ids and driver.delete(spec.table, ids) != len(ids):
-        raise PreconditionFailed(f"{spec.table} rows were deleted by another writer during the import; retry")
+        raise PreconditionFailed(f"{spec.table} rows were deleted by another writer during the import; retry",
+                                 errors=[{"field": "id", "problem": "rows deleted by another writer during the import"}])
 
 
 # --- an ejector's whole curve (PUT /v1/ejectors/{id}/curve) ----------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 
 import pytest
 
@@ -307,6 +308,34 @@ def test_concurrent_creates_all_succeed_with_distinct_ids(client):
     ids = [r.json()["id"] for r in responses]
     assert len(set(ids)) == 48
     assert client.get("/v1/surface-classes").json()["total"] == 6 + 48
+
+
+def test_concurrent_patches_of_one_version_have_exactly_one_winner(client):
+    # 20 writers, each based on version 1 (If-Match "v1"), at once: one is applied, the 19 others
+    # are 412 problems naming If-Match, and the row and its history hold the winner's value only
+    # (issue 18's adversarial session found this by hand; kept as a test).
+    from concurrent.futures import ThreadPoolExecutor
+
+    gid = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE).json()["id"]
+    barrier = threading.Barrier(20)
+
+    def patch(i):
+        barrier.wait()
+        return client.patch(f"/v1/grippers/{gid}", json={"internal_volume_cm3": 30.0 + i},
+                            headers=WRITE | {"If-Match": '"v1"'})
+
+    with ThreadPoolExecutor(20) as pool:
+        responses = list(pool.map(patch, range(20)))
+    statuses = sorted(r.status_code for r in responses)
+    assert statuses == [200] + [412] * 19, [r.text for r in responses if r.status_code not in (200, 412)][:2]
+    winner = next(r.json() for r in responses if r.status_code == 200)
+    for lost in (r for r in responses if r.status_code == 412):
+        assert assert_problem(lost, 412)["errors"][0]["field"] == "If-Match"
+    stored = client.get(f"/v1/grippers/{gid}").json()
+    assert stored["version"] == 2 and stored["internal_volume_cm3"] == winner["internal_volume_cm3"]
+    history = client.get(f"/v1/grippers/{gid}/versions").json()
+    assert [(h["version"], h["content"]["internal_volume_cm3"]) for h in history] == [
+        (1, 20.5), (2, winner["internal_volume_cm3"])]
 
 
 def test_csv_with_gripper_names_and_replace_mode(client):
