@@ -25,8 +25,9 @@ a regression from hanging or swamping the machine, and either one fails the run:
 
 Any failed check (a 5xx, a response that breaks its schema, an undeclared status or content
 type, ...), an errored request, a phase that did not run, the clock or the memory bound fails it.
-Measured on a 2-core machine at a load of 9 (other test runs beside it): 6 747 cases a backend,
-221 s for both together, 106 s of CPU in all (each server 33 s), servers below 460 MB resident.
+Measured on a 2-core machine shared with other test runs: 6 747 cases a backend, both together
+in 86 s at a load of 4–6 and 221 s at a load of 9, ≈ 95–105 s of CPU in all (each server 30–33 s),
+servers below 475 MB resident.
 
     .venv/bin/python .ci/fuzz.py            # both backends
     GRIPDB_TEST_BACKENDS=sqlite GRIPDB_FUZZ_EXAMPLES=3 .venv/bin/python .ci/fuzz.py
