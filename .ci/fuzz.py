@@ -85,10 +85,11 @@ REQUIRED_PHASES = ("Coverage", "Fuzzing", "Stateful")
 
 
 def schemathesis_command(schema_url: str, report_dir: Path, *, examples: int = EXAMPLES, seed: str = SEED,
-                         headers: dict[str, str] | None = None, extra: list[str] | None = None) -> list[str]:
+                         config: Path = CONFIG, headers: dict[str, str] | None = None,
+                         extra: list[str] | None = None) -> list[str]:
     """The schemathesis run of the guard: every check but ``EXCLUDED_CHECKS``, all four phases,
     ``examples`` cases per operation and phase, one worker, a JUnit report in ``report_dir``."""
-    command = [str(BIN / "schemathesis"), "--no-color", "--config-file", str(CONFIG),
+    command = [str(BIN / "schemathesis"), "--no-color", "--config-file", str(config),
                "run", schema_url,
                "--checks", "all", "--exclude-checks", ",".join(EXCLUDED_CHECKS),
                "--phases", "examples,coverage,fuzzing,stateful", "--max-examples", str(examples),
@@ -222,6 +223,32 @@ def _upload_plate(port: int, key: str) -> None:
         raise RuntimeError(f"the fuzzer's part was not stored as part 1: {resp.status_code} {resp.text[:500]}")
 
 
+#: the job the fuzzer's job routes (results, grids, report, layout, events) read: small, on the plate
+FUZZ_JOB = {"part_id": 1, "cup_counts": [3], "diameters_mm": [30.0],
+            "reference": {"cup_count": 3, "diameter_mm": 30.0, "target_mbar": 600.0},
+            "ga": {"population": 24, "generations": 30, "stall_generations": 10},
+            "segmentation_variants": 2, "robustness_samples": 50}
+
+
+def _finished_job(port: int, key: str, deadline: float) -> str:
+    """The id of :data:`FUZZ_JOB`, queued and waited for until it succeeded (or ``deadline``)."""
+    import requests
+
+    url = f"http://127.0.0.1:{port}/v1/dimensionings"
+    resp = requests.post(url, json=FUZZ_JOB, headers={"X-API-Key": key}, timeout=60)
+    if resp.status_code != 202:
+        raise RuntimeError(f"the fuzzer's job was not queued: {resp.status_code} {resp.text[:500]}")
+    job_id = resp.json()["id"]
+    while time.monotonic() < deadline:
+        status = requests.get(f"{url}/{job_id}", params={"view": "summary"}, timeout=60).json()["status"]
+        if status == "succeeded":
+            return job_id
+        if status == "failed":
+            raise RuntimeError(f"the fuzzer's job {job_id} failed")
+        time.sleep(0.5)
+    raise RuntimeError(f"the fuzzer's job {job_id} did not finish in time")
+
+
 def fuzz(backend: str, work: Path, deadline: float) -> Outcome:
     """Schemathesis against a fresh server of ``backend``, finished by ``deadline``."""
     outcome = Outcome(backend)
@@ -246,7 +273,12 @@ def fuzz(backend: str, work: Path, deadline: float) -> Outcome:
             watch.start()
             try:
                 _upload_plate(server.port, key)
-                command = schemathesis_command(f"{server.url}/openapi.json", work / "report",
+                # every job_id of the run is this finished job's: with ids of its own the fuzzer
+                # reached none of the job's routes (404 for each)
+                config = work / "schemathesis.toml"
+                config.write_text(CONFIG.read_text() + "\n# the fuzz run's job (.ci/fuzz.py)\n[parameters]\n"
+                                  f'"path.job_id" = "{_finished_job(server.port, key, deadline)}"\n')
+                command = schemathesis_command(f"{server.url}/openapi.json", work / "report", config=config,
                                                headers={"X-API-Key": key})
                 returncode = run_until(command, work / "schemathesis.log", deadline, work)
             finally:

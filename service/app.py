@@ -25,6 +25,7 @@ from service.limits import BodySizeLimit
 from service.policy import PolicyDep, install_policy, policy_openapi
 from service.problems import install_problem_handlers, problem, problem_openapi, problem_responses
 from service.schemas import Output
+from service.routers.dimensionings import events_openapi
 
 log = logging.getLogger("gripdb.service")
 
@@ -135,7 +136,8 @@ def create_app(settings: Settings | None = None, *, engine: Engine | None = None
 
     def openapi() -> dict:
         if app.openapi_schema is None:
-            app.openapi_schema = policy_openapi(if_match_required_openapi(problem_openapi(default_openapi())))
+            app.openapi_schema = events_openapi(policy_openapi(if_match_required_openapi(
+                problem_openapi(default_openapi()))))
         return app.openapi_schema
 
     app.openapi = openapi

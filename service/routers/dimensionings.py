@@ -222,10 +222,39 @@ _EVENTS_DOC = (
     "`message`, e.g. \"placement 3 of 10\". A comment line every 15 s keeps idle connections open.")
 
 
-@router.get("/v1/dimensionings/{job_id}/events", operation_id="stream_dimensioning_events",
+EVENTS_PATH = "/v1/dimensionings/{job_id}/events"
+#: One event of the stream, as an EventSource reads it (Open API 3.1 has no ``itemSchema``: the
+#: ``text/event-stream`` schema describes each event, schemathesis reads it so): its ``data`` is a
+#: JSON :class:`JobEvent`. A bare ``{"type": "string"}`` here was an event-schema violation of
+#: every event (found by fuzzing).
+EVENT_SCHEMA = {
+    "type": "object", "required": ["event", "id", "data"],
+    "properties": {
+        "event": {"enum": ["progress", "end"]},
+        "id": {"type": "string", "description": "1, 2, … in the order sent"},
+        "retry": {"type": "integer", "minimum": 0, "description": "ms; in the first event only"},
+        "data": {"type": "string", "contentMediaType": "application/json",
+                 "contentSchema": {"$ref": "#/components/schemas/JobEvent"}},
+    },
+}
+
+
+def events_openapi(doc: dict[str, Any]) -> dict[str, Any]:
+    """``doc`` with :data:`EVENT_SCHEMA` as the event stream's schema and ``JobEvent`` (and the
+    enums it uses) among its components."""
+    schemas = doc.setdefault("components", {}).setdefault("schemas", {})
+    event = JobEvent.model_json_schema(ref_template="#/components/schemas/{model}")
+    for name, sub in event.pop("$defs", {}).items():
+        schemas.setdefault(name, sub)
+    schemas.setdefault("JobEvent", event)
+    doc["paths"][EVENTS_PATH]["get"]["responses"]["200"]["content"]["text/event-stream"]["schema"] = EVENT_SCHEMA
+    return doc
+
+
+@router.get(EVENTS_PATH, operation_id="stream_dimensioning_events",
             response_class=StreamingResponse, description=_EVENTS_DOC,
             responses={200: {"description": "The event stream; each event's data is a JobEvent",
-                             "content": {"text/event-stream": {"schema": {"type": "string"}}}},
+                             "content": {"text/event-stream": {"schema": EVENT_SCHEMA}}},
                        **problem_responses(404)})
 async def stream_events(job_id: str, request: Request, session: SessionDep):
     await run_in_threadpool(jobs.get_job, session, job_id)   # an unknown job is a 404, not an empty stream

@@ -72,6 +72,17 @@ def test_the_event_stream_follows_a_job_to_its_end(client, plate_part, faster_ev
             assert d["message"] == f"placement {d['done']} of {d['total']}"
     # the stream saw the placements go by (five configurations of seconds each, read every 20 ms)
     assert any(d["stage"] == "placement" for d in data)
+    # each event as the OpenAPI document declares it (an object of event, id, retry and data, the
+    # data a JobEvent): declared as a bare string, every event broke its schema (found by fuzzing)
+    declared = client.get("/openapi.json").json()
+    event_schema = declared["paths"]["/v1/dimensionings/{job_id}/events"]["get"]["responses"]["200"]["content"][
+        "text/event-stream"]["schema"]
+    assert event_schema["properties"]["data"]["contentSchema"] == {"$ref": "#/components/schemas/JobEvent"}
+    job_event = declared["components"]["schemas"]["JobEvent"]
+    for e in events:
+        assert set(event_schema["required"]) <= set(e) <= set(event_schema["properties"]), e
+        assert e["event"] in event_schema["properties"]["event"]["enum"]
+        assert set(job_event["required"]) <= set(e["data"]) <= set(job_event["properties"]), e
     # a finished job's stream is its state at once, then the end
     _, again = read_events(client, job_id)
     assert [(e["event"], e["data"]) for e in again] == [("progress", end), ("end", end)]
