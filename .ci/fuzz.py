@@ -3,7 +3,8 @@
 Every backend of GRIPDB_TEST_BACKENDS (default sqlite,postgresql) at once, each in a thread of
 its own: `gripdb serve` on a free loopback port with a fresh data directory (PostgreSQL: a fresh
 database ``gripdb_fuzz_<random>`` on GRIPDB_TEST_PG_URL's server, dropped afterwards), a
-90 × 60 mm plate stored as part 1, then schemathesis 4.x with every check and the examples,
+90 × 60 mm plate stored as part 1 and a small job on it run to its end (every job_id of the run
+is its id), then schemathesis 4.x with every check and the examples,
 coverage, fuzzing and stateful phases, GRIPDB_FUZZ_EXAMPLES (default 5) generated cases per
 operation and phase, seed GRIPDB_FUZZ_SEED. The per-key compute limits are lifted for the run
 (GRIPDB_COMPUTE_RATE_PER_MIN): with the default 30 a minute the geometry, placement, grid and
@@ -25,9 +26,9 @@ a regression from hanging or swamping the machine, and either one fails the run:
 
 Any failed check (a 5xx, a response that breaks its schema, an undeclared status or content
 type, ...), an errored request, a phase that did not run, the clock or the memory bound fails it.
-Measured on a 2-core machine shared with other test runs: 6 747 cases a backend, both together
-in 86 s at a load of 4–6 and 221 s at a load of 9, ≈ 95–105 s of CPU in all (each server 30–33 s),
-servers below 475 MB resident.
+Measured on a 2-core machine shared with other test runs: 6 728 cases a backend, both together
+in 132 s at a load of 5 (25 s of it the servers' start and the job), ≈ 120 s of CPU in all (each
+server 41 s), servers below 610 MB resident.
 
     .venv/bin/python .ci/fuzz.py            # both backends
     GRIPDB_TEST_BACKENDS=sqlite GRIPDB_FUZZ_EXAMPLES=3 .venv/bin/python .ci/fuzz.py
