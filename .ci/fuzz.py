@@ -14,7 +14,7 @@ The amount of work is fixed by that count and the seed, not by the clock (schema
 ``--max-time`` repeats fuzzing and stateful testing until the budget is spent); two bounds keep
 a regression from hanging or swamping the machine, and either one fails the run:
 
-- GRIPDB_FUZZ_TIMEOUT_S (default 300): wall clock for all backends together, server starts
+- GRIPDB_FUZZ_TIMEOUT_S (default 270): wall clock for all backends together, server starts
   included; a schemathesis still running then is killed (the whole run ends within it plus the
   servers' stop, ≤ 30 s, and the database's drop);
 - GRIPDB_FUZZ_MEMORY_MB (default 3072): each server process's address space (RLIMIT_AS, so an
@@ -60,7 +60,7 @@ BIN = Path(sys.executable).parent
 PG_ADMIN_URL = os.environ.get("GRIPDB_TEST_PG_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
 BACKENDS = [b.strip() for b in os.environ.get("GRIPDB_TEST_BACKENDS", "sqlite,postgresql").split(",") if b.strip()]
 EXAMPLES = int(os.environ.get("GRIPDB_FUZZ_EXAMPLES", "5"))
-TIMEOUT_S = float(os.environ.get("GRIPDB_FUZZ_TIMEOUT_S", "300"))
+TIMEOUT_S = float(os.environ.get("GRIPDB_FUZZ_TIMEOUT_S", "270"))
 MEMORY_BYTES = int(float(os.environ.get("GRIPDB_FUZZ_MEMORY_MB", "3072")) * 2**20)
 SEED = os.environ.get("GRIPDB_FUZZ_SEED", "20261217")
 #: where the servers' data, logs and the reports go (default a temporary directory, removed)
