@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+import threading
 
 import pytest
 
+from service.problems import Problem
 from tests.conftest import API_KEY, WRITE
 
 PROBLEM = "application/problem+json"
@@ -15,10 +17,13 @@ NEW_GRIPPER = {"name": "FSG 80", "family": "FSG", "diameter_mm": 80.0, "internal
 
 
 def assert_problem(resp, status: int):
+    """The body of a problem answer with ``status``, checked against the schema the OpenAPI
+    document declares for it (every error entry names its ``field``)."""
     assert resp.status_code == status, resp.text
     assert resp.headers["content-type"].startswith(PROBLEM)
     body = resp.json()
     assert body["status"] == status and body["title"] and body["type"].startswith("https://")
+    Problem.model_validate(body)
     return body
 
 
@@ -305,6 +310,34 @@ def test_concurrent_creates_all_succeed_with_distinct_ids(client):
     assert client.get("/v1/surface-classes").json()["total"] == 6 + 48
 
 
+def test_concurrent_patches_of_one_version_have_exactly_one_winner(client):
+    # 20 writers, each based on version 1 (If-Match "v1"), at once: one is applied, the 19 others
+    # are 412 problems naming If-Match, and the row and its history hold the winner's value only
+    # (issue 18's adversarial session found this by hand; kept as a test).
+    from concurrent.futures import ThreadPoolExecutor
+
+    gid = client.post("/v1/grippers", json=NEW_GRIPPER, headers=WRITE).json()["id"]
+    barrier = threading.Barrier(20)
+
+    def patch(i):
+        barrier.wait()
+        return client.patch(f"/v1/grippers/{gid}", json={"internal_volume_cm3": 30.0 + i},
+                            headers=WRITE | {"If-Match": '"v1"'})
+
+    with ThreadPoolExecutor(20) as pool:
+        responses = list(pool.map(patch, range(20)))
+    statuses = sorted(r.status_code for r in responses)
+    assert statuses == [200] + [412] * 19, [r.text for r in responses if r.status_code not in (200, 412)][:2]
+    winner = next(r.json() for r in responses if r.status_code == 200)
+    for lost in (r for r in responses if r.status_code == 412):
+        assert assert_problem(lost, 412)["errors"][0]["field"] == "If-Match"
+    stored = client.get(f"/v1/grippers/{gid}").json()
+    assert stored["version"] == 2 and stored["internal_volume_cm3"] == winner["internal_volume_cm3"]
+    history = client.get(f"/v1/grippers/{gid}/versions").json()
+    assert [(h["version"], h["content"]["internal_volume_cm3"]) for h in history] == [
+        (1, 20.5), (2, winner["internal_volume_cm3"])]
+
+
 def test_csv_with_gripper_names_and_replace_mode(client):
     csv_text = ("gripper,surface_class,ngoi,source\n"
                 "SAB 30,plane,0.97,lab 2026\n"
@@ -354,7 +387,7 @@ def test_importing_an_old_export_over_a_newer_row_is_a_412_and_changes_nothing(c
 
     edited = edit_csv(old_export, bigger_first)
     body = assert_problem(client.post("/v1/ejectors:import", content=edited, headers=CSV), 412)
-    assert body["errors"] == [{"row": 4, "column": "version", "value": 1, "problem": body["errors"][0]["problem"]}]
+    assert body["errors"] == [{"field": "version", "row": 4, "column": "version", "value": 1, "problem": body["errors"][0]["problem"]}]
     assert "version 2, not 1" in body["errors"][0]["problem"]
     assert "row 4" in body["detail"] and "'version'" in body["detail"]
     assert client.get("/v1/ejectors").json() == before          # compact-1.0 kept its 45 l/min
