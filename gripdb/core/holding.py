@@ -330,19 +330,27 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2: npt.ArrayLike, 
     return forces[0], float(unbalanced[0])
 
 
-def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np.ndarray | None,
+                  first_moment: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`rigid_load_distribution_n` for S layouts of the same cups at once (no validation).
 
     force : N; area : (n,) mm²; xy : (S, n, 2) mm; load_point : (2,) mm.
+    Or, for a load that is not one force at a point (docs/model.md §11: the normal force S1·F_z
+    and the tilting moments, F_z possibly 0 or negative), ``first_moment`` (2,) N·mm, the
+    ``Σ F_i·(x_i, y_i)`` the shares must have (= S1·(−M_y, M_x)), with ``load_point`` None.
     Returns ``(forces (S, n) N, unbalanced (S,) N·mm)``; an unbalanced moment at rounding level
-    (≤ 10⁻⁹ F·(1 + ℓ)) is returned as 0, so "> 0" means the part tilts.
+    (≤ 10⁻⁹ F·(1 + ℓ), with a first moment 10⁻⁹ (|F|·(1 + ℓ) + |first moment|)) is returned as 0,
+    so "> 0" means the part tilts.
     """
     total_area = float(area.sum())
     centroid = np.einsum("n,snk->sk", area, xy) / total_area          # (S, 2)
     u = xy - centroid[:, None, :]                         # (S, n, 2) offsets from the area centroid
     second_moment = np.einsum("n,sni,snj->sij", area, u, u)           # (S, 2, 2)
-    moment_needed = force * (load_point[None, :] - centroid)          # (S, 2) the right side J β must match
+    if first_moment is None:
+        assert load_point is not None
+        moment_needed = force * (load_point[None, :] - centroid)      # (S, 2) the right side J β must match
+    else:
+        moment_needed = first_moment[None, :] - force * centroid
 
     # Principal axes of each layout; the rank decision on the eigenvalues (criterion above).
     eigval, eigvec = np.linalg.eigh(second_moment)        # ascending: eigval[:, 1] is the long axis
@@ -354,7 +362,9 @@ def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np
     # Moment about the axes the layout cannot react: its size in N·mm (hypot: no overflow).
     off_axis = np.where(carried, 0.0, load_w)
     unbalanced = np.hypot(off_axis[:, 0], off_axis[:, 1])
-    scale = force * (1.0 + np.sqrt(length_sq))
+    scale = abs(force) * (1.0 + np.sqrt(length_sq))
+    if first_moment is not None:
+        scale = scale + float(np.hypot(first_moment[0], first_moment[1]))
     unbalanced = np.where(unbalanced > _UNBALANCED_RTOL * scale, unbalanced, 0.0)
 
     # Solve [Σf = F, Σ f·w = F·(c − p̄)] (force, and moments about the centroid) for the

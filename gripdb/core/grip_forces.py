@@ -1,0 +1,443 @@
+"""Holding under a general load: falling off and slipping per cup, and jaws (docs/model.md §11).
+
+One linear-programming core (scipy's HiGHS, ``scipy.optimize.linprog(method="highs")``) serves
+both grippers:
+
+- **cups** (:func:`cup_holding`, :func:`cup_holding_worst`): the least Δp at which a rigid gripper
+  body on cups in the grip plane holds a load: every seal stays pressed (N_i = V_i − s_i ≥ 0,
+  falling off) and friction under the seals carries the in-plane force and the torsion
+  (|T_i| ≤ μ·N_i as the 16-gon of §11, slipping);
+- **jaws** (:func:`jaw_gripping_force_n`, seed 000 Eq. 2) and **contacts** (:func:`contact_forces`,
+  seed 003's grasp matrix): the least actuator force F_G, every contact's normal force equal to it,
+  whose friction cones (16-gons) carry the load's wrench.
+
+Grip frame (§11): cups at (x_i, y_i, 0), z from the part into the gripper; the load acts at the
+centre of mass c = (c_x, c_y, −h). Units: mm, N, N·mm, kg, m/s², mbar (Δp, vacuum below ambient);
+``F[N] = Δp[mbar] · A[mm²] · 1e-4``.
+
+The friction polygon is the regular 16-gon inscribed in the circle of radius μN with vertices at
+the angles 2πk/16 of the frame's x axis (of the tangent basis t1, t2 for a contact). This module
+writes it by its vertices (T = Σ_k λ_k v_k, λ ≥ 0, Σ_k λ_k ≤ μN): 1 + 16n columns and n + 3 rows
+per problem, which HiGHS solves faster than the 16n facet rows.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import linprog
+
+from gripdb.core.errors import InvalidInput
+from gripdb.core.holding import MBAR_MM2_TO_N, _cup_arrays, _rigid_forces
+
+#: Sides of the friction polygon (docs/model.md §11): vertices at 2πk/16, exact along the axes.
+POLYGON_SIDES = 16
+#: Its inradius over its circumradius: the most it under-states friction (0.981).
+POLYGON_INRADIUS = math.cos(math.pi / POLYGON_SIDES)
+#: The in-plane directions searched for a "lateral acceleration up to a", rad (the polygon's vertices).
+DIRECTIONS_RAD = 2.0 * np.pi * np.arange(POLYGON_SIDES) / POLYGON_SIDES
+_VERTICES = np.column_stack([np.cos(DIRECTIONS_RAD), np.sin(DIRECTIONS_RAD)])          # (16, 2)
+_FACET_NORMALS = np.column_stack([np.cos(DIRECTIONS_RAD + math.pi / POLYGON_SIDES),
+                                  np.sin(DIRECTIONS_RAD + math.pi / POLYGON_SIDES)])    # (16, 2)
+# Δp at the falling-off bound within this relative margin counts as "falling off binds": HiGHS
+# returns the bound itself when it is active; 1e-7 is its default feasibility tolerance.
+_BINDING_RTOL = 1e-7
+# Cups closer together than this fraction of the layout's size count as one point (no torsion).
+_COINCIDENT_RTOL = 1e-9
+
+Binding = Literal["falling_off", "slipping", "nothing_to_hold"]
+
+
+@dataclass(frozen=True)
+class Wrench:
+    """What the gripper must supply to the part, about the grip frame's origin.
+
+    force_n : (3,) F_c = m·(a − g), N;  moment_nmm : (3,) M_c = c × F_c, N·mm.
+    """
+
+    force_n: npt.NDArray[np.float64]
+    moment_nmm: npt.NDArray[np.float64]
+
+
+def _vector3(name: str, value: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    v = np.asarray(value, dtype=float).reshape(-1)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise InvalidInput(f"{name} must be a finite 3-vector",
+                           errors=[{"field": name, "value": v.tolist(), "problem": "finite [x, y, z]"}])
+    return v
+
+
+def load_wrench(mass_kg: float, acceleration_m_s2: npt.ArrayLike, gravity_m_s2: npt.ArrayLike,
+                center_of_mass_mm: npt.ArrayLike) -> Wrench:
+    """The load of docs/model.md §11: ``F_c = m·(a − g)`` at c, ``M_c = c × F_c``.
+
+    acceleration_m_s2, gravity_m_s2 : (3,) in the grip frame (gravity (0, 0, −9.81) for a
+    horizontal gripper above the part); center_of_mass_mm : (3,), its z = −h (into the part).
+    """
+    m = float(mass_kg)
+    if not (math.isfinite(m) and m > 0):
+        raise InvalidInput("mass_kg must be positive and finite",
+                           errors=[{"field": "mass_kg", "value": m, "limit": {"gt": 0}}])
+    a = _vector3("acceleration_vector_m_s2", acceleration_m_s2)
+    g = _vector3("gravity_vector_m_s2", gravity_m_s2)
+    c = _vector3("center_of_mass_mm", center_of_mass_mm)
+    force = m * (a - g)
+    return Wrench(force, np.cross(c, force))
+
+
+def lateral_wrenches(mass_kg: float, acceleration_m_s2: npt.ArrayLike, gravity_m_s2: npt.ArrayLike,
+                     center_of_mass_mm: npt.ArrayLike, lateral_m_s2: float) -> list[Wrench]:
+    """The 16 loads of a "lateral acceleration up to ``lateral_m_s2``" (docs/model.md §11): the
+    in-plane acceleration ``lateral·(cos θ_k, sin θ_k, 0)`` added to ``acceleration_m_s2`` for
+    θ_k = 2πk/16 (:data:`DIRECTIONS_RAD`). Only the circle need be searched: Δp_req is convex in
+    the load (a projection of a polyhedron), so its maximum over the disc is on the boundary."""
+    a = _vector3("acceleration_vector_m_s2", acceleration_m_s2)
+    return [load_wrench(mass_kg, a + float(lateral_m_s2) * np.array([v[0], v[1], 0.0]), gravity_m_s2,
+                        center_of_mass_mm) for v in _VERTICES]
+
+
+# --------------------------------------------------------------------------------------------
+# Cups
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CupHolding:
+    """The answer of docs/model.md §11 for one layout under one load.
+
+    required_vacuum_mbar : least Δp that holds, mbar (inf: no vacuum holds, see ``infeasible``)
+    falling_off_vacuum_mbar : the least Δp at which every seal stays pressed (§1's rigid Δp_req
+                              with S1), mbar; ≤ required_vacuum_mbar
+    binding : ``falling_off`` (cup ``binding_cup`` is the first to lift), ``slipping`` (friction
+              needs more than the seals' pressing), or ``nothing_to_hold`` (Δp = 0 holds); None
+              when infeasible
+    normal_load_n : (n,) s_i, the rigid share of S1·(F_z, M_x, M_y), N (negative: pressed on)
+    pressing_force_n : (n,) N_i = V_i − s_i at the required vacuum, N (NaN when infeasible)
+    friction_force_n : (n, 2) T_i at the required vacuum, N (NaN when infeasible); Σ T = S2·F_xy
+    unbalanced_moment_nmm : tilting moment the layout cannot react by normal forces (cups on a
+                            line, one cup), N·mm; > 0 makes it infeasible
+    infeasible : None, or why no vacuum holds the load, in words
+    wrench : the load this answers
+    """
+
+    required_vacuum_mbar: float
+    falling_off_vacuum_mbar: float
+    binding: Binding | None
+    binding_cup: int | None
+    normal_load_n: npt.NDArray[np.float64]
+    pressing_force_n: npt.NDArray[np.float64]
+    friction_force_n: npt.NDArray[np.float64]
+    unbalanced_moment_nmm: float
+    infeasible: str | None
+    wrench: Wrench
+    lp_solved: bool = field(default=False, compare=False)
+
+
+def _safeties(safety_falling_off: float, safety_sliding: float, friction_coefficient: float) -> None:
+    for name, value, low in (("safety_falling_off", safety_falling_off, 1.0), ("safety_sliding", safety_sliding, 1.0),
+                             ("friction_coefficient", friction_coefficient, 0.0)):
+        if not (math.isfinite(value) and value >= low and (low > 0 or value > 0)):
+            raise InvalidInput(f"{name} must be {'at least 1' if low else 'positive'} and finite",
+                               errors=[{"field": name, "value": value, "limit": {"ge": low} if low else {"gt": 0}}])
+
+
+def _layout(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike
+            ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    xy = np.asarray(positions_mm, dtype=float)
+    if xy.ndim != 2 or xy.shape[0] == 0 or xy.shape[1] not in (2, 3) or not np.all(np.isfinite(xy)):
+        raise InvalidInput("cup positions must be a finite (n, 2) or (n, 3) array with n ≥ 1",
+                           errors=[{"field": "positions_mm", "value": list(xy.shape), "problem": "finite (n, 2)"}])
+    area, g = _cup_arrays(area_mm2, ngoi, xy.shape[0])
+    return xy[:, :2].copy(), area, g
+
+
+def _normal_loads(xy: npt.NDArray[np.float64], area: npt.NDArray[np.float64], wrench: Wrench,
+                  safety_falling_off: float) -> tuple[npt.NDArray[np.float64], float]:
+    """s_i of §11: the rigid shares with Σ s = S1·F_z, Σ s·(x, y) = S1·(−M_y, M_x); and the
+    moment the layout cannot react (N·mm)."""
+    total = safety_falling_off * float(wrench.force_n[2])
+    first = safety_falling_off * np.array([-wrench.moment_nmm[1], wrench.moment_nmm[0]])
+    forces, unbalanced = _rigid_forces(total, area, xy[None], None, first_moment=first)
+    return forces[0], float(unbalanced[0])
+
+
+def _twist_residual(xy: npt.NDArray[np.float64], in_plane: npt.NDArray[np.float64], torsion: float) -> float:
+    """The torsion a layout of coincident cups cannot carry (N·mm; 0 when the cups are spread):
+    with all T_i at one point p, Σ p × T_i = p × ΣT is fixed by the in-plane force."""
+    size = 1.0 + float(np.abs(xy).max())
+    if float(np.ptp(xy, axis=0).max()) > _COINCIDENT_RTOL * size:
+        return 0.0
+    p = xy.mean(axis=0)
+    residual = torsion - float(p[0] * in_plane[1] - p[1] * in_plane[0])
+    scale = float(np.hypot(*in_plane)) * size + abs(torsion)
+    return abs(residual) if abs(residual) > _COINCIDENT_RTOL * scale else 0.0
+
+
+def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
+                 floor_mbar: float, in_plane: npt.NDArray[np.float64], torsion: float, mu: float
+                 ) -> tuple[float, npt.NDArray[np.float64]] | None:
+    """min Δp ≥ floor s.t. ∃ λ_ik ≥ 0: Σ_k λ_ik ≤ μ(c_i Δp − s_i), Σ_ik λ_ik v_k = F_xy,
+    Σ_ik λ_ik (p_i × v_k) = M_z. ``capacity`` c_i = nGOI_i·A_i·1e-4 N/mbar. Returns (Δp, T (n, 2))
+    or None when HiGHS finds no solution."""
+    n = xy.shape[0]
+    size = 1.0 + float(np.abs(xy).max())            # the torsion row in N (moment / size) for scaling
+    cols = 1 + POLYGON_SIDES * n
+    a_ub = np.zeros((n, cols))
+    a_ub[:, 0] = -mu * capacity
+    for i in range(n):
+        a_ub[i, 1 + POLYGON_SIDES * i: 1 + POLYGON_SIDES * (i + 1)] = 1.0
+    b_ub = -mu * loads
+    a_eq = np.empty((3, cols))
+    a_eq[:, 0] = 0.0
+    a_eq[0, 1:] = np.tile(_VERTICES[:, 0], n)
+    a_eq[1, 1:] = np.tile(_VERTICES[:, 1], n)
+    a_eq[2, 1:] = ((xy[:, 0, None] * _VERTICES[None, :, 1] - xy[:, 1, None] * _VERTICES[None, :, 0]) / size).ravel()
+    b_eq = np.array([in_plane[0], in_plane[1], torsion / size])
+    cost = np.zeros(cols)
+    cost[0] = 1.0
+    bounds = np.zeros((cols, 2))
+    bounds[:, 1] = np.inf
+    bounds[0, 0] = floor_mbar
+    result = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    if result.status != 0:
+        return None
+    weights = result.x[1:].reshape(n, POLYGON_SIDES)
+    return max(float(result.x[0]), floor_mbar), weights @ _VERTICES
+
+
+def _lower_bound_mbar(capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64], floor_mbar: float,
+                      in_plane: npt.NDArray[np.float64], mu: float) -> float:
+    """A Δp below which no T exists (for ordering the directions): the polygons' support in the
+    direction of F_xy, summed, must reach |F_xy|: Σ μ N_i h(F̂) ≥ |F_xy|, h the 16-gon's support
+    (cos of the angle to the nearest vertex)."""
+    magnitude = float(np.hypot(*in_plane))
+    if magnitude == 0.0:
+        return floor_mbar
+    angle = math.atan2(in_plane[1], in_plane[0]) % (2 * math.pi / POLYGON_SIDES)
+    support = math.cos(min(angle, 2 * math.pi / POLYGON_SIDES - angle))
+    return max(floor_mbar, (magnitude / (mu * support) + float(loads.sum())) / float(capacity.sum()))
+
+
+def cup_holding(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike, wrench: Wrench, *,
+                safety_falling_off: float, safety_sliding: float, friction_coefficient: float) -> CupHolding:
+    """The least Δp at which the cups hold ``wrench`` (docs/model.md §11).
+
+    positions_mm : (n, 2|3) cup centres in the grip plane, mm; area_mm2, ngoi : (n,) or scalars.
+    S1 = ``safety_falling_off`` multiplies (F_z, M_x, M_y), S2 = ``safety_sliding`` (F_x, F_y, M_z);
+    μ = ``friction_coefficient``.
+
+    1. s_i: the rigid shares of S1·(F_z, M_x, M_y) (§1's rule, :func:`holding._rigid_forces`).
+    2. Falling off alone: Δp_fall = max(0, max_i s_i / c_i), c_i = nGOI_i·A_i·1e-4 (N/mbar).
+    3. Without in-plane load and torsion that is the answer (T = 0). Otherwise the least
+       Δp ≥ Δp_fall for which T_i in μN_i's 16-gon carry S2·(F_x, F_y, M_z): one LP.
+    Infeasible (no vacuum holds): a tilting moment the layout cannot react (cups on a line under
+    a moment about that line, one cup off the centre of mass), or torsion on coincident cups.
+    """
+    xy, area, g = _layout(positions_mm, area_mm2, ngoi)
+    _safeties(safety_falling_off, safety_sliding, friction_coefficient)
+    n = xy.shape[0]
+    capacity = g * area * MBAR_MM2_TO_N
+    loads, unbalanced = _normal_loads(xy, area, wrench, safety_falling_off)
+    per_cup = loads / capacity
+    first = int(np.argmax(per_cup))
+    floor = max(0.0, float(per_cup[first]))
+    nan_n, nan_t = np.full(n, np.nan), np.full((n, 2), np.nan)
+    if unbalanced > 0:
+        return CupHolding(math.inf, math.inf, None, None, loads, nan_n, nan_t, unbalanced,
+                          f"the cups cannot react {unbalanced:.4g} N·mm of the load's tilting moment (cups on a line "
+                          "under a moment about that line, or one cup beside the centre of mass): the part tilts "
+                          "at any vacuum", wrench)
+    in_plane = safety_sliding * np.asarray(wrench.force_n[:2], dtype=float)
+    torsion = safety_sliding * float(wrench.moment_nmm[2])
+    twist = _twist_residual(xy, in_plane, torsion)
+    if twist > 0:
+        return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, 0.0,
+                          f"the cups sit at one point and cannot carry {twist:.4g} N·mm of torsion about it: the part "
+                          "turns at any vacuum", wrench)
+    if in_plane[0] == 0.0 and in_plane[1] == 0.0 and torsion == 0.0:
+        binding: Binding = "falling_off" if per_cup[first] > 0 else "nothing_to_hold"
+        return CupHolding(floor, floor, binding, first if binding == "falling_off" else None, loads,
+                          capacity * floor - loads, np.zeros((n, 2)), 0.0, None, wrench)
+    solved = _friction_lp(xy, capacity, loads, floor, in_plane, torsion, friction_coefficient)
+    if solved is None:
+        return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, 0.0,
+                          "the solver found no friction forces that carry the in-plane load and torsion", wrench,
+                          lp_solved=True)
+    vacuum, friction = solved
+    falls = per_cup[first] > 0 and vacuum <= floor * (1.0 + _BINDING_RTOL)
+    return CupHolding(vacuum, floor, "falling_off" if falls else "slipping", first if falls else None, loads,
+                      capacity * vacuum - loads, friction, 0.0, None, wrench, lp_solved=True)
+
+
+def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike,
+                      wrenches: Sequence[Wrench], *, safety_falling_off: float, safety_sliding: float,
+                      friction_coefficient: float) -> tuple[int, CupHolding]:
+    """The load among ``wrenches`` that needs the most vacuum, and its :func:`cup_holding` answer
+    (``(index, answer)``; an infeasible load is the worst at once).
+
+    Exact, with few LPs: each load's lower bound (falling off, and the polygons' summed support
+    along F_xy, :func:`_lower_bound_mbar`) orders them; loads are solved from the highest bound
+    down until the worst answer so far is at least the next bound (ties within 1e-9 keep the
+    first). For 16 directions of a lateral acceleration on a symmetric layout that is 1–3 LPs.
+    """
+    xy, area, g = _layout(positions_mm, area_mm2, ngoi)
+    _safeties(safety_falling_off, safety_sliding, friction_coefficient)
+    capacity = g * area * MBAR_MM2_TO_N
+    bounds = []
+    for w in wrenches:
+        loads, _ = _normal_loads(xy, area, w, safety_falling_off)
+        floor = max(0.0, float((loads / capacity).max()))
+        bounds.append(_lower_bound_mbar(capacity, loads, floor, safety_sliding * np.asarray(w.force_n[:2]),
+                                        friction_coefficient))
+    order = sorted(range(len(wrenches)), key=lambda k: (-bounds[k], k))
+    worst: tuple[int, CupHolding] | None = None
+    for k in order:
+        if worst is not None and bounds[k] <= worst[1].required_vacuum_mbar * (1.0 + 1e-9):
+            break
+        answer = cup_holding(xy, area, g, wrenches[k], safety_falling_off=safety_falling_off,
+                             safety_sliding=safety_sliding, friction_coefficient=friction_coefficient)
+        if answer.infeasible is not None:
+            return k, answer
+        if worst is None or answer.required_vacuum_mbar > worst[1].required_vacuum_mbar * (1.0 + 1e-9):
+            worst = (k, answer)
+    assert worst is not None
+    return worst
+
+
+def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike,
+                                 wrenches: Sequence[Wrench], *, safety_falling_off: float, safety_sliding: float,
+                                 friction_coefficient: float) -> npt.NDArray[np.float64]:
+    """(S,) the worst-load Δp_req (mbar) of S layouts of the same cups (the perturbed placements of
+    docs/model.md §6.9) by :func:`cup_holding_worst`; ``inf`` where a layout holds at no vacuum or
+    a cup of it holds nothing (nGOI 0: it left the graspable surface).
+
+    positions_mm : (S, n, 2) mm; area_mm2 : scalar or (n,); ngoi : (S, n) or (n,).
+    """
+    xy = np.asarray(positions_mm, dtype=float)
+    if xy.ndim != 3 or xy.shape[2] != 2:
+        raise InvalidInput("layouts must be an (S, n, 2) array",
+                           errors=[{"field": "positions_mm", "value": list(xy.shape), "problem": "(S, n, 2)"}])
+    g = np.broadcast_to(np.asarray(ngoi, dtype=float), xy.shape[:2])
+    out = np.full(xy.shape[0], np.inf)
+    for s in range(xy.shape[0]):
+        if np.any(g[s] <= 0):
+            continue
+        _, answer = cup_holding_worst(xy[s], area_mm2, g[s], wrenches, safety_falling_off=safety_falling_off,
+                                      safety_sliding=safety_sliding, friction_coefficient=friction_coefficient)
+        out[s] = answer.required_vacuum_mbar
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Jaws
+# --------------------------------------------------------------------------------------------
+
+def jaw_gripping_force_n(resultant_force_n: float, *, safety_factor: float, friction_coefficient: float,
+                         jaw_angle_deg: float) -> float:
+    """Seed 000 Eq. 2: ``F_G = S·F_res / (2·(μ cos α − sin α))``, N, for two jaws whose gripping
+    planes make the angle α (0 = parallel). ``inf`` when μ cos α ≤ sin α: friction cannot hold the
+    part however hard the jaws press (the answer says so; it is not an input error)."""
+    alpha = math.radians(float(jaw_angle_deg))
+    denominator = 2.0 * (friction_coefficient * math.cos(alpha) - math.sin(alpha))
+    if denominator <= 0.0:
+        return math.inf
+    return float(safety_factor) * float(resultant_force_n) / denominator
+
+
+def tangent_basis(normal: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """docs/model.md §11: t1 = unit(e × n), e the grip-frame axis least aligned with the unit
+    normal n (the first such of x, y, z), t2 = n × t1."""
+    n = np.asarray(normal, dtype=float)
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(n)))] = 1.0          # argmin returns the first of equal values
+    t1 = np.cross(axis, n)
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(n, t1)
+
+
+@dataclass(frozen=True)
+class ContactAnswer:
+    """The least actuator force holding a wrench through given contacts (docs/model.md §11).
+
+    gripping_force_n : F_G, every contact's normal force, N (inf: no F_G holds, see ``infeasible``)
+    contact_force_n : (m, 3) f_i = F_G·n_i + t_i, N (NaN when infeasible)
+    friction_utilisation : (m,) |t_i| in its 16-gon's gauge over μ_i·F_G (1: at the limit)
+    binding_contact : the contact with the highest utilisation (None when infeasible or F_G = 0)
+    """
+
+    gripping_force_n: float
+    contact_force_n: npt.NDArray[np.float64]
+    friction_utilisation: npt.NDArray[np.float64]
+    binding_contact: int | None
+    infeasible: str | None
+
+
+def contact_forces(positions_mm: npt.ArrayLike, normals: npt.ArrayLike, friction_coefficients: npt.ArrayLike,
+                   wrench: Wrench, *, safety_factor: float) -> ContactAnswer:
+    """min F_G s.t. Σ f_i = S·F_c, Σ p_i × f_i = S·M_c (G·f = S·w, G the grasp matrix of seed 003),
+    f_i = F_G·n_i + Σ_k λ_ik (cos θ_k t1_i + sin θ_k t2_i), λ ≥ 0, Σ_k λ_ik ≤ μ_i·F_G.
+
+    positions_mm : (m, 3) contact points in the grip frame; normals : (m, 3) inward (into the
+    part), normalised here; friction_coefficients : (m,) or scalar μ_i ≥ 0; wrench : the load
+    (:func:`load_wrench`); safety_factor : S on the whole wrench.
+    """
+    p = np.asarray(positions_mm, dtype=float)
+    nrm = np.asarray(normals, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] == 0 or nrm.shape != p.shape:
+        raise InvalidInput("contacts need a position and a normal each, (m, 3)",
+                           errors=[{"field": "contacts", "value": list(p.shape), "problem": "(m, 3) and (m, 3)"}])
+    length = np.linalg.norm(nrm, axis=1)
+    if not np.all(np.isfinite(p)) or not np.all(np.isfinite(length)) or np.any(length <= 1e-12):
+        bad = int(np.flatnonzero(~np.isfinite(length) | (length <= 1e-12))[0]) if np.any(
+            ~np.isfinite(length) | (length <= 1e-12)) else 0
+        raise InvalidInput("contact positions must be finite and normals non-zero",
+                           errors=[{"field": f"contacts.{bad}.normal", "problem": "finite, non-zero"}])
+    nrm = nrm / length[:, None]
+    mu = np.broadcast_to(np.asarray(friction_coefficients, dtype=float), (p.shape[0],))
+    if not np.all(np.isfinite(mu)) or np.any(mu < 0):
+        raise InvalidInput("friction coefficients must be finite and ≥ 0",
+                           errors=[{"field": "friction_coefficient", "limit": {"ge": 0}}])
+    m = p.shape[0]
+    size = 1.0 + float(np.abs(p).max())
+    # columns: F_G, then λ_ik; generators of contact i: its 16 tangent directions
+    generators = np.empty((m, POLYGON_SIDES, 3))
+    for i in range(m):
+        t1, t2 = tangent_basis(nrm[i])
+        generators[i] = _VERTICES[:, :1] * t1 + _VERTICES[:, 1:] * t2
+    cols = 1 + m * POLYGON_SIDES
+    a_eq = np.zeros((6, cols))
+    a_eq[:3, 0] = nrm.sum(axis=0)
+    a_eq[3:, 0] = np.cross(p, nrm).sum(axis=0) / size
+    a_eq[:3, 1:] = generators.reshape(-1, 3).T
+    a_eq[3:, 1:] = np.cross(np.repeat(p, POLYGON_SIDES, axis=0), generators.reshape(-1, 3)).T / size
+    b_eq = safety_factor * np.concatenate([wrench.force_n, wrench.moment_nmm / size])
+    a_ub = np.zeros((m, cols))
+    a_ub[:, 0] = -mu
+    for i in range(m):
+        a_ub[i, 1 + POLYGON_SIDES * i: 1 + POLYGON_SIDES * (i + 1)] = 1.0
+    cost = np.zeros(cols)
+    cost[0] = 1.0
+    bounds = np.zeros((cols, 2))
+    bounds[:, 1] = np.inf
+    result = linprog(cost, A_ub=a_ub, b_ub=np.zeros(m), A_eq=a_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    if result.status != 0:
+        return ContactAnswer(math.inf, np.full((m, 3), np.nan), np.full(m, np.nan), None,
+                             "no gripping force holds this load through these contacts: their normals and friction "
+                             "cones cannot balance its force and moment")
+    grip = float(result.x[0])
+    weights = result.x[1:].reshape(m, POLYGON_SIDES)
+    tangential = np.einsum("ik,ikj->ij", weights, generators)          # (m, 3)
+    forces = grip * nrm + tangential
+    utilisation = np.zeros(m)
+    for i in range(m):
+        t1, t2 = tangent_basis(nrm[i])
+        local = np.array([tangential[i] @ t1, tangential[i] @ t2])
+        gauge = float(np.max(_FACET_NORMALS @ local)) / POLYGON_INRADIUS        # 16-gon gauge of t_i
+        limit = mu[i] * grip
+        utilisation[i] = 0.0 if gauge <= 0 else (gauge / limit if limit > 0 else math.inf)
+    binding = int(np.argmax(utilisation)) if grip > 0 and utilisation.max() > 0 else None
+    return ContactAnswer(grip, forces, np.minimum(utilisation, 1.0) if grip > 0 else utilisation, binding, None)
