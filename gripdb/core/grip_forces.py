@@ -308,28 +308,108 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     return worst
 
 
+def _block_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
+              floor: npt.NDArray[np.float64], in_plane: npt.NDArray[np.float64], torsion: npt.NDArray[np.float64],
+              mu: float) -> npt.NDArray[np.float64] | None:
+    """:func:`_friction_lp` for B independent problems at once, as one block-diagonal LP (their
+    Δp summed is minimal exactly when each is). xy (B, n, 2), capacity / loads (B, n), floor (B,),
+    in_plane (B, 2), torsion (B,). Returns (B,) Δp, or None when HiGHS does not solve it."""
+    from scipy import sparse
+
+    b, n = capacity.shape
+    cols = 1 + POLYGON_SIDES * n
+    offset = np.arange(b) * cols                                    # (B,) each block's Δp column
+    size = 1.0 + np.abs(xy).max(axis=(1, 2))                        # (B,)
+    # inequalities: row (block, cup) = −μ c_i Δp + Σ_k λ_ik ≤ −μ s_i
+    row = np.arange(b * n).reshape(b, n)
+    lam = offset[:, None, None] + 1 + POLYGON_SIDES * np.arange(n)[None, :, None] + np.arange(POLYGON_SIDES)
+    ub = sparse.csr_matrix((np.concatenate([(-mu * capacity).ravel(), np.ones(lam.size)]),
+                            (np.concatenate([row.ravel(), np.repeat(row.ravel(), POLYGON_SIDES)]),
+                             np.concatenate([np.repeat(offset, n), lam.ravel()]))), shape=(b * n, b * cols))
+    # equalities: ΣT_x, ΣT_y, Σ p × T / size per block
+    cross = (xy[:, :, 0, None] * _VERTICES[None, None, :, 1] - xy[:, :, 1, None] * _VERTICES[None, None, :, 0])
+    values = np.concatenate([np.broadcast_to(_VERTICES[:, 0], lam.shape).ravel(),
+                             np.broadcast_to(_VERTICES[:, 1], lam.shape).ravel(),
+                             (cross / size[:, None, None]).ravel()])
+    eq_rows = np.concatenate([np.repeat(3 * np.arange(b) + r, n * POLYGON_SIDES) for r in range(3)])
+    eq = sparse.csr_matrix((values, (eq_rows, np.tile(lam.ravel(), 3))), shape=(3 * b, b * cols))
+    b_eq = np.column_stack([in_plane, torsion / size]).ravel()
+    cost = np.zeros(b * cols)
+    cost[offset] = 1.0
+    bounds = np.zeros((b * cols, 2))
+    bounds[:, 1] = np.inf
+    bounds[offset, 0] = floor
+    result = linprog(cost, A_ub=ub, b_ub=(-mu * loads).ravel(), A_eq=eq, b_eq=b_eq, bounds=bounds, method="highs")
+    if result.status != 0:
+        return None
+    return np.maximum(result.x[offset], floor)
+
+
 def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike,
                                  wrenches: Sequence[Wrench], *, safety_falling_off: float, safety_sliding: float,
                                  friction_coefficient: float) -> npt.NDArray[np.float64]:
     """(S,) the worst-load Δp_req (mbar) of S layouts of the same cups (the perturbed placements of
-    docs/model.md §6.9) by :func:`cup_holding_worst`; ``inf`` where a layout holds at no vacuum or
-    a cup of it holds nothing (nGOI 0: it left the graspable surface).
+    docs/model.md §6.9), as :func:`cup_holding_worst` gives it for each; ``inf`` where a layout holds
+    at no vacuum or a cup of it holds nothing (nGOI 0: it left the graspable surface).
 
     positions_mm : (S, n, 2) mm; area_mm2 : scalar or (n,); ngoi : (S, n) or (n,).
+    The same search as :func:`cup_holding_worst`, in rounds: each round solves, for every layout
+    whose worst answer so far is below the lower bound of a load it has not solved, the load of
+    highest bound, all layouts in one block-diagonal LP (:func:`_block_lp`).
     """
     xy = np.asarray(positions_mm, dtype=float)
-    if xy.ndim != 3 or xy.shape[2] != 2:
-        raise InvalidInput("layouts must be an (S, n, 2) array",
-                           errors=[{"field": "positions_mm", "value": list(xy.shape), "problem": "(S, n, 2)"}])
-    g = np.broadcast_to(np.asarray(ngoi, dtype=float), xy.shape[:2])
-    out = np.full(xy.shape[0], np.inf)
-    for s in range(xy.shape[0]):
-        if np.any(g[s] <= 0):
-            continue
-        _, answer = cup_holding_worst(xy[s], area_mm2, g[s], wrenches, safety_falling_off=safety_falling_off,
-                                      safety_sliding=safety_sliding, friction_coefficient=friction_coefficient)
-        out[s] = answer.required_vacuum_mbar
-    return out
+    if xy.ndim != 3 or xy.shape[2] != 2 or xy.shape[0] == 0 or xy.shape[1] == 0 or not np.all(np.isfinite(xy)):
+        raise InvalidInput("layouts must be a finite (S, n, 2) array",
+                           errors=[{"field": "positions_mm", "value": list(xy.shape), "problem": "finite (S, n, 2)"}])
+    _safeties(safety_falling_off, safety_sliding, friction_coefficient)
+    count, n = xy.shape[:2]
+    area, _ = _cup_arrays(area_mm2, 1.0, n)
+    g = np.broadcast_to(np.asarray(ngoi, dtype=float), (count, n))
+    usable = np.all(g > 0, axis=1)
+    capacity = np.where(g > 0, g, 1.0) * area * MBAR_MM2_TO_N                  # (S, n)
+    k_count = len(wrenches)
+    loads = np.empty((k_count, count, n))
+    tilted = np.zeros(count, dtype=bool)
+    for k, w in enumerate(wrenches):
+        first = safety_falling_off * np.array([-w.moment_nmm[1], w.moment_nmm[0]])
+        loads[k], unbalanced = _rigid_forces(safety_falling_off * float(w.force_n[2]), area, xy, None,
+                                             first_moment=first)
+        tilted |= unbalanced > 0
+    floor = np.maximum(0.0, (loads / capacity[None]).max(axis=2))                # (K, S)
+    in_plane = safety_sliding * np.array([w.force_n[:2] for w in wrenches], dtype=float)      # (K, 2)
+    torsion = safety_sliding * np.array([w.moment_nmm[2] for w in wrenches], dtype=float)     # (K,)
+    bound = np.array([[_lower_bound_mbar(capacity[s], loads[k, s], floor[k, s], in_plane[k], friction_coefficient)
+                       for s in range(count)] for k in range(k_count)])             # (K, S)
+    for s in range(count):
+        if usable[s] and not tilted[s] and any(_twist_residual(xy[s], in_plane[k], torsion[k]) > 0
+                                               for k in range(k_count)):
+            tilted[s] = True
+    best = np.full(count, -np.inf)
+    solved = np.zeros((k_count, count), dtype=bool)
+    active = usable & ~tilted
+    no_friction = (in_plane == 0.0).all(axis=1) & (torsion == 0.0)                   # (K,) T = 0: Δp = floor
+    while True:
+        open_ = active[None, :] & ~solved & (bound > best[None, :] * (1.0 + 1e-9))
+        layouts = np.flatnonzero(open_.any(axis=0))
+        if layouts.size == 0:
+            break
+        pick = np.argmax(np.where(open_[:, layouts], bound[:, layouts], -np.inf), axis=0)   # load per layout
+        solved[pick, layouts] = True
+        direct = no_friction[pick]
+        values = np.empty(layouts.size)
+        values[direct] = floor[pick[direct], layouts[direct]]
+        lp = ~direct
+        if lp.any():
+            ks, ss = pick[lp], layouts[lp]
+            answer = _block_lp(xy[ss], capacity[ss], loads[ks, ss], floor[ks, ss], in_plane[ks], torsion[ks],
+                               friction_coefficient)
+            if answer is None:          # one at a time, so a layout HiGHS cannot solve is that one's inf
+                answer = np.array([np.inf if (r := _friction_lp(xy[s], capacity[s], loads[k, s], floor[k, s],
+                                                                 in_plane[k], torsion[k], friction_coefficient))
+                                   is None else r[0] for k, s in zip(ks, ss)])
+            values[lp] = answer
+        best[layouts] = np.maximum(best[layouts], values)
+    return np.where(active, best, np.inf)
 
 
 # --------------------------------------------------------------------------------------------

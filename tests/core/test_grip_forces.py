@@ -269,3 +269,21 @@ def test_tangent_basis_rule():
     t1, t2 = G.tangent_basis([-1.0, 0.0, 0.0])       # least aligned: y (first of y, z) → t1 = y × n = z
     assert_allclose(t1, [0, 0, 1])
     assert_allclose(t2, [0, 1, 0])
+
+
+def test_many_layouts_at_once_agree_with_one_at_a_time():
+    rng = np.random.default_rng(11)
+    base = np.array([[60.0, 40.0], [-60.0, 40.0], [-60.0, -40.0], [60.0, -40.0], [0.0, 0.0]])
+    layouts = base[None] + rng.normal(0.0, 3.0, (12, 5, 2))
+    ngoi = rng.uniform(0.7, 1.0, (12, 5))
+    ngoi[3, 2] = 0.0                                   # a cup off the graspable surface: holds nothing
+    wrenches = G.lateral_wrenches(6.0, [0, 0, 3.0], [0, 0, -G0], [5.0, 0.0, -60.0], 9.0)
+    out = G.layouts_required_vacuum_mbar(layouts, 1200.0, ngoi, wrenches, safety_falling_off=1.5,
+                                         safety_sliding=2.0, friction_coefficient=0.5)
+    for s in range(12):
+        if s == 3:
+            assert math.isinf(out[s])
+            continue
+        _, one = G.cup_holding_worst(layouts[s], 1200.0, ngoi[s], wrenches, safety_falling_off=1.5,
+                                     safety_sliding=2.0, friction_coefficient=0.5)
+        assert out[s] == pytest.approx(one.required_vacuum_mbar, rel=1e-7)
