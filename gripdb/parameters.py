@@ -152,6 +152,31 @@ PROCESS_TIME_DEFAULT = 2.0
 Coordinate = Annotated[float, Field(ge=-1e5, le=1e5)]
 PositionMm = Annotated[list[Coordinate], Field(min_length=2, max_length=3)]
 AirSpecificEnergy = Annotated[float, Field(ge=0.0, le=10.0, description="e_air, kWh per normal m³")]
+
+# Loads as vectors in the grip frame (docs/model.md §11). Bounds as the scalar form's: an
+# acceleration component within ±1000 m/s² (100 g), gravity within ±100 m/s² per component.
+AccelerationVectorM_S2 = Annotated[list[Annotated[float, Field(ge=-1000.0, le=1000.0)]],
+                                   Field(min_length=3, max_length=3, description="[a_x, a_y, a_z] in the grip "
+                                                                                  "frame, m/s²")]
+GravityVectorM_S2 = Annotated[list[Annotated[float, Field(ge=-100.0, le=100.0)]],
+                              Field(min_length=3, max_length=3, description="[g_x, g_y, g_z] in the grip frame, "
+                                                                             "m/s² (default [0, 0, -9.81])")]
+LateralAccelerationM_S2 = Annotated[float, Field(ge=0.0, le=1000.0, description=(
+    "any in-plane acceleration up to this, m/s²: the worst of the 16 directions 2πk/16 (docs/model.md §11)"))]
+SafetyFactor = Annotated[float, Field(ge=1.0, le=100.0)]
+#: μ of a cup or a jaw on the part: ≥ 0.01, below any real pair (lubricated steel ≈ 0.05), which keeps
+#: F/μ and its moments far from overflowing.
+FrictionCoefficient = Annotated[float, Field(ge=0.01, le=5.0, description="μ")]
+#: Angle between a jaw's gripping plane and the gripping direction's normal (seed 000 Eq. 2; 0 = parallel).
+JawAngleDeg = Annotated[float, Field(ge=0.0, lt=90.0, description="α, 0° = parallel jaws")]
+#: Cups the open holding-force calculator solves by docs/model.md §11's LP when a load lies in the
+#: grip plane (≈ 20 ms for 100 cups and 16 directions; 1000 cups take 1.6 s). Loads normal to the
+#: plane need no LP and keep MAX_CUPS.
+MAX_SECTION_11_CUPS = 100
+#: Contacts of one grasp: fingers or jaw contact points (a grasp matrix of 6 × 16·m columns).
+MAX_CONTACTS = 64
+DirectionVector = Annotated[list[Annotated[float, Field(ge=-1e3, le=1e3)]],
+                            Field(min_length=3, max_length=3, description="a direction; normalised, not zero")]
 AIR_SPECIFIC_ENERGY_DEFAULT = DEFAULT_AIR_SPECIFIC_ENERGY_KWH_PER_M3
 
 

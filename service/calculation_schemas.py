@@ -7,6 +7,7 @@ times in s, forces in N, lengths in mm.
 
 from __future__ import annotations
 
+from enum import StrEnum
 from typing import Literal
 
 from pydantic import Field
@@ -93,22 +94,88 @@ class AirConsumptionResponse(Output):
 class CupLoad(Output):
     area_mm2: float
     ngoi: float
-    force_n: float = Field(description="normal load on this cup (negative: pressed, not pulled)")
-    required_vacuum_mbar: float = Field(description="vacuum at which this cup just holds its share")
+    force_n: float = Field(description="normal load on this cup, s_i (negative: pressed, not pulled); as normal_load_n")
+    required_vacuum_mbar: float = Field(description="vacuum at which this cup's seal just stays pressed, s_i/(nGOI·A)")
     pushed: bool
+    normal_load_n: float = Field(description="s_i: this cup's rigid share of S1·(F_z, M_x, M_y), docs/model.md §11")
+    pressing_force_n: float | None = Field(
+        description="N_i = V_i − s_i at the required vacuum (null: sum rule, or no vacuum holds)")
+    friction_force_n: list[float] | None = Field(
+        description="[T_x, T_y] under this cup's seal at the required vacuum, N (null: sum rule, or no vacuum holds)")
+
+
+class HoldingModel(StrEnum):
+    """Which rule gave Δp_req: ``section_11`` (docs/model.md §11: falling off and slipping per cup)
+    or ``section_1`` (§1's sum rule, or the rigid rule of results computed before §11)."""
+
+    SECTION_1 = "section_1"
+    SECTION_11 = "section_11"
+
+
+class BindingCondition(StrEnum):
+    """What sets Δp_req (docs/model.md §11): a cup's seal lifting (``falling_off``), friction under
+    the seals (``slipping``), or nothing pulls the part off (``nothing_to_hold``)."""
+
+    FALLING_OFF = "falling_off"
+    SLIPPING = "slipping"
+    NOTHING_TO_HOLD = "nothing_to_hold"
 
 
 class HoldingForceResponse(Output):
-    resultant_force_n: float = Field(description="F_res = m·|g + a|")
-    required_force_n: float
-    load_model: Literal["load_case_I", "load_case_II", "load_case_III", "equation_1"]
+    resultant_force_n: float = Field(description="F_res = m·|g + a| (the largest of a lateral search)")
+    required_force_n: float = Field(description="F_req of §1: the load case's, Eq. 1's, or for vectors "
+                                                "S1·|F_z| + S2·|F_xy|/μ (what the sum rule shares)")
+    load_model: Literal["load_case_I", "load_case_II", "load_case_III", "equation_1", "vectors"]
     distribution: Distribution
-    required_vacuum_mbar: float = Field(description="Δp_req = max over cups")
+    holding_model: HoldingModel = Field(
+        description="section_11 (every cup's position: falling off and slipping) or section_1 (the sum rule)")
+    required_vacuum_mbar: float = Field(
+        description="Δp_req: the least vacuum that holds (where nothing holds: the falling-off vacuum of the moment "
+                    "the layout can carry, with holdable false)")
+    vacuum_force_n: float = Field(description="Σ nGOI·A·Δp_req: the suction force of all cups at Δp_req")
+    falling_off_vacuum_mbar: float | None = Field(
+        description="the least vacuum at which every seal stays pressed (§1's rigid Δp_req with S1); section_11")
+    binding: BindingCondition | None = Field(
+        description="what sets Δp_req: falling_off (binding_cup lifts first), slipping, nothing_to_hold; null: sum "
+                    "rule, or no vacuum holds")
+    binding_cup: int | None
+    worst_direction_deg: float | None = Field(
+        description="with lateral_acceleration_m_s2: the direction (of 2πk/16 from the grip frame's x axis) that "
+                    "needs the most vacuum")
+    infeasible: str | None = Field(description="why no vacuum holds the load (null when one does)")
+    safety_falling_off: float = Field(description="S1 used")
+    safety_sliding: float = Field(description="S2 used")
+    friction_coefficient: float = Field(description="μ used")
     governing_cup: int
     unbalanced_moment_nmm: float = Field(description="moment the cup layout cannot react (collinear/single cups)")
-    holdable: bool = Field(description="Δp_req below ambient and nothing left unbalanced")
+    holdable: bool = Field(description="Δp_req below ambient and some vacuum holds")
     warnings: list[str]
     cups: list[CupLoad]
+
+
+class JawForceResponse(Output):
+    resultant_force_n: float = Field(description="F_res = m·|g + a|")
+    gripping_force_n: float | None = Field(description="F_G of seed 000 Eq. 2 (null: friction cannot hold)")
+    friction_margin: float = Field(description="μ cos α − sin α: ≤ 0 means no grip by friction")
+    holdable: bool
+    reason: str | None
+
+
+class ContactForce(Output):
+    force_n: list[float] | None = Field(description="[f_x, f_y, f_z] on the part at this contact, N")
+    normal_force_n: float | None = Field(description="its normal component: the gripping force F_G")
+    tangential_force_n: float | None = Field(description="|t_i|, the friction it carries, N")
+    friction_utilisation: float | None = Field(description="t_i over its friction polygon's limit μ·F_G (1: at it)")
+
+
+class ContactForcesResponse(Output):
+    gripping_force_n: float | None = Field(description="the least F_G that holds (null: none holds)")
+    holdable: bool
+    reason: str | None
+    binding_contact: int | None = Field(description="the contact whose friction is used most (null: none)")
+    load_force_n: list[float] = Field(description="F_c = m·(a − g), before the safety factor")
+    load_moment_nmm: list[float] = Field(description="M_c = c × F_c about the grip frame's origin")
+    contacts: list[ContactForce]
 
 
 # --------------------------------------------------------------------------------------------

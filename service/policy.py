@@ -95,6 +95,9 @@ POLICY: dict[tuple[str, str], RoutePolicy] = {
     ("POST", "/v1/calculations/air-consumption"): OPEN,
     ("POST", "/v1/calculations/holding-force"): OPEN,
     ("POST", "/v1/calculations/grid"): COMPUTE,
+    # linear programmes (docs/model.md §11): a key, as other computations
+    ("POST", "/v1/calculations/jaw-force"): COMPUTE,
+    ("POST", "/v1/calculations/contact-forces"): COMPUTE,
     ("GET", "/v1/parts"): OPEN,
     ("POST", "/v1/parts"): WRITE,
     ("GET", "/v1/parts/{part_id}"): OPEN,

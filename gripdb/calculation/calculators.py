@@ -26,18 +26,19 @@ from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requi
                                       cycle_at, ejector_from_values, evaluate, finite, hose_point, operation_of,
                                       per_year, savings_per_year_of, name_cup_fields, percent, reference_task,
                                       requirement, switching)
-from gripdb.calculation.requests import (AirConsumptionRequest, CupSpec, GridConfiguration, GridPressureRange,
-                                         GridRequest, HoldingForceRequest, InlineEjector)
+from gripdb.calculation.requests import (AirConsumptionRequest, ContactForcesRequest, CupSpec, GridConfiguration,
+                                         GridPressureRange, GridRequest, HoldingForceRequest, InlineEjector,
+                                         JawForceRequest)
 from gripdb.core.pneumatics.curve import EjectorCurve
 from gripdb.core.operation import Operation
 from gripdb.core.pneumatics import hoses as hose_model
 from gripdb.core.pneumatics.hoses import Hoses
 from gripdb.catalog.schemas import suction_area_mm2
-from gripdb.core import holding, pneumatics, volume
+from gripdb.core import grip_forces, holding, pneumatics, volume
 from gripdb.core.pneumatics import CycleGrid
 from gripdb.errors import InvalidInput, invalid
 from gripdb.models.data import Gripper
-from gripdb.parameters import LEAK_REFERENCE_VOLUME_DEFAULT, MAX_AXIS_POINTS
+from gripdb.parameters import LEAK_REFERENCE_VOLUME_DEFAULT, MAX_AXIS_POINTS, MAX_SECTION_11_CUPS
 from gripdb.repositories import data as repo
 
 #: Bound of one grid request (all configurations incl. the reference × targets × minima).
@@ -246,8 +247,18 @@ def _cup_table(tables: _Tables, cups: list[CupSpec]) -> tuple[np.ndarray, np.nda
     return np.array(areas), np.array(ngois)
 
 
+def _center_of_mass_3d(center_of_mass_mm: list[float] | None) -> tuple[float, float, float]:
+    """(3,) the request's centre of mass, mm, z = 0 (in the grip plane) where only (x, y) was given."""
+    c = [0.0, 0.0, 0.0]
+    for i, v in enumerate(center_of_mass_mm or []):
+        c[i] = float(v)
+    return c[0], c[1], c[2]
+
+
 def holding_force(body: HoldingForceRequest, session: Session) -> dict[str, Any]:
-    """Required force, its share per cup and the required vacuum (docs/model.md §1)."""
+    """Required force, its share per cup and the required vacuum: docs/model.md §11 with every
+    cup's position (falling off and slipping, the worst direction of a lateral acceleration), §1's
+    sum rule without positions."""
     force, resultant, load_model = loads.required_force_n(body, body.mass_kg)
     areas, ngois = _cup_table(_Tables(session), body.cups)
     given = [c.position_mm is not None for c in body.cups]
@@ -266,16 +277,27 @@ def holding_force(body: HoldingForceRequest, session: Session) -> dict[str, Any]
     config = Configuration(areas_mm2=areas, ngoi=ngois, positions_mm=placed_xy if distribution == "rigid" else None,
                            dead_volume_cm3=math.nan, system_leak_rate_mbar_s=math.nan)
     load_point = (0.0, 0.0) if body.center_of_mass_mm is None else tuple(body.center_of_mass_mm[:2])
-    task = HoldingTask(mode="load", required_force_n=force, distribution=distribution, load_point_mm=load_point)
+    reading = loads.read_load(body, body.mass_kg)
+    if distribution == "rigid" and reading.in_plane and len(body.cups) > MAX_SECTION_11_CUPS:
+        raise invalid("cups", f"{len(body.cups)} cups under an in-plane load: falling off and slipping are solved for "
+                              f"at most {MAX_SECTION_11_CUPS} cups here (docs/model.md §11); give distribution 'sum' "
+                              "for one force through 1/μ", value=len(body.cups), limit={"le": MAX_SECTION_11_CUPS})
+    task = HoldingTask(mode="load", required_force_n=force, distribution=distribution, load_point_mm=load_point,
+                       load=reading, center_of_mass_mm=_center_of_mass_3d(body.center_of_mass_mm))
     try:
-        share = requirement(config, task).share
+        need = requirement(config, task)
     except InvalidInput as exc:
         raise name_cup_fields(exc) from None
+    share, answer = need.share, need.holding
 
     warnings = []
     if distribution == "sum" and body.center_of_mass_mm is not None:
         warnings.append("center_of_mass_mm is not used by the sum distribution (every cup carries the load in "
                         "proportion to nGOI·A): give every cup a position for the rigid distribution")
+    if distribution == "sum" and reading.in_plane:
+        warnings.append("without the cups' positions the in-plane load is folded into one force through 1/μ "
+                        "(Eq. 1); give every cup a position to check falling off and slipping per cup "
+                        "(docs/model.md §11)")
     if share.pushed.any():
         warnings.append(f"cups {np.flatnonzero(share.pushed).tolist()} are pressed onto the part, not pulled: "
                         "the load point lies outside their support")
@@ -283,19 +305,95 @@ def holding_force(body: HoldingForceRequest, session: Session) -> dict[str, Any]
     if share.tilts:
         warnings.append(f"{unbalanced:.4g} N·mm of the load moment cannot be carried by the cups' normal forces "
                         "(collinear or single cups with the load point off their line): the part would tilt")
+    elif answer is not None and answer.infeasible is not None:
+        warnings.append(answer.infeasible)
     if share.required_vacuum_mbar >= body.ambient_mbar:
         warnings.append(f"the required vacuum {share.required_vacuum_mbar:.1f} mbar is not below ambient "
                         f"{body.ambient_mbar} mbar: these cups cannot hold the part")
-    cups = [{"area_mm2": finite("area_mm2", a), "ngoi": float(g), "force_n": finite("force_n", f),
-             "required_vacuum_mbar": finite("required_vacuum_mbar", v), "pushed": bool(p)}
-            for a, g, f, v, p in zip(areas, ngois, share.cup_forces_n, share.cup_required_vacuum_mbar, share.pushed)]
+    held = answer is not None and answer.infeasible is None
+    cups = []
+    for i, (a, g, f, v, p) in enumerate(zip(areas, ngois, share.cup_forces_n, share.cup_required_vacuum_mbar,
+                                            share.pushed)):
+        cup = {"area_mm2": finite("area_mm2", a), "ngoi": float(g), "force_n": finite("force_n", f),
+               "required_vacuum_mbar": finite("required_vacuum_mbar", v), "pushed": bool(p),
+               "normal_load_n": finite("normal_load_n", f), "pressing_force_n": None, "friction_force_n": None}
+        if held:
+            assert answer is not None
+            cup["pressing_force_n"] = finite("pressing_force_n", answer.pressing_force_n[i])
+            cup["friction_force_n"] = [finite("friction_force_n", t) for t in answer.friction_force_n[i]]
+        cups.append(cup)
+    vacuum_force = float(np.sum(ngois * areas)) * share.required_vacuum_mbar * holding.MBAR_MM2_TO_N
     return {"resultant_force_n": finite("resultant_force_n", resultant),
             "required_force_n": finite("required_force_n", force), "load_model": load_model,
             "distribution": distribution,
             "required_vacuum_mbar": finite("required_vacuum_mbar", share.required_vacuum_mbar),
+            "vacuum_force_n": finite("vacuum_force_n", vacuum_force),
             "governing_cup": share.governing_cup, "unbalanced_moment_nmm": unbalanced,
-            "holdable": bool(share.required_vacuum_mbar < body.ambient_mbar and not share.tilts),
-            "warnings": warnings, "cups": cups}
+            "holdable": bool(share.required_vacuum_mbar < body.ambient_mbar and not need.tilts),
+            "safety_falling_off": reading.safety_falling_off, "safety_sliding": reading.safety_sliding,
+            "friction_coefficient": reading.friction_coefficient,
+            **need.describe_holding(), "warnings": warnings, "cups": cups}
+
+
+# --------------------------------------------------------------------------------------------
+# Jaws and contacts
+# --------------------------------------------------------------------------------------------
+
+def jaw_force(body: JawForceRequest) -> dict[str, Any]:
+    """Seed 000 Eq. 2 (docs/model.md §11): the gripping force of two jaws, or why none holds."""
+    resultant = body.mass_kg * abs(body.gravity_m_s2 + body.acceleration_m_s2)
+    if not resultant > 0.0:
+        raise invalid("acceleration_m_s2", "the acceleration cancels gravity: there is no load to hold",
+                      value=body.acceleration_m_s2, problem="g + a = 0")
+    force = grip_forces.jaw_gripping_force_n(resultant, safety_factor=body.safety_factor,
+                                             friction_coefficient=body.friction_coefficient,
+                                             jaw_angle_deg=body.jaw_angle_deg)
+    alpha = math.radians(body.jaw_angle_deg)
+    margin = body.friction_coefficient * math.cos(alpha) - math.sin(alpha)
+    holdable = math.isfinite(force)
+    return {"resultant_force_n": finite("resultant_force_n", resultant),
+            "gripping_force_n": finite("gripping_force_n", force) if holdable else None,
+            "friction_margin": margin, "holdable": holdable,
+            "reason": None if holdable else (
+                f"μ·cos α = {body.friction_coefficient * math.cos(alpha):.4g} is not above sin α = "
+                f"{math.sin(alpha):.4g}: the jaws' faces are too steep for this friction, the part slides out "
+                "however hard they press")}
+
+
+def contact_forces(body: ContactForcesRequest) -> dict[str, Any]:
+    """The least gripping force of one drive holding the load through the contacts (docs/model.md
+    §11, seed 003), every contact's force and which binds."""
+    points = np.array([_center_of_mass_3d(c.position_mm) for c in body.contacts])
+    normals = np.array([c.normal for c in body.contacts], dtype=float)
+    for i, n in enumerate(normals):
+        if not np.linalg.norm(n) > 1e-9:
+            raise invalid(f"contacts.{i}.normal", "a contact normal must not be zero", value=n.tolist(),
+                          problem="zero vector")
+    wrench = grip_forces.load_wrench(body.mass_kg, body.acceleration_vector_m_s2, body.gravity_vector_m_s2,
+                                     _center_of_mass_3d(body.center_of_mass_mm))
+    if not np.any(wrench.force_n != 0.0):
+        raise invalid("acceleration_vector_m_s2", "the acceleration equals gravity: there is no load to hold",
+                      value=body.acceleration_vector_m_s2, problem="a − g = 0")
+    answer = grip_forces.contact_forces(points, normals, [c.friction_coefficient for c in body.contacts], wrench,
+                                        safety_factor=body.safety_factor)
+    holdable = answer.infeasible is None
+    unit = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    contacts = []
+    for i in range(len(body.contacts)):
+        if not holdable:
+            contacts.append({"force_n": None, "normal_force_n": None, "tangential_force_n": None,
+                             "friction_utilisation": None})
+            continue
+        f = answer.contact_force_n[i]
+        tangential = f - answer.gripping_force_n * unit[i]
+        contacts.append({"force_n": [finite("force_n", v) for v in f],
+                         "normal_force_n": finite("normal_force_n", answer.gripping_force_n),
+                         "tangential_force_n": finite("tangential_force_n", float(np.linalg.norm(tangential))),
+                         "friction_utilisation": finite("friction_utilisation", answer.friction_utilisation[i])})
+    return {"gripping_force_n": finite("gripping_force_n", answer.gripping_force_n) if holdable else None,
+            "holdable": holdable, "reason": answer.infeasible, "binding_contact": answer.binding_contact,
+            "load_force_n": [float(v) for v in wrench.force_n], "load_moment_nmm": [float(v) for v in wrench.moment_nmm],
+            "contacts": contacts}
 
 
 # --------------------------------------------------------------------------------------------

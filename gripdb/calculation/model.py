@@ -25,7 +25,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from gripdb.core import holding, pneumatics
+from gripdb.calculation.loads import LoadReading
+from gripdb.core import grip_forces, holding, pneumatics
+from gripdb.core.grip_forces import CupHolding
 from gripdb.core.holding import LoadShare
 from gripdb.core.pneumatics import CycleGrid, GridChoice
 from gripdb.core.operation import AnnualFigures, Operation, annual_figures, savings_per_year
@@ -136,6 +138,9 @@ class HoldingTask:
     reference_target_mbar : Δp_ref (reference mode), else None
     distribution : the caller's choice, or None for :func:`default_distribution`'s
     load_point_mm : (2,) the centre of mass projected into the grip plane, mm
+    load : the load read for docs/model.md §11 (load mode); with the rigid distribution the
+           requirement is then §11's (falling off and slipping), else §1's rigid rule on F_req
+    center_of_mass_mm : (3,) where the load acts, its z = −h below the grip plane, mm
     """
 
     mode: Mode
@@ -144,6 +149,8 @@ class HoldingTask:
     reference_target_mbar: float | None = None
     distribution: Distribution | None = None
     load_point_mm: tuple[float, float] = (0.0, 0.0)
+    load: LoadReading | None = None
+    center_of_mass_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -159,10 +166,26 @@ class Requirement:
     oversizing_factor: float | None
     required_minimum_mbar: float
     robust_minimum_mbar: float | None = None
+    holding: CupHolding | None = None
+    direction_deg: float | None = None
 
     @property
     def tilts(self) -> bool:
-        return self.share.tilts
+        """No vacuum holds the nominal layout: it tilts (§1) or, by §11, turns or tilts."""
+        return self.share.tilts or (self.holding is not None and self.holding.infeasible is not None)
+
+    def describe_holding(self) -> dict[str, Any]:
+        """What binds (docs/model.md §11) as the answers show it: ``binding`` (falling_off,
+        slipping, nothing_to_hold; None where nothing holds or the rule is §1's), ``binding_cup``,
+        ``worst_direction_deg`` (where a lateral direction was searched) and ``holding_model``."""
+        answer = self.holding
+        if answer is None:
+            return {"holding_model": "section_1", "binding": None, "binding_cup": None, "worst_direction_deg": None,
+                    "falling_off_vacuum_mbar": None, "infeasible": None}
+        return {"holding_model": "section_11", "binding": answer.binding, "binding_cup": answer.binding_cup,
+                "worst_direction_deg": self.direction_deg,
+                "falling_off_vacuum_mbar": finite_or_none(answer.falling_off_vacuum_mbar),
+                "infeasible": answer.infeasible}
 
     @property
     def grid_minimum_mbar(self) -> float:
@@ -209,6 +232,8 @@ def requirement(config: Configuration, task: HoldingTask) -> Requirement:
     distribution = default_distribution(task.mode, task.distribution, config.positions_mm is not None)
     if distribution == "rigid" and config.positions_mm is None:
         raise invalid("positions_mm", "the rigid distribution needs the cup positions", problem="missing")
+    if task.mode == "load" and distribution == "rigid" and task.load is not None:
+        return section_11_requirement(config, task, task.load)
     share = holding.load_share(task.required_force_n, config.areas_mm2, config.ngoi, distribution=distribution,
                                positions_mm=config.positions_mm if distribution == "rigid" else None,
                                load_point_mm=task.load_point_mm)
@@ -220,6 +245,35 @@ def requirement(config: Configuration, task: HoldingTask) -> Requirement:
             required = float(holding.reference_required_vacuum_mbar(task.reference_target_mbar, k))
     return Requirement(share=share, distribution=distribution, oversizing_factor=k,
                        required_minimum_mbar=float(required))
+
+
+def section_11_requirement(config: Configuration, task: HoldingTask, load: LoadReading) -> Requirement:
+    """Δp_req by docs/model.md §11: the least vacuum at which every seal stays pressed and friction
+    carries the in-plane load and torsion, for the worst of the load's directions. Its share is
+    §1's form of the normal loads s_i (what ``pushed``, ``unbalanced_moment_nmm`` and the per-cup
+    falling-off vacuum report); where no vacuum holds, ``tilts`` and Δp_req is the falling-off
+    vacuum of what the layout can carry, as §1 reports a tilting layout's."""
+    assert config.positions_mm is not None
+    wrenches = load.wrenches(task.center_of_mass_mm)
+    k, answer = grip_forces.cup_holding_worst(
+        config.positions_mm, config.areas_mm2, config.ngoi, wrenches, safety_falling_off=load.safety_falling_off,
+        safety_sliding=load.safety_sliding, friction_coefficient=load.friction_coefficient)
+    capacity = config.ngoi * config.areas_mm2 * holding.MBAR_MM2_TO_N
+    per_cup = answer.normal_load_n / capacity
+    total = float(np.abs(answer.normal_load_n).sum())
+    governing = answer.binding_cup if answer.binding_cup is not None else int(np.argmax(per_cup))
+    required = answer.required_vacuum_mbar if answer.infeasible is None else answer.falling_off_vacuum_mbar
+    share = LoadShare(cup_forces_n=answer.normal_load_n, cup_required_vacuum_mbar=per_cup,
+                      required_vacuum_mbar=float(required), governing_cup=governing,
+                      pushed=answer.normal_load_n < -1e-9 * total, unbalanced_moment_nmm=answer.unbalanced_moment_nmm,
+                      distribution="rigid")
+    k_reference = None
+    if task.reference is not None:
+        k_reference = holding.oversizing_factor(config.ngoi, config.areas_mm2, task.reference.ngoi,
+                                                task.reference.areas_mm2)
+    return Requirement(share=share, distribution="rigid", oversizing_factor=k_reference,
+                       required_minimum_mbar=float(required), holding=answer,
+                       direction_deg=None if load.directions_deg is None else load.directions_deg[k])
 
 
 def evaluate(rows: Sequence[tuple[Configuration, Ejector, Requirement]], *, target_mbar: np.ndarray,

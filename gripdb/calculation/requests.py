@@ -14,7 +14,11 @@ from typing import Annotated
 
 from pydantic import Field
 
-from gripdb.calculation.loads import CalculatorLoad
+from gripdb.calculation.loads import DEFAULT_GRAVITY_VECTOR_M_S2, CalculatorLoad
+from gripdb.core.holding import (DEFAULT_ACCELERATION_M_S2, DEFAULT_FRICTION_COEFFICIENT, DEFAULT_SAFETY_FACTOR,
+                                 STANDARD_GRAVITY_M_S2)
+from gripdb.parameters import (MAX_CONTACTS, AccelerationVectorM_S2, DirectionVector, FrictionCoefficient,
+                               GravityVectorM_S2, JawAngleDeg, MassKg, SafetyFactor)
 from gripdb.parameters import (AMBIENT_DEFAULT, Hose, OperationSpec, DISTRIBUTOR_VOLUME_DEFAULT, EVACUATION_FACTOR_DEFAULT,
                                EXTRA_HOSE_LENGTH_DEFAULT, FITTING_VOLUME_DEFAULT, HOSE_INNER_DIAMETER_DEFAULT,
                                LEAK_REFERENCE_VOLUME_DEFAULT, MAX_CUPS, AirSpecificEnergy, AmbientMbar, CupDiameterMm,
@@ -96,9 +100,14 @@ class CupSpec(StrictInput):
 
 
 class HoldingForceRequest(CalculatorLoad):
+    """What must be held and by which cups. With every cup's position the answer is docs/model.md
+    §11's (falling off and slipping per cup, the worst direction of ``lateral_acceleration_m_s2``);
+    without positions §1's sum rule on F_req."""
+
     cups: list[CupSpec] = Field(min_length=1, max_length=MAX_CUPS)
     center_of_mass_mm: PositionMm | None = Field(
-        None, description="load point (projected into the grip plane); default the origin of the positions")
+        None, description="where the load acts, in the frame of the positions; its z is the depth below the grip "
+                          "plane (negative into the part), default 0; default the origin")
     distribution: Distribution | Omitted = Field(
         None, description="rigid (needs every position) or sum; default rigid when all positions are given")
     ambient_mbar: AmbientMbar = AMBIENT_DEFAULT
@@ -168,3 +177,37 @@ class GridRequest(InlineEjector):
     air_specific_energy_kwh_per_m3: AirSpecificEnergy | None = None
     operation: OperationSpec | None = Field(None, description="how the gripper runs over a year: the best "
                                                               "cells then carry per_year (docs/model.md §10)")
+
+
+class JawForceRequest(StrictInput):
+    """Two jaws gripping by friction (seed 000 Eq. 2): ``F_G = S·F_res / (2(μ cos α − sin α))``,
+    F_res = m·|g + a| (a along gravity, as the load cases read it)."""
+
+    mass_kg: MassKg
+    acceleration_m_s2: float = Field(DEFAULT_ACCELERATION_M_S2, ge=-1000.0, le=1000.0,
+                                     description="along gravity; 25 m/s² = emergency stop (Seegräber)")
+    gravity_m_s2: float = Field(STANDARD_GRAVITY_M_S2, gt=0.0, le=100.0)
+    safety_factor: SafetyFactor = DEFAULT_SAFETY_FACTOR
+    friction_coefficient: FrictionCoefficient = DEFAULT_FRICTION_COEFFICIENT
+    jaw_angle_deg: JawAngleDeg = 0.0
+
+
+class ContactSpec(StrictInput):
+    """One contact of a finger or jaw: where, its inward normal (into the part), its friction."""
+
+    position_mm: PositionMm = Field(description="[x, y, z] in the grip frame (z 0 when only [x, y])")
+    normal: DirectionVector = Field(description="inward: the direction the finger presses the part")
+    friction_coefficient: FrictionCoefficient = DEFAULT_FRICTION_COEFFICIENT
+
+
+class ContactForcesRequest(StrictInput):
+    """The least gripping force F_G of one drive (every normal force equal to it) that holds the
+    load through these contacts (docs/model.md §11, seed 003's grasp matrix)."""
+
+    contacts: list[ContactSpec] = Field(min_length=1, max_length=MAX_CONTACTS)
+    mass_kg: MassKg
+    acceleration_vector_m_s2: AccelerationVectorM_S2 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    gravity_vector_m_s2: GravityVectorM_S2 = Field(default_factory=lambda: list(DEFAULT_GRAVITY_VECTOR_M_S2))
+    center_of_mass_mm: PositionMm | None = Field(None, description="where the load acts; default the origin")
+    safety_factor: SafetyFactor = Field(DEFAULT_SAFETY_FACTOR, description="S on the whole wrench")
+

@@ -111,7 +111,8 @@ class CupHolding:
 
     required_vacuum_mbar : least Δp that holds, mbar (inf: no vacuum holds, see ``infeasible``)
     falling_off_vacuum_mbar : the least Δp at which every seal stays pressed (§1's rigid Δp_req
-                              with S1), mbar; ≤ required_vacuum_mbar
+                              with S1), mbar; ≤ required_vacuum_mbar (where the layout tilts: that
+                              of the moment it can react, as §1 reports it)
     binding : ``falling_off`` (cup ``binding_cup`` is the first to lift), ``slipping`` (friction
               needs more than the seals' pressing), or ``nothing_to_hold`` (Δp = 0 holds); None
               when infeasible
@@ -247,7 +248,7 @@ def cup_holding(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.
     floor = max(0.0, float(per_cup[first]))
     nan_n, nan_t = np.full(n, np.nan), np.full((n, 2), np.nan)
     if unbalanced > 0:
-        return CupHolding(math.inf, math.inf, None, None, loads, nan_n, nan_t, unbalanced,
+        return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, unbalanced,
                           f"the cups cannot react {unbalanced:.4g} N·mm of the load's tilting moment (cups on a line "
                           "under a moment about that line, or one cup beside the centre of mass): the part tilts "
                           "at any vacuum", wrench)
@@ -280,7 +281,8 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     (``(index, answer)``; an infeasible load is the worst at once).
 
     Exact, with few LPs: each load's lower bound (falling off, and the polygons' summed support
-    along F_xy, :func:`_lower_bound_mbar`) orders them; loads are solved from the highest bound
+    along F_xy, :func:`_lower_bound_mbar`) orders them (a load no vacuum holds is returned at
+    once); loads are solved from the highest bound
     down until the worst answer so far is at least the next bound (ties within 1e-9 keep the
     first). For 16 directions of a lateral acceleration on a symmetric layout that is 1–3 LPs.
     """
@@ -288,8 +290,13 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     _safeties(safety_falling_off, safety_sliding, friction_coefficient)
     capacity = g * area * MBAR_MM2_TO_N
     bounds = []
-    for w in wrenches:
-        loads, _ = _normal_loads(xy, area, w, safety_falling_off)
+    for k, w in enumerate(wrenches):
+        loads, unbalanced = _normal_loads(xy, area, w, safety_falling_off)
+        if unbalanced > 0 or _twist_residual(xy, safety_sliding * np.asarray(w.force_n[:2]),
+                                             safety_sliding * float(w.moment_nmm[2])) > 0:
+            # no vacuum holds this one: it is the worst, whatever the others need
+            return k, cup_holding(xy, area, g, w, safety_falling_off=safety_falling_off,
+                                  safety_sliding=safety_sliding, friction_coefficient=friction_coefficient)
         floor = max(0.0, float((loads / capacity).max()))
         bounds.append(_lower_bound_mbar(capacity, loads, floor, safety_sliding * np.asarray(w.force_n[:2]),
                                         friction_coefficient))

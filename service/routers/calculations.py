@@ -7,9 +7,10 @@ from __future__ import annotations
 from fastapi import APIRouter, Response
 
 from gripdb.calculation import calculators
-from gripdb.calculation.requests import AirConsumptionRequest, GridRequest, HoldingForceRequest
-from service.calculation_schemas import (AirConsumptionResponse, GridCell, GridConfigurationResult, GridResponse,
-                                         HoldingForceResponse)
+from gripdb.calculation.requests import (AirConsumptionRequest, ContactForcesRequest, GridRequest, HoldingForceRequest,
+                                         JawForceRequest)
+from service.calculation_schemas import (AirConsumptionResponse, ContactForcesResponse, GridCell,
+                                         GridConfigurationResult, GridResponse, HoldingForceResponse, JawForceResponse)
 from service.deps import SessionDep
 from service.problems import problem_responses
 
@@ -25,9 +26,23 @@ def calculate_air_consumption(body: AirConsumptionRequest, session: SessionDep) 
 
 @router.post("/holding-force", operation_id="calculate_holding_force", response_model=HoldingForceResponse,
              responses=problem_responses(422),
-             summary="Required force, its distribution over the cups and the required vacuum (docs/model.md §1)")
+             summary="The required vacuum of a cup layout: falling off and slipping per cup (docs/model.md §11)")
 def calculate_holding_force(body: HoldingForceRequest, session: SessionDep) -> HoldingForceResponse:
     return HoldingForceResponse(**calculators.holding_force(body, session))
+
+
+@router.post("/jaw-force", operation_id="calculate_jaw_force", response_model=JawForceResponse,
+             responses=problem_responses(422),
+             summary="Gripping force of two jaws holding by friction (seed 000 Eq. 2, docs/model.md §11)")
+def calculate_jaw_force(body: JawForceRequest) -> JawForceResponse:
+    return JawForceResponse(**calculators.jaw_force(body))
+
+
+@router.post("/contact-forces", operation_id="calculate_contact_forces", response_model=ContactForcesResponse,
+             responses=problem_responses(422),
+             summary="Least gripping force and the contact forces of a grasp (grasp matrix, docs/model.md §11)")
+def calculate_contact_forces(body: ContactForcesRequest) -> ContactForcesResponse:
+    return ContactForcesResponse(**calculators.contact_forces(body))
 
 
 @router.post("/grid", operation_id="calculate_grid", response_model=GridResponse, responses=problem_responses(422),

@@ -263,6 +263,9 @@ def test_contacts_that_cannot_hold_say_so():
     w = G.load_wrench(1.0, [0, 0, 0], [0, 0, -G0], [0, 0, 0])
     answer = G.contact_forces([[30.0, 0, 0], [-30.0, 0, 0]], [[-1.0, 0, 0], [1.0, 0, 0]], 0.0, w, safety_factor=1.5)
     assert math.isinf(answer.gripping_force_n) and answer.infeasible
+    # nor one finger, whatever its friction
+    one = G.contact_forces([[-30.0, 0, 0]], [[1.0, 0, 0]], 0.8, w, safety_factor=1.5)
+    assert math.isinf(one.gripping_force_n) and one.infeasible
 
 
 def test_tangent_basis_rule():
