@@ -140,8 +140,8 @@ def _vector_safeties(load: HandlingLoad) -> tuple[float, float]:
     if load.safety_factor is not None:
         for name in ("safety_falling_off", "safety_sliding"):
             if getattr(load, name) is not None:
-                raise invalid(name, f"give safety_factor (S for both) or safety_falling_off + safety_sliding, "
-                                    f"not both", value=getattr(load, name))
+                raise invalid(name, "give safety_factor (S for both) or safety_falling_off + safety_sliding, "
+                                    "not both", value=getattr(load, name))
         return load.safety_factor, load.safety_factor
     return (DEFAULT_SAFETY_FALLING_OFF if load.safety_falling_off is None else load.safety_falling_off,
             DEFAULT_SAFETY_SLIDING if load.safety_sliding is None else load.safety_sliding)

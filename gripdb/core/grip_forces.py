@@ -349,7 +349,8 @@ def _block_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], lo
     result = linprog(cost, A_ub=ub, b_ub=(-mu * loads).ravel(), A_eq=eq, b_eq=b_eq, bounds=bounds, method="highs")
     if result.status != 0:
         return None
-    return np.maximum(result.x[offset], floor)
+    solved: npt.NDArray[np.float64] = np.maximum(np.asarray(result.x, dtype=float)[offset], floor)
+    return solved
 
 
 def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike,
