@@ -22,7 +22,7 @@ from __future__ import annotations
 from gripdb import __version__
 
 GEOMETRY_VERSION = "g2"
-MODEL_VERSION = "m2"
+MODEL_VERSION = "m3"
 
 
 def geometry_version() -> str:

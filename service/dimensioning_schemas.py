@@ -19,7 +19,7 @@ from pydantic import AfterValidator, Field
 
 from gripdb.jobs.schemas import DimensioningRequest
 from gripdb.models.jobs import JobStage, JobStatus
-from service.calculation_schemas import PerYear, Reason, SavingsPerYear
+from service.calculation_schemas import BindingCondition, HoldingModel, PerYear, Reason, SavingsPerYear
 from service.part_schemas import GeometryParameters, Placement
 from service.schemas import Document, Page, documented_as
 
@@ -91,10 +91,27 @@ class GridBestCell(Document):
 
 class HoldingRule(StrEnum):
     """How a perturbed layout is judged (docs/model.md §6.9): ``rigid``, by its own rigid-body
-    Δp_req; ``capacity``, by its Σ nGOI·A against the nominal layout's."""
+    Δp_req; ``capacity``, by its Σ nGOI·A against the nominal layout's; ``section_11``, by its own
+    falling-off and slipping LP (§11, a load in the grip plane)."""
 
     RIGID = "rigid"
     CAPACITY = "capacity"
+    SECTION_11 = "section_11"
+
+
+class HoldingOutcome(Document):
+    """What holds a configuration in load mode (docs/model.md §11): which condition sets Δp_req,
+    at which cup, for which direction of a lateral acceleration, and the depth of the centre of
+    mass below the grip plane it was computed with."""
+
+    holding_model: HoldingModel = Field(description="section_11 (falling off and slipping) or section_1 (sum rule)")
+    binding: BindingCondition | None = Field(description="falling_off, slipping or nothing_to_hold (null: the sum "
+                                                         "rule, or no vacuum holds)")
+    binding_cup: int | None = Field(description="the cup that lifts first (falling_off)")
+    worst_direction_deg: float | None = Field(description="the lateral direction that needs the most vacuum")
+    falling_off_vacuum_mbar: float | None = Field(description="the least vacuum at which every seal stays pressed")
+    infeasible: str | None = Field(description="why no vacuum holds the nominal layout")
+    center_of_mass_depth_mm: float | None = Field(description="h: the centre of mass below the grip plane, mm")
 
 
 class Robustness(Document):
@@ -151,6 +168,7 @@ class ConfigurationResult(Document):
     grid: ConfigurationGrid | None = None
     best_cell: GridBestCell | None = Field(None, description="null: no feasible cell")
     robustness: Robustness | None = Field(None, description="null: not sampled (robustness_samples = 0)")
+    holding: HoldingOutcome | None = Field(None, description="load mode: what binds (docs/model.md §11)")
 
 
 class ChosenConfiguration(Document):
@@ -185,6 +203,7 @@ class ChosenConfiguration(Document):
     savings_per_year: SavingsPerYear | None = Field(None, description="with operation: against the reference "
                                                                       "and continuous suction, §10")
     robustness: Robustness | None = None
+    holding: HoldingOutcome | None = Field(None, description="load mode: what binds (docs/model.md §11)")
 
 
 class Savings(Document):

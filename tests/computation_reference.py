@@ -101,6 +101,11 @@ def model_outputs() -> dict[str, Any]:
                                 "load": {"mass_kg": 4.0, "acceleration_m_s2": 10.0, "load_case": "I",
                                          "safety_factor": 2.0}},
                                EJECTORS, placed, None, mass_kg=4.0)
+    # a load in the grip plane (docs/model.md §11): load case II peels and slips, perturbed layouts by their LP
+    by_lateral_load = compute.assemble({**request, "reference": None,
+                                        "load": {"mass_kg": 4.0, "acceleration_m_s2": 10.0, "load_case": "II",
+                                                 "safety_factor": 2.0, "friction_coefficient": 0.6}},
+                                       EJECTORS, placed, None, mass_kg=4.0)
     # the hoses' resistance and two hose sizes (docs/model.md §9), with the year of §10
     with_hoses = compute.assemble({**request, "reference": None, "hose": _spec(3)["hose"],
                                    "hose_inner_diameters_mm": [4.0, 8.0],
@@ -129,6 +134,7 @@ def model_outputs() -> dict[str, Any]:
                           minimum_mbar=np.arange(100.0, 826.0, 25.0), process_time_s=4.0, ambient_mbar=1013.25,
                           evacuation_factor=1.3)
     return _plain({"reference_mode": _answer(by_reference), "load_mode": _answer(by_load),
+                   "lateral_load_mode": _answer(by_lateral_load),
                    "with_hoses": _answer(with_hoses) | {"per_year": with_hoses["best"]["per_year"]},
                    "explicit": {"required_minimum_mbar": need.required_minimum_mbar,
                                 "air_consumption_l": grid.air_consumption_l, "reason": grid.reason},
@@ -144,7 +150,7 @@ def _answer(result: dict[str, Any]) -> dict[str, Any]:
         grid = entry.get("grid") or {}
         configurations.append({key: entry.get(key) for key in (
             "cup_count", "ejector_id", "feasible", "oversizing_factor", "required_minimum_mbar", "dead_volume_cm3",
-            "system_leak_rate_mbar_s", "best_cell", "robustness")} | {
+            "system_leak_rate_mbar_s", "best_cell", "robustness", "holding")} | {
             "cups": [c["frame_xy_mm"] for c in entry["placement"]["cups"]],
             "air_consumption_l": grid.get("air_consumption_l"), "reason": grid.get("reason")})
     return {"best": result["best"], "reference": result["reference"], "savings": result["savings"],

@@ -646,8 +646,11 @@ def grid(body: GridRequest, session: Session) -> GridAnswer:
         assert body.load is not None
         with fields_under("load."):
             force, _, _ = loads.required_force_n(body.load, body.load.mass_kg)
+        with fields_under("load."):
+            reading = loads.read_load(body.load, body.load.mass_kg)
         task = HoldingTask(mode="load", required_force_n=force, distribution=body.distribution,
-                           load_point_mm=load_point)
+                           load_point_mm=load_point, load=reading,
+                           center_of_mass_mm=_center_of_mass_3d(body.center_of_mass_mm))
 
     requirements = []
     for row in rows:

@@ -471,8 +471,12 @@ def name_cup_fields(exc: InvalidInput) -> InvalidInput:
 _HOLD_SLACK = 1 - 1e-12
 
 
-def holding_rule(samples: dict[str, Any], rigid_force_n: float | None) -> Literal["rigid", "capacity"]:
-    """The rule a perturbed layout is judged by: that of the nominal Δp_req (docs/model.md §6.9)."""
+def holding_rule(samples: dict[str, Any], rigid_force_n: float | None
+                 ) -> Literal["rigid", "capacity", "section_11"]:
+    """The rule a perturbed layout is judged by: that of the nominal Δp_req (docs/model.md §6.9):
+    §11's own LP per layout where the load lies in the grip plane (``sample_section_11_mbar``)."""
+    if "sample_section_11_mbar" in samples:
+        return "section_11"
     return "rigid" if rigid_force_n is not None and "sample_rigid_mbar_per_n" in samples else "capacity"
 
 
@@ -481,6 +485,8 @@ def sample_required_minimum_mbar(samples: dict[str, Any], capacity_mm2: float, r
     """(K,) Δp_req of each perturbed layout (docs/model.md §6.9), mbar, by the rule that gave the
     nominal one (:func:`holding_rule`):
 
+    - docs/model.md §11 with a load in the grip plane: its own LP's Δp_req, precomputed as
+      ``sample_section_11_mbar`` (``inf`` stored as None);
     - rigid distribution (``rigid_force_n`` = F_req, N): its own rigid Δp_req,
       F_req · ``sample_rigid_mbar_per_n`` (``inf`` where it tilts, stored as None);
     - sum rule and reference mode (Δp_req ∝ 1/Σ nGOI·A): Δp_req · capacity / capacity_s, the
@@ -491,7 +497,10 @@ def sample_required_minimum_mbar(samples: dict[str, Any], capacity_mm2: float, r
     samples : the placement's ``robustness_samples``; capacity_mm2 : the nominal Σ nGOI·A, mm².
     """
     feasible = np.asarray(samples["sample_feasible"], dtype=bool)
-    if holding_rule(samples, rigid_force_n) == "rigid":
+    rule = holding_rule(samples, rigid_force_n)
+    if rule == "section_11":
+        required = np.array([np.inf if v is None else v for v in samples["sample_section_11_mbar"]], dtype=float)
+    elif rule == "rigid":
         per_n = np.array([np.inf if v is None else v for v in samples["sample_rigid_mbar_per_n"]], dtype=float)
         required = rigid_force_n * per_n
     else:

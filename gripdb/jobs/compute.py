@@ -23,7 +23,7 @@ from gripdb.calculation.model import (Configuration, Ejector, HoldingTask, Requi
                                       cycle_at, ejector_from_values, evaluate, hose_point, operation_of, per_year,
                                       percent, reference_task, requirement, robust_requirement, robustness,
                                       savings_per_year_of, switching)
-from gripdb.core import holding, pneumatics, volume
+from gripdb.core import grip_forces, holding, pneumatics, volume
 from gripdb.core.pneumatics import hoses as hose_model
 from gripdb.core.geometry import pipeline
 from gripdb.core.geometry.params import GeometryParams
@@ -108,8 +108,13 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
                       "feasible_share": robust.feasible_share,
                       "sample_feasible": lookup.is_feasible(captured["positions"]).all(axis=1).tolist(),
                       "sample_capacity_mm2": (captured["ngoi"] * area).sum(axis=-1).tolist(),
-                      "sample_rigid_mbar_per_n": [_f(v) for v in rigid_per_n]}
+                      "sample_rigid_mbar_per_n": [_f(v) for v in rigid_per_n],
+                      # the layouts themselves, for a load in the grip plane (§11: an LP per layout, once
+                      # the load is known); 0.1 µm is far below the placement tolerance
+                      "sample_positions_mm": np.round(captured["positions"], 4).tolist(),
+                      "sample_ngoi": np.asarray(captured["ngoi"], dtype=float).tolist()}
     result.update({
+        "center_of_mass_depth_mm": center_of_mass_depth_mm(geometry, cups_xy),
         "dead_volume_cm3": dead_volume,
         "system_leak_rate_mbar_s": leak,
         # what the dead volume and leak rate of another hose size are computed from (§2, §3, §9.3)
@@ -121,6 +126,15 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
         "robustness_samples": robustness,
     })
     return result
+
+
+def center_of_mass_depth_mm(geometry: pipeline.PartGeometry, cups_xy_mm: np.ndarray) -> float:
+    """h of docs/model.md §11: how far the part's centre of mass (the grip frame's origin) lies below
+    the grip plane, mm — the mean height of the surface under the cups in the grip frame (z towards
+    the gripper), so a lateral load peels by h·F_xy. The caller's centre of mass, when the part has
+    one, is the frame's origin and so counts here."""
+    points, _ = pipeline.to_original(geometry, cups_xy_mm)
+    return float(np.mean(geometry.frame.to_frame(points)[:, 2]))
 
 
 def placement_summary(geometry: pipeline.PartGeometry, placement: Any) -> dict[str, Any]:
@@ -151,9 +165,40 @@ def placement_summary(geometry: pipeline.PartGeometry, placement: Any) -> dict[s
 
 def required_force_n(load: dict[str, Any], mass_kg: float) -> float:
     """F_req of the job's ``load`` (docs/model.md §1), as the calculators compute it."""
+    return read_load(load, mass_kg).required_force_n
+
+
+def read_load(load: dict[str, Any], mass_kg: float) -> loads.LoadReading:
+    """The job's ``load`` read for docs/model.md §11, as the calculators read theirs."""
     from gripdb.jobs.schemas import LoadSpec
 
-    return loads.required_force_n(LoadSpec.model_validate(load), mass_kg)[0]
+    return loads.read_load(LoadSpec.model_validate(load), mass_kg)
+
+
+def configuration_task(task: HoldingTask, config: dict[str, Any]) -> HoldingTask:
+    """The job's task for one placed configuration: the load at the part's centre of mass, the
+    grip frame's origin, h below the configuration's grip plane (docs/model.md §11; h = 0 for a
+    placement stored before h was)."""
+    depth = float(config.get("center_of_mass_depth_mm") or 0.0)
+    return dataclasses.replace(task, center_of_mass_mm=(0.0, 0.0, -depth))
+
+
+def with_section_11_samples(samples: dict[str, Any] | None, config: dict[str, Any], task: HoldingTask,
+                            need: Requirement) -> dict[str, Any] | None:
+    """The placement's robustness samples with each perturbed layout's own §11 Δp_req
+    (``sample_section_11_mbar``), where the load lies in the grip plane so that §1's rigid rule
+    per newton no longer gives it (docs/model.md §6.9, §11). Unchanged otherwise, or when the
+    samples carry no layouts (stored before §11)."""
+    load = task.load
+    if (not samples or load is None or need.holding is None or not load.in_plane
+            or "sample_positions_mm" not in samples):
+        return samples
+    required = grip_forces.layouts_required_vacuum_mbar(
+        np.asarray(samples["sample_positions_mm"], dtype=float), float(config["area_mm2"]),
+        np.asarray(samples["sample_ngoi"], dtype=float), load.wrenches(task.center_of_mass_mm),
+        safety_falling_off=load.safety_falling_off, safety_sliding=load.safety_sliding,
+        friction_coefficient=load.friction_coefficient)
+    return samples | {"sample_section_11_mbar": [_f(v) for v in required]}
 
 
 def placed_configuration(config: dict[str, Any]) -> Configuration:
@@ -224,6 +269,11 @@ def hosed_configuration(config: dict[str, Any], request: dict[str, Any], inner_d
                                hose_inner_diameter_mm=inner_diameter_mm)
 
 
+def holding_outcome(need: Requirement, config: dict[str, Any]) -> dict[str, Any]:
+    """What binds for one configuration in load mode (docs/model.md §11), as the result shows it."""
+    return need.describe_holding() | {"center_of_mass_depth_mm": _f(config.get("center_of_mass_depth_mm"))}
+
+
 def _no_answer(mode: str, configurations: list[dict[str, Any]], warnings: list[str],
                force: float | None) -> dict[str, Any]:
     return {"mode": mode, "best": None, "configurations": configurations, "reference": None,
@@ -277,8 +327,9 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     if load:
         if mass_kg is None:
             raise invalid("load.mass_kg", "load mode needs load.mass_kg or the part's mass_kg", problem="missing")
-        task = HoldingTask(mode="load", required_force_n=required_force_n(load, mass_kg), reference=placed_reference,
-                           distribution=load.get("distribution"))
+        reading = read_load(load, mass_kg)
+        task = HoldingTask(mode="load", required_force_n=reading.required_force_n, reference=placed_reference,
+                           distribution=load.get("distribution"), load=reading)
     else:
         task = reference_task(placed_reference, ref_spec["target_mbar"])
 
@@ -291,6 +342,7 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     rigid_force = task.required_force_n if task.mode == "load" else None
     rows: list[tuple[str, dict[str, Any], dict[str, Any], Requirement]] = []
     numbers: list[tuple[Configuration, Ejector, Requirement]] = []
+    row_samples: list[dict[str, Any] | None] = []
     out_configs = []
     warnings = []
     for role, config in all_configs:
@@ -301,19 +353,24 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
                                     "reason": config.get("reason"), "placement": config["placement"]})
             continue
         placed = placed_configuration(config)
-        need = requirement(placed, task)
+        own_task = configuration_task(task, config)
+        need = requirement(placed, own_task)
+        samples = with_section_11_samples(config.get("robustness_samples"), config, own_task, need)
         # the grid's Δp_req: the perturbed layouts' at the min_robustness quantile (§6.9)
-        need = robust_requirement(need, config.get("robustness_samples"), float(config["capacity_mm2"]),
+        need = robust_requirement(need, samples, float(config["capacity_mm2"]),
                                   min_robustness, rigid_force_n=rigid_force if need.distribution == "rigid" else None)
         if need.tilts:
-            warnings.append(f"{role} {config['cup_count']} × gripper {config['gripper_id']}: the cups cannot carry "
-                            f"{need.share.unbalanced_moment_nmm:.4g} N·mm of the load's moment about the centre of "
-                            "mass (cups on a line, or one cup, beside it): the part tilts, no cell is feasible")
+            infeasible = None if need.holding is None else need.holding.infeasible
+            warnings.append(f"{role} {config['cup_count']} × gripper {config['gripper_id']}: " + (
+                f"the cups cannot carry {need.share.unbalanced_moment_nmm:.4g} N·mm of the load's moment about the "
+                "centre of mass (cups on a line, or one cup, beside it): the part tilts" if infeasible is None
+                else infeasible) + "; no cell is feasible")
         for inner_diameter_mm in hose_sizes(request, role):          # §9.3: the hose a dimension too
             hosed = hosed_configuration(config, request, inner_diameter_mm)
             for ej in ejectors:
                 rows.append((role, config, ej, need))
                 numbers.append((hosed, ejector_from_values(ej), need))
+                row_samples.append(samples)
     if not rows:
         return _no_answer(mode, out_configs, warnings + ["no configuration could be placed"], task.required_force_n)
     grid = evaluate(numbers, target_mbar=targets, minimum_mbar=minima, process_time_s=request["process_time_s"],
@@ -352,8 +409,9 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
         entry["best_cell"] = None if cell is None else {"target_mbar": cell.target_mbar, "minimum_mbar": cell.minimum_mbar,
                                                         "air_consumption_l": cell.air_consumption_l,
                                                         "ejector_on_time_s": cell.ejector_on_time_s}
+        entry["holding"] = holding_outcome(need, config) if mode == "load" else None
         entry["robustness"] = robustness(
-            config.get("robustness_samples"), float(config["capacity_mm2"]), need,
+            row_samples[i], float(config["capacity_mm2"]), need,
             None if cell is None else cell.minimum_mbar,
             rigid_force_n=rigid_force if need.distribution == "rigid" else None, min_robustness=min_robustness)
         if operation is not None:       # §10 at the configuration's own best cell
@@ -391,7 +449,8 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
                 "savings_per_year": savings_per_year_of(
                     cell.air_consumption_l, operation, reference_air_per_cycle_l=reference_air,
                     continuous_air_per_cycle_l=cell.continuous_air_consumption_l),
-                "robustness": entries[cell.configuration]["robustness"]}
+                "robustness": entries[cell.configuration]["robustness"],
+                "holding": entries[cell.configuration]["holding"]}
 
     warnings += _robustness_warnings(rows, entries, min_robustness)
     if choice.best is None:

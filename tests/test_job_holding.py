@@ -1,0 +1,90 @@
+"""Jobs in load mode hold by docs/model.md §11 (issue 15): the centre of mass's depth below the grip
+plane peels, friction binds, and perturbed layouts are judged by their own §11 requirement.
+Checked against hand-derived numbers on three cups of 1000 mm² on a circle of 100 mm about the
+centre of mass (angles 90°, 210°, 330°: x = 0, −86.60, +86.60 mm; Σ A x² = 1.5·A·R²)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from gripdb.jobs import compute
+from tests.test_job_compute import EJECTOR, config, triangle
+
+G0 = 9.81
+M, A, S, MU = 3.0, 5.0, 1.5, 0.5
+
+
+def request(minimum_mbar: float, min_robustness: float = 0.0) -> dict:
+    # load case II: g along z, a along the grip frame's x axis
+    return {"min_robustness": min_robustness,
+            "load": {"mass_kg": M, "acceleration_m_s2": A, "load_case": "II", "safety_factor": S,
+                     "friction_coefficient": MU},
+            "reference": None,
+            "pressure_grid": {"target_mbar": {"start": 700.0, "stop": 900.0, "step": 100.0},
+                              "minimum_mbar": {"start": minimum_mbar, "stop": minimum_mbar, "step": 50.0}},
+            "process_time_s": 5.0, "ambient_mbar": 1013.25, "evacuation_factor": 1.3}
+
+
+def placed(depth_mm: float, samples=None) -> dict:
+    return config(triangle(), samples) | {"center_of_mass_depth_mm": depth_mm}
+
+
+def peel_share_n(depth_mm: float) -> float:
+    # s_i = S·(m g/3 + A·Q_x·x_i/(1.5·A·R²)), Q_x = S·h·m·a: the cup at x = +86.60 mm carries the most
+    return S * (M * G0 / 3 + depth_mm * M * A * 100 * math.cos(math.pi / 6) / (1.5 * 100 ** 2))
+
+
+def test_shallow_centre_of_mass_slips_as_schmalz_case_two():
+    # h = 100: falling off needs 10·s = 277.05 mbar; friction Σ μ N ≥ S m a (x is a polygon vertex,
+    # the torsion balances with T_top = ΣT/3) needs S m (g + a/μ)/(3 A) = 297.15 mbar: slipping binds
+    result = compute.assemble(request(400.0), [EJECTOR], [placed(100.0)], None, mass_kg=M)
+    (entry,) = result["configurations"]
+    assert entry["required_minimum_mbar"] == pytest.approx(S * M * (G0 + A / MU) / 3000 * 1e4, rel=1e-7)
+    assert entry["holding"]["binding"] == "slipping" and entry["holding"]["holding_model"] == "section_11"
+    assert entry["holding"]["falling_off_vacuum_mbar"] == pytest.approx(peel_share_n(100.0) * 10, rel=1e-9)
+    assert entry["holding"]["center_of_mass_depth_mm"] == 100.0
+    assert result["best"]["holding"]["binding"] == "slipping"
+
+
+def test_deep_centre_of_mass_peels_the_leading_cup():
+    # h = 300: s = 1.5·(9.81 + 25.98) = 53.685 N → 536.85 mbar, above the slipping 297.15 mbar
+    result = compute.assemble(request(600.0), [EJECTOR], [placed(300.0)], None, mass_kg=M)
+    (entry,) = result["configurations"]
+    assert entry["required_minimum_mbar"] == pytest.approx(peel_share_n(300.0) * 10, rel=1e-9)
+    assert entry["holding"]["binding"] == "falling_off" and entry["holding"]["binding_cup"] == 2
+    assert result["best"]["holding"]["binding_cup"] == 2
+    # the same layout at Δp_min 500 mbar no longer holds
+    low = compute.assemble(request(500.0), [EJECTOR], [placed(300.0)], None, mass_kg=M)
+    assert low["best"] is None
+
+
+def test_perturbed_layouts_are_judged_by_their_own_section_11_requirement():
+    # two perturbed layouts: the planned one (536.85 mbar) and one whose leading cup fell onto nGOI 0.5
+    # (its share needs 53.685 N / 0.05 N/mbar = 1073.7 mbar): at Δp_min 600 mbar one of two holds
+    xy = [list(p) for p in triangle()]
+    samples = {"samples": 2, "tolerance_mm": 2.0, "feasible_share": 1.0, "sample_feasible": [True, True],
+               "sample_capacity_mm2": [3000.0, 2500.0], "sample_rigid_mbar_per_n": [1.0, 1.0],
+               "sample_positions_mm": [xy, xy], "sample_ngoi": [[1.0, 1.0, 1.0], [1.0, 1.0, 0.5]]}
+    result = compute.assemble(request(600.0), [EJECTOR], [placed(300.0, samples)], None, mass_kg=M)
+    (entry,) = result["configurations"]
+    assert entry["robustness"]["holding_rule"] == "section_11"
+    assert entry["robustness"]["share"] == 0.5
+    # asked to hold in both (min_robustness 1), the requirement is the second layout's 1073.7 mbar: none
+    strict = compute.assemble(request(600.0, min_robustness=1.0), [EJECTOR], [placed(300.0, samples)], None,
+                              mass_kg=M)
+    assert strict["configurations"][0]["robustness"]["required_minimum_mbar_robust"] == pytest.approx(
+        peel_share_n(300.0) / 0.05, rel=1e-7)
+    assert strict["best"] is None
+
+
+def test_a_vertical_load_is_judged_as_before():
+    # load case I: no in-plane load, the depth does not matter and §1's rigid rule per newton still judges
+    body = request(400.0) | {"load": {"mass_kg": M, "acceleration_m_s2": A, "load_case": "I", "safety_factor": S}}
+    samples = {"samples": 1, "tolerance_mm": 2.0, "feasible_share": 1.0, "sample_feasible": [True],
+               "sample_capacity_mm2": [3000.0], "sample_rigid_mbar_per_n": [1e4 / 3000.0]}
+    (entry,) = compute.assemble(body, [EJECTOR], [placed(300.0, samples)], None, mass_kg=M)["configurations"]
+    assert entry["required_minimum_mbar"] == pytest.approx(M * (G0 + A) * S / 3000 * 1e4, rel=1e-9)
+    assert entry["robustness"]["holding_rule"] == "rigid"
+    assert entry["holding"]["binding"] == "falling_off"
