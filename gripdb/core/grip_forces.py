@@ -156,26 +156,60 @@ def _layout(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.Arra
     return xy[:, :2].copy(), area, g
 
 
-def _normal_loads(xy: npt.NDArray[np.float64], area: npt.NDArray[np.float64], wrench: Wrench,
-                  safety_falling_off: float) -> tuple[npt.NDArray[np.float64], float]:
-    """s_i of §11: the rigid shares with Σ s = S1·F_z, Σ s·(x, y) = S1·(−M_y, M_x); and the
-    moment the layout cannot react (N·mm)."""
-    total = safety_falling_off * float(wrench.force_n[2])
-    first = safety_falling_off * np.array([-wrench.moment_nmm[1], wrench.moment_nmm[0]])
-    forces, unbalanced = _rigid_forces(total, area, xy[None], None, first_moment=first)
-    return forces[0], float(unbalanced[0])
+@dataclass(frozen=True)
+class _Prepared:
+    """What §11 needs of K loads on one or S layouts before any LP (docs/model.md §11), by arrays.
+
+    loads (K, S, n) s_i, N; unbalanced (K, S) N·mm; twist (K, S) N·mm of torsion coincident cups
+    cannot carry; floor (K, S) Δp_fall, mbar; bound (K, S) a Δp no answer is below, mbar;
+    in_plane (K, 2) S2·F_xy, N; torsion (K,) S2·M_z, N·mm; capacity (S, n) c_i, N/mbar.
+    """
+
+    loads: npt.NDArray[np.float64]
+    unbalanced: npt.NDArray[np.float64]
+    twist: npt.NDArray[np.float64]
+    floor: npt.NDArray[np.float64]
+    bound: npt.NDArray[np.float64]
+    in_plane: npt.NDArray[np.float64]
+    torsion: npt.NDArray[np.float64]
+    capacity: npt.NDArray[np.float64]
 
 
-def _twist_residual(xy: npt.NDArray[np.float64], in_plane: npt.NDArray[np.float64], torsion: float) -> float:
-    """The torsion a layout of coincident cups cannot carry (N·mm; 0 when the cups are spread):
-    with all T_i at one point p, Σ p × T_i = p × ΣT is fixed by the in-plane force."""
-    size = 1.0 + float(np.abs(xy).max())
-    if float(np.ptp(xy, axis=0).max()) > _COINCIDENT_RTOL * size:
-        return 0.0
-    p = xy.mean(axis=0)
-    residual = torsion - float(p[0] * in_plane[1] - p[1] * in_plane[0])
-    scale = float(np.hypot(*in_plane)) * size + abs(torsion)
-    return abs(residual) if abs(residual) > _COINCIDENT_RTOL * scale else 0.0
+def _prepare(xy: npt.NDArray[np.float64], area: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
+             wrenches: Sequence[Wrench], safety_falling_off: float, safety_sliding: float, mu: float) -> _Prepared:
+    """:class:`_Prepared` for xy (S, n, 2) layouts, capacity (S, n).
+
+    s_i: the rigid shares (§1's rule, :func:`holding._rigid_forces`) with Σ s = S1·F_z and
+    Σ s·(x, y) = S1·(−M_y, M_x), all K × S at once. The bound: the polygons' support along F_xy,
+    summed, must reach |F_xy|: Σ μ N_i h(F̂) ≥ |F_xy|, h the 16-gon's support (cos of the angle to
+    the nearest vertex), and Δp ≥ Δp_fall."""
+    count, n = xy.shape[:2]
+    force = np.array([w.force_n for w in wrenches], dtype=float)                  # (K, 3)
+    moment = np.array([w.moment_nmm for w in wrenches], dtype=float)              # (K, 3)
+    k_count = force.shape[0]
+    totals = np.repeat(safety_falling_off * force[:, 2], count)                   # (K·S,)
+    first = np.repeat(safety_falling_off * np.column_stack([-moment[:, 1], moment[:, 0]]), count, axis=0)
+    layouts = np.broadcast_to(xy, (k_count, count, n, 2)).reshape(k_count * count, n, 2)
+    shares, unbalanced = _rigid_forces(totals, area, layouts, None, first_moment=first)
+    loads = shares.reshape(k_count, count, n)
+    floor = np.maximum(0.0, (loads / capacity[None]).max(axis=2))
+    in_plane = safety_sliding * force[:, :2]
+    torsion = safety_sliding * moment[:, 2]
+    # coincident cups (one point p): Σ p × T = p × ΣT is fixed by the in-plane force
+    size = 1.0 + np.abs(xy).max(axis=(1, 2))                                        # (S,)
+    coincident = np.ptp(xy, axis=1).max(axis=1) <= _COINCIDENT_RTOL * size          # (S,)
+    p = xy.mean(axis=1)                                                             # (S, 2)
+    residual = torsion[:, None] - (p[None, :, 0] * in_plane[:, None, 1] - p[None, :, 1] * in_plane[:, None, 0])
+    magnitude = np.hypot(in_plane[:, 0], in_plane[:, 1])                            # (K,)
+    scale = magnitude[:, None] * size[None, :] + np.abs(torsion)[:, None]
+    twist = np.where(coincident[None, :] & (np.abs(residual) > _COINCIDENT_RTOL * scale), np.abs(residual), 0.0)
+    step = 2 * math.pi / POLYGON_SIDES
+    angle = np.arctan2(in_plane[:, 1], in_plane[:, 0]) % step
+    support = np.cos(np.minimum(angle, step - angle))                                # (K,)
+    friction = np.where(magnitude > 0, magnitude / (mu * support), 0.0)
+    bound = np.maximum(floor, (friction[:, None] + loads.sum(axis=2)) / capacity.sum(axis=1)[None, :])
+    return _Prepared(loads, np.asarray(unbalanced, dtype=float).reshape(k_count, count), twist, floor, bound,
+                     in_plane, torsion, capacity)
 
 
 def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
@@ -189,8 +223,7 @@ def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
     cols = 1 + POLYGON_SIDES * n
     a_ub = np.zeros((n, cols))
     a_ub[:, 0] = -mu * capacity
-    for i in range(n):
-        a_ub[i, 1 + POLYGON_SIDES * i: 1 + POLYGON_SIDES * (i + 1)] = 1.0
+    a_ub[:, 1:] = np.repeat(np.eye(n), POLYGON_SIDES, axis=1)
     b_ub = -mu * loads
     a_eq = np.empty((3, cols))
     a_eq[:, 0] = 0.0
@@ -210,17 +243,38 @@ def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
     return max(float(result.x[0]), floor_mbar), weights @ _VERTICES
 
 
-def _lower_bound_mbar(capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64], floor_mbar: float,
-                      in_plane: npt.NDArray[np.float64], mu: float) -> float:
-    """A Δp below which no T exists (for ordering the directions): the polygons' support in the
-    direction of F_xy, summed, must reach |F_xy|: Σ μ N_i h(F̂) ≥ |F_xy|, h the 16-gon's support
-    (cos of the angle to the nearest vertex)."""
-    magnitude = float(np.hypot(*in_plane))
-    if magnitude == 0.0:
-        return floor_mbar
-    angle = math.atan2(in_plane[1], in_plane[0]) % (2 * math.pi / POLYGON_SIDES)
-    support = math.cos(min(angle, 2 * math.pi / POLYGON_SIDES - angle))
-    return max(floor_mbar, (magnitude / (mu * support) + float(loads.sum())) / float(capacity.sum()))
+def _answer(xy: npt.NDArray[np.float64], prepared: _Prepared, k: int, wrench: Wrench, mu: float) -> CupHolding:
+    """:func:`cup_holding`'s answer for load k of ``prepared`` (one layout, S = 1)."""
+    n = xy.shape[0]
+    loads, capacity = prepared.loads[k, 0], prepared.capacity[0]
+    unbalanced, twist = float(prepared.unbalanced[k, 0]), float(prepared.twist[k, 0])
+    per_cup = loads / capacity
+    first = int(np.argmax(per_cup))
+    floor = float(prepared.floor[k, 0])
+    nan_n, nan_t = np.full(n, np.nan), np.full((n, 2), np.nan)
+    if unbalanced > 0:
+        return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, unbalanced,
+                          f"the cups cannot react {unbalanced:.4g} N·mm of the load's tilting moment (cups on a line "
+                          "under a moment about that line, or one cup beside the centre of mass): the part tilts "
+                          "at any vacuum", wrench)
+    if twist > 0:
+        return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, 0.0,
+                          f"the cups sit at one point and cannot carry {twist:.4g} N·mm of torsion about it: the part "
+                          "turns at any vacuum", wrench)
+    in_plane, torsion = prepared.in_plane[k], float(prepared.torsion[k])
+    if in_plane[0] == 0.0 and in_plane[1] == 0.0 and torsion == 0.0:
+        binding: Binding = "falling_off" if per_cup[first] > 0 else "nothing_to_hold"
+        return CupHolding(floor, floor, binding, first if binding == "falling_off" else None, loads,
+                          capacity * floor - loads, np.zeros((n, 2)), 0.0, None, wrench)
+    solved = _friction_lp(xy, capacity, loads, floor, in_plane, torsion, mu)
+    if solved is None:
+        return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, 0.0,
+                          "the solver found no friction forces that carry the in-plane load and torsion", wrench,
+                          lp_solved=True)
+    vacuum, friction = solved
+    falls = per_cup[first] > 0 and vacuum <= floor * (1.0 + _BINDING_RTOL)
+    return CupHolding(vacuum, floor, "falling_off" if falls else "slipping", first if falls else None, loads,
+                      capacity * vacuum - loads, friction, 0.0, None, wrench, lp_solved=True)
 
 
 def cup_holding(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike, wrench: Wrench, *,
@@ -238,75 +292,38 @@ def cup_holding(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.
     Infeasible (no vacuum holds): a tilting moment the layout cannot react (cups on a line under
     a moment about that line, one cup off the centre of mass), or torsion on coincident cups.
     """
-    xy, area, g = _layout(positions_mm, area_mm2, ngoi)
-    _safeties(safety_falling_off, safety_sliding, friction_coefficient)
-    n = xy.shape[0]
-    capacity = g * area * MBAR_MM2_TO_N
-    loads, unbalanced = _normal_loads(xy, area, wrench, safety_falling_off)
-    per_cup = loads / capacity
-    first = int(np.argmax(per_cup))
-    floor = max(0.0, float(per_cup[first]))
-    nan_n, nan_t = np.full(n, np.nan), np.full((n, 2), np.nan)
-    if unbalanced > 0:
-        return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, unbalanced,
-                          f"the cups cannot react {unbalanced:.4g} N·mm of the load's tilting moment (cups on a line "
-                          "under a moment about that line, or one cup beside the centre of mass): the part tilts "
-                          "at any vacuum", wrench)
-    in_plane = safety_sliding * np.asarray(wrench.force_n[:2], dtype=float)
-    torsion = safety_sliding * float(wrench.moment_nmm[2])
-    twist = _twist_residual(xy, in_plane, torsion)
-    if twist > 0:
-        return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, 0.0,
-                          f"the cups sit at one point and cannot carry {twist:.4g} N·mm of torsion about it: the part "
-                          "turns at any vacuum", wrench)
-    if in_plane[0] == 0.0 and in_plane[1] == 0.0 and torsion == 0.0:
-        binding: Binding = "falling_off" if per_cup[first] > 0 else "nothing_to_hold"
-        return CupHolding(floor, floor, binding, first if binding == "falling_off" else None, loads,
-                          capacity * floor - loads, np.zeros((n, 2)), 0.0, None, wrench)
-    solved = _friction_lp(xy, capacity, loads, floor, in_plane, torsion, friction_coefficient)
-    if solved is None:
-        return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, 0.0,
-                          "the solver found no friction forces that carry the in-plane load and torsion", wrench,
-                          lp_solved=True)
-    vacuum, friction = solved
-    falls = per_cup[first] > 0 and vacuum <= floor * (1.0 + _BINDING_RTOL)
-    return CupHolding(vacuum, floor, "falling_off" if falls else "slipping", first if falls else None, loads,
-                      capacity * vacuum - loads, friction, 0.0, None, wrench, lp_solved=True)
+    return cup_holding_worst(positions_mm, area_mm2, ngoi, [wrench], safety_falling_off=safety_falling_off,
+                             safety_sliding=safety_sliding, friction_coefficient=friction_coefficient)[1]
 
 
 def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike,
                       wrenches: Sequence[Wrench], *, safety_falling_off: float, safety_sliding: float,
                       friction_coefficient: float) -> tuple[int, CupHolding]:
     """The load among ``wrenches`` that needs the most vacuum, and its :func:`cup_holding` answer
-    (``(index, answer)``; an infeasible load is the worst at once).
+    (``(index, answer)``; a load no vacuum holds is the worst at once, the first such).
 
     Exact, with few LPs: each load's lower bound (falling off, and the polygons' summed support
-    along F_xy, :func:`_lower_bound_mbar`) orders them (a load no vacuum holds is returned at
-    once); loads are solved from the highest bound
-    down until the worst answer so far is at least the next bound (ties within 1e-9 keep the
-    first). For 16 directions of a lateral acceleration on a symmetric layout that is 1–3 LPs.
+    along F_xy, :func:`_prepare`) orders them; loads are solved from the highest bound down until
+    the worst answer so far is at least the next bound (ties within 1e-9 keep the first). For 16
+    directions of a lateral acceleration that is mostly one LP.
     """
     xy, area, g = _layout(positions_mm, area_mm2, ngoi)
     _safeties(safety_falling_off, safety_sliding, friction_coefficient)
-    capacity = g * area * MBAR_MM2_TO_N
-    bounds = []
-    for k, w in enumerate(wrenches):
-        loads, unbalanced = _normal_loads(xy, area, w, safety_falling_off)
-        if unbalanced > 0 or _twist_residual(xy, safety_sliding * np.asarray(w.force_n[:2]),
-                                             safety_sliding * float(w.moment_nmm[2])) > 0:
-            # no vacuum holds this one: it is the worst, whatever the others need
-            return k, cup_holding(xy, area, g, w, safety_falling_off=safety_falling_off,
-                                  safety_sliding=safety_sliding, friction_coefficient=friction_coefficient)
-        floor = max(0.0, float((loads / capacity).max()))
-        bounds.append(_lower_bound_mbar(capacity, loads, floor, safety_sliding * np.asarray(w.force_n[:2]),
-                                        friction_coefficient))
+    if len(wrenches) == 0:
+        raise InvalidInput("no load to hold", errors=[{"field": "load", "problem": "no load"}])
+    capacity = (g * area * MBAR_MM2_TO_N)[None]
+    prepared = _prepare(xy[None], area, capacity, wrenches, safety_falling_off, safety_sliding, friction_coefficient)
+    impossible = np.flatnonzero((prepared.unbalanced[:, 0] > 0) | (prepared.twist[:, 0] > 0))
+    if impossible.size:
+        k = int(impossible[0])
+        return k, _answer(xy, prepared, k, wrenches[k], friction_coefficient)
+    bounds = prepared.bound[:, 0]
     order = sorted(range(len(wrenches)), key=lambda k: (-bounds[k], k))
     worst: tuple[int, CupHolding] | None = None
     for k in order:
         if worst is not None and bounds[k] <= worst[1].required_vacuum_mbar * (1.0 + 1e-9):
             break
-        answer = cup_holding(xy, area, g, wrenches[k], safety_falling_off=safety_falling_off,
-                             safety_sliding=safety_sliding, friction_coefficient=friction_coefficient)
+        answer = _answer(xy, prepared, k, wrenches[k], friction_coefficient)
         if answer.infeasible is not None:
             return k, answer
         if worst is None or answer.required_vacuum_mbar > worst[1].required_vacuum_mbar * (1.0 + 1e-9):
@@ -376,22 +393,10 @@ def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.Arra
     usable = np.all(g > 0, axis=1)
     capacity = np.where(g > 0, g, 1.0) * area * MBAR_MM2_TO_N                  # (S, n)
     k_count = len(wrenches)
-    loads = np.empty((k_count, count, n))
-    tilted = np.zeros(count, dtype=bool)
-    for k, w in enumerate(wrenches):
-        first = safety_falling_off * np.array([-w.moment_nmm[1], w.moment_nmm[0]])
-        loads[k], unbalanced = _rigid_forces(safety_falling_off * float(w.force_n[2]), area, xy, None,
-                                             first_moment=first)
-        tilted |= unbalanced > 0
-    floor = np.maximum(0.0, (loads / capacity[None]).max(axis=2))                # (K, S)
-    in_plane = safety_sliding * np.array([w.force_n[:2] for w in wrenches], dtype=float)      # (K, 2)
-    torsion = safety_sliding * np.array([w.moment_nmm[2] for w in wrenches], dtype=float)     # (K,)
-    bound = np.array([[_lower_bound_mbar(capacity[s], loads[k, s], floor[k, s], in_plane[k], friction_coefficient)
-                       for s in range(count)] for k in range(k_count)])             # (K, S)
-    for s in range(count):
-        if usable[s] and not tilted[s] and any(_twist_residual(xy[s], in_plane[k], torsion[k]) > 0
-                                               for k in range(k_count)):
-            tilted[s] = True
+    prepared = _prepare(xy, area, capacity, wrenches, safety_falling_off, safety_sliding, friction_coefficient)
+    loads, floor, bound = prepared.loads, prepared.floor, prepared.bound
+    in_plane, torsion = prepared.in_plane, prepared.torsion
+    tilted = ((prepared.unbalanced > 0) | (prepared.twist > 0)).any(axis=0)      # (S,)
     best = np.full(count, -np.inf)
     solved = np.zeros((k_count, count), dtype=bool)
     active = usable & ~tilted

@@ -330,14 +330,15 @@ def rigid_load_distribution_n(required_force_n: float, area_mm2: npt.ArrayLike, 
     return forces[0], float(unbalanced[0])
 
 
-def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np.ndarray | None,
+def _rigid_forces(force: float | np.ndarray, area: np.ndarray, xy: np.ndarray, load_point: np.ndarray | None,
                   first_moment: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`rigid_load_distribution_n` for S layouts of the same cups at once (no validation).
 
     force : N; area : (n,) mm²; xy : (S, n, 2) mm; load_point : (2,) mm.
     Or, for a load that is not one force at a point (docs/model.md §11: the normal force S1·F_z
     and the tilting moments, F_z possibly 0 or negative), ``first_moment`` (2,) N·mm, the
-    ``Σ F_i·(x_i, y_i)`` the shares must have (= S1·(−M_y, M_x)), with ``load_point`` None.
+    ``Σ F_i·(x_i, y_i)`` the shares must have (= S1·(−M_y, M_x)), with ``load_point`` None;
+    then ``force`` may be (S,) and ``first_moment`` (S, 2), one load per layout.
     Returns ``(forces (S, n) N, unbalanced (S,) N·mm)``; an unbalanced moment at rounding level
     (≤ 10⁻⁹ F·(1 + ℓ), with a first moment 10⁻⁹ (|F|·(1 + ℓ) + |first moment|)) is returned as 0,
     so "> 0" means the part tilts.
@@ -350,7 +351,8 @@ def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np
         assert load_point is not None
         moment_needed = force * (load_point[None, :] - centroid)      # (S, 2) the right side J β must match
     else:
-        moment_needed = first_moment[None, :] - force * centroid
+        first_moment = np.broadcast_to(np.asarray(first_moment, dtype=float), centroid.shape)
+        moment_needed = first_moment - np.broadcast_to(np.asarray(force, dtype=float), centroid.shape[:1])[:, None] * centroid
 
     # Principal axes of each layout; the rank decision on the eigenvalues (criterion above).
     eigval, eigvec = np.linalg.eigh(second_moment)        # ascending: eigval[:, 1] is the long axis
@@ -362,9 +364,9 @@ def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np
     # Moment about the axes the layout cannot react: its size in N·mm (hypot: no overflow).
     off_axis = np.where(carried, 0.0, load_w)
     unbalanced = np.hypot(off_axis[:, 0], off_axis[:, 1])
-    scale = abs(force) * (1.0 + np.sqrt(length_sq))
+    scale = np.abs(force) * (1.0 + np.sqrt(length_sq))
     if first_moment is not None:
-        scale = scale + float(np.hypot(first_moment[0], first_moment[1]))
+        scale = scale + np.hypot(first_moment[..., 0], first_moment[..., 1])
     unbalanced = np.where(unbalanced > _UNBALANCED_RTOL * scale, unbalanced, 0.0)
 
     # Solve [Σf = F, Σ f·w = F·(c − p̄)] (force, and moments about the centroid) for the
@@ -379,7 +381,8 @@ def _rigid_forces(force: float, area: np.ndarray, xy: np.ndarray, load_point: np
     system = np.einsum("n,sni,snj->sij", area, basis, basis)          # Σ A φφᵀ, (S, 3, 3)
     system[:, 1, 1] += ~carried[:, 0]
     system[:, 2, 2] += ~carried[:, 1]
-    rhs = np.concatenate([np.full((s_count, 1), force), np.where(carried, load_w, 0.0)], axis=-1)  # (S, 3)
+    totals = np.broadcast_to(np.asarray(force, dtype=float), (s_count,))[:, None]
+    rhs = np.concatenate([totals, np.where(carried, load_w, 0.0)], axis=-1)  # (S, 3)
     coef = np.linalg.solve(system, rhs[..., None])[..., 0]
     for _ in range(2):                                              # refinement: residual from f
         forces = area * np.einsum("sni,si->sn", basis, coef)
