@@ -1,6 +1,6 @@
 """Run benchmarks by name, each printing its table: ``python -m bench [NAME ...]``.
 
-Names: ``grid``, ``curve_grid``, ``hoses``, ``calc_http``, ``geometry``, ``ga``, ``dimensioning``, ``csv_import``, ``limits``; groups:
+Names: ``grid``, ``curve_grid``, ``hoses``, ``holding``, ``calc_http``, ``geometry``, ``ga``, ``dimensioning``, ``csv_import``, ``limits``; groups:
 ``pneumatics``
 (grid + curve_grid + calc_http), ``all`` (everything, tens of minutes). Without a name:
 ``pneumatics``. Arguments after ``--`` go to each benchmark but ``dimensioning`` (e.g. ``-- --json``).
@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-BENCHMARKS = ("grid", "curve_grid", "hoses", "calc_http", "geometry", "ga", "dimensioning", "csv_import", "limits")
+BENCHMARKS = ("grid", "curve_grid", "hoses", "holding", "calc_http", "geometry", "ga", "dimensioning", "csv_import", "limits")
 GROUPS = {"pneumatics": ("grid", "curve_grid", "calc_http"), "all": BENCHMARKS}
 
 

@@ -193,9 +193,11 @@ def with_section_11_samples(samples: dict[str, Any] | None, config: dict[str, An
     if (not samples or load is None or need.holding is None or not load.in_plane
             or "sample_positions_mm" not in samples):
         return samples
+    # a layout with a cup off its feasible centres holds nowhere anyway (§6.9): nGOI 0 skips its LP
+    feasible = np.asarray(samples["sample_feasible"], dtype=bool)[:, None]
     required = grip_forces.layouts_required_vacuum_mbar(
         np.asarray(samples["sample_positions_mm"], dtype=float), float(config["area_mm2"]),
-        np.asarray(samples["sample_ngoi"], dtype=float), load.wrenches(task.center_of_mass_mm),
+        np.where(feasible, np.asarray(samples["sample_ngoi"], dtype=float), 0.0), load.wrenches(task.center_of_mass_mm),
         safety_falling_off=load.safety_falling_off, safety_sliding=load.safety_sliding,
         friction_coefficient=load.friction_coefficient)
     return samples | {"sample_section_11_mbar": [_f(v) for v in required]}
