@@ -218,3 +218,22 @@ def test_contacts_that_cannot_hold_say_why(client):
                                 "friction_utilisation": None}]
     zero = {**body, "contacts": [{"position_mm": [0.0, 0.0], "normal": [0.0, 0.0, 0.0]}]}
     assert "contacts.0.normal" in problem_fields(client.post(f"{URL}/contact-forces", json=zero, headers=WRITE))
+
+
+def test_readme_example(client):
+    # README: four d40 cups at (±100, ±50), 4 kg, centre of mass 200 mm deep, lateral up to 10 m/s²:
+    # J = A·diag(4·100², 4·50²), so the corner cup's share is
+    # s = 1.5·(m g/4 + h m a (cos θ/400 + sin θ/200)), largest of the 16 directions at 67.5° → 81.628 N
+    body = {"mass_kg": 4, "lateral_acceleration_m_s2": 10, "center_of_mass_mm": [0, 0, -200],
+            "safety_falling_off": 1.5, "safety_sliding": 2, "friction_coefficient": 0.5,
+            "cups": [{"diameter_mm": 40, "position_mm": p} for p in CORNERS]}
+    out = hold(client, body)
+    theta = math.radians(67.5)
+    s = 1.5 * (4 * G0 / 4 + 200 * 4 * 10 * (math.cos(theta) / 400 + math.sin(theta) / 200))
+    assert out["required_vacuum_mbar"] == pytest.approx(s * 1e4 / A40, rel=1e-7)
+    assert round(out["required_vacuum_mbar"], 1) == 649.6
+    assert out["binding"] == "falling_off" and out["binding_cup"] == 0 and out["worst_direction_deg"] == 67.5
+    flat = hold(client, {**body, "center_of_mass_mm": [0, 0, 0]})
+    # Σ μ N ≥ S2 m a (every searched direction a polygon vertex): 4 c Δp = 2·40/0.5 + 1.5·39.24
+    assert flat["required_vacuum_mbar"] == pytest.approx((2 * 40 / 0.5 + 1.5 * 4 * G0) * 1e4 / (4 * A40), rel=1e-7)
+    assert round(flat["required_vacuum_mbar"], 1) == 435.4 and flat["binding"] == "slipping"
