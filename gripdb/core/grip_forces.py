@@ -47,6 +47,8 @@ _FACET_NORMALS = np.column_stack([np.cos(DIRECTIONS_RAD + math.pi / POLYGON_SIDE
 # Δp at the falling-off bound within this relative margin counts as "falling off binds": HiGHS
 # returns the bound itself when it is active; 1e-7 is its default feasibility tolerance.
 _BINDING_RTOL = 1e-7
+# Optimal bases of solved layouts tried on the others before the rest go to block LPs.
+_TEMPLATES = 8
 # Cups closer together than this fraction of the layout's size count as one point (no torsion).
 _COINCIDENT_RTOL = 1e-9
 
@@ -161,7 +163,7 @@ class _Prepared:
     """What §11 needs of K loads on one or S layouts before any LP (docs/model.md §11), by arrays.
 
     loads (K, S, n) s_i, N; unbalanced (K, S) N·mm; twist (K, S) N·mm of torsion coincident cups
-    cannot carry; floor (K, S) Δp_fall, mbar; bound (K, S) a Δp no answer is below, mbar;
+    cannot carry; floor (K, S) Δp_fall, mbar;
     in_plane (K, 2) S2·F_xy, N; torsion (K,) S2·M_z, N·mm; capacity (S, n) c_i, N/mbar.
     """
 
@@ -169,20 +171,17 @@ class _Prepared:
     unbalanced: npt.NDArray[np.float64]
     twist: npt.NDArray[np.float64]
     floor: npt.NDArray[np.float64]
-    bound: npt.NDArray[np.float64]
     in_plane: npt.NDArray[np.float64]
     torsion: npt.NDArray[np.float64]
     capacity: npt.NDArray[np.float64]
 
 
 def _prepare(xy: npt.NDArray[np.float64], area: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
-             wrenches: Sequence[Wrench], safety_falling_off: float, safety_sliding: float, mu: float) -> _Prepared:
+             wrenches: Sequence[Wrench], safety_falling_off: float, safety_sliding: float) -> _Prepared:
     """:class:`_Prepared` for xy (S, n, 2) layouts, capacity (S, n).
 
     s_i: the rigid shares (§1's rule, :func:`holding._rigid_forces`) with Σ s = S1·F_z and
-    Σ s·(x, y) = S1·(−M_y, M_x), all K × S at once. The bound: the polygons' support along F_xy,
-    summed, must reach |F_xy|: Σ μ N_i h(F̂) ≥ |F_xy|, h the 16-gon's support (cos of the angle to
-    the nearest vertex), and Δp ≥ Δp_fall."""
+    Σ s·(x, y) = S1·(−M_y, M_x), all K × S at once."""
     count, n = xy.shape[:2]
     force = np.array([w.force_n for w in wrenches], dtype=float)                  # (K, 3)
     moment = np.array([w.moment_nmm for w in wrenches], dtype=float)              # (K, 3)
@@ -203,21 +202,14 @@ def _prepare(xy: npt.NDArray[np.float64], area: npt.NDArray[np.float64], capacit
     magnitude = np.hypot(in_plane[:, 0], in_plane[:, 1])                            # (K,)
     scale = magnitude[:, None] * size[None, :] + np.abs(torsion)[:, None]
     twist = np.where(coincident[None, :] & (np.abs(residual) > _COINCIDENT_RTOL * scale), np.abs(residual), 0.0)
-    step = 2 * math.pi / POLYGON_SIDES
-    angle = np.arctan2(in_plane[:, 1], in_plane[:, 0]) % step
-    support = np.cos(np.minimum(angle, step - angle))                                # (K,)
-    friction = np.where(magnitude > 0, magnitude / (mu * support), 0.0)
-    bound = np.maximum(floor, (friction[:, None] + loads.sum(axis=2)) / capacity.sum(axis=1)[None, :])
-    return _Prepared(loads, np.asarray(unbalanced, dtype=float).reshape(k_count, count), twist, floor, bound,
+    return _Prepared(loads, np.asarray(unbalanced, dtype=float).reshape(k_count, count), twist, floor,
                      in_plane, torsion, capacity)
 
 
-def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
-                 floor_mbar: float, in_plane: npt.NDArray[np.float64], torsion: float, mu: float
-                 ) -> tuple[float, npt.NDArray[np.float64]] | None:
-    """min Δp ≥ floor s.t. ∃ λ_ik ≥ 0: Σ_k λ_ik ≤ μ(c_i Δp − s_i), Σ_ik λ_ik v_k = F_xy,
-    Σ_ik λ_ik (p_i × v_k) = M_z. ``capacity`` c_i = nGOI_i·A_i·1e-4 N/mbar. Returns (Δp, T (n, 2))
-    or None when HiGHS finds no solution."""
+def _friction_lp_solution(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
+                          loads: npt.NDArray[np.float64], floor_mbar: float, in_plane: npt.NDArray[np.float64],
+                          torsion: float, mu: float) -> npt.NDArray[np.float64] | None:
+    """HiGHS's solution (Δp, λ (16n)) of :func:`_friction_lp`'s LP, or None when it finds none."""
     n = xy.shape[0]
     size = 1.0 + float(np.abs(xy).max())            # the torsion row in N (moment / size) for scaling
     cols = 1 + POLYGON_SIDES * n
@@ -239,8 +231,21 @@ def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
     result = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=b_eq, bounds=bounds, method="highs")
     if result.status != 0:
         return None
-    weights = result.x[1:].reshape(n, POLYGON_SIDES)
-    return max(float(result.x[0]), floor_mbar), weights @ _VERTICES
+    solution: npt.NDArray[np.float64] = np.asarray(result.x, dtype=float)
+    return solution
+
+
+def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
+                 floor_mbar: float, in_plane: npt.NDArray[np.float64], torsion: float, mu: float
+                 ) -> tuple[float, npt.NDArray[np.float64]] | None:
+    """min Δp ≥ floor s.t. ∃ λ_ik ≥ 0: Σ_k λ_ik ≤ μ(c_i Δp − s_i), Σ_ik λ_ik v_k = F_xy,
+    Σ_ik λ_ik (p_i × v_k) = M_z. ``capacity`` c_i = nGOI_i·A_i·1e-4 N/mbar. Returns (Δp, T (n, 2))
+    or None when HiGHS finds no solution."""
+    x = _friction_lp_solution(xy, capacity, loads, floor_mbar, in_plane, torsion, mu)
+    if x is None:
+        return None
+    weights = x[1:].reshape(xy.shape[0], POLYGON_SIDES)
+    return max(float(x[0]), floor_mbar), weights @ _VERTICES
 
 
 def _answer(xy: npt.NDArray[np.float64], prepared: _Prepared, k: int, wrench: Wrench, mu: float) -> CupHolding:
@@ -302,34 +307,35 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     """The load among ``wrenches`` that needs the most vacuum, and its :func:`cup_holding` answer
     (``(index, answer)``; a load no vacuum holds is the worst at once, the first such).
 
-    Exact, with few LPs: each load's lower bound (falling off, and the polygons' summed support
-    along F_xy, :func:`_prepare`) orders them; loads are solved from the highest bound down until
-    the worst answer so far is at least the next bound (ties within 1e-9 keep the first). For 16
-    directions of a lateral acceleration that is mostly one LP.
+    Exact: every load's least Δp is found (:func:`_many_friction_lp`: HiGHS for some, the others
+    certified optimal by a solved one's basis), the largest kept (ties within 1e-9 keep the first),
+    and its forces solved once more.
     """
     xy, area, g = _layout(positions_mm, area_mm2, ngoi)
     _safeties(safety_falling_off, safety_sliding, friction_coefficient)
     if len(wrenches) == 0:
         raise InvalidInput("no load to hold", errors=[{"field": "load", "problem": "no load"}])
     capacity = (g * area * MBAR_MM2_TO_N)[None]
-    prepared = _prepare(xy[None], area, capacity, wrenches, safety_falling_off, safety_sliding, friction_coefficient)
+    prepared = _prepare(xy[None], area, capacity, wrenches, safety_falling_off, safety_sliding)
     impossible = np.flatnonzero((prepared.unbalanced[:, 0] > 0) | (prepared.twist[:, 0] > 0))
     if impossible.size:
         k = int(impossible[0])
         return k, _answer(xy, prepared, k, wrenches[k], friction_coefficient)
-    bounds = prepared.bound[:, 0]
-    order = sorted(range(len(wrenches)), key=lambda k: (-bounds[k], k))
-    worst: tuple[int, CupHolding] | None = None
-    for k in order:
-        if worst is not None and bounds[k] <= worst[1].required_vacuum_mbar * (1.0 + 1e-9):
-            break
-        answer = _answer(xy, prepared, k, wrenches[k], friction_coefficient)
-        if answer.infeasible is not None:
-            return k, answer
-        if worst is None or answer.required_vacuum_mbar > worst[1].required_vacuum_mbar * (1.0 + 1e-9):
-            worst = (k, answer)
-    assert worst is not None
-    return worst
+    # every load's Δp (one layout: the friction LP of each, most of them certified by the optimal
+    # basis of another, _many_friction_lp), then the worst one's full answer
+    k_count = len(wrenches)
+    values = np.array(prepared.floor[:, 0], dtype=float)
+    friction = np.flatnonzero(~((prepared.in_plane == 0.0).all(axis=1) & (prepared.torsion == 0.0)))
+    if friction.size:
+        values[friction] = _many_friction_lp(
+            np.broadcast_to(xy, (friction.size,) + xy.shape), np.broadcast_to(capacity[0], (friction.size, xy.shape[0])),
+            prepared.loads[friction, 0], prepared.floor[friction, 0], prepared.in_plane[friction],
+            prepared.torsion[friction], friction_coefficient)
+    worst = 0
+    for k in range(1, k_count):                 # the first of equal ones (within 1e-9)
+        if values[k] > values[worst] * (1.0 + 1e-9):
+            worst = k
+    return worst, _answer(xy, prepared, worst, wrenches[worst], friction_coefficient)
 
 
 def _block_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
@@ -370,6 +376,139 @@ def _block_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], lo
     return solved
 
 
+def _standard_form(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
+                   floor: npt.NDArray[np.float64], in_plane: npt.NDArray[np.float64],
+                   torsion: npt.NDArray[np.float64], mu: float
+                   ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """:func:`_friction_lp` of S problems in standard form A x = b, x ≥ 0, min x_0, with
+    x = (Δp − floor, λ (16n), slack (n)); rows: n friction rows, then ΣT_x, ΣT_y, torsion / size.
+    xy (S, n, 2), capacity / loads (S, n), floor (S,), in_plane (S, 2), torsion (S,).
+    Returns A (S, n + 3, 1 + 17n), b (S, n + 3); A depends on the layout only, b on the load."""
+    count, n = capacity.shape
+    size = 1.0 + np.abs(xy).max(axis=(1, 2))
+    a = np.zeros((count, n + 3, 1 + 17 * n))
+    rows = np.arange(n)
+    a[:, rows, 0] = -mu * capacity
+    a[:, :n, 1:1 + POLYGON_SIDES * n] = np.repeat(np.eye(n), POLYGON_SIDES, axis=1)[None]
+    a[:, rows, 1 + POLYGON_SIDES * n + rows] = 1.0
+    a[:, n, 1:1 + POLYGON_SIDES * n] = np.tile(_VERTICES[:, 0], n)
+    a[:, n + 1, 1:1 + POLYGON_SIDES * n] = np.tile(_VERTICES[:, 1], n)
+    cross = xy[:, :, 0, None] * _VERTICES[None, None, :, 1] - xy[:, :, 1, None] * _VERTICES[None, None, :, 0]
+    a[:, n + 2, 1:1 + POLYGON_SIDES * n] = cross.reshape(count, -1) / size[:, None]
+    b = np.empty((count, n + 3))
+    b[:, :n] = -mu * loads + mu * capacity * floor[:, None]
+    b[:, n] = in_plane[:, 0]
+    b[:, n + 1] = in_plane[:, 1]
+    b[:, n + 2] = torsion / size
+    return a, b
+
+
+def _template_basis(a: npt.NDArray[np.float64], x: npt.NDArray[np.float64]) -> npt.NDArray[np.int64] | None:
+    """The columns of an optimal basis at the solution x of one standard-form LP (A (m, N)):
+    the positive variables, completed by zero ones (slacks first) to a nonsingular m × m basis.
+    None when x is not a basic solution."""
+    m = a.shape[0]
+    scale = 1.0 + float(np.abs(x).max())
+    basic: list[int] = [int(j) for j in np.flatnonzero(x > 1e-9 * scale)]
+    if len(basic) > m or np.linalg.matrix_rank(a[:, basic]) < len(basic):
+        return None
+    slack_first = list(range(a.shape[1] - 1, -1, -1))
+    for j in slack_first:
+        if len(basic) == m:
+            break
+        if j not in basic and np.linalg.matrix_rank(a[:, basic + [j]]) == len(basic) + 1:
+            basic.append(j)
+    return np.array(sorted(basic)) if len(basic) == m else None
+
+
+def _certified(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], basis: npt.NDArray[np.int64]
+               ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]:
+    """For S standard-form LPs (A (S, m, N), b (S, m), min x_0) and one basis: whether that basis is
+    optimal for each (primal x_B ≥ 0 and reduced costs c − Aᵀy ≥ 0, to 10⁻⁹ of the data's size; the
+    simplex method's optimality conditions, so the value is the LP's optimum), and x_0 there."""
+    count, m, cols = a.shape
+    bm = a[:, :, basis]                                                    # (S, m, m)
+    cost = np.zeros(cols)
+    cost[0] = 1.0
+    with np.errstate(all="ignore"):
+        try:
+            x_b = np.linalg.solve(bm, b[..., None])[..., 0]                # (S, m)
+            y = np.linalg.solve(np.transpose(bm, (0, 2, 1)), np.broadcast_to(cost[basis], (count, m))[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            return np.zeros(count, dtype=bool), np.zeros(count)
+        reduced = cost[None, :] - np.einsum("smn,sm->sn", a, y)            # (S, N)
+        residual = np.abs(np.einsum("smk,sk->sm", bm, x_b) - b).max(axis=1)
+    scale_x = 1.0 + np.abs(b).max(axis=1) + np.abs(x_b).max(axis=1)
+    scale_d = 1.0 + np.abs(np.einsum("smn,sm->sn", a, y)).max(axis=1)
+    ok = (np.all(np.isfinite(x_b), axis=1) & np.all(np.isfinite(reduced), axis=1)
+          & (x_b.min(axis=1) >= -1e-9 * scale_x) & (reduced.min(axis=1) >= -1e-9 * scale_d)
+          & (residual <= 1e-9 * scale_x))
+    value = np.zeros(count)
+    where = np.flatnonzero(basis == 0)
+    if where.size:
+        value = np.maximum(x_b[:, int(where[0])], 0.0)
+    return ok, value
+
+
+def _many_friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
+                      loads: npt.NDArray[np.float64], floor: npt.NDArray[np.float64],
+                      in_plane: npt.NDArray[np.float64], torsion: npt.NDArray[np.float64],
+                      mu: float) -> npt.NDArray[np.float64]:
+    """(S,) :func:`_friction_lp`'s Δp for S problems (layouts and loads; ``inf`` where HiGHS finds
+    none). xy (S, n, 2), capacity / loads (S, n), floor (S,), in_plane (S, 2), torsion (S,).
+
+    Perturbed layouts are small changes of one another and the 16 directions of a lateral load
+    change only the right-hand side, so the optimal basis of one problem (solved by HiGHS) is often
+    optimal for others: it is checked for each (:func:`_certified`, the simplex method's optimality
+    conditions, so a certified value is that problem's LP optimum). Per load (the problems with one
+    right-hand side of in-plane force and torsion): the basis of a problem not certified is tried
+    next, up to ``_TEMPLATES`` solved problems; those left, and loads of one problem (the 16
+    directions of one layout have 16 optimal bases), are solved in block-diagonal LPs of 32
+    (:func:`_block_lp`, the size HiGHS is fastest at per problem here)."""
+    count, n = capacity.shape
+    out = np.full(count, np.nan)
+    a, b = _standard_form(xy, capacity, loads, floor, in_plane, torsion, mu)
+    _, group_of = np.unique(np.column_stack([in_plane, torsion]), axis=0, return_inverse=True)
+    left: list[npt.NDArray[np.int64]] = []
+    for group in range(int(group_of.max()) + 1):
+        pending = np.flatnonzero(group_of.ravel() == group)
+        for _ in range(_TEMPLATES):
+            if pending.size <= 1:         # one problem alone is solved with the others left, in one LP
+                break
+            template = int(pending[0])
+            x = _friction_lp_solution(xy[template], capacity[template], loads[template], float(floor[template]),
+                                      in_plane[template], float(torsion[template]), mu)
+            pending = pending[1:]
+            if x is None:
+                out[template] = np.inf
+                continue
+            out[template] = max(float(x[0]), float(floor[template]))
+            structural = np.concatenate([[x[0] - floor[template]], x[1:]])
+            full = np.concatenate([structural, b[template, :n] - a[template, :n, :1 + POLYGON_SIDES * n] @ structural])
+            basis = _template_basis(a[template], full)
+            if basis is None:
+                continue
+            certified = np.zeros(pending.size, dtype=bool)
+            for start in range(0, pending.size, 256):         # bounded memory: 256 problems' A at a time
+                chunk = pending[start:start + 256]
+                ok, value = _certified(a[chunk], b[chunk], basis)
+                out[chunk[ok]] = floor[chunk[ok]] + value[ok]
+                certified[start:start + 256] = ok
+            pending = pending[~certified]
+        left.append(pending)
+    pending = np.concatenate(left) if left else np.zeros(0, dtype=np.int64)
+    for start in range(0, pending.size, 32):
+        chunk = pending[start:start + 32]
+        solved = _block_lp(xy[chunk], capacity[chunk], loads[chunk], floor[chunk], in_plane[chunk], torsion[chunk],
+                           mu)
+        if solved is None:          # one at a time, so a problem HiGHS cannot solve is that one's inf
+            solved = np.array([np.inf if (r := _friction_lp(xy[s], capacity[s], loads[s], float(floor[s]),
+                                                             in_plane[s], float(torsion[s]), mu)) is None else r[0]
+                               for s in chunk])
+        out[chunk] = solved
+    return out
+
+
 def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike,
                                  wrenches: Sequence[Wrench], *, safety_falling_off: float, safety_sliding: float,
                                  friction_coefficient: float) -> npt.NDArray[np.float64]:
@@ -378,9 +517,8 @@ def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.Arra
     at no vacuum or a cup of it holds nothing (nGOI 0: it left the graspable surface).
 
     positions_mm : (S, n, 2) mm; area_mm2 : scalar or (n,); ngoi : (S, n) or (n,).
-    The same search as :func:`cup_holding_worst`, in rounds: each round solves, for every layout
-    whose worst answer so far is below the lower bound of a load it has not solved, the load of
-    highest bound, all layouts in one block-diagonal LP (:func:`_block_lp`).
+    Every (load, layout) pair is solved exactly, as :func:`cup_holding_worst` does for one layout:
+    :func:`_many_friction_lp` over all pairs at once (one load's layouts mostly share a basis).
     """
     xy = np.asarray(positions_mm, dtype=float)
     if xy.ndim != 3 or xy.shape[2] != 2 or xy.shape[0] == 0 or xy.shape[1] == 0 or not np.all(np.isfinite(xy)):
@@ -393,35 +531,19 @@ def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.Arra
     usable = np.all(g > 0, axis=1)
     capacity = np.where(g > 0, g, 1.0) * area * MBAR_MM2_TO_N                  # (S, n)
     k_count = len(wrenches)
-    prepared = _prepare(xy, area, capacity, wrenches, safety_falling_off, safety_sliding, friction_coefficient)
-    loads, floor, bound = prepared.loads, prepared.floor, prepared.bound
+    prepared = _prepare(xy, area, capacity, wrenches, safety_falling_off, safety_sliding)
+    loads, floor = prepared.loads, prepared.floor
     in_plane, torsion = prepared.in_plane, prepared.torsion
     tilted = ((prepared.unbalanced > 0) | (prepared.twist > 0)).any(axis=0)      # (S,)
-    best = np.full(count, -np.inf)
-    solved = np.zeros((k_count, count), dtype=bool)
     active = usable & ~tilted
-    no_friction = (in_plane == 0.0).all(axis=1) & (torsion == 0.0)                   # (K,) T = 0: Δp = floor
-    while True:
-        open_ = active[None, :] & ~solved & (bound > best[None, :] * (1.0 + 1e-9))
-        layouts = np.flatnonzero(open_.any(axis=0))
-        if layouts.size == 0:
-            break
-        pick = np.argmax(np.where(open_[:, layouts], bound[:, layouts], -np.inf), axis=0)   # load per layout
-        solved[pick, layouts] = True
-        direct = no_friction[pick]
-        values = np.empty(layouts.size)
-        values[direct] = floor[pick[direct], layouts[direct]]
-        lp = ~direct
-        if lp.any():
-            ks, ss = pick[lp], layouts[lp]
-            answer = _block_lp(xy[ss], capacity[ss], loads[ks, ss], floor[ks, ss], in_plane[ks], torsion[ks],
-                               friction_coefficient)
-            if answer is None:          # one at a time, so a layout HiGHS cannot solve is that one's inf
-                answer = np.array([np.inf if (r := _friction_lp(xy[s], capacity[s], loads[k, s], floor[k, s],
-                                                                 in_plane[k], torsion[k], friction_coefficient))
-                                   is None else r[0] for k, s in zip(ks, ss)])
-            values[lp] = answer
-        best[layouts] = np.maximum(best[layouts], values)
+    values = np.array(floor, dtype=float)                                        # (K, S)
+    friction = ~((in_plane == 0.0).all(axis=1) & (torsion == 0.0))                 # (K,) loads that need T
+    ks, ss = np.nonzero(friction[:, None] & active[None, :])
+    if ks.size:
+        # the problems of one load together: they share a basis most often
+        values[ks, ss] = _many_friction_lp(xy[ss], capacity[ss], loads[ks, ss], floor[ks, ss], in_plane[ks],
+                                           torsion[ks], friction_coefficient)
+    best = values.max(axis=0) if k_count else np.full(count, np.inf)
     return np.where(active, best, np.inf)
 
 

@@ -187,16 +187,30 @@ def test_lp_matches_brute_force_search(seed):
     assert np.all(np.hypot(*r.friction_force_n.T) <= mu * r.pressing_force_n * (1 + 1e-6) + 1e-6)
 
 
-def test_worst_direction_is_the_exhaustive_maximum():
-    rng = np.random.default_rng(7)
-    xy = rng.uniform(-100, 100, (5, 2))
+@pytest.mark.parametrize("seed", range(4))
+def test_worst_direction_is_the_exhaustive_maximum(seed):
+    # every direction solved alone (one LP each, no basis shared) against the search over all 16
+    rng = np.random.default_rng(7 + seed)
+    base = np.array([[60.0, 40.0], [-60.0, 40.0], [-60.0, -40.0], [60.0, -40.0], [0.0, 0.0]])
+    xy = base + rng.normal(0.0, 4.0, base.shape)
     area = rng.uniform(800, 2000, 5)
-    wrenches = G.lateral_wrenches(8.0, [0, 0, 2.0], [0, 0, -G0], [10.0, -5.0, -80.0], 12.0)
-    k, worst = G.cup_holding_worst(xy, area, 1.0, wrenches, safety_falling_off=1.5, safety_sliding=2.0,
+    wrenches = G.lateral_wrenches(6.0, [0, 0, 2.0], [0, 0, -G0], [3.0, 2.0, -rng.uniform(0, 150)], 10.0)
+    k, worst = G.cup_holding_worst(xy, area, 1.0, wrenches, safety_falling_off=1.5, safety_sliding=1.5,
                                    friction_coefficient=0.5)
-    each = [_hold(xy, area, 1.0, w, s1=1.5, s2=2.0).required_vacuum_mbar for w in wrenches]
+    each = [_hold(xy, area, 1.0, w).required_vacuum_mbar for w in wrenches]
     assert_allclose(worst.required_vacuum_mbar, max(each), rtol=1e-9)
     assert each[k] == pytest.approx(max(each), rel=1e-9)
+
+
+def test_worst_direction_against_the_brute_force_search():
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(-100, 100, (4, 2))
+    area = rng.uniform(800, 2000, 4)
+    wrenches = G.lateral_wrenches(5.0, [0, 0, 0], [0, 0, -G0], [5.0, -5.0, -60.0], 8.0)
+    _, worst = G.cup_holding_worst(xy, area, 1.0, wrenches, safety_falling_off=1.5, safety_sliding=2.0,
+                                   friction_coefficient=0.5)
+    brute = max(_brute_force_mbar(xy, area, np.ones(4), w, 1.5, 2.0, 0.5)[0] for w in wrenches)
+    assert_allclose(worst.required_vacuum_mbar, brute, rtol=1e-5)
 
 
 def test_lateral_on_a_deep_centre_of_mass_raises_the_vacuum_by_the_peel_moment():
@@ -287,6 +301,7 @@ def test_many_layouts_at_once_agree_with_one_at_a_time():
         if s == 3:
             assert math.isinf(out[s])
             continue
-        _, one = G.cup_holding_worst(layouts[s], 1200.0, ngoi[s], wrenches, safety_falling_off=1.5,
-                                     safety_sliding=2.0, friction_coefficient=0.5)
-        assert out[s] == pytest.approx(one.required_vacuum_mbar, rel=1e-7)
+        # each layout and direction alone: one LP each, no basis shared
+        each = [G.cup_holding(layouts[s], 1200.0, ngoi[s], w, safety_falling_off=1.5, safety_sliding=2.0,
+                              friction_coefficient=0.5).required_vacuum_mbar for w in wrenches]
+        assert out[s] == pytest.approx(max(each), rel=1e-7)
