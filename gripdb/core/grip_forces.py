@@ -206,74 +206,6 @@ def _prepare(xy: npt.NDArray[np.float64], area: npt.NDArray[np.float64], capacit
                      in_plane, torsion, capacity)
 
 
-def _lower_bound_mbar(prepared: _Prepared, mu: float) -> npt.NDArray[np.float64]:
-    """(K, S) a Δp no answer is below: Δp_fall, and the polygons' support along F_xy, summed, must
-    reach |F_xy|: Σ μ N_i h(F̂) ≥ |F_xy|, h the 16-gon's support (cos of the angle to the nearest
-    vertex)."""
-    magnitude = np.hypot(prepared.in_plane[:, 0], prepared.in_plane[:, 1])                 # (K,)
-    step = 2 * math.pi / POLYGON_SIDES
-    angle = np.arctan2(prepared.in_plane[:, 1], prepared.in_plane[:, 0]) % step
-    support = np.cos(np.minimum(angle, step - angle))
-    friction = np.where(magnitude > 0, magnitude / (mu * support), 0.0)
-    bound: npt.NDArray[np.float64] = np.maximum(prepared.floor, (friction[:, None] + prepared.loads.sum(axis=2))
-                                                / prepared.capacity.sum(axis=1)[None, :])
-    return bound
-
-
-def _upper_bound_mbar(xy: npt.NDArray[np.float64], prepared: _Prepared, mu: float,
-                      lower: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """(K, S) a Δp at which friction forces that hold are known (inf where none was found): the
-    distribution T_i = N_i·(a + w·(p_i − p̄)⊥), p̄ the N-weighted centroid, whose a = F/ΣN carries
-    the force and w = (M_z − p̄ × F)/Σ N_i|p_i − p̄|² the torsion (Σ N_i (p_i − p̄) = 0 decouples
-    them); it holds where every loaded cup's T_i/N_i is in its 16-gon of radius μ. Searched by
-    doubling from ``lower`` and bisection; only Δp checked to hold are returned."""
-    loads, capacity = prepared.loads, prepared.capacity                              # (K, S, n), (S, n)
-    in_plane, torsion = prepared.in_plane, prepared.torsion
-    rotate = np.array([[0.0, 1.0], [-1.0, 0.0]])                                     # r ↦ r⊥ = (−r_y, r_x)
-
-    def holds(vacuum: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-        pressing = capacity[None] * vacuum[..., None] - loads                       # (K, S, n)
-        pressed = np.maximum(pressing, 0.0)
-        total = pressed.sum(axis=-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            centre = np.einsum("ksn,snj->ksj", pressed, xy) / total[..., None]       # (K, S, 2)
-            r = xy[None] - centre[:, :, None, :]                                     # (K, S, n, 2)
-            inertia = np.einsum("ksn,ksnj,ksnj->ks", pressed, r, r)
-            a = in_plane[:, None, :] / total[..., None]
-            turn = centre[..., 0] * in_plane[:, None, 1] - centre[..., 1] * in_plane[:, None, 0]
-            w = (torsion[:, None] - turn) / inertia
-            per_n = a[:, :, None, :] + w[..., None, None] * (r @ rotate)             # T_i / N_i
-            gauge = np.max(np.einsum("ksnj,fj->ksnf", per_n, _FACET_NORMALS), axis=-1) / POLYGON_INRADIUS
-        cup_ok = (pressing >= 0) & ((pressed == 0) | (gauge <= mu * (1 - 1e-12)))
-        held: npt.NDArray[np.bool_] = np.all(cup_ok, axis=-1) & np.isfinite(w) & (total > 0)
-        return held
-
-    high = np.maximum(lower, 1e-9) * 1.001
-    ok = holds(high)
-    for _ in range(60):                                   # doubling: 2⁶⁰ covers any finite bound
-        if ok.all():
-            break
-        high = np.where(ok, high, 2.0 * high)
-        ok = holds(high)
-    upper = np.where(ok, high, np.inf)
-    low = np.array(lower, dtype=float)
-    for _ in range(30):                                   # bisection down to 1e-9 of the span
-        mid = 0.5 * (low + upper)
-        good = np.isfinite(mid) & holds(np.where(np.isfinite(mid), mid, low))
-        upper = np.where(good, mid, upper)
-        low = np.where(good, low, mid)
-    return upper
-
-
-def _candidates(lower: npt.NDArray[np.float64], upper: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-    """(K, S) the loads that may need the most vacuum for each layout: a load whose upper bound is
-    below another's lower bound needs less than that one (the worst), so it need not be solved."""
-    top = np.argmax(lower, axis=0)
-    keep = upper >= lower.max(axis=0)[None, :] * (1.0 - 1e-12)
-    keep[top, np.arange(lower.shape[1])] = True
-    return np.asarray(keep)
-
-
 def _friction_lp_solution(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
                           loads: npt.NDArray[np.float64], floor_mbar: float, in_plane: npt.NDArray[np.float64],
                           torsion: float, mu: float) -> npt.NDArray[np.float64] | None:
@@ -375,10 +307,9 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     """The load among ``wrenches`` that needs the most vacuum, and its :func:`cup_holding` answer
     (``(index, answer)``; a load no vacuum holds is the worst at once, the first such).
 
-    Exact: every load that may be the worst (:func:`_candidates`: its upper bound, from a friction
-    distribution known to hold, :func:`_upper_bound_mbar`, is not below the largest lower bound,
-    :func:`_lower_bound_mbar`) is solved (:func:`_many_friction_lp`), the largest kept (ties
-    within 1e-9 keep the first among them), and its forces solved once more.
+    Exact: every load's least Δp is found (:func:`_many_friction_lp`: HiGHS for some, the others
+    certified optimal by a solved one's basis), the largest kept (ties within 1e-9 keep the first),
+    and its forces solved once more.
     """
     xy, area, g = _layout(positions_mm, area_mm2, ngoi)
     _safeties(safety_falling_off, safety_sliding, friction_coefficient)
@@ -394,13 +325,7 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     # basis of another, _many_friction_lp), then the worst one's full answer
     k_count = len(wrenches)
     values = np.array(prepared.floor[:, 0], dtype=float)
-    needs = ~((prepared.in_plane == 0.0).all(axis=1) & (prepared.torsion == 0.0))
-    if k_count > 1 and needs.any():
-        lower = _lower_bound_mbar(prepared, friction_coefficient)
-        keep = _candidates(lower, _upper_bound_mbar(xy[None], prepared, friction_coefficient, lower))[:, 0]
-        values[needs & ~keep] = -np.inf                 # below another load's answer: not the worst
-        needs &= keep
-    friction = np.flatnonzero(needs)
+    friction = np.flatnonzero(~((prepared.in_plane == 0.0).all(axis=1) & (prepared.torsion == 0.0)))
     if friction.size:
         values[friction] = _many_friction_lp(
             np.broadcast_to(xy, (friction.size,) + xy.shape), np.broadcast_to(capacity[0], (friction.size, xy.shape[0])),
@@ -613,13 +538,7 @@ def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.Arra
     active = usable & ~tilted
     values = np.array(floor, dtype=float)                                        # (K, S)
     friction = ~((in_plane == 0.0).all(axis=1) & (torsion == 0.0))                 # (K,) loads that need T
-    needs = friction[:, None] & active[None, :]
-    if k_count > 1 and needs.any():
-        lower = _lower_bound_mbar(prepared, friction_coefficient)
-        keep = _candidates(lower, _upper_bound_mbar(xy, prepared, friction_coefficient, lower))
-        values[needs & ~keep] = -np.inf                 # below another load's answer: not the worst
-        needs &= keep
-    ks, ss = np.nonzero(needs)
+    ks, ss = np.nonzero(friction[:, None] & active[None, :])
     if ks.size:
         # the problems of one load together: they share a basis most often
         values[ks, ss] = _many_friction_lp(xy[ss], capacity[ss], loads[ks, ss], floor[ks, ss], in_plane[ks],

@@ -305,18 +305,3 @@ def test_many_layouts_at_once_agree_with_one_at_a_time():
         each = [G.cup_holding(layouts[s], 1200.0, ngoi[s], w, safety_falling_off=1.5, safety_sliding=2.0,
                               friction_coefficient=0.5).required_vacuum_mbar for w in wrenches]
         assert out[s] == pytest.approx(max(each), rel=1e-7)
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_the_bounds_that_prune_directions_bound_the_answers(seed):
-    # a direction is left out only when its upper bound is below another's lower bound: both must hold
-    rng = np.random.default_rng(20 + seed)
-    xy = rng.uniform(-120, 120, (6, 2))
-    area = rng.uniform(700, 2500, 6)
-    capacity = (area * 1e-4)[None]
-    wrenches = G.lateral_wrenches(7.0, [0, 0, 1.0], [0, 0, -G0], [*rng.uniform(-15, 15, 2), -rng.uniform(0, 120)], 9.0)
-    prepared = G._prepare(xy[None], area, capacity, wrenches, 1.5, 2.0)
-    lower = G._lower_bound_mbar(prepared, 0.5)[:, 0]
-    upper = G._upper_bound_mbar(xy[None], prepared, 0.5, lower[:, None])[:, 0]
-    exact = np.array([_hold(xy, area, 1.0, w, s2=2.0).required_vacuum_mbar for w in wrenches])
-    assert np.all(lower <= exact * (1 + 1e-9)) and np.all(exact <= upper * (1 + 1e-9))
