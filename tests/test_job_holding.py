@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 import pytest
 
 from gripdb.jobs import compute
@@ -88,3 +90,19 @@ def test_a_vertical_load_is_judged_as_before():
     assert entry["required_minimum_mbar"] == pytest.approx(M * (G0 + A) * S / 3000 * 1e4, rel=1e-9)
     assert entry["robustness"]["holding_rule"] == "rigid"
     assert entry["holding"]["binding"] == "falling_off"
+
+
+@pytest.mark.parametrize("center_of_mass_mm, depth_mm", [(None, 10.0), ((0.0, 0.0, -5.0), 15.0)])
+def test_the_depth_of_the_centre_of_mass_comes_from_the_mesh(center_of_mass_mm, depth_mm):
+    # a closed 400 × 300 × 20 mm box gripped on its top face: its centre of mass (the box's centre)
+    # is 10 mm below the face; the caller's centre of mass 5 mm lower is 15 mm below it
+    import trimesh
+
+    from gripdb.core.geometry import pipeline
+    from gripdb.core.geometry.params import GeometryParams
+
+    box = trimesh.creation.box(extents=(400.0, 300.0, 20.0))
+    params = GeometryParams(grip_side="+z", center_of_mass_mm=center_of_mass_mm)
+    geometry = pipeline.analyse_part(np.asarray(box.vertices), np.asarray(box.faces), params)
+    cups = np.array([[-100.0, -60.0], [100.0, -60.0], [0.0, 80.0]])
+    assert compute.center_of_mass_depth_mm(geometry, cups) == pytest.approx(depth_mm, abs=1e-6)

@@ -237,3 +237,25 @@ def test_readme_example(client):
     # Σ μ N ≥ S2 m a (every searched direction a polygon vertex): 4 c Δp = 2·40/0.5 + 1.5·39.24
     assert flat["required_vacuum_mbar"] == pytest.approx((2 * 40 / 0.5 + 1.5 * 4 * G0) * 1e4 / (4 * A40), rel=1e-7)
     assert round(flat["required_vacuum_mbar"], 1) == 435.4 and flat["binding"] == "slipping"
+
+
+def test_the_grid_calculator_holds_by_section_11_as_the_holding_calculator(client):
+    # load case II (4 kg, a = 3 m/s² along x) on two d40 cups at x = ±60, the centre of mass 100 mm deep:
+    # falling off s_+ = S·(m g/2 + h m a/120) = 1.5·(19.62 + 10) = 44.43 N → 353.56 mbar; slipping
+    # 2 c Δp = S m a/μ + S m g = 36 + 58.86 N → 377.44 mbar binds. The grid calculator asks the same.
+    positions = [[-60.0, 0.0], [60.0, 0.0]]
+    load = {"mass_kg": 4.0, "acceleration_m_s2": 3.0, "load_case": "II", "safety_factor": 1.5,
+            "friction_coefficient": 0.5}
+    held = hold(client, {**load, "center_of_mass_mm": [0.0, 0.0, -100.0],
+                         "cups": [{"diameter_mm": 40.0, "position_mm": p} for p in positions]})
+    expected = (1.5 * 4 * 3 / 0.5 + 1.5 * 4 * G0) * 1e4 / (2 * A40)
+    assert held["required_vacuum_mbar"] == pytest.approx(expected, rel=1e-7) and held["binding"] == "slipping"
+    body = {"configurations": [{"diameter_mm": 40.0, "positions_mm": positions, "dead_volume_cm3": 200.0,
+                                "leak_rate_mbar_s": 5.0}],
+            "load": load, "center_of_mass_mm": [0.0, 0.0, -100.0],
+            "target_mbar": {"start": 500.0, "stop": 700.0, "step": 100.0},
+            "minimum_mbar": {"start": 400.0, "stop": 600.0, "step": 100.0}, "process_time_s": 5.0,
+            "suction_flow_l_min": 60.0, "air_consumption_l_min": 120.0, "max_vacuum_mbar": 800.0}
+    resp = client.post(f"{URL}/grid", json=body, headers=WRITE)
+    assert resp.status_code == 200, resp.text
+    assert resp.json()["configurations"][0]["required_minimum_mbar"] == pytest.approx(expected, rel=1e-7)
