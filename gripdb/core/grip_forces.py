@@ -47,6 +47,8 @@ _FACET_NORMALS = np.column_stack([np.cos(DIRECTIONS_RAD + math.pi / POLYGON_SIDE
 # Δp at the falling-off bound within this relative margin counts as "falling off binds": HiGHS
 # returns the bound itself when it is active; 1e-7 is its default feasibility tolerance.
 _BINDING_RTOL = 1e-7
+# Layouts judged at once (their K·S problems' arrays in memory together; 200 samples are one chunk).
+_LAYOUT_CHUNK = 256
 # Optimal bases of solved layouts tried on the others before the rest go to block LPs.
 _TEMPLATES = 8
 # Cups closer together than this fraction of the layout's size count as one point (no torsion).
@@ -467,7 +469,10 @@ def _many_friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.floa
     (:func:`_block_lp`, the size HiGHS is fastest at per problem here)."""
     count, n = capacity.shape
     out = np.full(count, np.nan)
-    a, b = _standard_form(xy, capacity, loads, floor, in_plane, torsion, mu)
+    def form(rows: npt.NDArray[np.int64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        # built per chunk: all of them at once would be S·(n + 3)·(1 + 17n) floats (GBs for 24 cups)
+        return _standard_form(xy[rows], capacity[rows], loads[rows], floor[rows], in_plane[rows], torsion[rows], mu)
+
     _, group_of = np.unique(np.column_stack([in_plane, torsion]), axis=0, return_inverse=True)
     left: list[npt.NDArray[np.int64]] = []
     for group in range(int(group_of.max()) + 1):
@@ -483,15 +488,16 @@ def _many_friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.floa
                 out[template] = np.inf
                 continue
             out[template] = max(float(x[0]), float(floor[template]))
+            a_t, b_t = form(np.array([template]))
             structural = np.concatenate([[x[0] - floor[template]], x[1:]])
-            full = np.concatenate([structural, b[template, :n] - a[template, :n, :1 + POLYGON_SIDES * n] @ structural])
-            basis = _template_basis(a[template], full)
+            full = np.concatenate([structural, b_t[0, :n] - a_t[0, :n, :1 + POLYGON_SIDES * n] @ structural])
+            basis = _template_basis(a_t[0], full)
             if basis is None:
                 continue
             certified = np.zeros(pending.size, dtype=bool)
             for start in range(0, pending.size, 256):         # bounded memory: 256 problems' A at a time
                 chunk = pending[start:start + 256]
-                ok, value = _certified(a[chunk], b[chunk], basis)
+                ok, value = _certified(*form(chunk), basis)
                 out[chunk[ok]] = floor[chunk[ok]] + value[ok]
                 certified[start:start + 256] = ok
             pending = pending[~certified]
@@ -528,6 +534,11 @@ def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.Arra
     count, n = xy.shape[:2]
     area, _ = _cup_arrays(area_mm2, 1.0, n)
     g = np.broadcast_to(np.asarray(ngoi, dtype=float), (count, n))
+    if count > _LAYOUT_CHUNK:           # bounded memory: K·chunk problems' arrays at a time
+        return np.concatenate([layouts_required_vacuum_mbar(
+            xy[i:i + _LAYOUT_CHUNK], area, g[i:i + _LAYOUT_CHUNK], wrenches, safety_falling_off=safety_falling_off,
+            safety_sliding=safety_sliding, friction_coefficient=friction_coefficient)
+            for i in range(0, count, _LAYOUT_CHUNK)])
     usable = np.all(g > 0, axis=1)
     capacity = np.where(g > 0, g, 1.0) * area * MBAR_MM2_TO_N                  # (S, n)
     k_count = len(wrenches)

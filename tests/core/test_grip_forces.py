@@ -305,3 +305,15 @@ def test_many_layouts_at_once_agree_with_one_at_a_time():
         each = [G.cup_holding(layouts[s], 1200.0, ngoi[s], w, safety_falling_off=1.5, safety_sliding=2.0,
                               friction_coefficient=0.5).required_vacuum_mbar for w in wrenches]
         assert out[s] == pytest.approx(max(each), rel=1e-7)
+
+
+def test_more_layouts_than_one_chunk():
+    rng = np.random.default_rng(5)
+    base = np.array([[80.0, 0.0], [-40.0, 70.0], [-40.0, -70.0]])
+    layouts = base[None] + rng.normal(0.0, 2.0, (G._LAYOUT_CHUNK + 44, 3, 2))
+    wrench = G.load_wrench(3.0, [6.0, 2.0, 0.0], [0, 0, -G0], [4.0, -3.0, -40.0])
+    out = G.layouts_required_vacuum_mbar(layouts, 1000.0, 1.0, [wrench], safety_falling_off=1.5,
+                                         safety_sliding=2.0, friction_coefficient=0.5)
+    assert out.shape == (G._LAYOUT_CHUNK + 44,)
+    for s in (0, G._LAYOUT_CHUNK - 1, G._LAYOUT_CHUNK, G._LAYOUT_CHUNK + 43):
+        assert out[s] == pytest.approx(_hold(layouts[s], 1000.0, 1.0, wrench, s2=2.0).required_vacuum_mbar, rel=1e-7)
