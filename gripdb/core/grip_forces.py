@@ -18,14 +18,14 @@ centre of mass c = (c_x, c_y, −h). Units: mm, N, N·mm, kg, m/s², mbar (Δp, 
 The friction polygon is the regular 16-gon inscribed in the circle of radius μN with vertices at
 the angles 2πk/16 of the frame's x axis (of the tangent basis t1, t2 for a contact). This module
 writes it by its vertices (T = Σ_k λ_k v_k, λ ≥ 0, Σ_k λ_k ≤ μN): 1 + 16n columns and n + 3 rows
-per problem, which HiGHS solves faster than the 16n facet rows.
+per problem, n rows fewer than the 16n of its facets (the tests check it against the facet form).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -139,7 +139,6 @@ class CupHolding:
     unbalanced_moment_nmm: float
     infeasible: str | None
     wrench: Wrench
-    lp_solved: bool = field(default=False, compare=False)
 
 
 def _safeties(safety_falling_off: float, safety_sliding: float, friction_coefficient: float) -> None:
@@ -276,12 +275,11 @@ def _answer(xy: npt.NDArray[np.float64], prepared: _Prepared, k: int, wrench: Wr
     solved = _friction_lp(xy, capacity, loads, floor, in_plane, torsion, mu)
     if solved is None:
         return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, 0.0,
-                          "the solver found no friction forces that carry the in-plane load and torsion", wrench,
-                          lp_solved=True)
+                          "the solver found no friction forces that carry the in-plane load and torsion", wrench)
     vacuum, friction = solved
     falls = per_cup[first] > 0 and vacuum <= floor * (1.0 + _BINDING_RTOL)
     return CupHolding(vacuum, floor, "falling_off" if falls else "slipping", first if falls else None, loads,
-                      capacity * vacuum - loads, friction, 0.0, None, wrench, lp_solved=True)
+                      capacity * vacuum - loads, friction, 0.0, None, wrench)
 
 
 def cup_holding(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi: npt.ArrayLike, wrench: Wrench, *,
