@@ -97,7 +97,10 @@ class LoadReading:
 
 
 def _explicit(load: HandlingLoad, name: str) -> bool:
-    return name in load.model_fields_set and getattr(load, name) is not None
+    """A scalar-form field given a value other than its default. Not "set" (``model_fields_set``):
+    a stored request comes back with every default written out."""
+    value = getattr(load, name)
+    return value is not None and value != type(load).model_fields[name].default
 
 
 def read_load(load: HandlingLoad, mass_kg: float) -> LoadReading:
