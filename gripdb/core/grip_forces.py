@@ -47,6 +47,9 @@ _FACET_NORMALS = np.column_stack([np.cos(DIRECTIONS_RAD + math.pi / POLYGON_SIDE
 # Δp at the falling-off bound within this relative margin counts as "falling off binds": HiGHS
 # returns the bound itself when it is active; 1e-7 is its default feasibility tolerance.
 _BINDING_RTOL = 1e-7
+# HiGHS without presolve: these LPs have nothing to remove (every column is a vertex of a polygon
+# in use, every row binds somewhere), and presolving them cost a fifth of a 16-direction solve.
+_HIGHS_OPTIONS = {"presolve": False}
 # Layouts judged at once (their K·S problems' arrays in memory together; 200 samples are one chunk).
 _LAYOUT_CHUNK = 256
 # Optimal bases of solved layouts tried on the others before the rest go to block LPs.
@@ -229,7 +232,8 @@ def _friction_lp_solution(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.
     bounds = np.zeros((cols, 2))
     bounds[:, 1] = np.inf
     bounds[0, 0] = floor_mbar
-    result = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    result = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=b_eq, bounds=bounds, method="highs",
+                     options=_HIGHS_OPTIONS)
     if result.status != 0:
         return None
     solution: npt.NDArray[np.float64] = np.asarray(result.x, dtype=float)
@@ -369,7 +373,8 @@ def _block_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], lo
     bounds = np.zeros((b * cols, 2))
     bounds[:, 1] = np.inf
     bounds[offset, 0] = floor
-    result = linprog(cost, A_ub=ub, b_ub=(-mu * loads).ravel(), A_eq=eq, b_eq=b_eq, bounds=bounds, method="highs")
+    result = linprog(cost, A_ub=ub, b_ub=(-mu * loads).ravel(), A_eq=eq, b_eq=b_eq, bounds=bounds, method="highs",
+                     options=_HIGHS_OPTIONS)
     if result.status != 0:
         return None
     solved: npt.NDArray[np.float64] = np.maximum(np.asarray(result.x, dtype=float)[offset], floor)
@@ -647,7 +652,8 @@ def contact_forces(positions_mm: npt.ArrayLike, normals: npt.ArrayLike, friction
     cost[0] = 1.0
     bounds = np.zeros((cols, 2))
     bounds[:, 1] = np.inf
-    result = linprog(cost, A_ub=a_ub, b_ub=np.zeros(m), A_eq=a_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    result = linprog(cost, A_ub=a_ub, b_ub=np.zeros(m), A_eq=a_eq, b_eq=b_eq, bounds=bounds, method="highs",
+                     options=_HIGHS_OPTIONS)
     if result.status != 0:
         return ContactAnswer(math.inf, np.full((m, 3), np.nan), np.full(m, np.nan), None,
                              "no gripping force holds this load through these contacts: their normals and friction "
