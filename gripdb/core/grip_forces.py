@@ -253,8 +253,10 @@ def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
     return max(float(x[0]), floor_mbar), weights @ _VERTICES
 
 
-def _answer(xy: npt.NDArray[np.float64], prepared: _Prepared, k: int, wrench: Wrench, mu: float) -> CupHolding:
-    """:func:`cup_holding`'s answer for load k of ``prepared`` (one layout, S = 1)."""
+def _answer(xy: npt.NDArray[np.float64], prepared: _Prepared, k: int, wrench: Wrench, mu: float,
+            solution: tuple[float, npt.NDArray[np.float64]] | None = None) -> CupHolding:
+    """:func:`cup_holding`'s answer for load k of ``prepared`` (one layout, S = 1); ``solution``
+    (Δp, T (n, 2)) when the friction LP was solved already."""
     n = xy.shape[0]
     loads, capacity = prepared.loads[k, 0], prepared.capacity[0]
     unbalanced, twist = float(prepared.unbalanced[k, 0]), float(prepared.twist[k, 0])
@@ -276,7 +278,7 @@ def _answer(xy: npt.NDArray[np.float64], prepared: _Prepared, k: int, wrench: Wr
         binding: Binding = "falling_off" if per_cup[first] > 0 else "nothing_to_hold"
         return CupHolding(floor, floor, binding, first if binding == "falling_off" else None, loads,
                           capacity * floor - loads, np.zeros((n, 2)), 0.0, None, wrench)
-    solved = _friction_lp(xy, capacity, loads, floor, in_plane, torsion, mu)
+    solved = solution if solution is not None else _friction_lp(xy, capacity, loads, floor, in_plane, torsion, mu)
     if solved is None:
         return CupHolding(math.inf, floor, None, None, loads, nan_n, nan_t, 0.0,
                           "the solver found no friction forces that carry the in-plane load and torsion", wrench)
@@ -311,9 +313,9 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     """The load among ``wrenches`` that needs the most vacuum, and its :func:`cup_holding` answer
     (``(index, answer)``; a load no vacuum holds is the worst at once, the first such).
 
-    Exact: every load's least Δp is found (:func:`_many_friction_lp`: HiGHS for some, the others
-    certified optimal by a solved one's basis), the largest kept (ties within 1e-9 keep the first),
-    and its forces solved once more.
+    Exact: every load's least Δp is found (one block-diagonal LP of all loads that need friction,
+    :func:`_block_lp`: the 16 directions of one layout have 16 different optimal bases), the
+    largest kept (ties within 1e-9 keep the first) with its friction forces from the same LP.
     """
     xy, area, g = _layout(positions_mm, area_mm2, ngoi)
     _safeties(safety_falling_off, safety_sliding, friction_coefficient)
@@ -325,29 +327,41 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     if impossible.size:
         k = int(impossible[0])
         return k, _answer(xy, prepared, k, wrenches[k], friction_coefficient)
-    # every load's Δp (one layout: the friction LP of each, most of them certified by the optimal
-    # basis of another, _many_friction_lp), then the worst one's full answer
+    # every load's Δp, then the worst one's full answer
     k_count = len(wrenches)
+    if k_count == 1:                            # one load: its answer is the worst, one LP at most
+        return 0, _answer(xy, prepared, 0, wrenches[0], friction_coefficient)
     values = np.array(prepared.floor[:, 0], dtype=float)
     friction = np.flatnonzero(~((prepared.in_plane == 0.0).all(axis=1) & (prepared.torsion == 0.0)))
+    forces = np.full((k_count, xy.shape[0], 2), np.nan)
     if friction.size:
-        values[friction] = _many_friction_lp(
-            np.broadcast_to(xy, (friction.size,) + xy.shape), np.broadcast_to(capacity[0], (friction.size, xy.shape[0])),
-            prepared.loads[friction, 0], prepared.floor[friction, 0], prepared.in_plane[friction],
-            prepared.torsion[friction], friction_coefficient)
+        # one layout's loads have as many optimal bases as loads: one block-diagonal LP, forces kept
+        friction_out = np.empty((friction.size, xy.shape[0], 2))
+        solved = _block_lp(np.broadcast_to(xy, (friction.size,) + xy.shape),
+                           np.broadcast_to(capacity[0], (friction.size, xy.shape[0])), prepared.loads[friction, 0],
+                           prepared.floor[friction, 0], prepared.in_plane[friction], prepared.torsion[friction],
+                           friction_coefficient, friction_out=friction_out)
+        if solved is None:              # one at a time, each its own answer below
+            solved = np.array([_answer(xy, prepared, int(k), wrenches[int(k)], friction_coefficient).required_vacuum_mbar
+                               for k in friction])
+        else:
+            forces[friction] = friction_out
+        values[friction] = solved
     worst = 0
     for k in range(1, k_count):                 # the first of equal ones (within 1e-9)
         if values[k] > values[worst] * (1.0 + 1e-9):
             worst = k
-    return worst, _answer(xy, prepared, worst, wrenches[worst], friction_coefficient)
+    known = None if np.isnan(forces[worst]).any() else (float(values[worst]), forces[worst])
+    return worst, _answer(xy, prepared, worst, wrenches[worst], friction_coefficient, solution=known)
 
 
 def _block_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
               floor: npt.NDArray[np.float64], in_plane: npt.NDArray[np.float64], torsion: npt.NDArray[np.float64],
-              mu: float) -> npt.NDArray[np.float64] | None:
+              mu: float, friction_out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64] | None:
     """:func:`_friction_lp` for B independent problems at once, as one block-diagonal LP (their
     Δp summed is minimal exactly when each is). xy (B, n, 2), capacity / loads (B, n), floor (B,),
-    in_plane (B, 2), torsion (B,). Returns (B,) Δp, or None when HiGHS does not solve it."""
+    in_plane (B, 2), torsion (B,). Returns (B,) Δp, or None when HiGHS does not solve it; with
+    ``friction_out`` (B, n, 2) also each problem's T_i there."""
     from scipy import sparse
 
     b, n = capacity.shape
@@ -377,7 +391,10 @@ def _block_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], lo
                      options=_HIGHS_OPTIONS)
     if result.status != 0:
         return None
-    solved: npt.NDArray[np.float64] = np.maximum(np.asarray(result.x, dtype=float)[offset], floor)
+    x = np.asarray(result.x, dtype=float)
+    if friction_out is not None:        # (B, n, 2) the T_i of each problem's solution
+        friction_out[...] = x[lam] @ _VERTICES
+    solved: npt.NDArray[np.float64] = np.maximum(x[offset], floor)
     return solved
 
 

@@ -200,6 +200,12 @@ def test_worst_direction_is_the_exhaustive_maximum(seed):
     each = [_hold(xy, area, 1.0, w).required_vacuum_mbar for w in wrenches]
     assert_allclose(worst.required_vacuum_mbar, max(each), rtol=1e-9)
     assert each[k] == pytest.approx(max(each), rel=1e-9)
+    # the worst direction's forces (from the one LP of all directions) carry its load in their polygons
+    t, w = worst.friction_force_n, wrenches[k]
+    assert_allclose(t.sum(axis=0), 1.5 * w.force_n[:2], atol=1e-6 * (1 + np.abs(w.force_n).max()))
+    assert_allclose((xy[:, 0] * t[:, 1] - xy[:, 1] * t[:, 0]).sum(), 1.5 * w.moment_nmm[2],
+                    atol=1e-5 * (1 + np.abs(w.moment_nmm).max()))
+    assert np.all(np.hypot(*t.T) <= 0.5 * worst.pressing_force_n * (1 + 1e-6) + 1e-6)
 
 
 def test_worst_direction_against_the_brute_force_search():
