@@ -39,12 +39,14 @@ def open_database(settings: Settings) -> tuple[Engine, sessionmaker[Session]]:
     return engine, make_session_factory(engine)
 
 
-def prepare_database(settings: Settings, *, seed: bool = True, quiet: bool = False) -> None:
+def prepare_database(settings: Settings, *, seed: bool = True, quiet: bool = False,
+                     precompute_example: bool = False) -> None:
     """Migrate to head and, when the catalogue is empty, load the default data set; load the
-    example part when there is none."""
+    example part when there is none (and with ``precompute_example`` cache its default geometry
+    then, so its first preview needs no analysis: what ``gripdb serve`` does)."""
     from gripdb import migrate
     from gripdb.catalog import defaults
-    from gripdb.parts.seed import seed_example_part
+    from gripdb.parts.seed import precompute_example_geometry, seed_example_part
 
     migrate.upgrade(settings.resolved_database_url)
     if not seed:
@@ -56,7 +58,9 @@ def prepare_database(settings: Settings, *, seed: bool = True, quiet: bool = Fal
                 counts = defaults.load_defaults(session)
                 if not quiet:
                     print(f"gripdb: loaded the illustrative default data set {counts}")
-        seed_example_part(settings, factory, quiet=quiet)
+        example_id = seed_example_part(settings, factory, quiet=quiet)
+        if example_id is not None and precompute_example:
+            precompute_example_geometry(factory, example_id, quiet=quiet)
     finally:
         engine.dispose()
 

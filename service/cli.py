@@ -17,7 +17,7 @@ def cmd_serve(args: Any) -> int:
     import uvicorn
 
     settings = settings_for(args)
-    prepare_database(settings)
+    prepare_database(settings, precompute_example=True)
     from service.app import create_app     # imported here: the other commands need no web stack
 
     print(f"gripdb {__version__}: database {settings.resolved_database_url}")

@@ -628,3 +628,41 @@ def test_summary_says_more_air_when_the_reference_uses_less_and_names_options_in
     assert "3 × SAB 50 (d 50 mm) holds at Δp_ref = 600 mbar" in text
     assert "warning: raise --target-mbar to see; --min-robustness = 0.95 is not applied" in text
     assert in_option_words("pressure_grid.minimum_mbar.start") == "--minimum-mbar"
+
+
+def test_serve_caches_the_seeded_example_parts_geometry_once(tmp_path, monkeypatch):
+    # `gripdb serve` on a new data directory computes the example part's default geometry while
+    # seeding, so the configurator's first preview of it is a cache read (issue 17's ≤ 2 s); a
+    # later start, with the part already there, computes nothing. uvicorn.run is replaced: the
+    # preparation is what is tested, not the server.
+    import argparse
+
+    import uvicorn
+    from sqlalchemy import create_engine, func, select
+
+    from gripdb.db import make_session_factory
+    from gripdb.models import GeometryCache, Part
+    from gripdb.parts import geometry
+    from gripdb.settings import get_settings
+    from service.cli import cmd_serve
+
+    served = []
+    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: served.append(kw))
+    monkeypatch.delenv("GRIPDB_DATABASE_URL", raising=False)
+    monkeypatch.setenv("GRIPDB_DATA_DIR", str(tmp_path / "data"))      # restored after: cmd_serve sets it
+    args = argparse.Namespace(data_dir=tmp_path / "data", host="127.0.0.1", port=0, log_level="warning")
+    try:
+        assert cmd_serve(args) == 0 and len(served) == 1
+        settings = get_settings()
+        engine = create_engine(settings.resolved_database_url)
+        with make_session_factory(engine)() as session:
+            part = session.execute(select(Part)).scalars().one()
+            assert session.execute(select(func.count()).select_from(GeometryCache)).scalar_one() == 1
+            # the cached row is the one the preview route asks for (no query parameters)
+            assert geometry.cached_geometry_blob(session, part, geometry.params_for(part, {})) is not None
+        assert cmd_serve(args) == 0 and len(served) == 2          # a second start: nothing new
+        with make_session_factory(engine)() as session:
+            assert session.execute(select(func.count()).select_from(GeometryCache)).scalar_one() == 1
+        engine.dispose()
+    finally:
+        get_settings.cache_clear()
