@@ -647,7 +647,7 @@ def test_serve_caches_the_seeded_example_parts_geometry_once(tmp_path, monkeypat
     from service.cli import cmd_serve
 
     served = []
-    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: served.append(kw))
+    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: served.append((app, kw)))
     monkeypatch.delenv("GRIPDB_DATABASE_URL", raising=False)
     monkeypatch.setenv("GRIPDB_DATA_DIR", str(tmp_path / "data"))      # restored after: cmd_serve sets it
     args = argparse.Namespace(data_dir=tmp_path / "data", host="127.0.0.1", port=0, log_level="warning")

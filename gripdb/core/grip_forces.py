@@ -1,7 +1,8 @@
 """Holding under a general load: falling off and slipping per cup, and jaws (docs/model.md §11).
 
-One linear-programming core (scipy's HiGHS, ``scipy.optimize.linprog(method="highs")``) serves
-both grippers:
+One linear-programming core (HiGHS: ``scipy.optimize.linprog(method="highs")`` for the block and
+contact LPs, and HiGHS's own ``highspy`` bindings where one layout's LP is solved again and again
+with other right-hand sides, warm-started, :func:`_layout_solver`) serves both grippers:
 
 - **cups** (:func:`cup_holding`, :func:`cup_holding_worst`): the least Δp at which a rigid gripper
   body on cups in the grip plane holds a load: every seal stays pressed (N_i = V_i − s_i ≥ 0,
@@ -26,7 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -213,31 +214,11 @@ def _prepare(xy: npt.NDArray[np.float64], area: npt.NDArray[np.float64], capacit
 def _friction_lp_solution(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
                           loads: npt.NDArray[np.float64], floor_mbar: float, in_plane: npt.NDArray[np.float64],
                           torsion: float, mu: float) -> npt.NDArray[np.float64] | None:
-    """HiGHS's solution (Δp, λ (16n)) of :func:`_friction_lp`'s LP, or None when it finds none."""
-    n = xy.shape[0]
-    size = 1.0 + float(np.abs(xy).max())            # the torsion row in N (moment / size) for scaling
-    cols = 1 + POLYGON_SIDES * n
-    a_ub = np.zeros((n, cols))
-    a_ub[:, 0] = -mu * capacity
-    a_ub[:, 1:] = np.repeat(np.eye(n), POLYGON_SIDES, axis=1)
-    b_ub = -mu * loads
-    a_eq = np.empty((3, cols))
-    a_eq[:, 0] = 0.0
-    a_eq[0, 1:] = np.tile(_VERTICES[:, 0], n)
-    a_eq[1, 1:] = np.tile(_VERTICES[:, 1], n)
-    a_eq[2, 1:] = ((xy[:, 0, None] * _VERTICES[None, :, 1] - xy[:, 1, None] * _VERTICES[None, :, 0]) / size).ravel()
-    b_eq = np.array([in_plane[0], in_plane[1], torsion / size])
-    cost = np.zeros(cols)
-    cost[0] = 1.0
-    bounds = np.zeros((cols, 2))
-    bounds[:, 1] = np.inf
-    bounds[0, 0] = floor_mbar
-    result = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=b_eq, bounds=bounds, method="highs",
-                     options=_HIGHS_OPTIONS)
-    if result.status != 0:
-        return None
-    solution: npt.NDArray[np.float64] = np.asarray(result.x, dtype=float)
-    return solution
+    """HiGHS's solution (Δp, λ (16n)) of :func:`_friction_lp`'s LP, or None when it finds none
+    (:func:`_layout_solver`: one solve, without linprog's per-call checks)."""
+    solver = _layout_solver(xy, capacity, mu, _layout_rhs(xy, loads, in_plane, np.asarray(torsion), mu), floor_mbar)
+    solver.run()
+    return _solved(solver)
 
 
 def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
@@ -313,9 +294,10 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     """The load among ``wrenches`` that needs the most vacuum, and its :func:`cup_holding` answer
     (``(index, answer)``; a load no vacuum holds is the worst at once, the first such).
 
-    Exact: every load's least Δp is found (one block-diagonal LP of all loads that need friction,
-    :func:`_block_lp`: the 16 directions of one layout have 16 different optimal bases), the
-    largest kept (ties within 1e-9 keep the first) with its friction forces from the same LP.
+    Exact: every load's least Δp is found (the loads that need friction one after another on one
+    warm-started HiGHS model, :func:`_directions_lp`: the 16 directions of one layout share the
+    matrix but have 16 different optimal bases), the largest kept (ties within 1e-9 keep the
+    first) with its friction forces from the same solve.
     """
     xy, area, g = _layout(positions_mm, area_mm2, ngoi)
     _safeties(safety_falling_off, safety_sliding, friction_coefficient)
@@ -337,10 +319,14 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
     if friction.size:
         # one layout's loads have as many optimal bases as loads: one block-diagonal LP, forces kept
         friction_out = np.empty((friction.size, xy.shape[0], 2))
-        solved = _block_lp(np.broadcast_to(xy, (friction.size,) + xy.shape),
-                           np.broadcast_to(capacity[0], (friction.size, xy.shape[0])), prepared.loads[friction, 0],
-                           prepared.floor[friction, 0], prepared.in_plane[friction], prepared.torsion[friction],
-                           friction_coefficient, friction_out=friction_out)
+        solved = _directions_lp(xy, capacity[0], prepared.loads[friction, 0], prepared.floor[friction, 0],
+                                prepared.in_plane[friction], prepared.torsion[friction], friction_coefficient,
+                                friction_out)
+        if solved is None:              # all in one block-diagonal LP
+            solved = _block_lp(np.broadcast_to(xy, (friction.size,) + xy.shape),
+                               np.broadcast_to(capacity[0], (friction.size, xy.shape[0])), prepared.loads[friction, 0],
+                               prepared.floor[friction, 0], prepared.in_plane[friction], prepared.torsion[friction],
+                               friction_coefficient, friction_out=friction_out)
         if solved is None:              # one at a time, each its own answer below
             solved = np.array([_answer(xy, prepared, int(k), wrenches[int(k)], friction_coefficient).required_vacuum_mbar
                                for k in friction])
@@ -353,6 +339,97 @@ def cup_holding_worst(positions_mm: npt.ArrayLike, area_mm2: npt.ArrayLike, ngoi
             worst = k
     known = None if np.isnan(forces[worst]).any() else (float(values[worst]), forces[worst])
     return worst, _answer(xy, prepared, worst, wrenches[worst], friction_coefficient, solution=known)
+
+
+def _layout_solver(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], mu: float,
+                   rhs: npt.NDArray[np.float64], floor_mbar: float) -> Any:
+    """A ``highspy.Highs`` holding :func:`_friction_lp`'s LP of one layout (xy (n, 2), capacity (n,))
+    for the right-hand side ``rhs`` (n + 3,) = (−μ s_i, F_x, F_y, M_z / size) and Δp ≥ floor_mbar.
+
+    Columns: Δp (cost 1), then λ_ik ≥ 0 (16 per cup); rows: n inequalities
+    −μ c_i Δp + Σ_k λ_ik ≤ −μ s_i, and the equalities Σ λ v = F_xy, Σ λ (p_i × v_k)/size = M_z/size
+    (size = 1 + max |x|, |y| mm, so the torsion row is in N like the others). The ``highspy``
+    bindings of the HiGHS that scipy's linprog runs: without linprog's per-call checks (≈ 1.3 ms,
+    8× HiGHS's own run on these small LPs) and able to change the right-hand side and re-solve
+    from the previous basis."""
+    import highspy
+    from scipy import sparse
+
+    n = xy.shape[0]
+    cols = 1 + POLYGON_SIDES * n
+    size = 1.0 + float(np.abs(xy).max())
+    a = np.zeros((n + 3, cols))
+    a[:n, 0] = -mu * capacity
+    a[:n, 1:] = np.repeat(np.eye(n), POLYGON_SIDES, axis=1)
+    a[n, 1:] = np.tile(_VERTICES[:, 0], n)
+    a[n + 1, 1:] = np.tile(_VERTICES[:, 1], n)
+    a[n + 2, 1:] = ((xy[:, 0, None] * _VERTICES[None, :, 1] - xy[:, 1, None] * _VERTICES[None, :, 0]) / size).ravel()
+    csc = sparse.csc_matrix(a)
+    model = highspy.HighsLp()
+    model.num_col_, model.num_row_ = cols, n + 3
+    model.col_cost_ = np.concatenate([[1.0], np.zeros(cols - 1)])
+    model.col_lower_ = np.concatenate([[floor_mbar], np.zeros(cols - 1)])
+    model.col_upper_ = np.full(cols, np.inf)
+    model.row_lower_ = np.concatenate([np.full(n, -np.inf), rhs[n:]])
+    model.row_upper_ = np.asarray(rhs, dtype=float)
+    model.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    model.a_matrix_.start_, model.a_matrix_.index_, model.a_matrix_.value_ = csc.indptr, csc.indices, csc.data
+    solver = highspy.Highs()  # type: ignore[no-untyped-call]  # (highspy types its methods, not __init__)
+    solver.setOptionValue("output_flag", False)
+    solver.setOptionValue("presolve", "off")             # as _HIGHS_OPTIONS; presolve would also drop the basis
+    solver.passModel(model)
+    return solver
+
+
+def _layout_rhs(xy: npt.NDArray[np.float64], loads: npt.NDArray[np.float64], in_plane: npt.NDArray[np.float64],
+                torsion: npt.NDArray[np.float64], mu: float) -> npt.NDArray[np.float64]:
+    """(..., n + 3) the right-hand sides of :func:`_layout_solver` for loads (..., n), in_plane (..., 2),
+    torsion (...) on the layout xy (n, 2)."""
+    size = 1.0 + float(np.abs(xy).max())
+    return np.concatenate([-mu * loads, in_plane, (torsion / size)[..., None]], axis=-1)
+
+
+def _solved(solver: Any) -> npt.NDArray[np.float64] | None:
+    """The solution (Δp, λ) of a ``highspy.Highs`` just run, or None unless it is optimal."""
+    import highspy
+
+    if solver.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        return None
+    return np.asarray(solver.getSolution().col_value, dtype=float)
+
+
+def _directions_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
+                   floor: npt.NDArray[np.float64], in_plane: npt.NDArray[np.float64], torsion: npt.NDArray[np.float64],
+                   mu: float, friction_out: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] | None:
+    """:func:`_friction_lp` for K loads on one layout: (K,) Δp, and each load's T_i in
+    ``friction_out`` (K, n, 2); None when HiGHS does not solve one of them.
+
+    xy (n, 2), capacity (n,); loads (K, n), floor (K,), in_plane (K, 2), torsion (K,). The K
+    problems share the LP's matrix (the layout's columns and rows); only the right-hand sides (the
+    shares s_i, the in-plane force and the torsion) and Δp's lower bound change from one to the
+    next. So one HiGHS instance (:func:`_layout_solver`) holds the model and solves them one after
+    another, each warm-started from the previous one's optimal basis: a few simplex iterations
+    each, where the block-diagonal LP of all K (:func:`_block_lp`) solves K × (1 + 16n) columns
+    from scratch (docs/benchmarks.md § Holding under a general load: 12 cups × 16 directions)."""
+    n = xy.shape[0]
+    rhs = _layout_rhs(xy, loads, in_plane, torsion, mu)                           # (K, n + 3)
+    solver = _layout_solver(xy, capacity, mu, rhs[0], float(floor[0]))
+    rows = np.arange(n + 3, dtype=np.int32)
+    first_col = np.zeros(1, dtype=np.int32)
+    lower_rows = np.full(n + 3, -np.inf)
+    values = np.empty(loads.shape[0])
+    for k in range(loads.shape[0]):
+        if k:
+            lower_rows[n:] = rhs[k, n:]
+            solver.changeRowsBounds(n + 3, rows, lower_rows, rhs[k])
+            solver.changeColsBounds(1, first_col, floor[k:k + 1].astype(float), np.full(1, np.inf))
+        solver.run()
+        x = _solved(solver)
+        if x is None:
+            return None
+        values[k] = max(float(x[0]), float(floor[k]))
+        friction_out[k] = x[1:].reshape(n, POLYGON_SIDES) @ _VERTICES
+    return values
 
 
 def _block_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
@@ -406,6 +483,12 @@ def _standard_form(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64
     x = (Δp − floor, λ (16n), slack (n)); rows: n friction rows, then ΣT_x, ΣT_y, torsion / size.
     xy (S, n, 2), capacity / loads (S, n), floor (S,), in_plane (S, 2), torsion (S,).
     Returns A (S, n + 3, 1 + 17n), b (S, n + 3); A depends on the layout only, b on the load."""
+    return _standard_matrix(xy, capacity, mu), _standard_rhs(xy, capacity, loads, floor, in_plane, torsion, mu)
+
+
+def _standard_matrix(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], mu: float
+                     ) -> npt.NDArray[np.float64]:
+    """A (S, n + 3, 1 + 17n) of :func:`_standard_form`: the layouts' part (xy (S, n, 2), capacity (S, n))."""
     count, n = capacity.shape
     size = 1.0 + np.abs(xy).max(axis=(1, 2))
     a = np.zeros((count, n + 3, 1 + 17 * n))
@@ -417,12 +500,21 @@ def _standard_form(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64
     a[:, n + 1, 1:1 + POLYGON_SIDES * n] = np.tile(_VERTICES[:, 1], n)
     cross = xy[:, :, 0, None] * _VERTICES[None, None, :, 1] - xy[:, :, 1, None] * _VERTICES[None, None, :, 0]
     a[:, n + 2, 1:1 + POLYGON_SIDES * n] = cross.reshape(count, -1) / size[:, None]
+    return a
+
+
+def _standard_rhs(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
+                  floor: npt.NDArray[np.float64], in_plane: npt.NDArray[np.float64],
+                  torsion: npt.NDArray[np.float64], mu: float) -> npt.NDArray[np.float64]:
+    """b (S, n + 3) of :func:`_standard_form`: the loads' part."""
+    count, n = capacity.shape
+    size = 1.0 + np.abs(xy).max(axis=(1, 2))
     b = np.empty((count, n + 3))
     b[:, :n] = -mu * loads + mu * capacity * floor[:, None]
     b[:, n] = in_plane[:, 0]
     b[:, n + 1] = in_plane[:, 1]
     b[:, n + 2] = torsion / size
-    return a, b
+    return b
 
 
 def _template_basis(a: npt.NDArray[np.float64], x: npt.NDArray[np.float64]) -> npt.NDArray[np.int64] | None:
@@ -472,12 +564,41 @@ def _certified(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], basis: np
     return ok, value
 
 
+class _LayoutSolvers:
+    """One warm ``highspy.Highs`` per layout (:func:`_layout_solver`), for :func:`_friction_lp`'s
+    problems whose layout (xy, capacity) has been solved before with another load: the matrix is
+    the same, so only the right-hand side and Δp's bound change and HiGHS starts from the last
+    optimal basis of that layout."""
+
+    def __init__(self, mu: float) -> None:
+        self.mu = mu
+        self.solvers: dict[int, Any] = {}
+
+    def solve(self, layout: int, xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
+              loads: npt.NDArray[np.float64], floor_mbar: float, in_plane: npt.NDArray[np.float64],
+              torsion: float) -> npt.NDArray[np.float64] | None:
+        """(Δp, λ) of the problem, or None when HiGHS finds no optimum; ``layout`` names (xy, capacity)."""
+        rhs = _layout_rhs(xy, loads, in_plane, np.asarray(torsion), self.mu)
+        solver = self.solvers.get(layout)
+        if solver is None:
+            solver = self.solvers[layout] = _layout_solver(xy, capacity, self.mu, rhs, floor_mbar)
+        else:
+            n = xy.shape[0]
+            lower = np.concatenate([np.full(n, -np.inf), rhs[n:]])
+            solver.changeRowsBounds(n + 3, np.arange(n + 3, dtype=np.int32), lower, rhs)
+            solver.changeColsBounds(1, np.zeros(1, dtype=np.int32), np.full(1, floor_mbar), np.full(1, np.inf))
+        solver.run()
+        return _solved(solver)
+
+
 def _many_friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
                       loads: npt.NDArray[np.float64], floor: npt.NDArray[np.float64],
                       in_plane: npt.NDArray[np.float64], torsion: npt.NDArray[np.float64],
-                      mu: float) -> npt.NDArray[np.float64]:
+                      mu: float, layout_of: npt.NDArray[np.int64] | None = None) -> npt.NDArray[np.float64]:
     """(S,) :func:`_friction_lp`'s Δp for S problems (layouts and loads; ``inf`` where HiGHS finds
-    none). xy (S, n, 2), capacity / loads (S, n), floor (S,), in_plane (S, 2), torsion (S,).
+    none). xy (S, n, 2), capacity / loads (S, n), floor (S,), in_plane (S, 2), torsion (S,);
+    layout_of (S,) int: which problems share a layout (xy and capacity), so that their solves share
+    one warm HiGHS model (:class:`_LayoutSolvers`); default every problem its own.
 
     Perturbed layouts are small changes of one another and the 16 directions of a lateral load
     change only the right-hand side, so the optimal basis of one problem (solved by HiGHS) is often
@@ -489,9 +610,19 @@ def _many_friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.floa
     (:func:`_block_lp`, the size HiGHS is fastest at per problem here)."""
     count, n = capacity.shape
     out = np.full(count, np.nan)
+    layouts = np.arange(count) if layout_of is None else np.asarray(layout_of)
+    solvers = _LayoutSolvers(mu)
+
+    # A depends on the layout only: once per distinct layout (the loads of one layout, e.g. the 16
+    # directions, share it), b per problem. Callers pass at most _LAYOUT_CHUNK layouts at a time.
+    distinct, layout_index = np.unique(layouts, return_inverse=True)
+    first = np.zeros(distinct.size, dtype=np.intp)
+    first[layout_index[::-1]] = np.arange(count)[::-1]                  # a problem of each layout
+    matrices = _standard_matrix(xy[first], capacity[first], mu)          # (L, n + 3, 1 + 17n)
+
     def form(rows: npt.NDArray[np.int64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-        # built per chunk: all of them at once would be S·(n + 3)·(1 + 17n) floats (GBs for 24 cups)
-        return _standard_form(xy[rows], capacity[rows], loads[rows], floor[rows], in_plane[rows], torsion[rows], mu)
+        return matrices[layout_index[rows]], _standard_rhs(xy[rows], capacity[rows], loads[rows], floor[rows],
+                                                           in_plane[rows], torsion[rows], mu)
 
     _, group_of = np.unique(np.column_stack([in_plane, torsion]), axis=0, return_inverse=True)
     left: list[npt.NDArray[np.int64]] = []
@@ -501,8 +632,8 @@ def _many_friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.floa
             if pending.size <= 1:         # one problem alone is solved with the others left, in one LP
                 break
             template = int(pending[0])
-            x = _friction_lp_solution(xy[template], capacity[template], loads[template], float(floor[template]),
-                                      in_plane[template], float(torsion[template]), mu)
+            x = solvers.solve(int(layouts[template]), xy[template], capacity[template], loads[template],
+                              float(floor[template]), in_plane[template], float(torsion[template]))
             pending = pending[1:]
             if x is None:
                 out[template] = np.inf
@@ -573,7 +704,7 @@ def layouts_required_vacuum_mbar(positions_mm: npt.ArrayLike, area_mm2: npt.Arra
     if ks.size:
         # the problems of one load together: they share a basis most often
         values[ks, ss] = _many_friction_lp(xy[ss], capacity[ss], loads[ks, ss], floor[ks, ss], in_plane[ks],
-                                           torsion[ks], friction_coefficient)
+                                           torsion[ks], friction_coefficient, layout_of=ss)
     best = values.max(axis=0) if k_count else np.full(count, np.inf)
     return np.where(active, best, np.inf)
 
