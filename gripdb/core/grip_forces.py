@@ -550,10 +550,11 @@ def _certified(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], basis: np
             y = np.linalg.solve(np.transpose(bm, (0, 2, 1)), np.broadcast_to(cost[basis], (count, m))[..., None])[..., 0]
         except np.linalg.LinAlgError:
             return np.zeros(count, dtype=bool), np.zeros(count)
-        reduced = cost[None, :] - np.einsum("smn,sm->sn", a, y)            # (S, N)
+        a_y = np.einsum("smn,sm->sn", a, y)                                # (S, N) Aᵀy
+        reduced = cost[None, :] - a_y
         residual = np.abs(np.einsum("smk,sk->sm", bm, x_b) - b).max(axis=1)
     scale_x = 1.0 + np.abs(b).max(axis=1) + np.abs(x_b).max(axis=1)
-    scale_d = 1.0 + np.abs(np.einsum("smn,sm->sn", a, y)).max(axis=1)
+    scale_d = 1.0 + np.abs(a_y).max(axis=1)
     ok = (np.all(np.isfinite(x_b), axis=1) & np.all(np.isfinite(reduced), axis=1)
           & (x_b.min(axis=1) >= -1e-9 * scale_x) & (reduced.min(axis=1) >= -1e-9 * scale_d)
           & (residual <= 1e-9 * scale_x))
