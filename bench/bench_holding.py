@@ -13,8 +13,11 @@
    assembly of the answer by §11 against the assembly by today's rule (§1's rigid distribution of
    F_req: ``HoldingTask.load`` left out, perturbed layouts by the rigid rule per newton). Loads:
    case I (vertical: no LP), case II (in-plane along x: one LP per layout and perturbed layout) and
-   a lateral 10 m/s² (the 16 directions). Reported serial (placements one after another) and as a
-   2-worker job would see it (placements on two workers, the assembly on the coordinator).
+   a lateral 10 m/s² (the 16 directions). In load mode each placement task also computes its
+   perturbed layouts' §11 Δp_req on its worker (``compute.section_11_samples_of``, what
+   ``service.task_spec``'s ``section_11`` asks), timed per task here, and the assembly takes them.
+   Reported serial (placements one after another) and as a 2-worker job would see it (placements
+   with their LPs on two workers, longest first; the assembly on the coordinator).
    Goal: ≤ 1.2× today's job.
 """
 
@@ -130,17 +133,30 @@ def time_job(rounds: int) -> list[dict]:
         parallel_s = max(workers)
         for label, load in LOADS.items():
             request = _request(load)
+            # what each placement task adds on its worker in load mode (service.task_spec's
+            # section_11: the perturbed layouts' §11 LPs), then the assembly on the coordinator
+            key = compute.section_11_key(request["load"], load["mass_kg"])
+            with_lp, lp_s = [], []
+            for config in placed:
+                t = time.perf_counter()
+                with_lp.append(config | {"robustness_samples": compute.section_11_samples_of(config, key)}
+                               if config.get("feasible") else config)
+                lp_s.append(time.perf_counter() - t)
             t = time.perf_counter()
-            new = compute.assemble(request, EJECTORS, placed, None, mass_kg=load["mass_kg"])
+            new = compute.assemble(request, EJECTORS, with_lp, None, mass_kg=load["mass_kg"])
             new_s = time.perf_counter() - t
+            new_workers = [0.0, 0.0]
+            for t_task in sorted((a + b for a, b in zip(task_s, lp_s)), reverse=True):
+                new_workers[new_workers.index(min(new_workers))] += t_task
             t = time.perf_counter()
             old = _assemble_today(request, placed)
             old_s = time.perf_counter() - t
             best = new["best"] or {}
             rows.append({"round": r, "load": label, "placements_s": place_s, "placements_2_workers_s": parallel_s,
+                         "task_lp_s": sum(lp_s), "placements_lp_2_workers_s": max(new_workers),
                          "assemble_new_s": new_s, "assemble_today_s": old_s,
-                         "ratio_serial": (place_s + new_s) / (place_s + old_s),
-                         "ratio_2_workers": (parallel_s + new_s) / (parallel_s + old_s),
+                         "ratio_serial": (place_s + sum(lp_s) + new_s) / (place_s + old_s),
+                         "ratio_2_workers": (max(new_workers) + new_s) / (parallel_s + old_s),
                          "best_new": None if not best else f"{best['cup_count']} × {best['diameter_mm']:g} mm",
                          "binding": (best.get("holding") or {}).get("binding"),
                          "best_today": None if not old["best"] else
@@ -168,10 +184,12 @@ def main(argv: list[str] | None = None) -> dict:
     for row in out["calculator"]:
         print(f"{row['cups']:>5}  {row['load']:<30}{row['median_ms']:>10.2f}{row['min_ms']:>9.2f}  {row['binding']}")
     if "job" in out:
-        print(f"\n{'round':>5}  {'load':<17}{'placements s':>13}{'2 workers s':>12}{'assemble §11 s':>15}"
+        print(f"\n{'round':>5}  {'load':<17}{'placements s':>13}{'2 workers s':>12}{'tasks LP s':>11}"
+              f"{'+LP 2 workers s':>16}{'assemble §11 s':>15}"
               f"{'today s':>9}{'× serial':>9}{'× 2 workers':>12}  best (§11 / today), binding")
         for row in out["job"]:
             print(f"{row['round']:>5}  {row['load']:<17}{row['placements_s']:>13.2f}{row['placements_2_workers_s']:>12.2f}"
+                  f"{row['task_lp_s']:>11.2f}{row['placements_lp_2_workers_s']:>16.2f}"
                   f"{row['assemble_new_s']:>15.2f}{row['assemble_today_s']:>9.2f}{row['ratio_serial']:>9.3f}"
                   f"{row['ratio_2_workers']:>12.3f}  {row['best_new']} / {row['best_today']}, {row['binding']}")
     return out

@@ -81,6 +81,44 @@ def test_perturbed_layouts_are_judged_by_their_own_section_11_requirement():
     assert strict["best"] is None
 
 
+def test_a_placement_task_computes_the_section_11_samples_and_the_assembly_takes_them_for_its_load():
+    # what task_spec's section_11 does on a worker: the perturbed layouts' §11 Δp_req stored with the
+    # load they are for. The assembly takes them for that load only (a planted value shows which
+    # was used), and recomputes them for another load (the hand value 1073.7 mbar of the test above)
+    xy = [list(p) for p in triangle()]
+    samples = {"samples": 2, "tolerance_mm": 2.0, "feasible_share": 1.0, "sample_feasible": [True, True],
+               "sample_capacity_mm2": [3000.0, 2500.0], "sample_rigid_mbar_per_n": [1.0, 1.0],
+               "sample_positions_mm": [xy, xy], "sample_ngoi": [[1.0, 1.0, 1.0], [1.0, 1.0, 0.5]]}
+    body = request(600.0, min_robustness=1.0)
+    key = compute.section_11_key(body["load"], M)
+    planted = samples | {"sample_section_11_mbar": [100.0, 200.0], "sample_section_11_key": key}
+    taken = compute.assemble(body, [EJECTOR], [placed(300.0, planted)], None, mass_kg=M)
+    assert taken["configurations"][0]["robustness"]["required_minimum_mbar_robust"] == pytest.approx(200.0)
+    other = planted | {"sample_section_11_key": compute.section_11_key(body["load"], 2 * M)}
+    redone = compute.assemble(body, [EJECTOR], [placed(300.0, other)], None, mass_kg=M)
+    assert redone["configurations"][0]["robustness"]["required_minimum_mbar_robust"] == pytest.approx(
+        peel_share_n(300.0) / 0.05, rel=1e-7)
+
+
+def test_a_job_task_spec_carries_the_load_only_in_load_mode():
+    from gripdb.jobs import service
+    from gripdb.jobs.schemas import DimensioningRequest
+
+    class Task:
+        gripper_id, cup_count = 1, 3
+
+    snapshot = {"grippers": {"1": {"id": 1}}, "part": {"mass_kg": 7.0}}
+    loaded = DimensioningRequest.model_validate(
+        {"part_id": 1, "cup_counts": [3], "diameters_mm": [40.0], "load": {"lateral_acceleration_m_s2": 5.0}}
+    ).model_dump(mode="json")
+    spec = service.task_spec(loaded, snapshot, Task())
+    assert spec["section_11"] == {"load": loaded["load"], "mass_kg": 7.0}          # the part's mass
+    referenced = DimensioningRequest.model_validate(
+        {"part_id": 1, "cup_counts": [3], "diameters_mm": [40.0],
+         "reference": {"cup_count": 3, "diameter_mm": 30.0, "target_mbar": 600.0}}).model_dump(mode="json")
+    assert "section_11" not in service.task_spec(referenced, snapshot, Task())
+
+
 def test_a_vertical_load_is_judged_as_before():
     # load case I: no in-plane load, the depth does not matter and §1's rigid rule per newton still judges
     body = request(400.0) | {"load": {"mass_kg": M, "acceleration_m_s2": A, "load_case": "I", "safety_factor": S}}

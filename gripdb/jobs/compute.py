@@ -127,7 +127,20 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
         "area_mm2": area,
         "robustness_samples": robustness,
     })
+    if spec.get("section_11") and robustness:
+        # the job's load is known: the perturbed layouts' §11 LPs here, on this worker
+        result["robustness_samples"] = section_11_samples_of(result, spec["section_11"])
     return result
+
+
+def section_11_samples_of(config: dict[str, Any], key: dict[str, Any]) -> dict[str, Any] | None:
+    """A placed configuration's robustness samples with their §11 Δp_req for the load of ``key``
+    (:func:`section_11_key`), as :func:`assemble` would compute them (:func:`with_section_11_samples`)."""
+    reading = read_load(key["load"], key["mass_kg"])
+    own_task = configuration_task(HoldingTask(mode="load", required_force_n=reading.required_force_n,
+                                              distribution=key["load"].get("distribution"), load=reading), config)
+    need = requirement(placed_configuration(config), own_task)
+    return with_section_11_samples(config.get("robustness_samples"), config, own_task, need, key=key)
 
 
 def center_of_mass_depth_mm(geometry: pipeline.PartGeometry, cups_xy_mm: np.ndarray) -> float:
@@ -185,15 +198,24 @@ def configuration_task(task: HoldingTask, config: dict[str, Any]) -> HoldingTask
     return dataclasses.replace(task, center_of_mass_mm=(0.0, 0.0, -depth))
 
 
+def section_11_key(load: dict[str, Any] | None, mass_kg: float | None) -> dict[str, Any] | None:
+    """What a perturbed layout's §11 Δp_req depends on besides the placement: the job's ``load``
+    as requested and the mass it is read with (None without a load)."""
+    return None if not load else {"load": load, "mass_kg": mass_kg}
+
+
 def with_section_11_samples(samples: dict[str, Any] | None, config: dict[str, Any], task: HoldingTask,
-                            need: Requirement) -> dict[str, Any] | None:
+                            need: Requirement, *, key: dict[str, Any] | None = None) -> dict[str, Any] | None:
     """The placement's robustness samples with each perturbed layout's own §11 Δp_req
     (``sample_section_11_mbar``), where the load lies in the grip plane so that §1's rigid rule
     per newton no longer gives it (docs/model.md §6.9, §11). Unchanged otherwise, or when the
-    samples carry no layouts (stored before §11)."""
+    samples carry no layouts (stored before §11), or when the placement task computed them already
+    for the same :func:`section_11_key` ``key`` (``sample_section_11_key``)."""
     load = task.load
     if (not samples or load is None or need.holding is None or not load.in_plane
             or "sample_positions_mm" not in samples):
+        return samples
+    if key is not None and "sample_section_11_mbar" in samples and samples.get("sample_section_11_key") == key:
         return samples
     # a layout with a cup off its feasible centres holds nowhere anyway (§6.9): nGOI 0 skips its LP
     feasible = np.asarray(samples["sample_feasible"], dtype=bool)[:, None]
@@ -202,7 +224,8 @@ def with_section_11_samples(samples: dict[str, Any] | None, config: dict[str, An
         np.where(feasible, np.asarray(samples["sample_ngoi"], dtype=float), 0.0), load.wrenches(task.center_of_mass_mm),
         safety_falling_off=load.safety_falling_off, safety_sliding=load.safety_sliding,
         friction_coefficient=load.friction_coefficient)
-    return samples | {"sample_section_11_mbar": [_f(v) for v in required]}
+    return samples | {"sample_section_11_mbar": [_f(v) for v in required],
+                      **({} if key is None else {"sample_section_11_key": key})}
 
 
 #: nGOI of a reference cup whose surface is unknown (its design could not be placed) when its
@@ -398,7 +421,8 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
         placed = placed_configuration(config)
         own_task = configuration_task(task, config)
         need = requirement(placed, own_task)
-        samples = with_section_11_samples(config.get("robustness_samples"), config, own_task, need)
+        samples = with_section_11_samples(config.get("robustness_samples"), config, own_task, need,
+                                          key=section_11_key(load, mass_kg))
         # the grid's Δp_req: the perturbed layouts' at the min_robustness quantile (§6.9)
         need = robust_requirement(need, samples, float(config["capacity_mm2"]),
                                   min_robustness, rigid_force_n=rigid_force if need.distribution == "rigid" else None)

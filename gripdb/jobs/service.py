@@ -467,7 +467,16 @@ def placement_spec(options: dict[str, Any], gripper: dict[str, Any], cup_count: 
 
 
 def task_spec(job_request: dict[str, Any], snapshot: dict[str, Any], task: DimensioningTask) -> dict[str, Any]:
-    return placement_spec(job_request, snapshot["grippers"][str(task.gripper_id)], task.cup_count)
+    """One placement task of a job; in load mode with the job's load (``section_11``), so that the
+    worker also computes its perturbed layouts' §11 Δp_req (docs/model.md §11) in parallel with
+    the other tasks, rather than the coordinator after all of them."""
+    spec = placement_spec(job_request, snapshot["grippers"][str(task.gripper_id)], task.cup_count)
+    load = job_request.get("load")
+    if load:
+        from gripdb.jobs.compute import section_11_key
+
+        spec["section_11"] = section_11_key(load, load.get("mass_kg") or snapshot["part"]["mass_kg"])
+    return spec
 
 
 def provenance(snapshot: dict[str, Any], job: Dimensioning, task_code_versions: list[str] | None = None
