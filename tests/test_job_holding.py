@@ -62,13 +62,19 @@ def test_deep_centre_of_mass_peels_the_leading_cup():
     assert low["best"] is None
 
 
+def two_layouts() -> dict:
+    """Robustness samples of two perturbed layouts, both the planned triangle: one on nGOI 1 everywhere,
+    one whose leading cup (x = +86.60 mm) fell onto nGOI 0.5."""
+    xy = [list(p) for p in triangle()]
+    return {"samples": 2, "tolerance_mm": 2.0, "feasible_share": 1.0, "sample_feasible": [True, True],
+            "sample_capacity_mm2": [3000.0, 2500.0], "sample_rigid_mbar_per_n": [1.0, 1.0],
+            "sample_positions_mm": [xy, xy], "sample_ngoi": [[1.0, 1.0, 1.0], [1.0, 1.0, 0.5]]}
+
+
 def test_perturbed_layouts_are_judged_by_their_own_section_11_requirement():
     # two perturbed layouts: the planned one (536.85 mbar) and one whose leading cup fell onto nGOI 0.5
     # (its share needs 53.685 N / 0.05 N/mbar = 1073.7 mbar): at Δp_min 600 mbar one of two holds
-    xy = [list(p) for p in triangle()]
-    samples = {"samples": 2, "tolerance_mm": 2.0, "feasible_share": 1.0, "sample_feasible": [True, True],
-               "sample_capacity_mm2": [3000.0, 2500.0], "sample_rigid_mbar_per_n": [1.0, 1.0],
-               "sample_positions_mm": [xy, xy], "sample_ngoi": [[1.0, 1.0, 1.0], [1.0, 1.0, 0.5]]}
+    samples = two_layouts()
     result = compute.assemble(request(600.0), [EJECTOR], [placed(300.0, samples)], None, mass_kg=M)
     (entry,) = result["configurations"]
     assert entry["robustness"]["holding_rule"] == "section_11"
@@ -85,10 +91,7 @@ def test_a_placement_task_computes_the_section_11_samples_and_the_assembly_takes
     # what task_spec's section_11 does on a worker: the perturbed layouts' §11 Δp_req stored with the
     # load they are for. The assembly takes them for that load only (a planted value shows which
     # was used), and recomputes them for another load (the hand value 1073.7 mbar of the test above)
-    xy = [list(p) for p in triangle()]
-    samples = {"samples": 2, "tolerance_mm": 2.0, "feasible_share": 1.0, "sample_feasible": [True, True],
-               "sample_capacity_mm2": [3000.0, 2500.0], "sample_rigid_mbar_per_n": [1.0, 1.0],
-               "sample_positions_mm": [xy, xy], "sample_ngoi": [[1.0, 1.0, 1.0], [1.0, 1.0, 0.5]]}
+    samples = two_layouts()
     body = request(600.0, min_robustness=1.0)
     key = compute.section_11_key(body["load"], M)
     planted = samples | {"sample_section_11_mbar": [100.0, 200.0], "sample_section_11_key": key}
