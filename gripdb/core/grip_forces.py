@@ -216,9 +216,7 @@ def _friction_lp_solution(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.
                           torsion: float, mu: float) -> npt.NDArray[np.float64] | None:
     """HiGHS's solution (Δp, λ (16n)) of :func:`_friction_lp`'s LP, or None when it finds none
     (:func:`_layout_solver`: one solve, without linprog's per-call checks)."""
-    solver = _layout_solver(xy, capacity, mu, _layout_rhs(xy, loads, in_plane, np.asarray(torsion), mu), floor_mbar)
-    solver.run()
-    return _solved(solver)
+    return _LayoutSolvers(mu).solve(0, xy, capacity, loads, floor_mbar, in_plane, torsion)
 
 
 def _friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
@@ -357,14 +355,8 @@ def _layout_solver(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64
 
     n = xy.shape[0]
     cols = 1 + POLYGON_SIDES * n
-    size = 1.0 + float(np.abs(xy).max())
-    a = np.zeros((n + 3, cols))
-    a[:n, 0] = -mu * capacity
-    a[:n, 1:] = np.repeat(np.eye(n), POLYGON_SIDES, axis=1)
-    a[n, 1:] = np.tile(_VERTICES[:, 0], n)
-    a[n + 1, 1:] = np.tile(_VERTICES[:, 1], n)
-    a[n + 2, 1:] = ((xy[:, 0, None] * _VERTICES[None, :, 1] - xy[:, 1, None] * _VERTICES[None, :, 0]) / size).ravel()
-    csc = sparse.csc_matrix(a)
+    # the standard form's matrix without its n slack columns (the inequalities are row bounds here)
+    csc = sparse.csc_matrix(_standard_matrix(xy[None], capacity[None], mu)[0, :, :cols])
     model = highspy.HighsLp()
     model.num_col_, model.num_row_ = cols, n + 3
     model.col_cost_ = np.concatenate([[1.0], np.zeros(cols - 1)])
@@ -398,6 +390,33 @@ def _solved(solver: Any) -> npt.NDArray[np.float64] | None:
     return np.asarray(solver.getSolution().col_value, dtype=float)
 
 
+class _LayoutSolvers:
+    """One warm ``highspy.Highs`` per layout (:func:`_layout_solver`), for :func:`_friction_lp`'s
+    problems whose layout (xy, capacity) has been solved before with another load: the matrix is
+    the same, so only the right-hand side and Δp's bound change and HiGHS starts from the last
+    optimal basis of that layout."""
+
+    def __init__(self, mu: float) -> None:
+        self.mu = mu
+        self.solvers: dict[int, Any] = {}
+
+    def solve(self, layout: int, xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
+              loads: npt.NDArray[np.float64], floor_mbar: float, in_plane: npt.NDArray[np.float64],
+              torsion: float) -> npt.NDArray[np.float64] | None:
+        """(Δp, λ) of the problem, or None when HiGHS finds no optimum; ``layout`` names (xy, capacity)."""
+        rhs = _layout_rhs(xy, loads, in_plane, np.asarray(torsion), self.mu)
+        solver = self.solvers.get(layout)
+        if solver is None:
+            solver = self.solvers[layout] = _layout_solver(xy, capacity, self.mu, rhs, floor_mbar)
+        else:
+            n = xy.shape[0]
+            lower = np.concatenate([np.full(n, -np.inf), rhs[n:]])
+            solver.changeRowsBounds(n + 3, np.arange(n + 3, dtype=np.int32), lower, rhs)
+            solver.changeColsBounds(1, np.zeros(1, dtype=np.int32), np.full(1, floor_mbar), np.full(1, np.inf))
+        solver.run()
+        return _solved(solver)
+
+
 def _directions_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64], loads: npt.NDArray[np.float64],
                    floor: npt.NDArray[np.float64], in_plane: npt.NDArray[np.float64], torsion: npt.NDArray[np.float64],
                    mu: float, friction_out: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] | None:
@@ -412,19 +431,10 @@ def _directions_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64
     each, where the block-diagonal LP of all K (:func:`_block_lp`) solves K × (1 + 16n) columns
     from scratch (docs/benchmarks.md § Holding under a general load: 12 cups × 16 directions)."""
     n = xy.shape[0]
-    rhs = _layout_rhs(xy, loads, in_plane, torsion, mu)                           # (K, n + 3)
-    solver = _layout_solver(xy, capacity, mu, rhs[0], float(floor[0]))
-    rows = np.arange(n + 3, dtype=np.int32)
-    first_col = np.zeros(1, dtype=np.int32)
-    lower_rows = np.full(n + 3, -np.inf)
+    solvers = _LayoutSolvers(mu)                       # one layout: one model, re-solved per load
     values = np.empty(loads.shape[0])
     for k in range(loads.shape[0]):
-        if k:
-            lower_rows[n:] = rhs[k, n:]
-            solver.changeRowsBounds(n + 3, rows, lower_rows, rhs[k])
-            solver.changeColsBounds(1, first_col, floor[k:k + 1].astype(float), np.full(1, np.inf))
-        solver.run()
-        x = _solved(solver)
+        x = solvers.solve(0, xy, capacity, loads[k], float(floor[k]), in_plane[k], float(torsion[k]))
         if x is None:
             return None
         values[k] = max(float(x[0]), float(floor[k]))
@@ -563,33 +573,6 @@ def _certified(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], basis: np
     if where.size:
         value = np.maximum(x_b[:, int(where[0])], 0.0)
     return ok, value
-
-
-class _LayoutSolvers:
-    """One warm ``highspy.Highs`` per layout (:func:`_layout_solver`), for :func:`_friction_lp`'s
-    problems whose layout (xy, capacity) has been solved before with another load: the matrix is
-    the same, so only the right-hand side and Δp's bound change and HiGHS starts from the last
-    optimal basis of that layout."""
-
-    def __init__(self, mu: float) -> None:
-        self.mu = mu
-        self.solvers: dict[int, Any] = {}
-
-    def solve(self, layout: int, xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
-              loads: npt.NDArray[np.float64], floor_mbar: float, in_plane: npt.NDArray[np.float64],
-              torsion: float) -> npt.NDArray[np.float64] | None:
-        """(Δp, λ) of the problem, or None when HiGHS finds no optimum; ``layout`` names (xy, capacity)."""
-        rhs = _layout_rhs(xy, loads, in_plane, np.asarray(torsion), self.mu)
-        solver = self.solvers.get(layout)
-        if solver is None:
-            solver = self.solvers[layout] = _layout_solver(xy, capacity, self.mu, rhs, floor_mbar)
-        else:
-            n = xy.shape[0]
-            lower = np.concatenate([np.full(n, -np.inf), rhs[n:]])
-            solver.changeRowsBounds(n + 3, np.arange(n + 3, dtype=np.int32), lower, rhs)
-            solver.changeColsBounds(1, np.zeros(1, dtype=np.int32), np.full(1, floor_mbar), np.full(1, np.inf))
-        solver.run()
-        return _solved(solver)
 
 
 def _many_friction_lp(xy: npt.NDArray[np.float64], capacity: npt.NDArray[np.float64],
