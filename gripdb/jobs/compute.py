@@ -136,9 +136,7 @@ def place_configuration(geometry, spec: dict[str, Any]) -> dict[str, Any]:
 def section_11_samples_of(config: dict[str, Any], key: dict[str, Any]) -> dict[str, Any] | None:
     """A placed configuration's robustness samples with their §11 Δp_req for the load of ``key``
     (:func:`section_11_key`), as :func:`assemble` would compute them (:func:`with_section_11_samples`)."""
-    reading = read_load(key["load"], key["mass_kg"])
-    own_task = configuration_task(HoldingTask(mode="load", required_force_n=reading.required_force_n,
-                                              distribution=key["load"].get("distribution"), load=reading), config)
+    own_task = configuration_task(load_task(key["load"], key["mass_kg"]), config)
     need = requirement(placed_configuration(config), own_task)
     return with_section_11_samples(config.get("robustness_samples"), config, own_task, need, key=key)
 
@@ -188,6 +186,13 @@ def read_load(load: dict[str, Any], mass_kg: float) -> loads.LoadReading:
     from gripdb.jobs.schemas import LoadSpec
 
     return loads.read_load(LoadSpec.model_validate(load), mass_kg)
+
+
+def load_task(load: dict[str, Any], mass_kg: float, *, reference: Configuration | None = None) -> HoldingTask:
+    """The job's task in load mode: its ``load`` read with ``mass_kg`` (docs/model.md §1, §11)."""
+    reading = read_load(load, mass_kg)
+    return HoldingTask(mode="load", required_force_n=reading.required_force_n, reference=reference,
+                       distribution=load.get("distribution"), load=reading)
 
 
 def configuration_task(task: HoldingTask, config: dict[str, Any]) -> HoldingTask:
@@ -394,9 +399,7 @@ def assemble(request: dict[str, Any], ejectors: list[dict[str, Any]], configs: l
     if load:
         if mass_kg is None:
             raise invalid("load.mass_kg", "load mode needs load.mass_kg or the part's mass_kg", problem="missing")
-        reading = read_load(load, mass_kg)
-        task = HoldingTask(mode="load", required_force_n=reading.required_force_n, reference=placed_reference,
-                           distribution=load.get("distribution"), load=reading)
+        task = load_task(load, mass_kg, reference=placed_reference)
     else:
         task = reference_task(placed_reference, ref_spec["target_mbar"])
 

@@ -210,8 +210,7 @@ class JobEngine:
                 .order_by(DimensioningTask.id)).scalars())
             configs = [t.result for t in tasks if t.role == "candidate"]
             reference = next((t.result for t in tasks if t.role == "reference"), None)
-            load = job.request.get("load")
-            mass = (load or {}).get("mass_kg") or snapshot["part"]["mass_kg"]
+            mass = service.job_mass_kg(job.request, snapshot)
             t0 = time.perf_counter()
             result = compute.assemble(job.request, snapshot["ejectors"], configs, reference, mass_kg=mass)
             result["timings"] = {"total_s": time.perf_counter() - started,

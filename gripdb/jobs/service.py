@@ -475,8 +475,13 @@ def task_spec(job_request: dict[str, Any], snapshot: dict[str, Any], task: Dimen
     if load:
         from gripdb.jobs.compute import section_11_key
 
-        spec["section_11"] = section_11_key(load, load.get("mass_kg") or snapshot["part"]["mass_kg"])
+        spec["section_11"] = section_11_key(load, job_mass_kg(job_request, snapshot))
     return spec
+
+
+def job_mass_kg(job_request: dict[str, Any], snapshot: dict[str, Any]) -> float | None:
+    """The mass a job's load is read with: the load's ``mass_kg``, else the part's (None: neither)."""
+    return (job_request.get("load") or {}).get("mass_kg") or snapshot["part"]["mass_kg"]
 
 
 def provenance(snapshot: dict[str, Any], job: Dimensioning, task_code_versions: list[str] | None = None
